@@ -1,0 +1,1 @@
+//! Riccati equations, LQR, fuzzy switching gain, sliding-mode and composite controllers (SPEC §5).

@@ -1,0 +1,1 @@
+//! Reduced rigid–flexible (assumed-modes) model and its singular-perturbation split (SPEC §4, §5).

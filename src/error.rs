@@ -1,0 +1,124 @@
+//! Error type of the library.
+//!
+//! Bad data (an invalid study, a numerical failure) is an [`Error`] value; a bug (a
+//! dimension mismatch between internal arrays) is a panic.
+
+use std::path::PathBuf;
+
+/// Result alias used throughout the crate.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Everything that can go wrong in the library.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A study file or an override could not be parsed or failed validation.
+    ///
+    /// `key` is the TOML path of the offending key (e.g. `beam.length`), or the
+    /// command-line flag (e.g. `--placement`).
+    #[error("{file}: `{key}`: {reason}")]
+    Study {
+        /// The file (or `<embedded paper study>`, or `command line`).
+        file: String,
+        /// TOML path of the key, or the flag.
+        key: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
+    /// A parameter passed to a library function is invalid (not tied to a file).
+    #[error("invalid `{key}`: {reason}")]
+    InvalidParameter {
+        /// TOML path of the parameter this corresponds to (e.g. `placement.pairs`).
+        key: String,
+        /// Why the value is rejected.
+        reason: String,
+    },
+    /// A matrix that must be positive definite is not (factorisation broke down).
+    #[error("{what} is not positive definite (pivot {pivot} = {value:e})")]
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: &'static str,
+        /// Index of the failing pivot.
+        pivot: usize,
+        /// Value of the failing pivot.
+        value: f64,
+    },
+    /// An iterative eigensolver did not converge.
+    #[error("eigensolver did not converge: {converged} of {wanted} modes after {iterations} iterations (worst residual {residual:e})")]
+    EigenNoConvergence {
+        /// Number of converged modes.
+        converged: usize,
+        /// Number of wanted modes.
+        wanted: usize,
+        /// Iterations done.
+        iterations: usize,
+        /// Worst relative residual reached.
+        residual: f64,
+    },
+    /// A root finder (exact stepped-beam solver) failed.
+    #[error("root finding failed: {reason}")]
+    RootFinding {
+        /// What went wrong.
+        reason: String,
+    },
+    /// A Riccati iteration did not converge.
+    #[error("Riccati equation did not converge after {iterations} iterations (relative residual {residual:e})")]
+    RiccatiNoConvergence {
+        /// Iterations done.
+        iterations: usize,
+        /// Relative residual reached.
+        residual: f64,
+    },
+    /// No stabilising solution exists.
+    #[error("no stabilising LQR solution: {reason}")]
+    NotStabilisable {
+        /// The cause, e.g. a mode that no input reaches.
+        reason: String,
+    },
+    /// A simulation blew up.
+    #[error("simulation diverged at t = {time:.6} s: {reason}")]
+    SimulationDiverged {
+        /// Time of detection (s).
+        time: f64,
+        /// What was detected (NaN, blow-up).
+        reason: String,
+    },
+    /// Generic numerical failure with a description.
+    #[error("numerical failure: {0}")]
+    Numerical(String),
+    /// File I/O failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// The OS error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The run was interrupted (Ctrl-C); finished work was saved.
+    #[error("interrupted; finished work is saved")]
+    Interrupted,
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
+        Error::InvalidParameter {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::Io`].
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// True for errors caused by bad input (a study, a flag, a parameter): exit status 2.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, Error::Study { .. } | Error::InvalidParameter { .. })
+    }
+}

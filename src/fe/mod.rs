@@ -1,0 +1,1 @@
+//! Euler–Bernoulli beam finite elements with PZT pair sections, modal solution (SPEC §2).

@@ -1,0 +1,4 @@
+//! Input and output: study files, result files (written atomically), plots.
+
+#[cfg(feature = "plot")]
+pub mod plot;

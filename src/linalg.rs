@@ -1,0 +1,1 @@
+//! Dense linear algebra through faer (the only module that calls faer).

@@ -1,0 +1,305 @@
+//! Physical data of the arm: beam, hub, tip mass, PZT actuator pairs and their layout.
+//!
+//! All quantities are SI. Positions are measured along the beam from its root (x = 0 at
+//! the hub's rim) to the tip (x = L).
+//!
+//! Section properties (SPEC §2): the bare beam has `EI_b = E_b b_b h_b³/12` and
+//! `m_b = ρ_b b_b h_b`; over a pair's span
+//! `EI = EI_b + 2 E_p (b_p h_p³/12 + b_p h_p d²)` with `d = (h_b + h_p)/2`, and
+//! `m = m_b + 2 ρ_p b_p h_p`.
+
+use crate::error::{Error, Result};
+
+/// The flexible beam (a thin strip bending in the plane of motion).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Beam {
+    /// Length L (m).
+    pub length: f64,
+    /// Width b_b (m).
+    pub width: f64,
+    /// Thickness h_b (m); bending is about the width axis.
+    pub thickness: f64,
+    /// Density ρ_b (kg/m³).
+    pub density: f64,
+    /// Young's modulus E_b (Pa).
+    pub youngs_modulus: f64,
+}
+
+/// The motor hub at the beam's root.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hub {
+    /// Hub inertia J_h (kg m²).
+    pub inertia: f64,
+    /// Hub radius r (m): the beam's root sits at distance r from the axis.
+    pub radius: f64,
+}
+
+/// The payload at the beam's tip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tip {
+    /// Point mass m_L (kg) on the deflection at x = L.
+    pub mass: f64,
+    /// Rotary inertia J_L (kg m²) on the slope at x = L.
+    pub rotary_inertia: f64,
+}
+
+/// How the pair's bending moment per volt κ is computed (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KappaModel {
+    /// The reference formulation's κ (default).
+    Paper,
+    /// Perfect bonding, free strain `d31 U / h_p`: `κ = E_p b_p |d31| (h_b + h_p)`.
+    BlockForce,
+    /// κ given directly (N m/V).
+    Value(f64),
+}
+
+/// One PZT patch of a pair (both patches of a pair are identical), and its drive limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Actuator {
+    /// Patch length L_p (m).
+    pub length: f64,
+    /// Patch width b_p (m).
+    pub width: f64,
+    /// Patch thickness h_p (m).
+    pub thickness: f64,
+    /// Patch density ρ_p (kg/m³).
+    pub density: f64,
+    /// Patch Young's modulus E_p (Pa).
+    pub youngs_modulus: f64,
+    /// Piezoelectric constant d31 (m/V); negative for PZT.
+    pub d31: f64,
+    /// Voltage limit |U| ≤ U_max (V).
+    pub max_voltage: f64,
+    /// Model of κ.
+    pub kappa_model: KappaModel,
+}
+
+/// Bending stiffness and mass per length of a uniform piece of the arm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Section {
+    /// Bending stiffness EI (N m²).
+    pub ei: f64,
+    /// Mass per unit length m (kg/m).
+    pub m: f64,
+}
+
+/// The whole mechanical system: beam, hub, tip mass and the actuator type.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Arm {
+    /// The beam.
+    pub beam: Beam,
+    /// The hub.
+    pub hub: Hub,
+    /// The tip mass.
+    pub tip: Tip,
+    /// The PZT patch type used for every pair.
+    pub actuator: Actuator,
+}
+
+impl Arm {
+    /// The reference system of SPEC §1 (the embedded `paper` study).
+    pub fn reference() -> Self {
+        Arm {
+            beam: Beam {
+                length: 0.400,
+                width: 0.035,
+                thickness: 0.0027,
+                density: 2030.0,
+                youngs_modulus: 25.24e9,
+            },
+            hub: Hub {
+                inertia: 2.5e-4,
+                radius: 0.0175,
+            },
+            tip: Tip {
+                mass: 0.03,
+                rotary_inertia: 0.0,
+            },
+            actuator: Actuator {
+                length: 0.04,
+                width: 0.01,
+                thickness: 0.0008,
+                density: 7650.0,
+                youngs_modulus: 57.3e9,
+                d31: -2.74e-10,
+                max_voltage: 200.0,
+                kappa_model: KappaModel::Paper,
+            },
+        }
+    }
+
+    /// Section of the bare beam: `EI_b = E_b b_b h_b³/12`, `m_b = ρ_b b_b h_b`.
+    pub fn bare_section(&self) -> Section {
+        let b = &self.beam;
+        Section {
+            ei: b.youngs_modulus * b.width * b.thickness.powi(3) / 12.0,
+            m: b.density * b.width * b.thickness,
+        }
+    }
+
+    /// Section over a pair's span (beam plus two patches, parallel-axis theorem).
+    pub fn patched_section(&self) -> Section {
+        let bare = self.bare_section();
+        let p = &self.actuator;
+        let d = 0.5 * (self.beam.thickness + p.thickness);
+        let i_p = p.width * p.thickness.powi(3) / 12.0 + p.width * p.thickness * d * d;
+        Section {
+            ei: bare.ei + 2.0 * p.youngs_modulus * i_p,
+            m: bare.m + 2.0 * p.density * p.width * p.thickness,
+        }
+    }
+
+    /// Bending moment per volt κ (N m/V) of one pair, by the actuator's [`KappaModel`].
+    pub fn kappa(&self) -> f64 {
+        let (eb, hb, bb) = (
+            self.beam.youngs_modulus,
+            self.beam.thickness,
+            self.beam.width,
+        );
+        let p = &self.actuator;
+        let (ep, hp, bp, d31) = (p.youngs_modulus, p.thickness, p.width, p.d31.abs());
+        match p.kappa_model {
+            KappaModel::Paper => {
+                (eb * hb.powi(3) * bb + 2.0 * ep * hp.powi(3) * bp)
+                    * ep
+                    * (hb * hp + hp * hp)
+                    * (d31 / hp)
+                    / (eb * hb.powi(3)
+                        + ep * (6.0 * hb * hb * hp + 12.0 * hb * hp * hp + 8.0 * hp.powi(3)))
+            }
+            KappaModel::BlockForce => ep * bp * d31 * (hb + hp),
+            KappaModel::Value(k) => k,
+        }
+    }
+
+    /// Total mass of the bare beam (kg), `m_b L`.
+    pub fn beam_mass(&self) -> f64 {
+        self.bare_section().m * self.beam.length
+    }
+}
+
+/// Boundary condition at the root (SPEC §2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Boundary {
+    /// w(0) = w'(0) = 0: the hub is held.
+    Clamped,
+    /// The hub turns freely; the hub angle θ is a degree of freedom.
+    Hub,
+}
+
+impl std::fmt::Display for Boundary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Boundary::Clamped => "clamped",
+            Boundary::Hub => "hub",
+        })
+    }
+}
+
+/// Starts `a_1 < a_2 < …` (m) of the PZT pairs; pair i covers `[a_i, a_i + L_p]`.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Layout {
+    starts: Vec<f64>,
+}
+
+impl Layout {
+    /// A layout from pair starts (m), sorted ascending. Use [`Layout::validate`] to check it
+    /// against an arm.
+    pub fn new(mut starts: Vec<f64>) -> Self {
+        starts.sort_by(f64::total_cmp);
+        Layout { starts }
+    }
+
+    /// The bare beam (no pairs).
+    pub fn bare() -> Self {
+        Layout { starts: Vec::new() }
+    }
+
+    /// Pair starts a_i (m), ascending.
+    pub fn starts(&self) -> &[f64] {
+        &self.starts
+    }
+
+    /// Number of pairs.
+    pub fn pairs(&self) -> usize {
+        self.starts.len()
+    }
+
+    /// Spans `[a_i, a_i + L_p]` of the pairs (m).
+    pub fn spans(&self, patch_length: f64) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.starts.iter().map(move |&a| (a, a + patch_length))
+    }
+
+    /// Checks that every pair lies on the beam (`0 ≤ a_i ≤ L − L_p`, with a relative slack
+    /// of 1e-12 L for grid round-off) and that neighbouring pairs keep `min_gap` (m).
+    ///
+    /// Errors name the key `placement.pairs`.
+    pub fn validate(&self, arm: &Arm, min_gap: f64) -> Result<()> {
+        let l = arm.beam.length;
+        let lp = arm.actuator.length;
+        let slack = 1e-12 * l;
+        for (i, &a) in self.starts.iter().enumerate() {
+            if !a.is_finite() {
+                return Err(Error::invalid(
+                    "placement.pairs",
+                    format!("pair {} start {a} is not a finite number", i + 1),
+                ));
+            }
+            if a < -slack || a + lp > l + slack {
+                return Err(Error::invalid(
+                    "placement.pairs",
+                    format!(
+                        "pair {} at {a} m does not fit on the beam: a pair spans [a, a + {lp}] and must lie within [0, {l}] m",
+                        i + 1
+                    ),
+                ));
+            }
+        }
+        for (i, w) in self.starts.windows(2).enumerate() {
+            if w[1] < w[0] + lp + min_gap - slack {
+                return Err(Error::invalid(
+                    "placement.pairs",
+                    format!(
+                        "pairs {} (at {} m) and {} (at {} m) overlap: starts must differ by at least the patch length {lp} m plus min_gap {min_gap} m",
+                        i + 1,
+                        w[0],
+                        i + 2,
+                        w[1]
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn patched_section_works() {
+        let arm = Arm::reference();
+        let bare = arm.bare_section();
+        let p = arm.patched_section();
+        // EI_b = 25.24e9 * 0.035 * 0.0027^3 / 12
+        assert!((bare.ei - 25.24e9 * 0.035 * 0.0027f64.powi(3) / 12.0).abs() < 1e-12 * bare.ei);
+        assert!(p.ei > bare.ei && p.m > bare.m);
+        let d: f64 = (0.0027 + 0.0008) / 2.0;
+        let extra = 2.0 * 57.3e9 * (0.01 * 0.0008f64.powi(3) / 12.0 + 0.01 * 0.0008 * d * d);
+        assert!((p.ei - bare.ei - extra).abs() < 1e-12 * p.ei);
+    }
+
+    #[test]
+    fn layout_validate_captures_errors() {
+        let arm = Arm::reference();
+        assert!(Layout::new(vec![0.0, 0.255]).validate(&arm, 0.0).is_ok());
+        assert!(Layout::new(vec![0.0, 0.03]).validate(&arm, 0.0).is_err());
+        assert!(Layout::new(vec![0.37]).validate(&arm, 0.0).is_err());
+        assert!(Layout::new(vec![-0.01]).validate(&arm, 0.0).is_err());
+        assert!(Layout::new(vec![f64::NAN]).validate(&arm, 0.0).is_err());
+        assert!(Layout::new(vec![0.36]).validate(&arm, 0.0).is_ok());
+    }
+}

@@ -1,0 +1,1 @@
+//! Placement: layout grids, criteria, sweeps and optimisers (SPEC §7).

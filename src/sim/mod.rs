@@ -1,0 +1,1 @@
+//! Sampled-data closed-loop simulation, trajectories and metrics (SPEC §6).
