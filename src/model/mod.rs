@@ -10,6 +10,9 @@
 
 use crate::error::{Error, Result};
 
+mod settings;
+pub use settings::*;
+
 /// The flexible beam (a thin strip bending in the plane of motion).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Beam {

@@ -1,0 +1,323 @@
+//! Checked settings of a study besides the arm itself (SPEC §8). Every `Default` is the
+//! reference study's value; the study file parser (`io::study`) fills these structs.
+
+use super::{Arm, Boundary, Layout};
+use serde::{Deserialize, Serialize};
+
+/// Finite-element mesh settings (`[mesh]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshSettings {
+    /// Target element count over the beam. Defaults to 100.
+    pub elements: usize,
+    /// Root boundary condition. Defaults to [`Boundary::Clamped`].
+    pub boundary: Boundary,
+}
+
+impl Default for MeshSettings {
+    fn default() -> Self {
+        MeshSettings {
+            elements: 100,
+            boundary: Boundary::Clamped,
+        }
+    }
+}
+
+/// Mode counts (`[modes]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ModeCounts {
+    /// Modes used by the controller and the criteria (n). Defaults to 2.
+    pub count: usize,
+    /// Modes of the simulated plant (≥ `count`). Defaults to 2.
+    pub plant: usize,
+}
+
+impl Default for ModeCounts {
+    fn default() -> Self {
+        ModeCounts { count: 2, plant: 2 }
+    }
+}
+
+/// Desired hub motion (`[trajectory]`): quintic from `theta0` to `theta_end` in `t_end`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrajectorySettings {
+    /// Start angle θ_0 (rad). Defaults to 0.
+    pub theta0: f64,
+    /// End angle θ_e (rad). Defaults to 1.
+    pub theta_end: f64,
+    /// Move time t_e (s). Defaults to 0.5.
+    pub t_end: f64,
+}
+
+impl Default for TrajectorySettings {
+    fn default() -> Self {
+        TrajectorySettings {
+            theta0: 0.0,
+            theta_end: 1.0,
+            t_end: 0.5,
+        }
+    }
+}
+
+/// Simulation settings (`[simulation]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationSettings {
+    /// Simulated time T (s). Defaults to 2.
+    pub duration: f64,
+    /// Integrator step (s); must divide the control period. Defaults to 1e-4.
+    pub step: f64,
+    /// Controller sample rate (Hz). Defaults to 2000.
+    pub control_rate: f64,
+    /// Initial modal coordinates q(0) (plant modes; missing entries are 0). Defaults to empty.
+    pub initial_q: Vec<f64>,
+    /// Initial hub rate θ'(0) (rad/s). Defaults to 0.
+    pub initial_rate: f64,
+    /// Hub locks at t_e (SPEC §6 braked stop). Defaults to false.
+    pub brake: bool,
+}
+
+impl Default for SimulationSettings {
+    fn default() -> Self {
+        SimulationSettings {
+            duration: 2.0,
+            step: 1e-4,
+            control_rate: 2000.0,
+            initial_q: Vec::new(),
+            initial_rate: 0.0,
+            brake: false,
+        }
+    }
+}
+
+/// Input of the PZT pairs on the hub equation (SPEC §3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PiezoHubCoupling {
+    /// `g_θ = 0` (default): the pair's end moments cancel on the hub.
+    Consistent,
+    /// `g_θ[i] = κ`, as in the reference formulation.
+    Paper,
+}
+
+/// Fuzzy sliding-mode parameters (`[control.smc]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SmcSettings {
+    /// Sliding-surface slope λ (1/s). Defaults to 50.
+    pub lambda: f64,
+    /// Proportional reaching gain δ (1/s). Defaults to 0.1.
+    pub delta: f64,
+    /// Scale of s into the fuzzy input S. Defaults to 5.
+    pub k1: f64,
+    /// Scale of s' into the fuzzy input DS. Defaults to 0.025.
+    pub k2: f64,
+    /// Scale of the fuzzy output: ψ = k3 Ψ (rad/s²). Defaults to 3.
+    pub k3: f64,
+    /// Boundary layer φ of sat(s/φ); 0 = pure sign. Defaults to 0.03.
+    pub boundary_layer: f64,
+}
+
+impl Default for SmcSettings {
+    fn default() -> Self {
+        SmcSettings {
+            lambda: 50.0,
+            delta: 0.1,
+            k1: 5.0,
+            k2: 0.025,
+            k3: 3.0,
+            boundary_layer: 0.03,
+        }
+    }
+}
+
+/// LQR weight preset (SPEC §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LqrPreset {
+    /// Q and R as given (`q`, `r_torque`, `r_voltage`).
+    Paper,
+    /// Bryson's rule from `bryson_*`.
+    Bryson,
+}
+
+/// Which Riccati equation designs the fast gain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LqrKind {
+    /// ZOH discretisation at the control period, discrete ARE (default).
+    Discrete,
+    /// Continuous ARE.
+    Continuous,
+}
+
+/// Coordinates of the fast subsystem.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FastState {
+    /// Tip-scaled physical state `[Φ_L (q − q̄); Φ_L q']` (default).
+    Physical,
+    /// Literal fast-time-scale state `η_1 = (q − q̄)/ε², η_2 = q'/ε` (warns).
+    Scaled,
+}
+
+/// Model the fast LQR is designed on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FastDesign {
+    /// The method as published: fast model with the hub free (default).
+    Decoupled,
+    /// Linearised arm with the slow controller's linear part closed.
+    Coupled,
+}
+
+/// Fast LQR settings (`[control.lqr]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LqrSettings {
+    /// Weight preset. Defaults to [`LqrPreset::Paper`].
+    pub preset: LqrPreset,
+    /// Diagonal of Q, ordered as the fast state (2n entries). Defaults to
+    /// `[350000, 10000, 1000, 100]`.
+    pub q: Vec<f64>,
+    /// R entry of the torque. Defaults to 2.
+    pub r_torque: f64,
+    /// R entry of each pair's voltage. Defaults to 3.
+    pub r_voltage: f64,
+    /// Bryson tip-deflection scale w (m). Defaults to 1e-3.
+    pub bryson_tip: f64,
+    /// Bryson torque scale τ_B (N m). Defaults to 0.01.
+    pub bryson_torque: f64,
+    /// Bryson voltage scale U_B (V). Defaults to 200.
+    pub bryson_voltage: f64,
+    /// Bryson overall state weight ρ. Defaults to 0.1.
+    pub bryson_scale: f64,
+    /// Riccati equation. Defaults to [`LqrKind::Discrete`].
+    pub lqr: LqrKind,
+    /// Fast-state coordinates. Defaults to [`FastState::Physical`].
+    pub fast_state: FastState,
+    /// Fast design model. Defaults to [`FastDesign::Decoupled`].
+    pub fast_design: FastDesign,
+}
+
+impl Default for LqrSettings {
+    fn default() -> Self {
+        LqrSettings {
+            preset: LqrPreset::Paper,
+            q: vec![350000.0, 10000.0, 1000.0, 100.0],
+            r_torque: 2.0,
+            r_voltage: 3.0,
+            bryson_tip: 1e-3,
+            bryson_torque: 0.01,
+            bryson_voltage: 200.0,
+            bryson_scale: 0.1,
+            lqr: LqrKind::Discrete,
+            fast_state: FastState::Physical,
+            fast_design: FastDesign::Decoupled,
+        }
+    }
+}
+
+/// Collocated PZT rate feedback (`[control.pzt]`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PztSettings {
+    /// Rate gain k_r (V s/rad). Defaults to 3000.
+    pub rate_gain: f64,
+}
+
+impl Default for PztSettings {
+    fn default() -> Self {
+        PztSettings { rate_gain: 3000.0 }
+    }
+}
+
+/// Controller settings (`[control]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlSettings {
+    /// Pair input on the hub equation. Defaults to [`PiezoHubCoupling::Consistent`].
+    pub piezo_hub_coupling: PiezoHubCoupling,
+    /// Torque limit |τ| ≤ τ_max (N m). Defaults to 5.
+    pub max_torque: f64,
+    /// Slow controller.
+    pub smc: SmcSettings,
+    /// Fast controller.
+    pub lqr: LqrSettings,
+    /// PZT rate feedback.
+    pub pzt: PztSettings,
+}
+
+impl Default for ControlSettings {
+    fn default() -> Self {
+        ControlSettings {
+            piezo_hub_coupling: PiezoHubCoupling::Consistent,
+            max_torque: 5.0,
+            smc: SmcSettings::default(),
+            lqr: LqrSettings::default(),
+            pzt: PztSettings::default(),
+        }
+    }
+}
+
+/// Which controller a simulation runs (SPEC §5).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ControllerKind {
+    /// Slow fuzzy SMC plus fast LQR.
+    Composite,
+    /// Slow controller only.
+    Smc,
+    /// SMC torque plus collocated PZT rate feedback.
+    SmcPzt,
+    /// τ = U = 0.
+    None,
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            ControllerKind::Composite => "composite",
+            ControllerKind::Smc => "smc",
+            ControllerKind::SmcPzt => "smc-pzt",
+            ControllerKind::None => "none",
+        })
+    }
+}
+
+/// A checked study: everything a command needs (SPEC §8). Built from a study file by
+/// `io::study`; `Study::default()` is the embedded reference study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Study {
+    /// Study name; default output folder `results/<name>/`.
+    pub name: String,
+    /// The mechanical system.
+    pub arm: Arm,
+    /// The pair layout (`[placement] pairs`).
+    pub layout: Layout,
+    /// Minimum gap between neighbouring pairs (m) (`[placement] min_gap`).
+    pub min_gap: f64,
+    /// Mesh settings.
+    pub mesh: MeshSettings,
+    /// Mode counts.
+    pub modes: ModeCounts,
+    /// Modal damping ratio ζ of every mode (`[damping] ratio`).
+    pub damping_ratio: f64,
+    /// Desired motion.
+    pub trajectory: TrajectorySettings,
+    /// Simulation settings.
+    pub simulation: SimulationSettings,
+    /// Controller settings.
+    pub control: ControlSettings,
+}
+
+impl Default for Study {
+    fn default() -> Self {
+        Study {
+            name: "paper".to_string(),
+            arm: Arm::reference(),
+            layout: Layout::new(vec![0.0, 0.255]),
+            min_gap: 0.0,
+            mesh: MeshSettings::default(),
+            modes: ModeCounts::default(),
+            damping_ratio: 0.0,
+            trajectory: TrajectorySettings::default(),
+            simulation: SimulationSettings::default(),
+            control: ControlSettings::default(),
+        }
+    }
+}
