@@ -64,7 +64,11 @@ impl ReducedModel {
     /// carries more modes).
     #[track_caller]
     pub fn truncated(&self, n: usize) -> ReducedModel {
-        assert!(n <= self.modes(), "cannot truncate {} modes to {n}", self.modes());
+        assert!(
+            n <= self.modes(),
+            "cannot truncate {} modes to {n}",
+            self.modes()
+        );
         ReducedModel {
             j0: self.j0,
             m_theta_q: self.m_theta_q.rows(0, n).into_owned(),
