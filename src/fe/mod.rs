@@ -1,1 +1,42 @@
 //! Euler–Bernoulli beam finite elements with PZT pair sections, modal solution (SPEC §2).
+//!
+//! # Model
+//! Hermite cubic elements (DOFs `w, w'` per node), consistent mass; each element is bare
+//! (`EI_b`, `m_b`) or fully under a pair (composite `EI`, `m`, see [`crate::model`]). The
+//! generalized eigenproblem `K φ = λ M φ`, `λ = ω²`, has banded K, M (half-bandwidth 3).
+//! Tip mass `m_L` on `w(L)`, rotary inertia `J_L` on `w'(L)`.
+//!
+//! Boundaries: [`Boundary::Clamped`](crate::model::Boundary): `w(0) = w'(0) = 0`;
+//! [`Boundary::Hub`](crate::model::Boundary): the hub angle θ is an extra DOF with
+//! `M_θθ = J_h + ∫ m (r+x)² dx + m_L (r+L)² + J_L`,
+//! `M_θw = ∫ m (r+x) N dx + m_L (r+L) N(L) + J_L N'(L)`, no stiffness; the rigid mode
+//! (λ = 0) is dropped.
+//!
+//! # Solvers
+//! - [`ModalSolver`]: shift-invert Lanczos on a banded LDLᵀ of `K − σM` (bordered solve
+//!   for θ), O(N) per candidate, lowest eigenvalues to rounding level; residual and
+//!   M-orthonormality checked.
+//! - [`exact::frequencies`]: transfer-matrix solution of the stepped beam, the FE's
+//!   independent reference.
+//! - [`crate::linalg::dense_generalized_eigen`]: dense faer solve, a loose cross-check.
+//!
+//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`], [`HubCoupling`].
+
+mod assembly;
+mod banded;
+mod eigen;
+mod element;
+pub mod exact;
+mod mesh;
+mod modal;
+
+pub use assembly::Assembled;
+pub use mesh::Mesh;
+pub use modal::{
+    hub_coupling, modal_checks, HubCoupling, ModalChecks, ModalSolver, Modes, ShapeValue,
+};
+
+/// Element matrices and Hermite shape functions (re-exported for tests and other modules).
+pub mod elements {
+    pub use super::element::{mass, shape, stiffness};
+}

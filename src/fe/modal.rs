@@ -1,0 +1,423 @@
+//! Modal solution: natural frequencies and mass-normalised mode shapes (SPEC §2).
+
+use super::assembly::Assembled;
+use super::banded::BandedLdlt;
+use super::eigen::{dot, Lanczos};
+use super::element;
+use super::mesh::Mesh;
+use crate::error::{Error, Result};
+use crate::model::{Arm, Boundary, Layout};
+
+/// Relative Ritz residual `‖Op y − θ y‖_M / θ` at which Lanczos stops. The eigenvalue error
+/// is of the order of the residual squared over the relative gap, so λ is at rounding level.
+const LANCZOS_TOL: f64 = 1e-10;
+/// Accepted backward error `‖Kφ − λMφ‖ / ((‖K‖ + |λ| ‖M‖) ‖φ‖)` and M-orthonormality
+/// defect `max |φ_iᵀ M φ_j − δ_ij|` of the returned modes (machine level is ~1e-16·√N).
+const ACCEPT: f64 = 1e-10;
+
+/// Value of a mode shape and its derivatives at a point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ShapeValue {
+    /// Deflection φ (m per unit modal coordinate), relative to the frame clamped at the hub.
+    pub w: f64,
+    /// Slope φ' (rad per unit modal coordinate).
+    pub slope: f64,
+    /// Curvature φ'' (1/m per unit modal coordinate); piecewise in the FE model.
+    pub curvature: f64,
+}
+
+/// Modes of the arm: frequencies and mass-normalised shapes.
+///
+/// Shapes are normalised as `φ_kᵀ M φ_l = δ_kl` with the full M (including θ and the
+/// `M_θw` coupling for the hub boundary) and signed so that the tip deflection is positive.
+#[derive(Debug, Clone)]
+pub struct Modes {
+    /// Root boundary condition of the solve.
+    pub boundary: Boundary,
+    /// The mesh.
+    pub mesh: Mesh,
+    /// Circular frequencies ω_k (rad/s), ascending; vibration modes only (the hub's rigid
+    /// mode is not included).
+    pub omega: Vec<f64>,
+    /// DOF vectors `[w_0, w'_0, …, w_n, w'_n]` per mode (node 0 zero), row-major.
+    dofs: Vec<f64>,
+    /// Hub-angle component θ per mode (0 for clamped).
+    theta: Vec<f64>,
+}
+
+impl Modes {
+    /// Number of modes.
+    pub fn count(&self) -> usize {
+        self.omega.len()
+    }
+
+    /// Frequencies `f_k = ω_k / 2π` (Hz).
+    pub fn frequencies_hz(&self) -> Vec<f64> {
+        self.omega
+            .iter()
+            .map(|w| w / (2.0 * std::f64::consts::PI))
+            .collect()
+    }
+
+    /// φ_k, φ_k', φ_k'' at `x` (m), from the Hermite interpolation of the element containing
+    /// x (the right element at an interior node, the last at x = L).
+    pub fn shape_at(&self, k: usize, x: f64) -> ShapeValue {
+        assert!(k < self.count(), "mode {k} of {}", self.count());
+        let e = self.mesh.element_at(x);
+        let (xa, xb) = (self.mesh.nodes[e], self.mesh.nodes[e + 1]);
+        let l = xb - xa;
+        let xi = ((x - xa) / l).clamp(0.0, 1.0);
+        let (n, d, dd) = element::shape(l, xi);
+        let ndof = 2 * self.mesh.nodes.len();
+        let v = &self.dofs[k * ndof + 2 * e..k * ndof + 2 * e + 4];
+        ShapeValue {
+            w: dot(&n, v),
+            slope: dot(&d, v),
+            curvature: dot(&dd, v),
+        }
+    }
+
+    /// Hub-angle component θ of mode k (rad per unit modal coordinate; 0 for clamped).
+    pub fn hub_angle(&self, k: usize) -> f64 {
+        self.theta[k]
+    }
+
+    /// Nodal DOFs `[w_j, w'_j]` of mode k over all nodes (node 0 included, zero).
+    pub fn nodal(&self, k: usize) -> &[f64] {
+        let ndof = 2 * self.mesh.nodes.len();
+        &self.dofs[k * ndof..(k + 1) * ndof]
+    }
+}
+
+/// Rigid-body mass data of the hub boundary projected on clamped modes (SPEC §4).
+#[derive(Debug, Clone, PartialEq)]
+pub struct HubCoupling {
+    /// `J_0 = M_θθ` (kg m²).
+    pub j0: f64,
+    /// `m_θq[k] = M_θw φ_k` (kg m per unit modal coordinate).
+    pub m_theta_q: Vec<f64>,
+}
+
+/// `J_0 = M_θθ = J_h + ∫ m (r+x)² dx + m_L (r+L)² + J_L` and
+/// `m_θq[k] = M_θw φ_k = ∫ m (r+x) φ_k dx + m_L (r+L) φ_k(L) + J_L φ_k'(L)`, integrated
+/// exactly element by element with the Hermite shape functions. Meant for clamped modes
+/// (the assumed modes of SPEC §4).
+pub fn hub_coupling(arm: &Arm, modes: &Modes) -> HubCoupling {
+    let mesh = &modes.mesh;
+    let r = arm.hub.radius;
+    let l = arm.beam.length;
+    let (ml, jl) = (arm.tip.mass, arm.tip.rotary_inertia);
+    let mut j0 = arm.hub.inertia + ml * (r + l) * (r + l) + jl;
+    let mut m_theta_q = vec![0.0; modes.count()];
+    for e in 0..mesh.elements() {
+        let (xa, xb) = (mesh.nodes[e], mesh.nodes[e + 1]);
+        let (c, jj) = element::hub_coupling(mesh.sections[e], xb - xa, r + xa);
+        j0 += jj;
+        for (k, mq) in m_theta_q.iter_mut().enumerate() {
+            *mq += dot(&c, &modes.nodal(k)[2 * e..2 * e + 4]);
+        }
+    }
+    let last = 2 * mesh.elements();
+    for (k, mq) in m_theta_q.iter_mut().enumerate() {
+        let v = modes.nodal(k);
+        *mq += ml * (r + l) * v[last] + jl * v[last + 1];
+    }
+    HubCoupling { j0, m_theta_q }
+}
+
+/// Reusable modal solver: mesh, assembled matrices, the banded factor of `K − σM` and the
+/// Lanczos basis live here, so a sweep re-solves without allocating.
+///
+/// Method: shift-invert Lanczos ([`crate::fe`] module docs) on the banded LDLᵀ factor of
+/// `K − σM` (bordered by the θ row for the hub boundary). Shift: `σ = 0` for clamped
+/// (K is positive definite); `σ = −EI_b / ((m_b L + m_L) L³)` for the hub boundary (K is
+/// singular there: the rigid mode λ = 0, which is computed and discarded).
+#[derive(Debug, Clone, Default)]
+pub struct ModalSolver {
+    mesh: Mesh,
+    breaks: Vec<f64>,
+    sys: Assembled,
+    shifted: Vec<f64>,
+    border: Vec<f64>,
+    ldlt: BandedLdlt,
+    lanczos: Lanczos,
+    vecs: Vec<f64>,
+    lambda: Vec<f64>,
+    tmp: Vec<f64>,
+    tmp2: Vec<f64>,
+    /// Lanczos steps of the last solve.
+    last_steps: usize,
+}
+
+impl ModalSolver {
+    /// An empty solver; buffers grow on first use.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Lanczos steps taken by the last solve (for tests and benchmarks).
+    pub fn last_steps(&self) -> usize {
+        self.last_steps
+    }
+
+    /// The `n_modes` lowest vibration modes of `arm` with `layout`, meshed with
+    /// `elements` target elements.
+    ///
+    /// Errors: bad layout or element count, too many modes for the mesh, a shifted matrix
+    /// that is not positive definite, or an eigensolve that misses the accuracy
+    /// ([`Error::EigenNoConvergence`]).
+    pub fn solve(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        elements: usize,
+        n_modes: usize,
+    ) -> Result<Modes> {
+        self.run(arm, layout, boundary, elements, n_modes)?;
+        let dim = self.sys.dim();
+        let o = usize::from(self.sys.hub);
+        let nodes = self.mesh.nodes.len();
+        let ndof = 2 * nodes;
+        let mut dofs = vec![0.0; n_modes * ndof];
+        let mut theta = vec![0.0; n_modes];
+        for k in 0..n_modes {
+            let v = &self.vecs[k * dim..(k + 1) * dim];
+            dofs[k * ndof + 2..(k + 1) * ndof].copy_from_slice(&v[o..]);
+            if o == 1 {
+                theta[k] = v[0];
+            }
+        }
+        Ok(Modes {
+            boundary,
+            mesh: self.mesh.clone(),
+            omega: self.lambda.iter().map(|l| l.sqrt()).collect(),
+            dofs,
+            theta,
+        })
+    }
+
+    /// Fast path for sweeps: the `out.len()` lowest frequencies (Hz) into `out`. No heap
+    /// allocation once warm for the same sizes. Same checks as [`ModalSolver::solve`].
+    pub fn frequencies(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        elements: usize,
+        out: &mut [f64],
+    ) -> Result<()> {
+        self.run(arm, layout, boundary, elements, out.len())?;
+        for (o, l) in out.iter_mut().zip(&self.lambda) {
+            *o = l.sqrt() / (2.0 * std::f64::consts::PI);
+        }
+        Ok(())
+    }
+
+    /// Mesh, assemble, factor, Lanczos, Ritz vectors, checks; leaves λ (ascending) and the
+    /// mass-normalised vectors in `self.lambda`, `self.vecs`.
+    fn run(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        elements: usize,
+        n_modes: usize,
+    ) -> Result<()> {
+        if n_modes == 0 {
+            return Err(Error::invalid("modes.count", "at least one mode is needed"));
+        }
+        self.mesh.rebuild(arm, layout, elements, &mut self.breaks)?;
+        self.sys.assemble(arm, &self.mesh, boundary);
+        let hub = boundary == Boundary::Hub;
+        let dim = self.sys.dim();
+        let want = n_modes + usize::from(hub);
+        if n_modes > self.sys.nb {
+            return Err(Error::invalid(
+                "modes.count",
+                format!(
+                    "{n_modes} modes asked of a mesh with {} free DOFs",
+                    self.sys.nb
+                ),
+            ));
+        }
+        let sigma = if hub {
+            let bare = arm.bare_section();
+            let l = arm.beam.length;
+            -bare.ei / ((bare.m * l + arm.tip.mass) * l.powi(3))
+        } else {
+            0.0
+        };
+        // A = K − σM (banded part), border [−σ M_θθ, −σ M_θw].
+        self.shifted.clear();
+        self.shifted.extend(
+            self.sys
+                .kb
+                .iter()
+                .zip(&self.sys.mb)
+                .map(|(k, m)| k - sigma * m),
+        );
+        self.ldlt.factor(&self.shifted, "K − σM")?;
+        if hub {
+            self.border.clear();
+            self.border.extend(self.sys.m_tw.iter().map(|c| -sigma * c));
+            self.ldlt
+                .set_border(-sigma * self.sys.m_tt, &self.border, "K − σM (hub border)")?;
+        }
+        let (sys, ldlt) = (&self.sys, &self.ldlt);
+        self.lanczos.run(
+            dim,
+            want,
+            LANCZOS_TOL,
+            |x| ldlt.solve(x),
+            |x, y| sys.mul_m(x, y),
+        )?;
+        self.last_steps = self.lanczos.steps;
+        // λ = σ + 1/θ, ascending since θ is descending.
+        let skip = usize::from(hub);
+        if hub {
+            let l0 = sigma + 1.0 / self.lanczos.theta[0];
+            let l1 = sigma + 1.0 / self.lanczos.theta[1];
+            if l0.abs() > 1e-6 * l1 {
+                return Err(Error::Numerical(format!(
+                    "hub boundary: lowest eigenvalue {l0:e} is not the rigid mode (next {l1:e})"
+                )));
+            }
+        }
+        self.lambda.clear();
+        self.vecs.clear();
+        self.vecs.resize(n_modes * dim, 0.0);
+        self.tmp.resize(dim, 0.0);
+        self.tmp2.resize(dim, 0.0);
+        let (nk, nm) = self.sys.norms();
+        let tip_w = dim - 2;
+        let o = usize::from(hub);
+        let mut worst_res: f64 = 0.0;
+        for k in 0..n_modes {
+            let theta = self.lanczos.theta[k + skip];
+            let v = &mut self.vecs[k * dim..(k + 1) * dim];
+            self.lanczos.ritz_vector(k + skip, v);
+            self.sys.mul_m(v, &mut self.tmp);
+            let vmv = dot(v, &self.tmp);
+            let mut s = 1.0 / vmv.sqrt();
+            if v[tip_w] < 0.0 {
+                s = -s;
+            }
+            v.iter_mut().for_each(|x| *x *= s);
+            // λ from the Rayleigh quotient with the curvature form of the strain energy
+            // (error quadratic in the vector's, no rigid-body cancellation); the Ritz value
+            // σ + 1/θ carries the rounding of the assembled K (≈ ε/(βh)⁴ relative).
+            let lam = strain_energy(&self.mesh, &v[o..]);
+            let ritz = sigma + 1.0 / theta;
+            let dev = (lam - ritz).abs();
+            if dev.is_nan() || dev > 1e-6 * ritz.abs() {
+                return Err(Error::EigenNoConvergence {
+                    converged: k,
+                    wanted: n_modes,
+                    iterations: self.lanczos.steps,
+                    residual: (lam - ritz).abs() / ritz.abs(),
+                });
+            }
+            self.lambda.push(lam);
+            // Backward error of (λ, φ).
+            self.sys.mul_k(v, &mut self.tmp);
+            self.sys.mul_m(v, &mut self.tmp2);
+            let res = self
+                .tmp
+                .iter()
+                .zip(&self.tmp2)
+                .map(|(a, b)| (a - lam * b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let vn = dot(v, v).sqrt();
+            worst_res = worst_res.max(res / ((nk + lam.abs() * nm) * vn));
+        }
+        // M-orthonormality.
+        let mut worst_orth: f64 = 0.0;
+        for i in 0..n_modes {
+            self.sys
+                .mul_m(&self.vecs[i * dim..(i + 1) * dim], &mut self.tmp);
+            for j in 0..=i {
+                let g = dot(&self.tmp, &self.vecs[j * dim..(j + 1) * dim]);
+                let target = if i == j { 1.0 } else { 0.0 };
+                worst_orth = worst_orth.max((g - target).abs());
+            }
+        }
+        let worst = worst_res.max(worst_orth);
+        if worst.is_nan() || worst > ACCEPT {
+            return Err(Error::EigenNoConvergence {
+                converged: 0,
+                wanted: n_modes,
+                iterations: self.lanczos.steps,
+                residual: worst_res.max(worst_orth),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// `∫ EI φ''² dx` of the banded DOF vector `v` (`[w_1, w'_1, …]`, node 0 clamped).
+fn strain_energy(mesh: &Mesh, v: &[f64]) -> f64 {
+    let mut u = 0.0;
+    for e in 0..mesh.elements() {
+        let l = mesh.nodes[e + 1] - mesh.nodes[e];
+        let ve = if e == 0 {
+            [0.0, 0.0, v[0], v[1]]
+        } else {
+            [v[2 * e - 2], v[2 * e - 1], v[2 * e], v[2 * e + 1]]
+        };
+        u += element::strain_energy(mesh.sections[e], l, ve);
+    }
+    u
+}
+
+/// Last residual measures, exposed for tests: see [`modal_checks`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModalChecks {
+    /// Worst backward error `‖Kφ − λMφ‖ / ((‖K‖∞ + |λ| ‖M‖∞) ‖φ‖)`.
+    pub residual: f64,
+    /// Worst `|φ_iᵀ M φ_j − δ_ij|`.
+    pub orthonormality: f64,
+}
+
+/// Residual and M-orthonormality of `modes` against freshly assembled K and M (an
+/// independent check of a solve; allocates).
+pub fn modal_checks(arm: &Arm, modes: &Modes) -> ModalChecks {
+    let sys = Assembled::new(arm, &modes.mesh, modes.boundary);
+    let dim = sys.dim();
+    let o = usize::from(sys.hub);
+    let (nk, nm) = sys.norms();
+    let vec_of = |k: usize| -> Vec<f64> {
+        let mut v = vec![0.0; dim];
+        v[o..].copy_from_slice(&modes.nodal(k)[2..]);
+        if o == 1 {
+            v[0] = modes.hub_angle(k);
+        }
+        v
+    };
+    let vs: Vec<Vec<f64>> = (0..modes.count()).map(vec_of).collect();
+    let mut kv = vec![0.0; dim];
+    let mut mv = vec![0.0; dim];
+    let mut residual: f64 = 0.0;
+    let mut orthonormality: f64 = 0.0;
+    for (i, v) in vs.iter().enumerate() {
+        let lam = modes.omega[i] * modes.omega[i];
+        sys.mul_k(v, &mut kv);
+        sys.mul_m(v, &mut mv);
+        let r = kv
+            .iter()
+            .zip(&mv)
+            .map(|(a, b)| (a - lam * b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        residual = residual.max(r / ((nk + lam * nm) * dot(v, v).sqrt()));
+        for (j, u) in vs.iter().enumerate().take(i + 1) {
+            let target = if i == j { 1.0 } else { 0.0 };
+            orthonormality = orthonormality.max((dot(&mv, u) - target).abs());
+        }
+    }
+    ModalChecks {
+        residual,
+        orthonormality,
+    }
+}
