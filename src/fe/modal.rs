@@ -8,9 +8,10 @@ use super::mesh::Mesh;
 use crate::error::{Error, Result};
 use crate::model::{Arm, Boundary, Layout};
 
-/// Relative Ritz residual `‖Op y − θ y‖_M / θ` at which Lanczos stops. The eigenvalue error
-/// is of the order of the residual squared over the relative gap, so λ is at rounding level.
-const LANCZOS_TOL: f64 = 1e-10;
+/// Relative Ritz residual `‖Op y − θ y‖_M / θ` at which Lanczos stops (the floor is about
+/// `ε θ₁/θ_k`). The Rayleigh-quotient eigenvalue error is of the order of the squared vector
+/// error, and the backward error of the returned pairs is ~1e-14.
+const LANCZOS_TOL: f64 = 1e-12;
 /// Accepted backward error `‖Kφ − λMφ‖ / ((‖K‖ + |λ| ‖M‖) ‖φ‖)` and M-orthonormality
 /// defect `max |φ_iᵀ M φ_j − δ_ij|` of the returned modes (machine level is ~1e-16·√N).
 const ACCEPT: f64 = 1e-10;
@@ -309,8 +310,10 @@ impl ModalSolver {
             // σ + 1/θ carries the rounding of the assembled K (≈ ε/(βh)⁴ relative).
             let lam = strain_energy(&self.mesh, &v[o..]);
             let ritz = sigma + 1.0 / theta;
+            // Gross consistency check only: the Ritz value's rounding error grows like
+            // N⁴ (measured 2.5e-8 at 160 clamped elements, 1.7e-6 at 400 hub elements).
             let dev = (lam - ritz).abs();
-            if dev.is_nan() || dev > 1e-6 * ritz.abs() {
+            if dev.is_nan() || dev > 1e-3 * ritz.abs() {
                 return Err(Error::EigenNoConvergence {
                     converged: k,
                     wanted: n_modes,
