@@ -1,4 +1,21 @@
 //! Input and output: study files, result files (written atomically), plots.
+//!
+//! - [`StudyFile`] → [`crate::model::Study`]: study files (SPEC §8), overrides, the
+//!   embedded reference study, `study.resolved.toml`;
+//! - [`write_atomic`], [`CsvTable`]: result files (temporary file, fsync, rename);
+//! - [`ModesReport`]: the `modes` command's table, CSV files and plot.
 
+mod modes_report;
+mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
+mod study;
+
+pub use modes_report::{shape_grid, ModesReport, SHAPE_GRID_POINTS};
+pub use output::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
+pub use study::{
+    load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile, DampingFile,
+    HubFile, KappaFile, LqrFile, MeshFile, ModesFile, Overrides, PlacementFile, PztFile,
+    SimulationFile, SmcFile, StudyFile, TipFile, TrajectoryFile, COMMAND_LINE, EMBEDDED_STUDY,
+    EMBEDDED_STUDY_NAME, MAX_ELEMENTS,
+};

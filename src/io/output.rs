@@ -1,0 +1,268 @@
+//! Result files, written atomically: each file is first written to a temporary file in the
+//! same folder, flushed to disk (`fsync`), then renamed over the target. A reader (or a run
+//! killed half-way) sees either the old file or the complete new one, never a partial file.
+
+use std::fs::{self, File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// Creates the output folder (and its parents) if needed.
+///
+/// Errors (e.g. a file of that name exists, no permission) are [`Error::Io`] naming the
+/// folder.
+pub fn create_output_dir(dir: &Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Error::io(
+            dir,
+            std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "exists and is not a folder, cannot write results into it",
+            ),
+        ));
+    }
+    fs::create_dir_all(dir).map_err(|e| {
+        Error::io(
+            dir,
+            std::io::Error::new(e.kind(), format!("cannot create the output folder: {e}")),
+        )
+    })
+}
+
+/// A fresh temporary path beside `path`, keeping its extension (some writers, e.g. the
+/// PNG encoder, choose the format from it): `.<name>.<pid>-<n>.tmp.<ext>`.
+fn temp_path(path: &Path) -> PathBuf {
+    let dir = path.parent().unwrap_or_else(|| Path::new(""));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    dir.join(format!(".{name}.{}-{n}.tmp{ext}", std::process::id()))
+}
+
+/// Writes `path` atomically through `write`, which receives a temporary path in the same
+/// folder and must create the complete file there. On success the temporary file is synced
+/// and renamed to `path`; on any error it is removed and `path` is left untouched.
+pub fn write_atomic_with<F>(path: &Path, write: F) -> Result<()>
+where
+    F: FnOnce(&Path) -> Result<()>,
+{
+    let tmp = temp_path(path);
+    let result = write(&tmp).and_then(|()| {
+        File::open(&tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(|e| Error::io(&tmp, e))?;
+        fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
+        sync_parent(path);
+        Ok(())
+    });
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |tmp| {
+        let mut f = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(tmp)
+            .map_err(|e| Error::io(tmp, e))?;
+        f.write_all(bytes).map_err(|e| Error::io(tmp, e))?;
+        f.sync_all().map_err(|e| Error::io(tmp, e))
+    })
+}
+
+/// Makes the rename durable by syncing the folder (best effort; not possible everywhere).
+fn sync_parent(path: &Path) {
+    #[cfg(unix)]
+    if let Some(dir) = path.parent() {
+        let dir = if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        };
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+    }
+}
+
+/// Formats a number for a result file: shortest text that reads back to the same `f64`,
+/// in plain notation for 1e-4 ≤ |v| < 1e15 and in exponent notation otherwise.
+pub fn format_f64(v: f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// A CSV table built in memory and written atomically with [`CsvTable::write`].
+///
+/// # Examples
+///
+/// ```no_run
+/// # use sfm_place::io::CsvTable;
+/// let mut t = CsvTable::new(["mode", "frequency_hz"]);
+/// t.push_f64(&[1.0, 12.5]);
+/// t.write(std::path::Path::new("modes.csv")).unwrap();
+/// ```
+#[derive(Debug)]
+pub struct CsvTable {
+    columns: usize,
+    writer: csv::Writer<Vec<u8>>,
+}
+
+impl CsvTable {
+    /// A table with the given header.
+    pub fn new<I, S>(header: I) -> Self
+    where
+        I: IntoIterator<Item = S>,
+        S: AsRef<str>,
+    {
+        let header: Vec<String> = header.into_iter().map(|s| s.as_ref().to_string()).collect();
+        let mut writer = csv::Writer::from_writer(Vec::new());
+        // Writing to a Vec cannot fail.
+        writer.write_record(&header).expect("in-memory CSV write");
+        CsvTable {
+            columns: header.len(),
+            writer,
+        }
+    }
+
+    /// Number of columns.
+    pub fn columns(&self) -> usize {
+        self.columns
+    }
+
+    /// Appends a row of text fields. Panics if the field count differs from the header's
+    /// (a bug in the caller).
+    #[track_caller]
+    pub fn push_record<I, S>(&mut self, fields: I)
+    where
+        I: IntoIterator<Item = S>,
+        S: AsRef<str>,
+    {
+        let fields: Vec<String> = fields.into_iter().map(|s| s.as_ref().to_string()).collect();
+        assert_eq!(
+            fields.len(),
+            self.columns,
+            "CSV row length differs from the header"
+        );
+        self.writer
+            .write_record(&fields)
+            .expect("in-memory CSV write");
+    }
+
+    /// Appends a row of numbers (formatted by [`format_f64`]).
+    #[track_caller]
+    pub fn push_f64(&mut self, values: &[f64]) {
+        self.push_record(values.iter().map(|&v| format_f64(v)));
+    }
+
+    /// The CSV text.
+    pub fn into_bytes(self) -> Vec<u8> {
+        self.writer.into_inner().expect("in-memory CSV flush")
+    }
+
+    /// Writes the table to `path` atomically.
+    pub fn write(self, path: &Path) -> Result<()> {
+        write_atomic(path, &self.into_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let d =
+            std::env::temp_dir().join(format!("sfm-place-output-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        create_output_dir(&d).unwrap();
+        d
+    }
+
+    fn entries(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn write_atomic_works() {
+        let d = scratch("ok");
+        let p = d.join("a.txt");
+        write_atomic(&p, b"first").unwrap();
+        write_atomic(&p, b"second").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"second");
+        // No temporary file is left behind.
+        assert_eq!(entries(&d), vec!["a.txt".to_string()]);
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn write_atomic_captures_errors() {
+        let d = scratch("err");
+        let p = d.join("a.txt");
+        write_atomic(&p, b"old").unwrap();
+        // A writer that fails half-way leaves the old file and no temporary file.
+        let r = write_atomic_with(&p, |tmp| {
+            fs::write(tmp, b"partial").unwrap();
+            Err(Error::Numerical("boom".into()))
+        });
+        assert!(r.is_err());
+        assert_eq!(fs::read(&p).unwrap(), b"old");
+        assert_eq!(entries(&d), vec!["a.txt".to_string()]);
+        // A missing folder is an I/O error naming the path.
+        let missing = d.join("no/such/dir/x.txt");
+        match write_atomic(&missing, b"x") {
+            Err(Error::Io { path, .. }) => assert!(path.starts_with(d.join("no"))),
+            other => panic!("expected an I/O error, got {other:?}"),
+        }
+        // An output folder that is a file.
+        match create_output_dir(&p) {
+            Err(Error::Io { path, .. }) => assert_eq!(path, p),
+            other => panic!("expected an I/O error, got {other:?}"),
+        }
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn csv_table_works() {
+        let mut t = CsvTable::new(["mode", "frequency_hz"]);
+        t.push_f64(&[1.0, 12.25]);
+        t.push_f64(&[2.0, 1.5e-7]);
+        t.push_record(["3", "x,y"]);
+        let s = String::from_utf8(t.into_bytes()).unwrap();
+        assert_eq!(s, "mode,frequency_hz\n1,12.25\n2,1.5e-7\n3,\"x,y\"\n");
+        for v in [0.1, 1.0 / 3.0, 2.5e-300, 6.02e23, -7.0e-5, 123456.789] {
+            let back: f64 = format_f64(v).parse().unwrap();
+            // Shortest round-trip formatting: the bits come back exactly.
+            assert_eq!(back.to_bits(), v.to_bits(), "{v} -> {}", format_f64(v));
+        }
+    }
+
+    #[test]
+    #[should_panic(expected = "differs from the header")]
+    fn csv_table_row_length_panics() {
+        let mut t = CsvTable::new(["a", "b"]);
+        t.push_f64(&[1.0]);
+    }
+}
