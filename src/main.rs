@@ -1,8 +1,16 @@
-//! The `sfm-place` command line.
+//! The `sfm-place` command line. The binary is thin: parse the flags, run the command,
+//! map the error to an exit status (0 success, 2 bad input, 1 other failure).
 
 use std::process::ExitCode;
 
+mod cli;
+
 fn main() -> ExitCode {
-    eprintln!("sfm-place: not yet wired");
-    ExitCode::from(1)
+    match cli::run() {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            ExitCode::from(cli::exit_status(&err))
+        }
+    }
 }

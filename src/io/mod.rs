@@ -11,7 +11,7 @@ mod output;
 pub mod plot;
 mod study;
 
-pub use modes_report::{shape_grid, ModesReport, SHAPE_GRID_POINTS};
+pub use modes_report::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use output::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
 pub use study::{
     load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile, DampingFile,

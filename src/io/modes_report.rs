@@ -8,8 +8,19 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::error::Result;
+use crate::fe::{exact, ModalSolver};
 use crate::io::output::CsvTable;
-use crate::model::Boundary;
+use crate::model::{Boundary, Layout, Study};
+
+/// How [`ModesReport::from_study`] computes the frequencies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FrequencyMethod {
+    /// The FE model (`mesh.elements` target elements).
+    Fe,
+    /// The exact stepped-beam solution ([`crate::fe::exact::frequencies`]); the shapes are
+    /// still the FE ones.
+    Exact,
+}
 
 /// Number of evenly spaced points of the shape grid (the patch ends are added to them).
 pub const SHAPE_GRID_POINTS: usize = 201;
@@ -54,6 +65,57 @@ pub fn shape_grid(length: f64, spans: &[(f64, f64)]) -> Vec<f64> {
 }
 
 impl ModesReport {
+    /// Computes the report of a study: the first `modes.count` modes of the arm with the
+    /// study's layout and of the bare beam (same arm, boundary and tip mass, no pairs),
+    /// with the shapes of the patched arm sampled on [`shape_grid`].
+    ///
+    /// Shapes are the FE model's mass-normalised shapes (tip deflection positive); for the
+    /// hub boundary `w` is relative to the frame clamped at the hub. At a patch end the
+    /// curvature is the value of the element to the right (it jumps there with EI).
+    pub fn from_study(study: &Study, method: FrequencyMethod) -> Result<Self> {
+        let arm = &study.arm;
+        let (boundary, elements, n) = (study.mesh.boundary, study.mesh.elements, study.modes.count);
+        let mut solver = ModalSolver::new();
+        let modes = solver.solve(arm, &study.layout, boundary, elements, n)?;
+        let (frequencies_hz, bare_frequencies_hz, method) = match method {
+            FrequencyMethod::Fe => {
+                let bare = solver.solve(arm, &Layout::bare(), boundary, elements, n)?;
+                (
+                    modes.frequencies_hz(),
+                    bare.frequencies_hz(),
+                    format!("FE, {} elements", modes.mesh.elements()),
+                )
+            }
+            FrequencyMethod::Exact => (
+                exact::frequencies(arm, &study.layout, boundary, n)?,
+                exact::frequencies(arm, &Layout::bare(), boundary, n)?,
+                format!("exact; shapes from FE, {} elements", modes.mesh.elements()),
+            ),
+        };
+        let spans: Vec<(f64, f64)> = study.layout.spans(arm.actuator.length).collect();
+        let x = shape_grid(arm.beam.length, &spans);
+        let mut w = vec![vec![0.0; x.len()]; n];
+        let mut curvature = vec![vec![0.0; x.len()]; n];
+        for k in 0..n {
+            for (i, &xi) in x.iter().enumerate() {
+                let v = modes.shape_at(k, xi);
+                w[k][i] = v.w;
+                curvature[k][i] = v.curvature;
+            }
+        }
+        Ok(ModesReport {
+            boundary,
+            method,
+            beam_length: arm.beam.length,
+            spans,
+            frequencies_hz,
+            bare_frequencies_hz,
+            x,
+            w,
+            curvature,
+        })
+    }
+
     /// Checks that the arrays agree (a mismatch is a bug of the caller).
     #[track_caller]
     fn assert_consistent(&self) {

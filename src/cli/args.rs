@@ -1,0 +1,149 @@
+//! Flags and subcommands (clap derive).
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use sfm_place::io::Overrides;
+use sfm_place::model::Boundary;
+
+use super::commands;
+
+const EXAMPLES: &str = "\
+Examples:
+  sfm-place modes                                natural frequencies of the reference arm
+  sfm-place modes --placement 0.1,0.3 --modes 4  another layout, four modes
+  sfm-place modes --placement none               the bare beam
+  sfm-place --study studies/paper.toml --out /tmp/run modes --boundary hub
+
+Without --study the embedded reference study (studies/paper.toml) is used. Results go to
+--out (default results/<study name>/), with the study actually used in study.resolved.toml.
+Exit status: 0 success, 2 bad input (study or flags), 1 other failure.";
+
+/// Placement of piezoelectric actuator pairs on a single flexible manipulator.
+#[derive(Debug, Parser)]
+#[command(name = "sfm-place", version, about, after_help = EXAMPLES)]
+pub struct Cli {
+    /// Flags shared by every command.
+    #[command(flatten)]
+    pub global: GlobalArgs,
+    /// The command.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Flags shared by every command.
+#[derive(Debug, Args)]
+pub struct GlobalArgs {
+    /// Study file (TOML); default: the embedded reference study.
+    #[arg(long, global = true, value_name = "FILE")]
+    pub study: Option<PathBuf>,
+    /// Output folder; default: results/<study name>/.
+    #[arg(long, global = true, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long, short, global = true)]
+    pub quiet: bool,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Natural frequencies and mode shapes of the arm with its pairs (modes.csv,
+    /// mode_shapes.csv, modes.png).
+    #[command(after_help = EXAMPLES)]
+    Modes(commands::modes::ModesArgs),
+}
+
+/// Root boundary condition (`--boundary`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BoundaryArg {
+    /// The hub is held: w(0) = w'(0) = 0.
+    Clamped,
+    /// The hub turns freely (hub angle as a degree of freedom).
+    Hub,
+}
+
+impl From<BoundaryArg> for Boundary {
+    fn from(b: BoundaryArg) -> Self {
+        match b {
+            BoundaryArg::Clamped => Boundary::Clamped,
+            BoundaryArg::Hub => Boundary::Hub,
+        }
+    }
+}
+
+/// Flags that override study keys; flatten into a command's `Args`.
+#[derive(Debug, Clone, Args)]
+pub struct StudyOverrideArgs {
+    /// Pair starts a1,a2,… in m (overrides placement.pairs); `none` for the bare beam.
+    #[arg(long, value_name = "A1,A2,…", value_parser = parse_placement, allow_hyphen_values = true)]
+    pub placement: Option<Placement>,
+    /// Target number of beam elements (overrides mesh.elements).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub elements: Option<usize>,
+    /// Root boundary condition (overrides mesh.boundary).
+    #[arg(long, value_enum)]
+    pub boundary: Option<BoundaryArg>,
+    /// Number of modes (overrides modes.count; modes.plant is raised to at least N).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub modes: Option<usize>,
+}
+
+impl StudyOverrideArgs {
+    /// The overrides for the study loader.
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            placement: self.placement.clone().map(|p| p.0),
+            elements: self.elements,
+            boundary: self.boundary.map(Boundary::from),
+            modes: self.modes,
+        }
+    }
+}
+
+/// Pair starts parsed from `--placement` (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Placement(pub Vec<f64>);
+
+/// Parses `a1,a2,…` (m); `none` or an empty string is the bare beam. Values must be
+/// finite; whether they fit on the beam is checked with the study.
+pub fn parse_placement(s: &str) -> Result<Placement, String> {
+    let t = s.trim();
+    if t.is_empty() || t.eq_ignore_ascii_case("none") {
+        return Ok(Placement(Vec::new()));
+    }
+    t.split(',')
+        .map(|p| {
+            let p = p.trim();
+            match p.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                Ok(v) => Err(format!("pair start `{p}` = {v} is not a finite number")),
+                Err(_) => Err(format!(
+                    "`{p}` is not a number; expected pair starts in m separated by commas, e.g. 0.0,0.255"
+                )),
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map(Placement)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_placement_works() {
+        assert_eq!(parse_placement("0.0, 0.255").unwrap().0, vec![0.0, 0.255]);
+        assert!(parse_placement("none").unwrap().0.is_empty());
+        assert!(parse_placement("").unwrap().0.is_empty());
+        assert_eq!(parse_placement("-0.1").unwrap().0, vec![-0.1]);
+    }
+
+    #[test]
+    fn parse_placement_captures_errors() {
+        assert!(parse_placement("0.0,abc").unwrap_err().contains("`abc`"));
+        assert!(parse_placement("0.0,,0.2").is_err());
+        assert!(parse_placement("nan").is_err());
+        assert!(parse_placement("inf").is_err());
+    }
+}

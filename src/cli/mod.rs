@@ -1,0 +1,92 @@
+//! Command-line front end (binary only; the library never sees clap).
+//!
+//! Adding a command: a file in `commands/` with an `Args` struct (clap derive) and a
+//! `run(&Context, &Args) -> anyhow::Result<()>`, plus one variant in [`args::Command`] and
+//! one arm in [`commands::dispatch`].
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context as _;
+use clap::Parser;
+
+pub mod args;
+pub mod commands;
+
+use args::Cli;
+use sfm_place::io::{create_output_dir, load_study, study_to_toml, write_atomic, Overrides};
+use sfm_place::model::Study;
+
+/// Parses the command line and runs the command. Usage errors (and `--help`) are handled
+/// by clap, which exits with status 2 (0 for help).
+pub fn run() -> anyhow::Result<ExitCode> {
+    let cli = Cli::parse();
+    commands::dispatch(&cli)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Exit status for an error: 2 when bad input caused it (a study value, a flag), else 1.
+pub fn exit_status(err: &anyhow::Error) -> u8 {
+    let bad_input = err.chain().any(|e| {
+        e.downcast_ref::<sfm_place::Error>()
+            .is_some_and(|e| e.is_bad_input())
+    });
+    if bad_input {
+        2
+    } else {
+        1
+    }
+}
+
+/// What every command gets: the checked study and where its results go.
+pub struct Context {
+    /// The study after overrides and validation.
+    pub study: Study,
+    /// Output folder (`--out`, default `results/<study name>/`).
+    pub out: PathBuf,
+    /// `--quiet`: no progress or tables on stdout.
+    pub quiet: bool,
+}
+
+impl Context {
+    /// Loads and checks the study (embedded one unless `--study`), with the command's
+    /// overrides. Creates nothing on disk: a bad study leaves no output behind.
+    pub fn new(global: &args::GlobalArgs, overrides: &Overrides) -> anyhow::Result<Self> {
+        let study = load_study(global.study.as_deref(), overrides)?;
+        let out = global
+            .out
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("results").join(&study.name));
+        Ok(Context {
+            study,
+            out,
+            quiet: global.quiet,
+        })
+    }
+
+    /// Creates the output folder and writes `study.resolved.toml` into it. Call once the
+    /// command's inputs are known to be good, before writing results.
+    pub fn prepare_output(&self) -> anyhow::Result<()> {
+        create_output_dir(&self.out)?;
+        let path = self.out.join("study.resolved.toml");
+        write_atomic(&path, study_to_toml(&self.study).as_bytes())
+            .with_context(|| "writing the resolved study")?;
+        Ok(())
+    }
+
+    /// Prints a line unless `--quiet`.
+    pub fn say(&self, text: impl std::fmt::Display) {
+        if !self.quiet {
+            println!("{text}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn clap_definition_works() {
+        use clap::CommandFactory;
+        super::args::Cli::command().debug_assert();
+    }
+}
