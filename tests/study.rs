@@ -15,7 +15,11 @@ fn parse(text: &str) -> sfm_place::Result<Study> {
 #[track_caller]
 fn rejects(text: &str, key: &str) -> String {
     match parse(text) {
-        Err(Error::Study { file, key: k, reason }) => {
+        Err(Error::Study {
+            file,
+            key: k,
+            reason,
+        }) => {
             assert_eq!(file, "t.toml");
             assert_eq!(k, key, "wrong key for {text:?}: {reason}");
             reason
@@ -31,7 +35,10 @@ fn embedded_study_is_the_reference_works() {
         .into_study(EMBEDDED_STUDY_NAME)
         .unwrap();
     assert_eq!(s, Study::default());
-    assert_eq!(load_study(None, &Overrides::default()).unwrap(), Study::default());
+    assert_eq!(
+        load_study(None, &Overrides::default()).unwrap(),
+        Study::default()
+    );
     // An empty file is the reference study too (every key defaults).
     assert_eq!(parse("").unwrap(), Study::default());
 }
@@ -185,10 +192,16 @@ fn syntax_and_type_errors_captures_errors() {
     rejects("[mesh]\nelements = -3\n", "mesh.elements");
     rejects("[mesh]\nboundary = \"pinned\"\n", "mesh.boundary");
     rejects("[control.lqr]\npreset = \"lqg\"\n", "control.lqr.preset");
-    rejects("[actuator]\nkappa_model = \"magic\"\n", "actuator.kappa_model");
+    rejects(
+        "[actuator]\nkappa_model = \"magic\"\n",
+        "actuator.kappa_model",
+    );
     rejects("[beams]\nlength = 1.0\n", "beams");
     rejects("nme = \"x\"\n", "nme");
-    rejects("[control.smc]\nlambda = 50.0\ngamma = 1.0\n", "control.smc.gamma");
+    rejects(
+        "[control.smc]\nlambda = 50.0\ngamma = 1.0\n",
+        "control.smc.gamma",
+    );
     let r = rejects("[beam]\nlength = = 0.4\n", "beam.length");
     assert!(r.contains("line 2"), "{r}");
 }
@@ -213,7 +226,10 @@ fn number_rules_captures_errors() {
         ("[actuator]\nwidth = -1.0", "actuator.width"),
         ("[actuator]\nthickness = 0.0", "actuator.thickness"),
         ("[actuator]\ndensity = 0.0", "actuator.density"),
-        ("[actuator]\nyoungs_modulus = -5.0", "actuator.youngs_modulus"),
+        (
+            "[actuator]\nyoungs_modulus = -5.0",
+            "actuator.youngs_modulus",
+        ),
         ("[actuator]\nd31 = 0.0", "actuator.d31"),
         ("[actuator]\nd31 = nan", "actuator.d31"),
         ("[actuator]\nmax_voltage = 0.0", "actuator.max_voltage"),
@@ -245,26 +261,50 @@ fn number_rules_captures_errors() {
         ("[simulation]\nstep = 0.0", "simulation.step"),
         ("[simulation]\nstep = 3e-4", "simulation.step"),
         ("[simulation]\nstep = 1e-3", "simulation.step"),
-        ("[simulation]\ncontrol_rate = -1.0", "simulation.control_rate"),
-        ("[simulation]\ninitial_q = [0.0, nan]", "simulation.initial_q"),
-        ("[simulation]\ninitial_q = [0.0, 0.0, 0.0]", "simulation.initial_q"),
-        ("[simulation]\ninitial_rate = inf", "simulation.initial_rate"),
+        (
+            "[simulation]\ncontrol_rate = -1.0",
+            "simulation.control_rate",
+        ),
+        (
+            "[simulation]\ninitial_q = [0.0, nan]",
+            "simulation.initial_q",
+        ),
+        (
+            "[simulation]\ninitial_q = [0.0, 0.0, 0.0]",
+            "simulation.initial_q",
+        ),
+        (
+            "[simulation]\ninitial_rate = inf",
+            "simulation.initial_rate",
+        ),
         ("[control]\nmax_torque = 0.0", "control.max_torque"),
         ("[control.smc]\nlambda = 0.0", "control.smc.lambda"),
         ("[control.smc]\ndelta = -0.1", "control.smc.delta"),
         ("[control.smc]\nk1 = 0.0", "control.smc.k1"),
         ("[control.smc]\nk2 = nan", "control.smc.k2"),
         ("[control.smc]\nk3 = -3.0", "control.smc.k3"),
-        ("[control.smc]\nboundary_layer = -0.03", "control.smc.boundary_layer"),
+        (
+            "[control.smc]\nboundary_layer = -0.03",
+            "control.smc.boundary_layer",
+        ),
         ("[control.lqr]\nq = [1.0, 2.0, -3.0, 4.0]", "control.lqr.q"),
         ("[control.lqr]\nq = [1.0, 2.0, nan, 4.0]", "control.lqr.q"),
         ("[control.lqr]\nq = [1.0, 2.0]", "control.lqr.q"),
         ("[control.lqr]\nr_torque = 0.0", "control.lqr.r_torque"),
         ("[control.lqr]\nr_voltage = -3.0", "control.lqr.r_voltage"),
         ("[control.lqr]\nbryson_tip = 0.0", "control.lqr.bryson_tip"),
-        ("[control.lqr]\nbryson_torque = 0.0", "control.lqr.bryson_torque"),
-        ("[control.lqr]\nbryson_voltage = 0.0", "control.lqr.bryson_voltage"),
-        ("[control.lqr]\nbryson_scale = 0.0", "control.lqr.bryson_scale"),
+        (
+            "[control.lqr]\nbryson_torque = 0.0",
+            "control.lqr.bryson_torque",
+        ),
+        (
+            "[control.lqr]\nbryson_voltage = 0.0",
+            "control.lqr.bryson_voltage",
+        ),
+        (
+            "[control.lqr]\nbryson_scale = 0.0",
+            "control.lqr.bryson_scale",
+        ),
         ("[control.pzt]\nrate_gain = -1.0", "control.pzt.rate_gain"),
     ];
     for (text, key) in cases {
