@@ -182,3 +182,36 @@ fn help_has_examples_works() {
         .stdout(predicate::str::contains("sfm-place modes"));
     sfm(dir.path()).assert().code(2);
 }
+
+#[test]
+fn modes_exact_agrees_with_fe_works() {
+    // SPEC §2: at 160 elements FE and exact frequencies agree to ≈ 1e-9 for the first two
+    // modes (measured here: 2.3e-12 and 3.0e-10). Tolerance 1e-8 leaves margin for
+    // solver round-off while still catching a wrong section, mesh or tip mass.
+    let dir = scratch();
+    for (method, out) in [("fe", "fe"), ("exact", "exact")] {
+        sfm(dir.path())
+            .args([
+                "--out",
+                out,
+                "-q",
+                "modes",
+                "--elements",
+                "160",
+                "--method",
+                method,
+            ])
+            .assert()
+            .success();
+    }
+    let (_, fe) = read_csv(&dir.path().join("fe/modes.csv"));
+    let (_, exact) = read_csv(&dir.path().join("exact/modes.csv"));
+    for (a, b) in fe.iter().zip(&exact) {
+        assert!(
+            (a[1] - b[1]).abs() < 1e-8 * b[1],
+            "fe {} vs exact {}",
+            a[1],
+            b[1]
+        );
+    }
+}
