@@ -98,6 +98,16 @@ pub enum Error {
     /// The run was interrupted (Ctrl-C); finished work was saved.
     #[error("interrupted; finished work is saved")]
     Interrupted,
+    /// A sweep file (a CSV to resume, a shard to merge) does not fit the sweep.
+    #[error("{path}: line {line}: {reason}")]
+    SweepFile {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number (0: the file as a whole).
+        line: usize,
+        /// What does not fit.
+        reason: String,
+    },
 }
 
 impl Error {
@@ -119,6 +129,9 @@ impl Error {
 
     /// True for errors caused by bad input (a study, a flag, a parameter): exit status 2.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Error::Study { .. } | Error::InvalidParameter { .. })
+        matches!(
+            self,
+            Error::Study { .. } | Error::InvalidParameter { .. } | Error::SweepFile { .. }
+        )
     }
 }

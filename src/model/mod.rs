@@ -215,6 +215,14 @@ impl Layout {
         Layout { starts }
     }
 
+    /// Replaces the pair starts (m) in place, sorted ascending, reusing the allocation
+    /// (for hot loops that evaluate many layouts).
+    pub fn set_starts(&mut self, starts: &[f64]) {
+        self.starts.clear();
+        self.starts.extend_from_slice(starts);
+        self.starts.sort_by(f64::total_cmp);
+    }
+
     /// The bare beam (no pairs).
     pub fn bare() -> Self {
         Layout { starts: Vec::new() }

@@ -1,1 +1,22 @@
 //! Placement: layout grids, criteria, sweeps and optimisers (SPEC §7).
+//!
+//! The exhaustive sweep: a [`Grid`] of ordered, non-overlapping layouts is evaluated by
+//! an [`Evaluator`] in parallel by [`run_sweep`], written to `sweep.csv`/`sweep.json`
+//! ([`SweepReport`]); shards are joined by [`merge_shards`].
+
+mod evaluator;
+mod grid;
+mod merge;
+mod report;
+mod sweep;
+
+pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
+pub use grid::Grid;
+pub use merge::merge_shards;
+pub use report::{
+    local_maxima_of, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag, MaximumKind,
+    ModeIdentity, ReportContext, ShardInfo, SweepReport, SweepTable, Timing, MAC_THRESHOLD,
+};
+pub use sweep::{
+    format_f64, run_sweep, shard_range, sweep_stem, SweepOptions, SweepSpec, SweepSummary,
+};

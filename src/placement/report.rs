@@ -1,0 +1,541 @@
+//! Reading a sweep's CSV back and summarising it into `sweep.json` (SPEC §8).
+//!
+//! The summary holds, per value column, the best candidate (max for frequencies,
+//! `max_freq`, `controllability`; min for `j_vib`, `j_res`); for one pair every local
+//! maximum of each column along a; and the mode-identity flags, i.e. the places where the
+//! MAC of a mode's sampled shape between neighbouring candidates (along the last pair's
+//! start) drops below [`MAC_THRESHOLD`] (mode veering or swapping).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::evaluator::{column_sense, is_frequency_column, Sense};
+use super::grid::Grid;
+use crate::error::{Error, Result};
+
+/// Below this MAC a mode is flagged as not the same mode as at the neighbouring candidate.
+pub const MAC_THRESHOLD: f64 = 0.9;
+
+/// A sweep CSV in memory: `a1_m … aP_m`, value columns, `status`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepTable {
+    /// The header fields.
+    pub header: Vec<String>,
+    /// Number of pairs P (the `a*_m` columns).
+    pub pairs: usize,
+    /// Names of the value columns (between the starts and `status`).
+    pub columns: Vec<String>,
+    /// Pair starts (m), row-major `rows × pairs`.
+    pub starts: Vec<f64>,
+    /// Values, row-major `rows × columns`; NaN where empty (failed candidates).
+    pub values: Vec<f64>,
+    /// Status of each row: `ok` or the error message.
+    pub status: Vec<String>,
+}
+
+impl SweepTable {
+    /// Reads a sweep CSV. Errors ([`Error::SweepFile`]) name the line.
+    pub fn read(path: &Path) -> Result<Self> {
+        let bad = |line: usize, reason: String| Error::SweepFile {
+            path: path.to_path_buf(),
+            line,
+            reason,
+        };
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_path(path)
+            .map_err(|e| bad(0, e.to_string()))?;
+        let header: Vec<String> = rdr
+            .headers()
+            .map_err(|e| bad(1, e.to_string()))?
+            .iter()
+            .map(str::to_string)
+            .collect();
+        let pairs = header
+            .iter()
+            .take_while(|h| h.starts_with('a') && h.ends_with("_m"))
+            .count();
+        if pairs == 0 || header.last().map(String::as_str) != Some("status") {
+            return Err(bad(
+                1,
+                "not a sweep header (`a1_m …, <values>, status` expected)".into(),
+            ));
+        }
+        let columns = header[pairs..header.len() - 1].to_vec();
+        let mut table = SweepTable {
+            header,
+            pairs,
+            columns,
+            starts: Vec::new(),
+            values: Vec::new(),
+            status: Vec::new(),
+        };
+        for (r, rec) in rdr.records().enumerate() {
+            let line = r + 2;
+            let rec = rec.map_err(|e| bad(line, e.to_string()))?;
+            if rec.len() != table.header.len() {
+                return Err(bad(
+                    line,
+                    format!("{} fields, header has {}", rec.len(), table.header.len()),
+                ));
+            }
+            for (j, field) in rec.iter().enumerate().take(rec.len() - 1) {
+                let v = if field.is_empty() {
+                    f64::NAN
+                } else {
+                    field.parse::<f64>().map_err(|_| {
+                        bad(
+                            line,
+                            format!("`{}` = `{field}` is not a number", table.header[j]),
+                        )
+                    })?
+                };
+                if j < pairs {
+                    table.starts.push(v);
+                } else {
+                    table.values.push(v);
+                }
+            }
+            table.status.push(rec[rec.len() - 1].to_string());
+        }
+        Ok(table)
+    }
+
+    /// Number of rows.
+    pub fn rows(&self) -> usize {
+        self.status.len()
+    }
+
+    /// Pair starts of row `r` (m).
+    pub fn start(&self, r: usize) -> &[f64] {
+        &self.starts[r * self.pairs..(r + 1) * self.pairs]
+    }
+
+    /// Value of column `c` in row `r`.
+    pub fn value(&self, r: usize, c: usize) -> f64 {
+        self.values[r * self.columns.len() + c]
+    }
+
+    /// Index of the value column `name`.
+    pub fn column(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+}
+
+/// Grid metadata in `sweep.json`; enough to rebuild the [`Grid`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GridInfo {
+    /// Step Δx (m).
+    pub step_m: f64,
+    /// Number of pairs P.
+    pub pairs: usize,
+    /// Grid points n of one start.
+    pub points: usize,
+    /// Minimum index separation s of neighbouring pairs.
+    pub separation_steps: usize,
+    /// Minimum gap between pairs (m).
+    pub min_gap_m: f64,
+    /// Number of layouts on the grid.
+    pub candidates: u64,
+}
+
+impl GridInfo {
+    /// Metadata of `grid`.
+    pub fn new(grid: &Grid, min_gap: f64) -> Self {
+        GridInfo {
+            step_m: grid.step(),
+            pairs: grid.pairs(),
+            points: grid.points(),
+            separation_steps: grid.separation(),
+            min_gap_m: min_gap,
+            candidates: grid.count(),
+        }
+    }
+
+    /// The grid back.
+    pub fn grid(&self) -> Result<Grid> {
+        if self.pairs == 0 || self.separation_steps == 0 {
+            return Err(Error::invalid(
+                "grid",
+                "pairs and separation_steps must be ≥ 1",
+            ));
+        }
+        Grid::from_parts(self.step_m, self.pairs, self.points, self.separation_steps)
+    }
+}
+
+/// Timing of one sweep invocation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Timing {
+    /// Wall time (s) of the evaluation (for a merge: the sum over the shards).
+    pub wall_s: f64,
+    /// Candidates evaluated.
+    pub evaluated: u64,
+    /// Rows found in the file and skipped (resume).
+    pub resumed_rows: u64,
+    /// Throughput, evaluated / wall_s (layouts/s).
+    pub layouts_per_s: f64,
+    /// Worker threads (for a merge: the largest shard's).
+    pub threads: usize,
+}
+
+/// The best candidate of a column.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestEntry {
+    /// Pair starts (m).
+    pub placement: Vec<f64>,
+    /// The column's value there.
+    pub value: f64,
+    /// Row in the CSV (0-based, after the header).
+    pub row: usize,
+}
+
+/// Where a local maximum lies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MaximumKind {
+    /// At the first or last grid point.
+    End,
+    /// Between neighbours on both sides.
+    Interior,
+}
+
+/// A local maximum of a column along a (one pair).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LocalMaximum {
+    /// Pair start a (m).
+    pub a_m: f64,
+    /// The column's value there.
+    pub value: f64,
+    /// End point or interior.
+    pub kind: MaximumKind,
+}
+
+/// A mode-identity flag: MAC below the threshold between neighbouring candidates.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MacFlag {
+    /// The frequency column of the mode (e.g. `f2_hz`).
+    pub mode: String,
+    /// The candidate.
+    pub placement: Vec<f64>,
+    /// Its neighbour one step back along the last pair's start.
+    pub previous: Vec<f64>,
+    /// The MAC of the mode between the two.
+    pub mac: f64,
+}
+
+/// Mode-identity check of the sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeIdentity {
+    /// The flag threshold ([`MAC_THRESHOLD`]).
+    pub threshold: f64,
+    /// Shapes sampled per mode.
+    pub sample_points: usize,
+    /// Neighbour pairs checked (per mode).
+    pub checked: usize,
+    /// Lowest MAC found per mode column.
+    pub min_mac: BTreeMap<String, f64>,
+    /// Places below the threshold, in candidate order.
+    pub flags: Vec<MacFlag>,
+}
+
+/// A shard's slice of the candidate list.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardInfo {
+    /// Shard number K (1-based).
+    pub k: usize,
+    /// Number of shards N.
+    pub n: usize,
+    /// First candidate rank of the slice.
+    pub start: u64,
+    /// One past the last candidate rank.
+    pub end: u64,
+}
+
+/// The content of `sweep.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepReport {
+    /// Study name.
+    pub study: String,
+    /// The grid.
+    pub grid: GridInfo,
+    /// The CSV header.
+    pub columns: Vec<String>,
+    /// Reference value per column (bare-beam frequencies f_k⁰).
+    pub baseline: BTreeMap<String, f64>,
+    /// Sample points per mode shape for the MAC (0: no mode-identity check).
+    pub shape_points: usize,
+    /// Rows in the CSV.
+    pub rows: usize,
+    /// Rows whose status is not `ok`.
+    pub failed: usize,
+    /// Timing of the run that wrote the file (absent if unknown).
+    pub timing: Option<Timing>,
+    /// Best candidate per column with a sense.
+    pub best: BTreeMap<String, BestEntry>,
+    /// One pair only: a of every local maximum of each column, in order of a.
+    pub local_maxima: Option<BTreeMap<String, Vec<f64>>>,
+    /// One pair only: the local maxima with their values and kinds.
+    pub local_maxima_detail: Option<BTreeMap<String, Vec<LocalMaximum>>>,
+    /// One pair only: the largest interior local maximum of each column.
+    pub best_interior_maximum: Option<BTreeMap<String, LocalMaximum>>,
+    /// MAC flags (when shapes were sampled).
+    pub mode_identity: Option<ModeIdentity>,
+    /// Set for a shard's own summary.
+    pub shard: Option<ShardInfo>,
+}
+
+/// Everything of a [`SweepReport`] that the table does not hold.
+#[derive(Debug, Clone)]
+pub struct ReportContext {
+    /// Study name.
+    pub study: String,
+    /// Grid metadata.
+    pub grid: GridInfo,
+    /// Baselines by column.
+    pub baseline: BTreeMap<String, f64>,
+    /// Sample points per shape (0 = none).
+    pub shape_points: usize,
+    /// Timing.
+    pub timing: Option<Timing>,
+    /// Shard slice, if a shard.
+    pub shard: Option<ShardInfo>,
+}
+
+impl SweepReport {
+    /// Summarises `table`, whose row r is the candidate of rank `first_rank + r`.
+    pub fn from_table(table: &SweepTable, ctx: ReportContext) -> Result<Self> {
+        let grid = ctx.grid.grid()?;
+        let first_rank = ctx.shard.as_ref().map_or(0, |s| s.start);
+        let rows = table.rows();
+        let failed = table.status.iter().filter(|s| s.as_str() != "ok").count();
+        let mut best = BTreeMap::new();
+        for (c, name) in table.columns.iter().enumerate() {
+            let Some(sense) = column_sense(name) else {
+                continue;
+            };
+            let mut arg: Option<(usize, f64)> = None;
+            for r in 0..rows {
+                let v = table.value(r, c);
+                if v.is_nan() {
+                    continue;
+                }
+                let better = match (arg, sense) {
+                    (None, _) => true,
+                    (Some((_, b)), Sense::Max) => v > b,
+                    (Some((_, b)), Sense::Min) => v < b,
+                };
+                if better {
+                    arg = Some((r, v));
+                }
+            }
+            if let Some((r, v)) = arg {
+                best.insert(
+                    name.clone(),
+                    BestEntry {
+                        placement: table.start(r).to_vec(),
+                        value: v,
+                        row: r,
+                    },
+                );
+            }
+        }
+
+        let (mut local_maxima, mut detail, mut best_interior) = (None, None, None);
+        if table.pairs == 1 && ctx.shard.is_none() {
+            let (mut lm, mut dt, mut bi) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
+            for (c, name) in table.columns.iter().enumerate() {
+                if column_sense(name) != Some(Sense::Max) {
+                    continue;
+                }
+                let series: Vec<f64> = (0..rows).map(|r| table.value(r, c)).collect();
+                let maxima: Vec<LocalMaximum> = local_maxima_of(&series)
+                    .into_iter()
+                    .map(|(r, kind)| LocalMaximum {
+                        a_m: table.start(r)[0],
+                        value: series[r],
+                        kind,
+                    })
+                    .collect();
+                if let Some(m) = maxima
+                    .iter()
+                    .filter(|m| m.kind == MaximumKind::Interior)
+                    .max_by(|x, y| x.value.total_cmp(&y.value))
+                {
+                    bi.insert(name.clone(), m.clone());
+                }
+                lm.insert(name.clone(), maxima.iter().map(|m| m.a_m).collect());
+                dt.insert(name.clone(), maxima);
+            }
+            (local_maxima, detail, best_interior) = (Some(lm), Some(dt), Some(bi));
+        }
+
+        let mac_cols: Vec<(usize, String)> = table
+            .columns
+            .iter()
+            .enumerate()
+            .filter_map(|(c, n)| n.strip_prefix("mac_").map(|m| (c, format!("{m}_hz"))))
+            .collect();
+        let mode_identity = if mac_cols.is_empty() {
+            None
+        } else {
+            let mut flags = Vec::new();
+            let mut checked = 0;
+            let mut min_mac = BTreeMap::new();
+            let mut idx = vec![0; grid.pairs()];
+            let mut prev = vec![0.0; grid.pairs()];
+            for r in 0..rows {
+                let mut counted = false;
+                for (c, mode) in &mac_cols {
+                    let m = table.value(r, *c);
+                    if m.is_nan() {
+                        continue;
+                    }
+                    counted = true;
+                    let e = min_mac.entry(mode.clone()).or_insert(f64::INFINITY);
+                    *e = f64::min(*e, m);
+                    if m < MAC_THRESHOLD {
+                        grid.unrank(first_rank + r as u64, &mut idx);
+                        let last = grid.pairs() - 1;
+                        idx[last] -= 1;
+                        grid.starts(&idx, &mut prev);
+                        flags.push(MacFlag {
+                            mode: mode.clone(),
+                            placement: table.start(r).to_vec(),
+                            previous: prev.clone(),
+                            mac: m,
+                        });
+                    }
+                }
+                checked += usize::from(counted);
+            }
+            Some(ModeIdentity {
+                threshold: MAC_THRESHOLD,
+                sample_points: ctx.shape_points,
+                checked,
+                min_mac,
+                flags,
+            })
+        };
+        Ok(SweepReport {
+            study: ctx.study,
+            grid: ctx.grid,
+            columns: table.header.clone(),
+            baseline: ctx.baseline,
+            shape_points: ctx.shape_points,
+            rows,
+            failed,
+            timing: ctx.timing,
+            best,
+            local_maxima,
+            local_maxima_detail: detail,
+            best_interior_maximum: best_interior,
+            mode_identity,
+            shard: ctx.shard,
+        })
+    }
+
+    /// Reads a `sweep.json`.
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        serde_json::from_str(&text).map_err(|e| Error::SweepFile {
+            path: path.to_path_buf(),
+            line: e.line(),
+            reason: e.to_string(),
+        })
+    }
+
+    /// Writes the report as pretty JSON, atomically.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let mut text = serde_json::to_string_pretty(self)
+            .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
+        text.push('\n');
+        write_atomic(path, text.as_bytes())
+    }
+
+    /// Frequency columns (`f<k>_hz`) among the value columns, in CSV order.
+    pub fn frequency_columns(&self) -> Vec<String> {
+        self.columns
+            .iter()
+            .filter(|c| is_frequency_column(c))
+            .cloned()
+            .collect()
+    }
+}
+
+/// Local maxima of a sequence: interior i with `f[i−1] < f[i] ≥ f[i+1]` (the first point
+/// of a plateau), end points that exceed their only neighbour. NaN entries (failed
+/// candidates) are never maxima and break neighbourhoods.
+pub fn local_maxima_of(f: &[f64]) -> Vec<(usize, MaximumKind)> {
+    let n = f.len();
+    let mut out = Vec::new();
+    if n == 1 && !f[0].is_nan() {
+        out.push((0, MaximumKind::End));
+    }
+    if n < 2 {
+        return out;
+    }
+    for i in 0..n {
+        if f[i].is_nan() {
+            continue;
+        }
+        if i == 0 {
+            if f[0] > f[1] {
+                out.push((0, MaximumKind::End));
+            }
+        } else if i == n - 1 {
+            if f[i] > f[i - 1] {
+                out.push((i, MaximumKind::End));
+            }
+        } else if f[i] > f[i - 1] && f[i] >= f[i + 1] {
+            // Plateau: only a maximum if it ends by descending.
+            let mut j = i + 1;
+            while j < n - 1 && (f[j] - f[i]).abs() <= 0.0 {
+                j += 1;
+            }
+            if j == n - 1 && (f[j] - f[i]).abs() <= 0.0 || f[j] < f[i] {
+                out.push((i, MaximumKind::Interior));
+            }
+        }
+    }
+    out
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then rename.
+/// The temporary name keeps the extension (plot backends choose the format by it).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temp_path(path);
+    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// A temporary sibling of `path` with the same extension, e.g. `.sweep.tmp-123.png`.
+pub fn temp_path(path: &Path) -> PathBuf {
+    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
+    let ext = path.extension().and_then(|s| s.to_str());
+    let name = match ext {
+        Some(e) => format!(".{stem}.tmp-{}.{e}", std::process::id()),
+        None => format!(".{stem}.tmp-{}", std::process::id()),
+    };
+    path.with_file_name(name)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn local_maxima_works() {
+        use MaximumKind::*;
+        // Hand-checked: 3 at index 0 (end), 5 at index 3 (interior), 6 at the end.
+        let f = [3.0, 2.0, 4.0, 5.0, 1.0, 6.0];
+        assert_eq!(local_maxima_of(&f), vec![(0, End), (3, Interior), (5, End)]);
+        // Plateau then descent: first plateau point; plateau then ascent: none.
+        assert_eq!(local_maxima_of(&[1.0, 2.0, 2.0, 1.0]), vec![(1, Interior)]);
+        assert_eq!(local_maxima_of(&[1.0, 2.0, 2.0, 3.0]), vec![(3, End)]);
+        assert_eq!(local_maxima_of(&[1.0, f64::NAN, 0.5]), vec![]);
+        assert_eq!(local_maxima_of(&[7.0]), vec![(0, End)]);
+    }
+}

@@ -1,0 +1,447 @@
+//! The placement sweep engine: grid counts and order, determinism across thread counts,
+//! shards, cancel/resume, failing candidates, summaries.
+//!
+//! Most tests use a synthetic evaluator with closed-form values so that the engine is
+//! checked independently of the FE model; the FE evaluator is checked at the end.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use sfm_place::model::{Layout, Study};
+use sfm_place::placement::{
+    merge_shards, run_sweep, Evaluator, Grid, MaximumKind, SweepOptions, SweepSpec,
+};
+use sfm_place::{Error, Result};
+
+/// Closed-form "frequencies" `f_k = f_k⁰ (1 + 0.1 Σ_i sin(k π (a_i + 0.02)/L))`, k = 1, 2,
+/// and `max_freq = ½ Σ_k f_k/f_k⁰`. Shapes `sin(k π x/L)` at 20 points, with modes 1 and 2
+/// swapped when the last start exceeds `swap_at` (a synthetic mode swap). Candidates whose
+/// first start lies in `fail` (an interval) fail.
+struct Synthetic {
+    fail: (f64, f64),
+    swap_at: f64,
+    /// Evaluations so far; sets `cancel` when it reaches `cancel_after`.
+    count: AtomicUsize,
+    cancel_after: usize,
+    cancel: Option<&'static AtomicBool>,
+}
+
+const F0: [f64; 2] = [10.0, 40.0];
+const L: f64 = 0.4;
+
+impl Synthetic {
+    fn new() -> Self {
+        Synthetic {
+            fail: (-1.0, -1.0),
+            swap_at: f64::INFINITY,
+            count: AtomicUsize::new(0),
+            cancel_after: usize::MAX,
+            cancel: None,
+        }
+    }
+}
+
+impl Evaluator for Synthetic {
+    type Workspace = ();
+    fn workspace(&self) {}
+    fn columns(&self) -> Vec<String> {
+        vec!["f1_hz".into(), "f2_hz".into(), "max_freq".into()]
+    }
+    fn baseline(&self) -> Vec<Option<f64>> {
+        vec![Some(F0[0]), Some(F0[1]), Some(1.0)]
+    }
+    fn shape_modes(&self) -> usize {
+        2
+    }
+    fn shape_points(&self) -> usize {
+        20
+    }
+    fn evaluate(
+        &self,
+        _: &mut (),
+        layout: &Layout,
+        out: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        let n = self.count.fetch_add(1, Ordering::SeqCst) + 1;
+        if n >= self.cancel_after {
+            if let Some(c) = self.cancel {
+                c.store(true, Ordering::SeqCst);
+            }
+        }
+        let a = layout.starts();
+        if a[0] >= self.fail.0 && a[0] <= self.fail.1 {
+            return Err(Error::Numerical(format!(
+                "synthetic failure at a1 = {}, \"quoted\"",
+                a[0]
+            )));
+        }
+        let mut mf = 0.0;
+        for k in 0..2 {
+            let s: f64 = a
+                .iter()
+                .map(|&ai| (((k + 1) as f64) * std::f64::consts::PI * (ai + 0.02) / L).sin())
+                .sum();
+            out[k] = F0[k] * (1.0 + 0.1 * s);
+            mf += 0.5 * out[k] / F0[k];
+        }
+        out[2] = mf;
+        if !shapes.is_empty() {
+            let swap = *a.last().unwrap() > self.swap_at;
+            for k in 0..2 {
+                let mode = if swap { 1 - k } else { k };
+                for j in 0..20 {
+                    let x = (j as f64 + 0.5) * L / 20.0;
+                    shapes[k * 20 + j] = ((mode + 1) as f64 * std::f64::consts::PI * x / L).sin();
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn opts(dir: &Path) -> SweepOptions<'static> {
+    SweepOptions {
+        out_dir: dir.to_path_buf(),
+        ..Default::default()
+    }
+}
+
+fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap()
+}
+
+#[test]
+fn grid_count_reference_works() {
+    // Reference arm: L − L_p = 0.36 m → 361 points at 1 mm; s = 40 steps. Hand count for
+    // P = 2: Σ_{i1} (n − s − i1)⁺ = Σ_{m=1}^{n−s} m = (n−s)(n−s+1)/2 = 321·322/2 = 51681.
+    let study = Study::default();
+    let g = Grid::new(&study.arm, 0.001, 2, 0.0).unwrap();
+    assert_eq!((g.points(), g.separation()), (361, 40));
+    assert_eq!(g.count(), 321 * 322 / 2);
+    // One pair: every point. Three pairs at 5 mm: 73 points, s = 8, C(73 − 14, 3).
+    assert_eq!(Grid::new(&study.arm, 0.001, 1, 0.0).unwrap().count(), 361);
+    assert_eq!(
+        Grid::new(&study.arm, 0.005, 3, 0.0).unwrap().count(),
+        59 * 58 * 57 / 6
+    );
+    // A gap of 5 mm at 5 mm steps: s = 9.
+    assert_eq!(
+        Grid::new(&study.arm, 0.005, 2, 0.005).unwrap().separation(),
+        9
+    );
+}
+
+#[test]
+fn grid_order_matches_brute_force_works() {
+    // Brute force in metres with the constraint as stated in SPEC §7, against the walk.
+    let study = Study::default();
+    for (pairs, step, gap) in [
+        (2, 0.005, 0.0),
+        (3, 0.005, 0.0),
+        (3, 0.01, 0.02),
+        (1, 0.003, 0.0),
+    ] {
+        let g = Grid::new(&study.arm, step, pairs, gap).unwrap();
+        let n = g.points();
+        let mut brute: Vec<Vec<usize>> = Vec::new();
+        let mut cur = vec![0usize; pairs];
+        fn rec(
+            j: usize,
+            cur: &mut Vec<usize>,
+            n: usize,
+            step: f64,
+            need: f64,
+            out: &mut Vec<Vec<usize>>,
+        ) {
+            if j == cur.len() {
+                out.push(cur.clone());
+                return;
+            }
+            for i in 0..n {
+                // 1e-9 relative slack, as the grid's docs state.
+                if j > 0 && (i as f64 - cur[j - 1] as f64) * step < need * (1.0 - 1e-9) {
+                    continue;
+                }
+                cur[j] = i;
+                rec(j + 1, cur, n, step, need, out);
+            }
+        }
+        rec(0, &mut cur, n, step, 0.04 + gap, &mut brute);
+        assert_eq!(brute.len() as u64, g.count(), "P={pairs} step={step}");
+        let mut idx = vec![0; pairs];
+        g.unrank(0, &mut idx);
+        for (r, b) in brute.iter().enumerate() {
+            assert_eq!(&idx, b, "rank {r}");
+            g.advance(&mut idx);
+        }
+        // The end point L − L_p is on the grid (within 1e-9 relative) when Δx divides it.
+        let last = g.position(n - 1);
+        assert!(last <= 0.36 + 1e-12 && 0.36 - last < step);
+    }
+    // Positions are the correctly rounded decimals: 255 mm prints as 0.255.
+    let g = Grid::new(&study.arm, 0.001, 1, 0.0).unwrap();
+    assert_eq!(format!("{}", g.position(255)), "0.255");
+    assert_eq!(format!("{}", g.position(360)), "0.36");
+}
+
+#[test]
+fn grid_captures_errors() {
+    let study = Study::default();
+    // Ten 40 mm pairs fill the 0.4 m beam exactly: one layout; eleven do not fit.
+    assert_eq!(Grid::new(&study.arm, 0.001, 10, 0.0).unwrap().count(), 1);
+    assert!(Grid::new(&study.arm, 0.001, 11, 0.0).is_err());
+    assert!(Grid::new(&study.arm, 0.0, 1, 0.0).is_err());
+    assert!(Grid::new(&study.arm, 0.001, 0, 0.0).is_err());
+    assert!(Grid::new(&study.arm, 0.001, 2, -0.1).is_err());
+}
+
+#[test]
+fn sweep_same_for_one_and_two_threads_works() {
+    let study = Study::default();
+    let spec = SweepSpec::new(2, 0.005).with_mac(true).with_chunk(100);
+    let e = Synthetic {
+        fail: (0.1, 0.1),
+        swap_at: 0.3,
+        ..Synthetic::new()
+    };
+    let d1 = tempfile::tempdir().unwrap();
+    let d2 = tempfile::tempdir().unwrap();
+    let s1 = in_pool(1, || {
+        run_sweep(&study, &spec, &e, &opts(d1.path())).unwrap()
+    });
+    let s2 = in_pool(2, || {
+        run_sweep(&study, &spec, &e, &opts(d2.path())).unwrap()
+    });
+    let (c1, c2) = (read(&s1.csv_path), read(&s2.csv_path));
+    assert_eq!(c1, c2);
+    assert_eq!(s1.report.timing.as_ref().unwrap().threads, 1);
+    assert_eq!(s2.report.timing.as_ref().unwrap().threads, 2);
+    let lines: Vec<&str> = c1.lines().collect();
+    assert_eq!(
+        lines[0],
+        "a1_m,a2_m,f1_hz,f2_hz,max_freq,mac_f1,mac_f2,status"
+    );
+    assert_eq!(
+        lines.len() as u64,
+        1 + Grid::new(&study.arm, 0.005, 2, 0.0).unwrap().count()
+    );
+    // First row: a = (0, 0.04); first of its line, so no MAC. Values by the closed form.
+    let f = |k: usize, a: &[f64]| {
+        F0[k]
+            * (1.0
+                + 0.1
+                    * a.iter()
+                        .map(|&x| ((k + 1) as f64 * std::f64::consts::PI * (x + 0.02) / L).sin())
+                        .sum::<f64>())
+    };
+    let row: Vec<&str> = lines[1].split(',').collect();
+    assert_eq!(&row[..2], &["0", "0.04"]);
+    let f1: f64 = row[2].parse().unwrap();
+    assert!((f1 - f(0, &[0.0, 0.04])).abs() < 1e-12 * f1);
+    assert_eq!((row[5], row[6], row[7]), ("", "", "ok"));
+    // Second row: neighbour of the first along a2 with identical modes: MAC 1 − O(1e-3).
+    let row: Vec<&str> = lines[2].split(',').collect();
+    assert_eq!(row[1], "0.045");
+    let m: f64 = row[5].parse().unwrap();
+    assert!(m > 0.99 && m <= 1.0 + 1e-12);
+    // The synthetic swap at a2 > 0.3 is flagged for both modes at a2 = 0.305, for every a1.
+    let mi = s1.report.mode_identity.as_ref().unwrap();
+    assert!(!mi.flags.is_empty());
+    assert!(mi
+        .flags
+        .iter()
+        .all(|fl| (fl.placement[1] - 0.305).abs() < 1e-12
+            && (fl.previous[1] - 0.3).abs() < 1e-12
+            && fl.mac < 0.9));
+    // Failed: a1 = 0.1 rows (a2 from 0.14 to 0.36: 45 rows).
+    assert_eq!(s1.report.failed, 45);
+}
+
+#[test]
+fn failing_candidates_get_status_works() {
+    let study = Study::default();
+    let spec = SweepSpec::new(1, 0.01);
+    let e = Synthetic {
+        fail: (0.095, 0.125),
+        ..Synthetic::new()
+    };
+    let d = tempfile::tempdir().unwrap();
+    let s = run_sweep(&study, &spec, &e, &opts(d.path())).unwrap();
+    let csv = read(&s.csv_path);
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 37); // 0, 0.01, …, 0.36
+                                     // a = 0.1, 0.11, 0.12 failed; the message is quoted (it holds a comma and quotes).
+    assert_eq!(
+        lines[11],
+        "0.1,,,,\"numerical failure: synthetic failure at a1 = 0.1, \"\"quoted\"\"\""
+    );
+    assert!(lines[14].ends_with(",ok"));
+    assert_eq!(s.report.failed, 3);
+    assert_eq!(s.table.rows(), 37);
+    assert!(s.table.value(10, 0).is_nan());
+    assert_eq!(
+        s.table.status[10],
+        "numerical failure: synthetic failure at a1 = 0.1, \"quoted\""
+    );
+}
+
+#[test]
+fn shards_merged_equal_unsharded_works() {
+    let study = Study::default();
+    let spec = SweepSpec::new(2, 0.005).with_mac(true).with_chunk(37);
+    let e = Synthetic {
+        swap_at: 0.2,
+        ..Synthetic::new()
+    };
+    let full = tempfile::tempdir().unwrap();
+    let s = run_sweep(&study, &spec, &e, &opts(full.path())).unwrap();
+    let sh = tempfile::tempdir().unwrap();
+    let mut files: Vec<PathBuf> = Vec::new();
+    for k in [3, 1, 2] {
+        let o = SweepOptions {
+            shard: Some((k, 3)),
+            ..opts(sh.path())
+        };
+        let r = run_sweep(&study, &spec, &e, &o).unwrap();
+        assert!(r.csv_path.ends_with(format!("sweep.shard-{k}-of-3.csv")));
+        files.push(r.csv_path);
+    }
+    let out = tempfile::tempdir().unwrap();
+    let m = merge_shards(&files, out.path()).unwrap();
+    assert_eq!(read(&m.csv_path), read(&s.csv_path));
+    assert_eq!(m.report.best, s.report.best);
+    assert_eq!(m.report.mode_identity, s.report.mode_identity);
+    assert_eq!(m.report.rows, s.report.rows);
+
+    // Incomplete: one shard missing; a shard truncated.
+    assert!(merge_shards(&files[..2], out.path()).is_err());
+    let f1 = sh.path().join("sweep.shard-1-of-3.csv");
+    let text = read(&f1);
+    std::fs::write(&f1, &text[..text.len() - 30]).unwrap();
+    let err = merge_shards(&files, out.path()).unwrap_err();
+    assert!(matches!(err, Error::SweepFile { .. }), "{err}");
+}
+
+#[test]
+fn cancel_then_resume_equals_uninterrupted_works() {
+    let study = Study::default();
+    let spec = SweepSpec::new(2, 0.005).with_mac(true).with_chunk(50);
+    let full = tempfile::tempdir().unwrap();
+    let reference = read(
+        &run_sweep(&study, &spec, &Synthetic::new(), &opts(full.path()))
+            .unwrap()
+            .csv_path,
+    );
+
+    // Cancel raised during the 3rd chunk: that chunk finishes, then the run stops.
+    static CANCEL: AtomicBool = AtomicBool::new(false);
+    let e = Synthetic {
+        cancel_after: 120,
+        cancel: Some(&CANCEL),
+        ..Synthetic::new()
+    };
+    let d = tempfile::tempdir().unwrap();
+    let o = SweepOptions {
+        cancel: Some(&CANCEL),
+        ..opts(d.path())
+    };
+    let err = in_pool(1, || run_sweep(&study, &spec, &e, &o).unwrap_err());
+    assert!(matches!(err, Error::Interrupted));
+    let partial = read(&d.path().join("sweep.csv"));
+    assert_eq!(partial.lines().count(), 1 + 150);
+    assert!(reference.starts_with(&partial));
+    CANCEL.store(false, Ordering::SeqCst);
+    let o = SweepOptions {
+        resume: true,
+        ..opts(d.path())
+    };
+    let s = in_pool(2, || {
+        run_sweep(&study, &spec, &Synthetic::new(), &o).unwrap()
+    });
+    assert_eq!(read(&s.csv_path), reference);
+    assert_eq!(s.report.timing.as_ref().unwrap().resumed_rows, 150);
+
+    // Truncated mid-line (a crash while writing), then resumed.
+    let cut = reference.len() / 2 + 7;
+    assert_ne!(&reference[cut - 1..cut], "\n");
+    std::fs::write(&s.csv_path, &reference[..cut]).unwrap();
+    run_sweep(&study, &spec, &Synthetic::new(), &o).unwrap();
+    assert_eq!(read(&s.csv_path), reference);
+    // Truncated inside the header.
+    std::fs::write(&s.csv_path, &reference[..5]).unwrap();
+    run_sweep(&study, &spec, &Synthetic::new(), &o).unwrap();
+    assert_eq!(read(&s.csv_path), reference);
+}
+
+#[test]
+fn resume_captures_errors() {
+    let study = Study::default();
+    let d = tempfile::tempdir().unwrap();
+    let o = SweepOptions {
+        resume: true,
+        ..opts(d.path())
+    };
+    // Header of a different sweep (no MAC columns).
+    run_sweep(
+        &study,
+        &SweepSpec::new(1, 0.01),
+        &Synthetic::new(),
+        &opts(d.path()),
+    )
+    .unwrap();
+    let err = run_sweep(
+        &study,
+        &SweepSpec::new(1, 0.01).with_mac(true),
+        &Synthetic::new(),
+        &o,
+    )
+    .unwrap_err();
+    assert!(matches!(err, Error::SweepFile { line: 1, .. }), "{err}");
+    // Rows of a different grid (same header, step 5 mm vs 1 cm).
+    let err = run_sweep(&study, &SweepSpec::new(1, 0.005), &Synthetic::new(), &o).unwrap_err();
+    assert!(matches!(err, Error::SweepFile { line: 3, .. }), "{err}");
+}
+
+#[test]
+fn one_pair_local_maxima_works() {
+    // f1 = 10 (1 + 0.1 sin(π (a + 0.02)/0.4)) peaks at a = 0.18 (interior);
+    // f2 = 40 (1 + 0.1 sin(2π (a + 0.02)/0.4)) peaks at a = 0.08 (interior) and rises
+    // to the end a = 0.36 (end maximum, sin(2π·0.95) < sin(2π·0.9475)? no: falling) —
+    // read off the closed form below rather than by hand.
+    let study = Study::default();
+    let d = tempfile::tempdir().unwrap();
+    let s = run_sweep(
+        &study,
+        &SweepSpec::new(1, 0.005),
+        &Synthetic::new(),
+        &opts(d.path()),
+    )
+    .unwrap();
+    let det = s.report.local_maxima_detail.as_ref().unwrap();
+    let f1 = &det["f1_hz"];
+    assert_eq!(f1.len(), 1);
+    assert!((f1[0].a_m - 0.18).abs() < 1e-12 && f1[0].kind == MaximumKind::Interior);
+    // f2: sin(2π(a+0.02)/0.4) has its maximum at a = 0.08 and minimum at 0.28; at the end
+    // a = 0.36 it is rising (derivative ∝ cos(2π·0.95) > 0), so a = 0.36 is an end maximum.
+    let f2 = &det["f2_hz"];
+    assert_eq!(f2.len(), 2, "{f2:?}");
+    assert!((f2[0].a_m - 0.08).abs() < 1e-12 && f2[0].kind == MaximumKind::Interior);
+    assert!((f2[1].a_m - 0.36).abs() < 1e-12 && f2[1].kind == MaximumKind::End);
+    assert_eq!(s.report.local_maxima.as_ref().unwrap()["f2_hz"].len(), 2);
+    let bi = &s.report.best_interior_maximum.as_ref().unwrap()["f2_hz"];
+    assert!((bi.a_m - 0.08).abs() < 1e-12);
+    assert!((s.report.best["f1_hz"].placement[0] - 0.18).abs() < 1e-12);
+    assert!((s.report.baseline["f1_hz"] - 10.0).abs() < 1e-12);
+    // The JSON on disk reads back to the same report.
+    let back = sfm_place::placement::SweepReport::read(&s.json_path).unwrap();
+    assert_eq!(back, s.report);
+}
