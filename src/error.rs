@@ -108,6 +108,14 @@ pub enum Error {
         /// What does not fit.
         reason: String,
     },
+    /// Drawing a plot failed.
+    #[error("{path}: plot failed: {reason}")]
+    Plot {
+        /// The image file.
+        path: PathBuf,
+        /// The backend's message.
+        reason: String,
+    },
 }
 
 impl Error {

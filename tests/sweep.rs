@@ -445,3 +445,40 @@ fn one_pair_local_maxima_works() {
     let back = sfm_place::placement::SweepReport::read(&s.json_path).unwrap();
     assert_eq!(back, s.report);
 }
+
+#[test]
+fn plots_are_written_works() {
+    let study = Study::default();
+    let d = tempfile::tempdir().unwrap();
+    let keep = std::env::var_os("SWEEP_PLOT_DIR").map(PathBuf::from);
+    let dir = keep.as_deref().unwrap_or(d.path());
+    let s = run_sweep(
+        &study,
+        &SweepSpec::new(1, 0.005),
+        &Synthetic::new(),
+        &opts(dir),
+    )
+    .unwrap();
+    let files = sfm_place::io::sweep_plot::plot_sweep(&s.table, &s.report, dir, true).unwrap();
+    assert_eq!(files.len(), 2);
+    let e = Synthetic {
+        fail: (0.1, 0.1),
+        ..Synthetic::new()
+    };
+    let d2 = dir.join("two");
+    let s = run_sweep(&study, &SweepSpec::new(2, 0.005), &e, &opts(&d2)).unwrap();
+    let files = sfm_place::io::sweep_plot::plot_sweep(&s.table, &s.report, &d2, false).unwrap();
+    assert_eq!(files.len(), 2);
+    for f in &files {
+        // A real PNG with content (signature + more than a blank image's few kB).
+        let bytes = std::fs::read(f).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+        assert!(bytes.len() > 10_000, "{f:?}: {} bytes", bytes.len());
+    }
+    // No temporary files left behind.
+    assert!(std::fs::read_dir(&d2).unwrap().all(|e| !e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .starts_with('.')));
+}

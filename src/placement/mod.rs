@@ -14,8 +14,9 @@ pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use grid::Grid;
 pub use merge::merge_shards;
 pub use report::{
-    local_maxima_of, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag, MaximumKind,
-    ModeIdentity, ReportContext, ShardInfo, SweepReport, SweepTable, Timing, MAC_THRESHOLD,
+    local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
+    MaximumKind, ModeIdentity, ReportContext, ShardInfo, SweepReport, SweepTable, Timing,
+    MAC_THRESHOLD,
 };
 pub use sweep::{
     format_f64, run_sweep, shard_range, sweep_stem, SweepOptions, SweepSpec, SweepSummary,
