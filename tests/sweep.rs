@@ -482,3 +482,93 @@ fn plots_are_written_works() {
         .to_string_lossy()
         .starts_with('.')));
 }
+
+/// βL roots of the clamped beam with a tip point mass (SPEC §2):
+/// `1 + cos βL cosh βL + μ βL (cos βL sinh βL − sin βL cosh βL) = 0`, by bisection.
+fn tip_mass_roots(mu: f64, count: usize) -> Vec<f64> {
+    let g = |b: f64| 1.0 + b.cos() * b.cosh() + mu * b * (b.cos() * b.sinh() - b.sin() * b.cosh());
+    let mut roots = Vec::new();
+    let mut x = 0.01;
+    while roots.len() < count {
+        let (mut lo, mut hi) = (x, x + 0.01);
+        if g(lo).signum() != g(hi).signum() {
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if g(lo).signum() == g(mid).signum() {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            roots.push(0.5 * (lo + hi));
+        }
+        x += 0.01;
+    }
+    roots
+}
+
+#[test]
+fn frequency_evaluator_bare_beam_works() {
+    use sfm_place::placement::FrequencyEvaluator;
+    let study = Study::default();
+    let e = FrequencyEvaluator::new(&study, 2).unwrap();
+    let arm = &study.arm;
+    let s = arm.bare_section();
+    let l = arm.beam.length;
+    let mu = arm.tip.mass / (s.m * l);
+    let roots = tip_mass_roots(mu, 2);
+    for (k, bl) in roots.iter().enumerate() {
+        let f = bl * bl * (s.ei / (s.m * l.powi(4))).sqrt() / (2.0 * std::f64::consts::PI);
+        // 100 Hermite elements converge like h⁴: far below 1e-7 for the first two modes.
+        let fe = e.bare_frequencies()[k];
+        assert!((fe - f).abs() < 1e-7 * f, "mode {}: FE {fe} exact {f}", k + 1);
+    }
+    // max_freq of the bare layout is 1 (f = f⁰); columns and baseline.
+    let mut ws = e.workspace();
+    let mut v = vec![0.0; 3];
+    e.evaluate(&mut ws, &Layout::bare(), &mut v, &mut []).unwrap();
+    assert!((v[2] - 1.0).abs() < 1e-12);
+    assert_eq!(e.columns(), ["f1_hz", "f2_hz", "max_freq"]);
+    // With shapes: the same frequencies (same solver), shapes sampled.
+    let mut sh = vec![0.0; 40];
+    let mut v2 = vec![0.0; 3];
+    e.evaluate(&mut ws, &Layout::new(vec![0.0, 0.255]), &mut v2, &mut sh).unwrap();
+    e.evaluate(&mut ws, &Layout::new(vec![0.0, 0.255]), &mut v, &mut []).unwrap();
+    for k in 0..3 {
+        assert!((v[k] - v2[k]).abs() < 1e-12 * v[k]);
+    }
+    assert!(sh.iter().any(|x| x.abs() > 0.0));
+    // The pairs stiffen: f1 at the reference layout exceeds the bare beam's.
+    assert!(v[0] > e.bare_frequencies()[0]);
+    // One sweep row through the engine with an FE failure: too many modes → error status.
+    let bad = FrequencyEvaluator::new(&study, 500);
+    assert!(bad.is_err());
+}
+
+/// The reference two-pair 1 mm sweep at 100 elements, timed at 1 and 2 threads (run with
+/// `cargo test --release --test sweep -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn reference_sweep_timing() {
+    use sfm_place::placement::FrequencyEvaluator;
+    let study = Study::default();
+    let e = FrequencyEvaluator::new(&study, 2).unwrap();
+    for mac in [false, true] {
+        let spec = SweepSpec::new(2, 0.001).with_mac(mac);
+        let mut csv = Vec::new();
+        for threads in [1, 2] {
+            let d = tempfile::tempdir().unwrap();
+            let t = std::time::Instant::now();
+            let s = in_pool(threads, || run_sweep(&study, &spec, &e, &opts(d.path())).unwrap());
+            let wall = t.elapsed().as_secs_f64();
+            let tm = s.report.timing.as_ref().unwrap();
+            println!(
+                "mac={mac} threads={threads}: {} layouts, total wall {wall:.3} s, evaluation {:.3} s, {:.0} layouts/s, failed {}",
+                s.report.rows, tm.wall_s, tm.layouts_per_s, s.report.failed
+            );
+            println!("best {:?}", s.report.best);
+            csv.push(read(&s.csv_path));
+        }
+        assert_eq!(csv[0], csv[1]);
+    }
+}

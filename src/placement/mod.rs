@@ -5,12 +5,14 @@
 //! ([`SweepReport`]); shards are joined by [`merge_shards`].
 
 mod evaluator;
+mod frequency;
 mod grid;
 mod merge;
 mod report;
 mod sweep;
 
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
+pub use frequency::FrequencyEvaluator;
 pub use grid::Grid;
 pub use merge::merge_shards;
 pub use report::{

@@ -1,0 +1,163 @@
+//! The frequency evaluator of the sweep: natural frequencies of the FE model and the
+//! `max_freq` criterion (SPEC §7).
+//!
+//! Columns `f1_hz … fm_hz` (the m lowest natural frequencies of the study's arm with the
+//! candidate layout, boundary and mesh of the study), then `max_freq`:
+//!
+//! ```text
+//! max_freq = Σ_k w_k f_k / f_k⁰,   k = 1 … m
+//! ```
+//!
+//! with f_k⁰ the frequencies of the bare beam (no pairs) on the same mesh settings and
+//! equal weights `w_k = 1/m` by default, so the bare beam scores 1.
+//!
+//! Mode shapes for the MAC are the deflections w(x) of the mass-normalised modes at
+//! `x_j = (j + ½) L / n_s`, j = 0 … n_s − 1 (n_s = 20 by default).
+
+use super::evaluator::Evaluator;
+use crate::error::{Error, Result};
+use crate::fe::ModalSolver;
+use crate::model::{Arm, Boundary, Layout, Study};
+
+/// Natural frequencies and `max_freq` of a layout (see the module docs).
+#[derive(Debug, Clone)]
+pub struct FrequencyEvaluator {
+    arm: Arm,
+    boundary: Boundary,
+    elements: usize,
+    bare_hz: Vec<f64>,
+    weights: Option<Vec<f64>>,
+    shape_x: Vec<f64>,
+}
+
+impl FrequencyEvaluator {
+    /// The `modes` lowest frequencies of the study's arm (mesh and boundary of the study),
+    /// with the `max_freq` column at equal weights. Computes the bare-beam f_k⁰.
+    pub fn new(study: &Study, modes: usize) -> Result<Self> {
+        if modes == 0 {
+            return Err(Error::invalid("modes.count", "at least one mode is needed"));
+        }
+        let mut bare_hz = vec![0.0; modes];
+        ModalSolver::new().frequencies(
+            &study.arm,
+            &Layout::bare(),
+            study.mesh.boundary,
+            study.mesh.elements,
+            &mut bare_hz,
+        )?;
+        let l = study.arm.beam.length;
+        let n_s = 20;
+        Ok(FrequencyEvaluator {
+            arm: study.arm,
+            boundary: study.mesh.boundary,
+            elements: study.mesh.elements,
+            bare_hz,
+            weights: Some(vec![1.0 / modes as f64; modes]),
+            shape_x: (0..n_s).map(|j| (j as f64 + 0.5) * l / n_s as f64).collect(),
+        })
+    }
+
+    /// Weights w_k of `max_freq` (m values, ≥ 0, not all 0), or `None` to drop the
+    /// column. Defaults to equal weights 1/m.
+    pub fn with_max_freq(mut self, weights: Option<Vec<f64>>) -> Result<Self> {
+        if let Some(w) = &weights {
+            if w.len() != self.bare_hz.len()
+                || w.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+                || w.iter().sum::<f64>() <= 0.0
+            {
+                return Err(Error::invalid(
+                    "--weights",
+                    format!(
+                        "need {} finite weights ≥ 0, not all zero; got {w:?}",
+                        self.bare_hz.len()
+                    ),
+                ));
+            }
+        }
+        self.weights = weights;
+        Ok(self)
+    }
+
+    /// Number of shape sample points for the MAC (≥ 2). Defaults to 20.
+    pub fn with_shape_points(mut self, points: usize) -> Result<Self> {
+        if points < 2 {
+            return Err(Error::invalid("--mac-points", "need at least 2 points"));
+        }
+        let l = self.arm.beam.length;
+        self.shape_x = (0..points)
+            .map(|j| (j as f64 + 0.5) * l / points as f64)
+            .collect();
+        Ok(self)
+    }
+
+    /// Bare-beam frequencies f_k⁰ (Hz).
+    pub fn bare_frequencies(&self) -> &[f64] {
+        &self.bare_hz
+    }
+}
+
+impl Evaluator for FrequencyEvaluator {
+    type Workspace = ModalSolver;
+
+    fn workspace(&self) -> ModalSolver {
+        ModalSolver::new()
+    }
+
+    fn columns(&self) -> Vec<String> {
+        let mut c: Vec<String> = (1..=self.bare_hz.len()).map(|k| format!("f{k}_hz")).collect();
+        if self.weights.is_some() {
+            c.push("max_freq".into());
+        }
+        c
+    }
+
+    fn baseline(&self) -> Vec<Option<f64>> {
+        let mut b: Vec<Option<f64>> = self.bare_hz.iter().copied().map(Some).collect();
+        if let Some(w) = &self.weights {
+            b.push(Some(w.iter().sum()));
+        }
+        b
+    }
+
+    fn shape_modes(&self) -> usize {
+        self.bare_hz.len()
+    }
+
+    fn shape_points(&self) -> usize {
+        self.shape_x.len()
+    }
+
+    fn evaluate(
+        &self,
+        solver: &mut ModalSolver,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        let m = self.bare_hz.len();
+        let (f, rest) = values.split_at_mut(m);
+        if shapes.is_empty() {
+            solver.frequencies(&self.arm, layout, self.boundary, self.elements, f)?;
+        } else {
+            // The shapes need the full solution (this path allocates the `Modes`).
+            let modes = solver.solve(&self.arm, layout, self.boundary, self.elements, m)?;
+            let n_s = self.shape_x.len();
+            let hz = modes.frequencies_hz();
+            for (k, (fk, s)) in f.iter_mut().zip(shapes.chunks_exact_mut(n_s)).enumerate() {
+                *fk = hz[k];
+                for (v, &x) in s.iter_mut().zip(&self.shape_x) {
+                    *v = modes.shape_at(k, x).w;
+                }
+            }
+        }
+        if let Some(w) = &self.weights {
+            rest[0] = f
+                .iter()
+                .zip(&self.bare_hz)
+                .zip(w)
+                .map(|((fk, f0), wk)| wk * fk / f0)
+                .sum();
+        }
+        Ok(())
+    }
+}
