@@ -1,14 +1,15 @@
 //! Sweep engine benchmarks: one candidate through the driver's evaluator interface, and a
 //! small sweep end to end (grid walk, parallel evaluation, CSV formatting, summary).
 //!
-//! The evaluator here is a closed-form stand-in (a few sines per candidate), so the numbers
+//! One candidate: the FE frequency evaluator (100 elements, 2 modes; with and without
+//! shape sampling) and a closed-form stand-in. The sweeps use the stand-in, so they
 //! measure the engine's own cost per candidate, the overhead on top of the FE solve.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::model::{Layout, Study};
-use sfm_place::placement::{run_sweep, Evaluator, SweepOptions, SweepSpec};
+use sfm_place::placement::{run_sweep, Evaluator, FrequencyEvaluator, SweepOptions, SweepSpec};
 
 struct ClosedForm;
 
@@ -49,18 +50,29 @@ impl Evaluator for ClosedForm {
 
 fn bench(c: &mut Criterion) {
     let e = ClosedForm;
-    let mut ws = e.workspace();
     let layout = Layout::new(vec![0.0, 0.255]);
     let mut out = vec![0.0; 3];
     let mut shapes = vec![0.0; 40];
-    c.bench_function("evaluate_one_candidate", |b| {
+    c.bench_function("evaluate_one_candidate_closed_form", |b| {
         b.iter(|| {
-            e.evaluate(&mut ws, black_box(&layout), &mut out, &mut shapes)
+            e.evaluate(&mut (), black_box(&layout), &mut out, &mut shapes)
                 .unwrap();
             black_box(&out);
         })
     });
     let study = Study::default();
+    let fe = FrequencyEvaluator::new(&study, 2).unwrap();
+    let mut ws = fe.workspace();
+    for (name, n_shapes) in [("frequencies", 0), ("with_shapes", 40)] {
+        let mut shapes = vec![0.0; n_shapes];
+        c.bench_function(&format!("evaluate_one_candidate_fe100_{name}"), |b| {
+            b.iter(|| {
+                fe.evaluate(&mut ws, black_box(&layout), &mut out, &mut shapes)
+                    .unwrap();
+                black_box(&out);
+            })
+        });
+    }
     let dir = tempfile::tempdir().unwrap();
     let mut group = c.benchmark_group("sweep_two_pairs");
     group.sample_size(10);

@@ -521,19 +521,26 @@ fn frequency_evaluator_bare_beam_works() {
         let f = bl * bl * (s.ei / (s.m * l.powi(4))).sqrt() / (2.0 * std::f64::consts::PI);
         // 100 Hermite elements converge like h⁴: far below 1e-7 for the first two modes.
         let fe = e.bare_frequencies()[k];
-        assert!((fe - f).abs() < 1e-7 * f, "mode {}: FE {fe} exact {f}", k + 1);
+        assert!(
+            (fe - f).abs() < 1e-7 * f,
+            "mode {}: FE {fe} exact {f}",
+            k + 1
+        );
     }
     // max_freq of the bare layout is 1 (f = f⁰); columns and baseline.
     let mut ws = e.workspace();
     let mut v = vec![0.0; 3];
-    e.evaluate(&mut ws, &Layout::bare(), &mut v, &mut []).unwrap();
+    e.evaluate(&mut ws, &Layout::bare(), &mut v, &mut [])
+        .unwrap();
     assert!((v[2] - 1.0).abs() < 1e-12);
     assert_eq!(e.columns(), ["f1_hz", "f2_hz", "max_freq"]);
     // With shapes: the same frequencies (same solver), shapes sampled.
     let mut sh = vec![0.0; 40];
     let mut v2 = vec![0.0; 3];
-    e.evaluate(&mut ws, &Layout::new(vec![0.0, 0.255]), &mut v2, &mut sh).unwrap();
-    e.evaluate(&mut ws, &Layout::new(vec![0.0, 0.255]), &mut v, &mut []).unwrap();
+    e.evaluate(&mut ws, &Layout::new(vec![0.0, 0.255]), &mut v2, &mut sh)
+        .unwrap();
+    e.evaluate(&mut ws, &Layout::new(vec![0.0, 0.255]), &mut v, &mut [])
+        .unwrap();
     for k in 0..3 {
         assert!((v[k] - v2[k]).abs() < 1e-12 * v[k]);
     }
@@ -559,7 +566,9 @@ fn reference_sweep_timing() {
         for threads in [1, 2] {
             let d = tempfile::tempdir().unwrap();
             let t = std::time::Instant::now();
-            let s = in_pool(threads, || run_sweep(&study, &spec, &e, &opts(d.path())).unwrap());
+            let s = in_pool(threads, || {
+                run_sweep(&study, &spec, &e, &opts(d.path())).unwrap()
+            });
             let wall = t.elapsed().as_secs_f64();
             let tm = s.report.timing.as_ref().unwrap();
             println!(

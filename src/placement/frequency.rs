@@ -53,7 +53,9 @@ impl FrequencyEvaluator {
             elements: study.mesh.elements,
             bare_hz,
             weights: Some(vec![1.0 / modes as f64; modes]),
-            shape_x: (0..n_s).map(|j| (j as f64 + 0.5) * l / n_s as f64).collect(),
+            shape_x: (0..n_s)
+                .map(|j| (j as f64 + 0.5) * l / n_s as f64)
+                .collect(),
         })
     }
 
@@ -104,7 +106,9 @@ impl Evaluator for FrequencyEvaluator {
     }
 
     fn columns(&self) -> Vec<String> {
-        let mut c: Vec<String> = (1..=self.bare_hz.len()).map(|k| format!("f{k}_hz")).collect();
+        let mut c: Vec<String> = (1..=self.bare_hz.len())
+            .map(|k| format!("f{k}_hz"))
+            .collect();
         if self.weights.is_some() {
             c.push("max_freq".into());
         }
