@@ -10,6 +10,8 @@ mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
 mod study;
+#[cfg(feature = "plot")]
+pub mod sweep_plot;
 
 pub use modes_report::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use output::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
