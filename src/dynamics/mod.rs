@@ -1,4 +1,12 @@
 //! Reduced rigid–flexible (assumed-modes) model and its singular-perturbation split (SPEC §4, §5).
+//!
+//! - [`ReducedModel`]: the data of the reduced model, with the nonlinear equations of
+//!   motion ([`ReducedModel::accelerations`]), energy, and the impulsive hub lock;
+//! - [`SlowFastSplit`]: `N = M(0)⁻¹` partitions, ε, quasi-static deflection and the fast
+//!   subsystem (Â, B̂) of SPEC §5.
 
+mod perturbation;
 mod reduced;
+mod rigid_flexible;
+pub use perturbation::SlowFastSplit;
 pub use reduced::ReducedModel;
