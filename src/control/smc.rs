@@ -1,0 +1,128 @@
+//! Fuzzy sliding-mode slow controller (SPEC §5).
+//!
+//! ```text
+//! e = θ_d − θ,   s = e' + λ e,   s' = (s_k − s_{k−1}) / T_c   (0 at the first sample)
+//! ψ = k3 Ψ(clamp(k1 s), clamp(k2 s'))
+//! τ_s = J_0 (θ_d'' + λ e' + ψ sat(s/φ) + δ s) − g_θ U_s,   U_s = 0
+//! ```
+//!
+//! `sat(s/φ)` is the boundary-layer switching function; `φ = 0` gives the pure `sgn(s)`
+//! (with `sgn(0) = 0`). Since `U_s = 0`, the `− g_θ U_s` term vanishes.
+
+use super::controller::{Command, Controller, Observation};
+use super::fuzzy::fuzzy_gain;
+use crate::model::SmcSettings;
+use crate::sim::Reference;
+
+/// Output of the slow controller at one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SlowOutput {
+    /// Sliding variable s (rad/s).
+    pub s: f64,
+    /// Switching gain ψ (rad/s²).
+    pub psi: f64,
+    /// Slow torque τ_s (N m), unsaturated.
+    pub tau_s: f64,
+}
+
+/// The fuzzy sliding-mode law with its memory (the previous s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SlidingMode {
+    settings: SmcSettings,
+    j0: f64,
+    period: f64,
+    s_prev: Option<f64>,
+}
+
+impl SlidingMode {
+    /// The law with the rigid inertia `j0` (kg m²) and the control period (s).
+    pub fn new(settings: SmcSettings, j0: f64, period: f64) -> Self {
+        SlidingMode {
+            settings,
+            j0,
+            period,
+            s_prev: None,
+        }
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &SmcSettings {
+        &self.settings
+    }
+
+    /// Forgets the previous s.
+    pub fn reset(&mut self) {
+        self.s_prev = None;
+    }
+
+    /// Previous s (0 when none), for linearisation.
+    pub fn memory(&self) -> f64 {
+        self.s_prev.unwrap_or(0.0)
+    }
+
+    /// Sets the previous s.
+    pub fn set_memory(&mut self, s_prev: f64) {
+        self.s_prev = Some(s_prev);
+    }
+
+    /// One sample: the law for reference `r` and hub angle/rate `theta`, `theta_rate`.
+    pub fn update(&mut self, r: &Reference, theta: f64, theta_rate: f64) -> SlowOutput {
+        let c = &self.settings;
+        let e = r.angle - theta;
+        let ed = r.rate - theta_rate;
+        let s = ed + c.lambda * e;
+        let sd = match self.s_prev {
+            Some(p) => (s - p) / self.period,
+            None => 0.0,
+        };
+        self.s_prev = Some(s);
+        let psi = c.k3 * fuzzy_gain(c.k1 * s, c.k2 * sd);
+        let switching = if c.boundary_layer > 0.0 {
+            (s / c.boundary_layer).clamp(-1.0, 1.0)
+        } else if s > 0.0 {
+            1.0
+        } else if s < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        let tau_s = self.j0 * (r.accel + c.lambda * ed + psi * switching + c.delta * s);
+        SlowOutput { s, psi, tau_s }
+    }
+}
+
+/// `smc`: the slow controller alone (τ = τ_s, U = 0); no torque once the hub is locked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmcController {
+    /// The slow law.
+    pub slow: SlidingMode,
+}
+
+impl Controller for SmcController {
+    fn name(&self) -> &'static str {
+        "smc"
+    }
+    fn reset(&mut self) {
+        self.slow.reset();
+    }
+    fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
+        out.clear();
+        if obs.braked {
+            return;
+        }
+        let o = self.slow.update(&obs.reference, obs.theta(), obs.theta_rate());
+        out.tau = o.tau_s;
+        out.tau_s = o.tau_s;
+        out.s = o.s;
+        out.psi = o.psi;
+    }
+    fn memory_len(&self) -> usize {
+        1
+    }
+    fn memory(&self, out: &mut [f64]) {
+        out[0] = self.slow.memory();
+    }
+    fn set_memory(&mut self, m: &[f64]) {
+        self.slow.set_memory(m[0]);
+    }
+}
