@@ -1,9 +1,20 @@
 //! Sampled-data closed-loop simulation, trajectories and metrics (SPEC §6).
+//!
+//! - [`Quintic`]: the desired rest-to-rest motion;
+//! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the integrator and the plant's right-hand side;
+//! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
+//!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`].
 
+mod evaluate;
 mod integrator;
+mod metrics;
+mod simulation;
 mod system;
 mod trajectory;
 
+pub use evaluate::{build_controller, simulate_model};
 pub use integrator::{Rhs, Rk4};
+pub use metrics::{Metrics, TimeHistory};
+pub use simulation::{RunSettings, Simulator};
 pub use system::PlantRhs;
 pub use trajectory::{Quintic, Reference};
