@@ -45,13 +45,17 @@ pub fn input_membership(x: f64, i: usize) -> f64 {
 pub fn clip_levels(s: f64, ds: f64) -> [f64; TERMS] {
     let s = s.clamp(-1.0, 1.0);
     let ds = ds.clamp(-1.0, 1.0);
+    // Only the (at most two) neighbouring terms of each input are nonzero.
+    let lower = |x: f64| (((x + 1.0) * 3.0).floor().max(0.0) as usize).min(TERMS - 2);
+    let (is, id) = (lower(s), lower(ds));
     let mut w = [0.0; TERMS];
-    for (r, row) in RULES.iter().enumerate() {
+    for r in id..id + 2 {
         let mu_ds = input_membership(ds, r);
         if mu_ds <= 0.0 {
             continue;
         }
-        for (c, &out) in row.iter().enumerate() {
+        for c in is..is + 2 {
+            let out = RULES[r][c];
             let fire = mu_ds.min(input_membership(s, c));
             if fire > w[out] {
                 w[out] = fire;
@@ -122,6 +126,26 @@ mod tests {
             for (j, &v) in row.iter().enumerate() {
                 let d = (i as i64 - 3).unsigned_abs() + (j as i64 - 3).unsigned_abs();
                 assert_eq!(v, (d as usize).min(6));
+            }
+        }
+    }
+
+    #[test]
+    fn clip_levels_match_all_rules_works() {
+        // The two-term shortcut equals the loop over all 49 rules.
+        for i in 0..=60 {
+            for j in 0..=60 {
+                let (s, ds) = (-1.0 + i as f64 / 30.0, -1.0 + j as f64 / 30.0);
+                let mut w = [0.0f64; TERMS];
+                for (r, row) in RULES.iter().enumerate() {
+                    for (c, &out) in row.iter().enumerate() {
+                        w[out] = w[out].max(input_membership(ds, r).min(input_membership(s, c)));
+                    }
+                }
+                let fast = clip_levels(s, ds);
+                for k in 0..TERMS {
+                    assert!((w[k] - fast[k]).abs() < 1e-15);
+                }
             }
         }
     }
