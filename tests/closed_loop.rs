@@ -32,7 +32,14 @@ fn braked_energy_check(plant: &ReducedModel) {
     study.simulation.brake = true;
     let mut sim = Simulator::new();
     let mut hist = TimeHistory::new(1);
-    let m = simulate_model(&study, plant, ControllerKind::None, &mut sim, Some(&mut hist)).unwrap();
+    let m = simulate_model(
+        &study,
+        plant,
+        ControllerKind::None,
+        &mut sim,
+        Some(&mut hist),
+    )
+    .unwrap();
     assert!(m.loop_spectral_radius_after_stop.is_some());
     let cols = hist.columns();
     let ie = cols.iter().position(|c| c == "energy_j").unwrap();
@@ -68,7 +75,10 @@ fn braked_energy_check(plant: &ReducedModel) {
     // The jump is measured from the last sample before the lock (energy constant to
     // `before` relative) so the tolerance is 1e-6 of E_0.
     assert!((jump - removed).abs() < 1e-6 * e0, "{jump} vs {removed}");
-    assert!(removed > 0.01 * e0, "the lock must remove energy (test not vacuous)");
+    assert!(
+        removed > 0.01 * e0,
+        "the lock must remove energy (test not vacuous)"
+    );
 }
 
 #[test]

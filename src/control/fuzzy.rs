@@ -49,13 +49,12 @@ pub fn clip_levels(s: f64, ds: f64) -> [f64; TERMS] {
     let lower = |x: f64| (((x + 1.0) * 3.0).floor().max(0.0) as usize).min(TERMS - 2);
     let (is, id) = (lower(s), lower(ds));
     let mut w = [0.0; TERMS];
-    for r in id..id + 2 {
+    for (r, row) in RULES.iter().enumerate().skip(id).take(2) {
         let mu_ds = input_membership(ds, r);
         if mu_ds <= 0.0 {
             continue;
         }
-        for c in is..is + 2 {
-            let out = RULES[r][c];
+        for (c, &out) in row.iter().enumerate().skip(is).take(2) {
             let fire = mu_ds.min(input_membership(s, c));
             if fire > w[out] {
                 w[out] = fire;

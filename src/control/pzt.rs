@@ -60,7 +60,9 @@ impl Controller for SmcPztController {
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
         if !obs.braked {
-            let o = self.slow.update(&obs.reference, obs.theta(), obs.theta_rate());
+            let o = self
+                .slow
+                .update(&obs.reference, obs.theta(), obs.theta_rate());
             out.tau = o.tau_s;
             out.tau_s = o.tau_s;
             out.s = o.s;

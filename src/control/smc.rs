@@ -110,7 +110,9 @@ impl Controller for SmcController {
         if obs.braked {
             return;
         }
-        let o = self.slow.update(&obs.reference, obs.theta(), obs.theta_rate());
+        let o = self
+            .slow
+            .update(&obs.reference, obs.theta(), obs.theta_rate());
         out.tau = o.tau_s;
         out.tau_s = o.tau_s;
         out.s = o.s;

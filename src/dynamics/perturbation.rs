@@ -50,7 +50,11 @@ impl SlowFastSplit {
             .expect("N_qq is invertible");
         let q_bar_per_torque =
             DVector::from_fn(n, |k, _| nqq_inv_nqt[k] / (model.omega[k] * model.omega[k]));
-        let k_c = model.omega.iter().map(|w| w * w).fold(f64::INFINITY, f64::min);
+        let k_c = model
+            .omega
+            .iter()
+            .map(|w| w * w)
+            .fold(f64::INFINITY, f64::min);
         SlowFastSplit {
             n_theta_theta: minv[(0, 0)],
             n_q_theta,
@@ -145,8 +149,16 @@ mod tests {
         let (ap, bp) = split.fast_subsystem(&m, FastState::Physical);
         let (as_, _) = split.fast_subsystem(&m, FastState::Scaled);
         assert!((ap[(0, 2)] - 1.0).abs() < 1e-15 && ap[(0, 3)].abs() < 1e-15);
-        let mut ep: Vec<f64> = ap.complex_eigenvalues().iter().map(|c| c.im.abs()).collect();
-        let mut es: Vec<f64> = as_.complex_eigenvalues().iter().map(|c| c.im.abs()).collect();
+        let mut ep: Vec<f64> = ap
+            .complex_eigenvalues()
+            .iter()
+            .map(|c| c.im.abs())
+            .collect();
+        let mut es: Vec<f64> = as_
+            .complex_eigenvalues()
+            .iter()
+            .map(|c| c.im.abs())
+            .collect();
         ep.sort_by(f64::total_cmp);
         es.sort_by(f64::total_cmp);
         for (x, y) in ep.iter().zip(&es) {

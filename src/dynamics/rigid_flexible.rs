@@ -27,6 +27,9 @@
 //! Braked hub (SPEC §6): θ' = 0 and θ fixed, `q'' + D q' + K q = g_q U`; the lock itself is
 //! impulsive with the flexible momentum continuous, `q'⁺ = q'⁻ + m_θqᵀ θ'⁻`.
 
+// Numeric kernel: several arrays indexed in parallel by mode/pair.
+#![allow(clippy::needless_range_loop)]
+
 use super::ReducedModel;
 use crate::error::{Error, Result};
 
@@ -85,7 +88,10 @@ impl ReducedModel {
     pub fn accelerations(&self, x: &[f64], tau: f64, u: &[f64], qdd: &mut [f64]) -> f64 {
         let n = self.modes();
         let p = self.pairs();
-        assert!(x.len() >= 2 * n + 2 && qdd.len() == n && u.len() == p, "state/input sizes");
+        assert!(
+            x.len() >= 2 * n + 2 && qdd.len() == n && u.len() == p,
+            "state/input sizes"
+        );
         let q = &x[1..=n];
         let thd = x[n + 1];
         let qd = &x[n + 2..2 * n + 2];
@@ -124,7 +130,10 @@ impl ReducedModel {
     pub fn accelerations_braked(&self, x: &[f64], u: &[f64], qdd: &mut [f64]) {
         let n = self.modes();
         let p = self.pairs();
-        assert!(x.len() >= 2 * n + 2 && qdd.len() == n && u.len() == p, "state/input sizes");
+        assert!(
+            x.len() >= 2 * n + 2 && qdd.len() == n && u.len() == p,
+            "state/input sizes"
+        );
         for k in 0..n {
             let w = self.omega[k];
             let mut fk = -2.0 * self.zeta[k] * w * x[n + 2 + k] - w * w * x[1 + k];
@@ -246,6 +255,9 @@ mod tests {
         let mut m = sample();
         assert!(m.validate().is_ok());
         m.j0 = 0.005;
-        assert!(matches!(m.validate(), Err(Error::NotPositiveDefinite { .. })));
+        assert!(matches!(
+            m.validate(),
+            Err(Error::NotPositiveDefinite { .. })
+        ));
     }
 }

@@ -26,7 +26,10 @@ pub fn build_controller(
             pzt: PztRateFeedback::new(plant, study.control.pzt.rate_gain),
         }),
         ControllerKind::Composite => {
-            return Err(crate::Error::invalid("controller", "composite not built yet"))
+            return Err(crate::Error::invalid(
+                "controller",
+                "composite not built yet",
+            ))
         }
     })
 }

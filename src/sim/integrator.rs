@@ -6,6 +6,9 @@
 //! E. Hairer, S. P. Nørsett, G. Wanner, *Solving Ordinary Differential Equations I*,
 //! Springer, 2nd ed., 1993, §II.1.
 
+// Numeric kernel: several arrays indexed in parallel by mode/pair.
+#![allow(clippy::needless_range_loop)]
+
 /// Right-hand side `x' = f(t, x)` of an ODE.
 pub trait Rhs {
     /// State dimension.

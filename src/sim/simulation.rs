@@ -522,4 +522,3 @@ pub(crate) fn spectral_radius(a: &DMatrix<f64>) -> f64 {
         .map(|c| c.norm())
         .fold(0.0, f64::max)
 }
-
