@@ -85,3 +85,192 @@ fn braked_energy_check(plant: &ReducedModel) {
 fn braked_stop_energy_hand_made_works() {
     braked_energy_check(&hand_made());
 }
+
+// ---------------------------------------------------------------------------------------
+// Reference arm (SPEC §1; pairs at 0 and 0.255 m, 100 elements, 2 clamped modes, ζ = 0,
+// the §6 defaults: quintic 0 → 1 rad in 0.5 s, 2 s, RK4 1e-4 s, 2 kHz).
+
+use sfm_place::model::{FastDesign, LqrPreset};
+use sfm_place::sim::{evaluate, plant_model, EvalWorkspace, Metrics};
+
+fn reference_plant() -> ReducedModel {
+    let s = Study::default();
+    plant_model(&s, &s.layout, &mut EvalWorkspace::new().solver).unwrap()
+}
+
+fn run(brake: bool, kind: ControllerKind, preset: LqrPreset, design: FastDesign) -> Metrics {
+    let mut s = Study::default();
+    s.simulation.brake = brake;
+    s.control.lqr.preset = preset;
+    s.control.lqr.fast_design = design;
+    let m = evaluate(&s, &s.layout, kind, &mut EvalWorkspace::new()).unwrap();
+    println!(
+        "brake={brake} {kind} {preset:?} {design:?}: j_vib {:.3e} j_res {:.3e} j_qs {:.3e} rms_e {:.3e} max_e {:.3e} final_e {:.2e} res_tip {:.3e} settle {:.3} rms_tip {:.3e} tau {:.3} U {:.1} E_u {:.3e} sat {:.3} chatter {:.4} rho {:.5} rho_stop {:?}",
+        m.j_vib, m.j_res, m.j_qs, m.rms_error_rad, m.max_error_rad, m.final_error_rad,
+        m.residual_tip_m, m.settling_time_s, m.rms_tip_m, m.peak_torque_nm, m.peak_voltage_v,
+        m.control_energy_v2s, m.saturation_fraction, m.chatter_fraction,
+        m.loop_spectral_radius, m.loop_spectral_radius_after_stop
+    );
+    m
+}
+
+fn within(v: f64, reference: f64, rel: f64) -> bool {
+    (v - reference).abs() <= rel * reference
+}
+
+#[test]
+fn braked_stop_energy_fe_works() {
+    braked_energy_check(&reference_plant());
+}
+
+#[test]
+fn reference_arm_smc_matches_independent_figures_works() {
+    // SPEC §5 "roughly": J_res ≈ 1.3e-5 J s, residual tip ≈ 1.7 mm, settling ≈ 0.24 s,
+    // RMS error ≈ 1.1 mrad, peak τ ≈ 0.3 N m. "Roughly" read as ±20 % (±25 % on J_res).
+    let m = run(
+        false,
+        ControllerKind::Smc,
+        LqrPreset::Paper,
+        FastDesign::Decoupled,
+    );
+    assert!(within(m.j_res, 1.3e-5, 0.25), "j_res {}", m.j_res);
+    assert!(
+        within(m.residual_tip_m, 1.7e-3, 0.2),
+        "tip {}",
+        m.residual_tip_m
+    );
+    assert!(
+        within(m.settling_time_s, 0.24, 0.2),
+        "settling {}",
+        m.settling_time_s
+    );
+    assert!(
+        within(m.rms_error_rad, 1.1e-3, 0.2),
+        "rms {}",
+        m.rms_error_rad
+    );
+    assert!(
+        within(m.peak_torque_nm, 0.3, 0.2),
+        "tau {}",
+        m.peak_torque_nm
+    );
+    assert!(m.final_error_rad < 1e-3 && m.chatter_fraction < 0.1);
+    assert!(m.saturation_fraction < 1e-12 && m.loop_spectral_radius < 1.0);
+}
+
+#[test]
+fn reference_arm_all_controllers_track_works() {
+    // Every controller and preset: final error < 1 mrad, chatter < 10 %, no saturation,
+    // sampled loop stable — except composite/paper/coupled, which does not track
+    // (measured: final error ≈ 2.6 mrad, chatter ≈ 16 %; its gain's rigid columns undo
+    // most of the slow loop's rate feedback). That case is pinned as the finding it is:
+    // J_res several times smc's (SPEC §5: ≈ 4×).
+    let smc = run(
+        false,
+        ControllerKind::Smc,
+        LqrPreset::Paper,
+        FastDesign::Decoupled,
+    );
+    let pzt = run(
+        false,
+        ControllerKind::SmcPzt,
+        LqrPreset::Paper,
+        FastDesign::Decoupled,
+    );
+    let mut all = vec![("smc", smc), ("smc-pzt", pzt)];
+    for preset in [LqrPreset::Paper, LqrPreset::Bryson] {
+        for design in [FastDesign::Decoupled, FastDesign::Coupled] {
+            let m = run(false, ControllerKind::Composite, preset, design);
+            if preset == LqrPreset::Paper && design == FastDesign::Coupled {
+                assert!(m.j_res > 2.5 * smc.j_res && m.j_res < 6.0 * smc.j_res);
+                assert!(
+                    m.final_error_rad > 1e-3,
+                    "paper/coupled now tracks: update the docs"
+                );
+                continue;
+            }
+            all.push(("composite", m));
+        }
+    }
+    for (name, m) in &all {
+        assert!(
+            m.final_error_rad < 1e-3,
+            "{name}: final error {}",
+            m.final_error_rad
+        );
+        assert!(
+            m.chatter_fraction < 0.1,
+            "{name}: chatter {}",
+            m.chatter_fraction
+        );
+        assert!(m.saturation_fraction < 1e-12, "{name}: saturation");
+        assert!(
+            m.loop_spectral_radius < 1.0,
+            "{name}: rho {}",
+            m.loop_spectral_radius
+        );
+    }
+    // SPEC §5 findings: composite/paper J_res ≈ 5× smc's with idle PZTs; composite/bryson
+    // J_res ≈ smc's with the PZTs at ≈ 85 V.
+    let paper = all[2].1;
+    assert!(paper.j_res > 3.0 * smc.j_res && paper.j_res < 8.0 * smc.j_res);
+    assert!(paper.peak_voltage_v < 1.0);
+    let bryson = all[3].1;
+    assert!(within(bryson.j_res, smc.j_res, 0.3));
+    assert!(
+        within(bryson.peak_voltage_v, 85.0, 0.25),
+        "{}",
+        bryson.peak_voltage_v
+    );
+}
+
+#[test]
+fn reference_arm_braked_matches_independent_figures_works() {
+    // SPEC §6 (ζ = 0, Bryson preset, braked): J_res ≈ 4.8e-4 (smc), ≈ 2.2e-4 (composite),
+    // ≈ 1.7e-4 (smc-pzt, k_r = 3000); "roughly" read as ±25 %.
+    let smc = run(
+        true,
+        ControllerKind::Smc,
+        LqrPreset::Bryson,
+        FastDesign::Decoupled,
+    );
+    let comp = run(
+        true,
+        ControllerKind::Composite,
+        LqrPreset::Bryson,
+        FastDesign::Decoupled,
+    );
+    let pzt = run(
+        true,
+        ControllerKind::SmcPzt,
+        LqrPreset::Bryson,
+        FastDesign::Decoupled,
+    );
+    assert!(within(smc.j_res, 4.8e-4, 0.25), "{}", smc.j_res);
+    assert!(within(comp.j_res, 2.2e-4, 0.25), "{}", comp.j_res);
+    assert!(within(pzt.j_res, 1.7e-4, 0.25), "{}", pzt.j_res);
+    // After the stop: smc leaves the undamped arm (ρ = 1 to round-off); the pairs damp it.
+    let after = |m: &Metrics| m.loop_spectral_radius_after_stop.unwrap();
+    assert!((after(&smc) - 1.0).abs() < 1e-9);
+    assert!(after(&comp) < 1.0 && after(&pzt) < 1.0);
+    // Coupled and paper presets run too (reported, not compared).
+    for preset in [LqrPreset::Paper, LqrPreset::Bryson] {
+        for design in [FastDesign::Decoupled, FastDesign::Coupled] {
+            run(true, ControllerKind::Composite, preset, design);
+        }
+    }
+}
+
+#[test]
+fn scaled_fast_state_warns_works() {
+    let mut s = Study::default();
+    s.control.lqr.fast_state = sfm_place::model::FastState::Scaled;
+    let plant = reference_plant();
+    match sfm_place::sim::composite_design(&s, &plant) {
+        Ok(d) => {
+            assert!(!d.warnings.is_empty());
+            println!("scaled: K_f max |entry| {:.3e}", d.k_f.amax());
+        }
+        Err(e) => println!("scaled: design fails: {e}"),
+    }
+}

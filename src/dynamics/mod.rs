@@ -5,6 +5,7 @@
 //! - [`SlowFastSplit`]: `N = M(0)⁻¹` partitions, ε, quasi-static deflection and the fast
 //!   subsystem (Â, B̂) of SPEC §5.
 
+mod assumed_modes;
 mod perturbation;
 mod reduced;
 mod rigid_flexible;

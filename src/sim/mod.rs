@@ -5,14 +5,16 @@
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`].
 
-mod evaluate;
+mod evaluation;
 mod integrator;
 mod metrics;
 mod simulation;
 mod system;
 mod trajectory;
 
-pub use evaluate::{build_controller, simulate_model};
+pub use evaluation::{
+    build_controller, composite_design, evaluate, plant_model, simulate_model, EvalWorkspace,
+};
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
 pub use simulation::{RunSettings, Simulator};

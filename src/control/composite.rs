@@ -1,0 +1,342 @@
+//! Composite (singular-perturbation) controller: fuzzy sliding-mode slow law plus an LQR
+//! on the fast (flexible) subsystem (SPEC §5).
+//!
+//! ```text
+//! τ_s = J_0 (θ_d'' + λ e' + ψ sat(s/φ) + δ s),   U_s = 0
+//! q̄   = c τ_s,   c = K_qq⁻¹ N_qq⁻¹ N_qθ            (full, unsaturated τ_s of the sample)
+//! u_f = [τ_f, U_f] = −K_f x
+//! τ = τ_s + τ_f,  U = U_f                          (saturated by the driver)
+//! ```
+//!
+//! Design models (`fast_design`):
+//!
+//! - `decoupled` (default): the fast subsystem `(Â, B̂)` of [`SlowFastSplit`] on
+//!   `x = S [q − q̄; q']` (physical: `S = diag(Φ_L, Φ_L)`, m and m/s; `scaled`:
+//!   `S = diag(I/ε², I/ε)`, the literal fast-time-scale state, with a warning);
+//! - `coupled`: the arm linearised at rest with the hub free and the slow law's linear
+//!   part closed, `τ = −J_0 ((λ + δ) θ̃' + λ δ θ̃) + τ_f` (θ̃ = θ − θ_d), modal damping
+//!   included, on `x = [θ̃, S_1 (q − q̄), θ̃', S_2 q']`; the rigid states are not weighted
+//!   (`Q = diag(0, Q_q, 0, Q_q')`), the gain's rigid columns act on the tracking error.
+//!
+//! Weights (`preset`): `paper`: `Q = diag(q)`, `R = diag(r_τ, r_U, …)`; `bryson`:
+//! `Q = ρ diag(1/w², …, 1/(ω_1 w)², …)`, `R = diag(1/τ_B², 1/U_B², …)`.
+//!
+//! Gain (`lqr`): `discrete`: ZOH of (A, B) at the control period, DARE,
+//! `K = (R + B_dᵀ P B_d)⁻¹ B_dᵀ P A_d`; `continuous`: CARE, `K = R⁻¹ Bᵀ P`. The relative
+//! Riccati residual must be below 1e-9.
+//!
+//! After a braked stop the torque is 0 and the voltage rows of the gain act on
+//! `[q; q']` with `q̄ = 0` (rigid columns dropped: the hub is locked).
+
+use super::controller::{Command, Controller, Observation};
+use super::smc::SlidingMode;
+use super::{dlqr, lqr, zoh};
+use crate::dynamics::{ReducedModel, SlowFastSplit};
+use crate::error::{Error, Result};
+use crate::model::{FastDesign, FastState, LqrKind, LqrPreset, LqrSettings, SmcSettings};
+use nalgebra::{DMatrix, DVector};
+
+/// A fast-gain design and what `simulation.json` reports about it (SPEC §8).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompositeDesign {
+    /// ε = 1/√k_c (s).
+    pub epsilon: f64,
+    /// Separation ratio λ ε of the slow controller (≪ 1 is healthy).
+    pub separation_ratio: f64,
+    /// Continuous design matrix A (Â of SPEC §5 for `decoupled`).
+    pub a_f: DMatrix<f64>,
+    /// Continuous input matrix B (B̂ of SPEC §5 for `decoupled`), inputs `[τ_f, U_f]`.
+    pub b_f: DMatrix<f64>,
+    /// State weight Q.
+    pub q: DMatrix<f64>,
+    /// Input weight R.
+    pub r: DMatrix<f64>,
+    /// Gain K_f in the design coordinates, `u_f = −K_f x`.
+    pub k_f: DMatrix<f64>,
+    /// Relative Riccati residual.
+    pub riccati_residual: f64,
+    /// Quasi-static deflection per unit slow torque c (n).
+    pub q_bar_per_torque: DVector<f64>,
+    /// Gain on the modal deviations: columns `[q − q̄ (n), q' (n)]` ((1 + p) × 2n).
+    pub gain_modal: DMatrix<f64>,
+    /// Gain on the rigid tracking deviations `[θ̃, θ̃']` ((1 + p) × 2; zero for
+    /// `decoupled`).
+    pub gain_rigid: DMatrix<f64>,
+    /// Warnings for the user (e.g. `fast_state = "scaled"`).
+    pub warnings: Vec<String>,
+}
+
+impl CompositeDesign {
+    /// Designs the fast gain for the controller model `model` (n modes, p pairs),
+    /// slow settings `smc`, LQR settings `lqr_settings`, control period `period` (s).
+    pub fn new(
+        model: &ReducedModel,
+        smc: &SmcSettings,
+        lqr_settings: &LqrSettings,
+        period: f64,
+    ) -> Result<Self> {
+        model.validate()?;
+        let n = model.modes();
+        let p = model.pairs();
+        let split = SlowFastSplit::new(model);
+        let mut warnings = Vec::new();
+        if lqr_settings.fast_state == FastState::Scaled {
+            warnings.push(format!(
+                "fast_state = \"scaled\": the literal fast-time-scale state weighs the physical state 1/ε⁴ = {:.3e} and 1/ε² = {:.3e} times more; expect huge gains and an unstable sampled loop",
+                split.epsilon.powi(-4),
+                split.epsilon.powi(-2)
+            ));
+        }
+        // Weights on the flexible part (2n) and the inputs (1 + p).
+        let (qd, rd): (Vec<f64>, Vec<f64>) = match lqr_settings.preset {
+            LqrPreset::Paper => {
+                if lqr_settings.q.len() != 2 * n {
+                    return Err(Error::invalid(
+                        "control.lqr.q",
+                        format!(
+                            "needs 2n = {} entries for {n} controller modes, got {}",
+                            2 * n,
+                            lqr_settings.q.len()
+                        ),
+                    ));
+                }
+                let mut r = vec![lqr_settings.r_torque];
+                r.extend(std::iter::repeat_n(lqr_settings.r_voltage, p));
+                (lqr_settings.q.clone(), r)
+            }
+            LqrPreset::Bryson => {
+                let (w, rho) = (lqr_settings.bryson_tip, lqr_settings.bryson_scale);
+                let w1 = model.omega[0];
+                let mut q = vec![rho / (w * w); n];
+                q.extend(std::iter::repeat_n(rho / (w1 * w * w1 * w), n));
+                let mut r = vec![1.0 / lqr_settings.bryson_torque.powi(2)];
+                r.extend(std::iter::repeat_n(
+                    1.0 / lqr_settings.bryson_voltage.powi(2),
+                    p,
+                ));
+                (q, r)
+            }
+        };
+        if qd.iter().any(|v| !v.is_finite() || *v < 0.0) {
+            return Err(Error::invalid(
+                "control.lqr.q",
+                "state weights must be finite and ≥ 0",
+            ));
+        }
+        if rd.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(Error::invalid(
+                "control.lqr.r_torque",
+                "input weights must be finite and > 0",
+            ));
+        }
+        let (s1, s2) = split.scaling(model, lqr_settings.fast_state);
+        let (a, b, q) = match lqr_settings.fast_design {
+            FastDesign::Decoupled => {
+                let (a, b) = split.fast_subsystem(model, lqr_settings.fast_state);
+                // A mode that no input reaches cannot be stabilised (undamped fast model).
+                for k in 0..n {
+                    let row = b.row(n + k);
+                    if row.amax() <= 1e-14 * b.amax().max(f64::MIN_POSITIVE) {
+                        return Err(Error::NotStabilisable {
+                            reason: format!(
+                                "mode {} is reached by no input (zero torque coupling and zero slope difference at every pair)",
+                                k + 1
+                            ),
+                        });
+                    }
+                }
+                (a, b, DMatrix::from_diagonal(&DVector::from_vec(qd)))
+            }
+            FastDesign::Coupled => {
+                let (a, b) = coupled_model(model, smc, &s1, &s2);
+                let mut d = vec![0.0];
+                d.extend_from_slice(&qd[..n]);
+                d.push(0.0);
+                d.extend_from_slice(&qd[n..]);
+                (a, b, DMatrix::from_diagonal(&DVector::from_vec(d)))
+            }
+        };
+        let r = DMatrix::from_diagonal(&DVector::from_vec(rd));
+        let gain = match lqr_settings.lqr {
+            LqrKind::Discrete => {
+                let (ad, bd) = zoh(&a, &b, period);
+                dlqr(&ad, &bd, &q, &r)?
+            }
+            LqrKind::Continuous => lqr(&a, &b, &q, &r)?,
+        };
+        if gain.residual.is_nan() || gain.residual >= 1e-9 {
+            return Err(Error::RiccatiNoConvergence {
+                iterations: 0,
+                residual: gain.residual,
+            });
+        }
+        // Gains on the modal deviations and the rigid tracking deviations.
+        let k = &gain.k;
+        let mut gain_modal = DMatrix::zeros(1 + p, 2 * n);
+        let mut gain_rigid = DMatrix::zeros(1 + p, 2);
+        let off = match lqr_settings.fast_design {
+            FastDesign::Decoupled => 0,
+            FastDesign::Coupled => 1,
+        };
+        for i in 0..1 + p {
+            for j in 0..n {
+                gain_modal[(i, j)] = k[(i, off + j)] * s1[j];
+                gain_modal[(i, n + j)] = k[(i, 2 * off + n + j)] * s2[j];
+            }
+            if off == 1 {
+                gain_rigid[(i, 0)] = k[(i, 0)];
+                gain_rigid[(i, 1)] = k[(i, n + 1)];
+            }
+        }
+        Ok(CompositeDesign {
+            epsilon: split.epsilon,
+            separation_ratio: smc.lambda * split.epsilon,
+            a_f: a,
+            b_f: b,
+            q,
+            r,
+            k_f: gain.k,
+            riccati_residual: gain.residual,
+            q_bar_per_torque: split.q_bar_per_torque,
+            gain_modal,
+            gain_rigid,
+            warnings,
+        })
+    }
+}
+
+/// The arm linearised at rest (hub free) with the slow law's linear part closed, on
+/// `x = [θ̃, S_1 q, θ̃', S_2 q']`, inputs `[τ_f, U]`:
+/// `M(0) [θ̃''; q''] = [−J_0(λδ θ̃ + (λ+δ) θ̃') + τ_f + g_θ U; −K q − D q' + g_q U]`.
+fn coupled_model(
+    model: &ReducedModel,
+    smc: &SmcSettings,
+    s1: &DVector<f64>,
+    s2: &DVector<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = model.modes();
+    let p = model.pairs();
+    let m = n + 1;
+    let minv = model
+        .mass_at_rest()
+        .try_inverse()
+        .expect("M(0) of a validated model is invertible");
+    // Stiffness and damping including the slow loop (generalised coordinates [θ̃, q]).
+    let mut kk = DMatrix::zeros(m, m);
+    let mut dd = DMatrix::zeros(m, m);
+    kk[(0, 0)] = model.j0 * smc.lambda * smc.delta;
+    dd[(0, 0)] = model.j0 * (smc.lambda + smc.delta);
+    for k in 0..n {
+        let w = model.omega[k];
+        kk[(k + 1, k + 1)] = w * w;
+        dd[(k + 1, k + 1)] = 2.0 * model.zeta[k] * w;
+    }
+    let mut g = DMatrix::zeros(m, 1 + p);
+    g[(0, 0)] = 1.0;
+    for i in 0..p {
+        g[(0, 1 + i)] = model.g_theta[i];
+        for k in 0..n {
+            g[(k + 1, 1 + i)] = model.g_q[(k, i)];
+        }
+    }
+    let nk = -&minv * kk;
+    let nd = -&minv * dd;
+    let ng = &minv * g;
+    // Scaling of the generalised coordinates and rates.
+    let sc = |j: usize| if j == 0 { 1.0 } else { s1[j - 1] };
+    let sr = |j: usize| if j == 0 { 1.0 } else { s2[j - 1] };
+    let mut a = DMatrix::zeros(2 * m, 2 * m);
+    let mut b = DMatrix::zeros(2 * m, 1 + p);
+    for i in 0..m {
+        a[(i, m + i)] = sc(i) / sr(i);
+        for j in 0..m {
+            a[(m + i, j)] = sr(i) * nk[(i, j)] / sc(j);
+            a[(m + i, m + j)] = sr(i) * nd[(i, j)] / sr(j);
+        }
+        for j in 0..1 + p {
+            b[(m + i, j)] = sr(i) * ng[(i, j)];
+        }
+    }
+    (a, b)
+}
+
+/// `composite`: slow sliding mode plus the fast LQR.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompositeController {
+    /// The slow law.
+    pub slow: SlidingMode,
+    /// The fast design.
+    pub design: CompositeDesign,
+    z: Vec<f64>,
+}
+
+impl CompositeController {
+    /// The controller from a slow law and a fast design.
+    pub fn new(slow: SlidingMode, design: CompositeDesign) -> Self {
+        let n = design.q_bar_per_torque.len();
+        CompositeController {
+            slow,
+            design,
+            z: vec![0.0; 2 * n],
+        }
+    }
+}
+
+impl Controller for CompositeController {
+    fn name(&self) -> &'static str {
+        "composite"
+    }
+    fn reset(&mut self) {
+        self.slow.reset();
+    }
+    fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
+        out.clear();
+        let n = self.design.q_bar_per_torque.len();
+        assert!(
+            obs.plant_modes() >= n,
+            "controller has more modes than the plant"
+        );
+        let (q, qd) = (obs.q(), obs.q_rate());
+        let g = &self.design.gain_modal;
+        let gr = &self.design.gain_rigid;
+        if obs.braked {
+            self.z[..n].copy_from_slice(&q[..n]);
+            self.z[n..].copy_from_slice(&qd[..n]);
+            for (i, ui) in out.u.iter_mut().enumerate() {
+                *ui = -(0..2 * n).map(|j| g[(1 + i, j)] * self.z[j]).sum::<f64>();
+            }
+            return;
+        }
+        let o = self
+            .slow
+            .update(&obs.reference, obs.theta(), obs.theta_rate());
+        for k in 0..n {
+            self.z[k] = q[k] - self.design.q_bar_per_torque[k] * o.tau_s;
+            self.z[n + k] = qd[k];
+        }
+        let th = obs.theta() - obs.reference.angle;
+        let thd = obs.theta_rate() - obs.reference.rate;
+        let uf = |i: usize| -> f64 {
+            -(0..2 * n).map(|j| g[(i, j)] * self.z[j]).sum::<f64>()
+                - gr[(i, 0)] * th
+                - gr[(i, 1)] * thd
+        };
+        out.tau_f = uf(0);
+        for i in 0..out.u.len() {
+            out.u[i] = uf(1 + i);
+        }
+        out.tau_s = o.tau_s;
+        out.tau = o.tau_s + out.tau_f;
+        out.s = o.s;
+        out.psi = o.psi;
+    }
+    fn memory_len(&self) -> usize {
+        1
+    }
+    fn memory(&self, out: &mut [f64]) {
+        out[0] = self.slow.memory();
+    }
+    fn set_memory(&mut self, m: &[f64]) {
+        self.slow.set_memory(m[0]);
+    }
+}

@@ -1,0 +1,72 @@
+//! Building the reduced model from the finite-element clamped modes (SPEC §3, §4).
+//!
+//! - `J_0 = M_θθ`, `m_θq = M_θw Φ` from [`crate::fe::hub_coupling`];
+//! - `K_qq = diag(ω_k²)`, `D_qq = diag(2 ζ ω_k)`, `M_qq = I` (mass-normalised modes);
+//! - `g_q[k,i] = κ (φ_k'(a_i + L_p) − φ_k'(a_i))`;
+//! - `g_θ[i] = 0` (`consistent`) or `κ` (`paper`);
+//! - `φ_k(L)`, `r + L`, `h_b/2` for the outputs.
+
+use super::ReducedModel;
+use crate::error::{Error, Result};
+use crate::fe::{hub_coupling, Modes};
+use crate::model::{Arm, Boundary, Layout, PiezoHubCoupling};
+use nalgebra::{DMatrix, DVector};
+
+impl ReducedModel {
+    /// The reduced model of `arm` with pairs `layout`, from its clamped `modes` (all of
+    /// them are used), pair input on the hub by `coupling`, modal damping ratio `zeta`.
+    ///
+    /// Errors: modes that are not clamped modes, a negative or non-finite `zeta`, or a
+    /// reduced mass matrix that is not positive definite.
+    pub fn from_fe(
+        arm: &Arm,
+        layout: &Layout,
+        modes: &Modes,
+        coupling: PiezoHubCoupling,
+        zeta: f64,
+    ) -> Result<Self> {
+        if modes.boundary != Boundary::Clamped {
+            return Err(Error::invalid(
+                "mesh.boundary",
+                "the assumed modes of the reduced model are the clamped modes",
+            ));
+        }
+        if !(zeta.is_finite() && zeta >= 0.0) {
+            return Err(Error::invalid(
+                "damping.ratio",
+                format!("must be finite and ≥ 0, got {zeta}"),
+            ));
+        }
+        let n = modes.count();
+        let p = layout.pairs();
+        let kappa = arm.kappa();
+        let lp = arm.actuator.length;
+        let l = arm.beam.length;
+        let hc = hub_coupling(arm, modes);
+        let g_q = DMatrix::from_fn(n, p, |k, i| {
+            let a = layout.starts()[i];
+            kappa * (modes.shape_at(k, a + lp).slope - modes.shape_at(k, a).slope)
+        });
+        let g_theta = DVector::from_element(
+            p,
+            match coupling {
+                PiezoHubCoupling::Consistent => 0.0,
+                PiezoHubCoupling::Paper => kappa,
+            },
+        );
+        let model = ReducedModel {
+            j0: hc.j0,
+            m_theta_q: DVector::from_vec(hc.m_theta_q),
+            omega: DVector::from_vec(modes.omega.clone()),
+            zeta: DVector::from_element(n, zeta),
+            g_q,
+            g_theta,
+            kappa,
+            phi_tip: DVector::from_fn(n, |k, _| modes.shape_at(k, l).w),
+            tip_radius: arm.hub.radius + l,
+            half_thickness: 0.5 * arm.beam.thickness,
+        };
+        model.validate()?;
+        Ok(model)
+    }
+}

@@ -1,0 +1,134 @@
+//! Controller construction from a study, and the sweep-friendly [`evaluate`].
+
+use super::metrics::{Metrics, TimeHistory};
+use super::simulation::{RunSettings, Simulator};
+use crate::control::{
+    CompositeController, CompositeDesign, Controller, NoControl, PztRateFeedback, SlidingMode,
+    SmcController, SmcPztController,
+};
+use crate::dynamics::ReducedModel;
+use crate::error::{Error, Result};
+use crate::fe::ModalSolver;
+use crate::model::{Boundary, ControllerKind, Layout, Study};
+
+/// The fast design of the composite controller of `study` for the plant `plant` (on its
+/// first `study.modes.count` modes).
+pub fn composite_design(study: &Study, plant: &ReducedModel) -> Result<CompositeDesign> {
+    let n = study.modes.count;
+    if n == 0 || n > plant.modes() {
+        return Err(Error::invalid(
+            "modes.count",
+            format!(
+                "must be between 1 and the plant's {} modes, got {n}",
+                plant.modes()
+            ),
+        ));
+    }
+    CompositeDesign::new(
+        &plant.truncated(n),
+        &study.control.smc,
+        &study.control.lqr,
+        1.0 / study.simulation.control_rate,
+    )
+}
+
+/// Builds the controller `kind` of `study` for the plant `plant` (its first
+/// `study.modes.count` modes are the composite controller's model; the PZT rate feedback
+/// uses all plant modes).
+pub fn build_controller(
+    kind: ControllerKind,
+    study: &Study,
+    plant: &ReducedModel,
+) -> Result<Box<dyn Controller>> {
+    let period = 1.0 / study.simulation.control_rate;
+    let slow = || SlidingMode::new(study.control.smc, plant.j0, period);
+    Ok(match kind {
+        ControllerKind::None => Box::new(NoControl),
+        ControllerKind::Smc => Box::new(SmcController { slow: slow() }),
+        ControllerKind::SmcPzt => Box::new(SmcPztController {
+            slow: slow(),
+            pzt: PztRateFeedback::new(plant, study.control.pzt.rate_gain),
+        }),
+        ControllerKind::Composite => Box::new(CompositeController::new(
+            slow(),
+            composite_design(study, plant)?,
+        )),
+    })
+}
+
+/// Runs `kind` on `plant` with the study's run settings (optionally recording).
+pub fn simulate_model(
+    study: &Study,
+    plant: &ReducedModel,
+    kind: ControllerKind,
+    sim: &mut Simulator,
+    history: Option<&mut TimeHistory>,
+) -> Result<Metrics> {
+    let mut c = build_controller(kind, study, plant)?;
+    sim.run(plant, c.as_mut(), &RunSettings::from_study(study), history)
+}
+
+/// Reusable buffers of [`evaluate`] (modal solver and simulator). One per thread.
+#[derive(Debug, Clone, Default)]
+pub struct EvalWorkspace {
+    /// The FE modal solver.
+    pub solver: ModalSolver,
+    /// The closed-loop simulator.
+    pub sim: Simulator,
+}
+
+impl EvalWorkspace {
+    /// An empty workspace.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+/// The plant of `study` with `layout`: FE clamped modes (`study.modes.plant` of them,
+/// at least `study.modes.count`) projected into a [`ReducedModel`].
+pub fn plant_model(
+    study: &Study,
+    layout: &Layout,
+    solver: &mut ModalSolver,
+) -> Result<ReducedModel> {
+    layout.validate(&study.arm, study.min_gap)?;
+    let n = study.modes.plant.max(study.modes.count);
+    let modes = solver.solve(
+        &study.arm,
+        layout,
+        Boundary::Clamped,
+        study.mesh.elements,
+        n,
+    )?;
+    ReducedModel::from_fe(
+        &study.arm,
+        layout,
+        &modes,
+        study.control.piezo_hub_coupling,
+        study.damping_ratio,
+    )
+}
+
+/// Closed-loop metrics of `controller` on `study` with the pairs at `layout`: FE modes,
+/// reduced model, controller design and the sampled-data run of SPEC §6. No file output;
+/// `ws` is reused across calls (sweeps).
+///
+/// # Examples
+/// ```no_run
+/// # use sfm_place::model::{ControllerKind, Study};
+/// # use sfm_place::sim::{evaluate, EvalWorkspace};
+/// let study = Study::default();
+/// let mut ws = EvalWorkspace::new();
+/// let m = evaluate(&study, &study.layout, ControllerKind::Smc, &mut ws)?;
+/// assert!(m.final_error_rad < 1e-3);
+/// # Ok::<(), sfm_place::Error>(())
+/// ```
+pub fn evaluate(
+    study: &Study,
+    layout: &Layout,
+    controller: ControllerKind,
+    ws: &mut EvalWorkspace,
+) -> Result<Metrics> {
+    let plant = plant_model(study, layout, &mut ws.solver)?;
+    simulate_model(study, &plant, controller, &mut ws.sim, None)
+}
