@@ -8,29 +8,29 @@
 
 mod composite;
 mod controller;
-mod fuzzy;
-mod pzt;
-mod smc;
 mod discretise;
+mod fuzzy;
 mod gramian;
 mod lqr;
+mod pzt;
 mod riccati;
+mod smc;
 mod spectrum;
 
 pub use composite::{CompositeController, CompositeDesign};
 pub use controller::{Command, Controller, NoControl, Observation};
-pub use fuzzy::{aggregated_membership, clip_levels, fuzzy_gain, input_membership, RULES, TERMS};
-pub use pzt::{PztRateFeedback, SmcPztController};
-pub use smc::{SlidingMode, SlowOutput, SmcController};
 pub use discretise::{expm, zoh};
+pub use fuzzy::{aggregated_membership, clip_levels, fuzzy_gain, input_membership, RULES, TERMS};
 pub use gramian::{
     controllability_gramian, hac_liu_index, solve_lyapunov, solve_stein, ModalGramian,
 };
 pub use lqr::{dlqr, lqr, LqrGain};
+pub use pzt::{PztRateFeedback, SmcPztController};
 pub use riccati::{
     care_residual, dare_residual, solve_care, solve_dare, RiccatiSolution, MAX_DOUBLINGS,
     REFINE_STEPS, RESIDUAL_TOL,
 };
+pub use smc::{SlidingMode, SlowOutput, SmcController};
 pub use spectrum::{
     eigenvalues, spectral_abscissa, spectral_radius, uncontrollable_modes, Domain,
     UncontrollableMode, PBH_TOL, STAB_MARGIN,
