@@ -8,6 +8,7 @@ mod evaluator;
 mod frequency;
 mod grid;
 mod merge;
+mod optimise;
 mod report;
 mod sweep;
 
@@ -15,6 +16,7 @@ pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
 pub use grid::Grid;
 pub use merge::merge_shards;
+pub use optimise::{optimise, Evaluation, Method, OptimiseParams, OptimiseResult, PlacementSpace};
 pub use report::{
     local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
     MaximumKind, ModeIdentity, ReportContext, ShardInfo, SweepReport, SweepTable, Timing,
