@@ -4,6 +4,7 @@
 //! an [`Evaluator`] in parallel by [`run_sweep`], written to `sweep.csv`/`sweep.json`
 //! ([`SweepReport`]); shards are joined by [`merge_shards`].
 
+mod criteria;
 mod evaluator;
 mod frequency;
 mod grid;
@@ -12,6 +13,7 @@ mod optimise;
 mod report;
 mod sweep;
 
+pub use criteria::{check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
 pub use grid::Grid;

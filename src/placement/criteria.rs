@@ -1,0 +1,490 @@
+//! Placement criteria of SPEC §7 as functions of a candidate layout.
+//!
+//! - `max-freq` (column `max_freq`, maximise): `Σ_k w_k f_k / f_k⁰` over the first m
+//!   modes, f⁰ the bare beam (see [`FrequencyEvaluator`]);
+//! - `controllability` (column `controllability`, maximise): the Hac–Liu index
+//!   `(Σ λ_i(W_c)) · (Π λ_i(W_c))^(1/(2n))` of the damped modal model of the
+//!   `modes.count` clamped modes with the pairs' modal inputs `g_q` (needs ζ > 0);
+//! - `vibration-energy` (column `j_vib`, minimise) and `residual-vibration` (column
+//!   `j_res`, minimise): the closed-loop run of SPEC §6 with the chosen controller
+//!   ([`crate::sim::evaluate`]).
+//!
+//! A closed-loop candidate whose linearised sampled loop is unstable (spectral radius
+//! ≥ 1, before or after a braked stop) is not ranked: its evaluation is an error
+//! ("sampled loop unstable"), recorded in the sweep's `status` column and treated as +∞ by
+//! the optimisers. The spectral radius of every closed-loop candidate is kept in an extra
+//! column `loop_radius`.
+//!
+//! [`CriteriaEvaluator`] is the sweep's [`Evaluator`]; [`CriteriaEvaluator::value`] is the
+//! optimisers' objective.
+
+use super::evaluator::{Evaluator, Sense};
+use super::frequency::FrequencyEvaluator;
+use crate::control::ModalGramian;
+use crate::dynamics::ReducedModel;
+use crate::error::{Error, Result};
+use crate::fe::ModalSolver;
+use crate::model::{Boundary, ControllerKind, Layout, Study};
+use crate::sim::{evaluate, EvalWorkspace, Metrics};
+use nalgebra::DMatrix;
+
+/// A placement criterion (SPEC §7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Criterion {
+    /// Weighted, normalised frequencies (maximise).
+    MaxFreq,
+    /// Hac–Liu controllability index (maximise; needs damping).
+    Controllability,
+    /// Closed-loop vibration energy J_vib (minimise).
+    VibrationEnergy,
+    /// Closed-loop residual vibration energy J_res after the move (minimise).
+    ResidualVibration,
+}
+
+impl Criterion {
+    /// Every criterion, in the column order of a sweep.
+    pub const ALL: [Criterion; 4] = [
+        Criterion::MaxFreq,
+        Criterion::Controllability,
+        Criterion::VibrationEnergy,
+        Criterion::ResidualVibration,
+    ];
+
+    /// The command-line name (`max-freq`, `controllability`, `vibration-energy`,
+    /// `residual-vibration`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Criterion::MaxFreq => "max-freq",
+            Criterion::Controllability => "controllability",
+            Criterion::VibrationEnergy => "vibration-energy",
+            Criterion::ResidualVibration => "residual-vibration",
+        }
+    }
+
+    /// The result column (`max_freq`, `controllability`, `j_vib`, `j_res`).
+    pub fn column(self) -> &'static str {
+        match self {
+            Criterion::MaxFreq => "max_freq",
+            Criterion::Controllability => "controllability",
+            Criterion::VibrationEnergy => "j_vib",
+            Criterion::ResidualVibration => "j_res",
+        }
+    }
+
+    /// Whether larger or smaller is better.
+    pub fn sense(self) -> Sense {
+        match self {
+            Criterion::MaxFreq | Criterion::Controllability => Sense::Max,
+            Criterion::VibrationEnergy | Criterion::ResidualVibration => Sense::Min,
+        }
+    }
+
+    /// True for the criteria that need a closed-loop simulation.
+    pub fn is_closed_loop(self) -> bool {
+        matches!(
+            self,
+            Criterion::VibrationEnergy | Criterion::ResidualVibration
+        )
+    }
+}
+
+impl std::fmt::Display for Criterion {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Criterion {
+    type Err = Error;
+
+    /// Parses a command-line name or a column name.
+    fn from_str(s: &str) -> Result<Self> {
+        Criterion::ALL
+            .into_iter()
+            .find(|c| c.name() == s || c.column() == s)
+            .ok_or_else(|| {
+                Error::invalid(
+                    "--criteria",
+                    format!(
+                        "unknown criterion `{s}`; expected one of max-freq, controllability, vibration-energy, residual-vibration"
+                    ),
+                )
+            })
+    }
+}
+
+/// Per-thread buffers of [`CriteriaEvaluator`].
+#[derive(Debug, Clone, Default)]
+pub struct CriteriaWorkspace {
+    /// Modal solver of the frequency columns.
+    pub solver: ModalSolver,
+    /// FE solver and simulator of the closed-loop and controllability criteria.
+    pub eval: EvalWorkspace,
+}
+
+/// Frequencies plus any set of criteria of a layout (see the module docs).
+#[derive(Debug, Clone)]
+pub struct CriteriaEvaluator {
+    study: Study,
+    freq: FrequencyEvaluator,
+    modes: usize,
+    criteria: Vec<Criterion>,
+    controller: ControllerKind,
+    gramian: Option<ModalGramianSetup>,
+}
+
+#[derive(Debug, Clone)]
+struct ModalGramianSetup {
+    zeta: Vec<f64>,
+}
+
+impl CriteriaEvaluator {
+    /// Frequencies of the `modes` lowest modes of `study`'s arm and the `criteria` (each
+    /// once, in the given order), closed-loop ones with `controller`.
+    ///
+    /// Errors (bad input): no mode; `controllability` with ζ = 0 (key `damping.ratio`).
+    /// The frequency columns follow `mesh.boundary`; the reduced model of the closed-loop
+    /// and controllability criteria is always built on the clamped modes (SPEC §4).
+    pub fn new(
+        study: &Study,
+        modes: usize,
+        criteria: &[Criterion],
+        controller: ControllerKind,
+    ) -> Result<Self> {
+        let mut unique: Vec<Criterion> = Vec::new();
+        for &c in criteria {
+            if !unique.contains(&c) {
+                unique.push(c);
+            }
+        }
+        let with_max_freq = unique.contains(&Criterion::MaxFreq);
+        let freq = FrequencyEvaluator::new(study, modes)?.with_max_freq(if with_max_freq {
+            Some(vec![1.0 / modes as f64; modes])
+        } else {
+            None
+        })?;
+        let gramian = if unique.contains(&Criterion::Controllability) {
+            if !(study.damping_ratio > 0.0) {
+                return Err(Error::invalid(
+                    "damping.ratio",
+                    format!(
+                        "the controllability criterion needs modal damping ζ > 0 (the Gramian of an undamped model is unbounded); got {}",
+                        study.damping_ratio
+                    ),
+                ));
+            }
+            Some(ModalGramianSetup {
+                zeta: vec![study.damping_ratio; study.modes.count],
+            })
+        } else {
+            None
+        };
+        Ok(CriteriaEvaluator {
+            study: study.clone(),
+            freq,
+            modes,
+            criteria: unique,
+            controller,
+            gramian,
+        })
+    }
+
+    /// Weights of `max_freq` (m values ≥ 0, not all 0). Defaults to equal weights.
+    pub fn with_weights(mut self, weights: Vec<f64>) -> Result<Self> {
+        if self.criteria.contains(&Criterion::MaxFreq) {
+            self.freq = self.freq.with_max_freq(Some(weights))?;
+        }
+        Ok(self)
+    }
+
+    /// The criteria evaluated, in column order.
+    pub fn criteria(&self) -> &[Criterion] {
+        &self.criteria
+    }
+
+    /// The controller of the closed-loop criteria.
+    pub fn controller(&self) -> ControllerKind {
+        self.controller
+    }
+
+    /// Bare-beam frequencies f_k⁰ (Hz).
+    pub fn bare_frequencies(&self) -> &[f64] {
+        self.freq.bare_frequencies()
+    }
+
+    fn closed_loop(&self) -> bool {
+        self.criteria.iter().any(|c| c.is_closed_loop())
+    }
+
+    /// The closed-loop metrics of `layout` with this evaluator's controller, or an error
+    /// when the sampled loop is unstable (see the module docs).
+    pub fn metrics(&self, ws: &mut EvalWorkspace, layout: &Layout) -> Result<Metrics> {
+        let m = evaluate(&self.study, layout, self.controller, ws)?;
+        check_loop(&m)?;
+        Ok(m)
+    }
+
+    /// The Hac–Liu index of `layout` (errors as [`CriteriaEvaluator::new`]).
+    pub fn controllability(&self, solver: &mut ModalSolver, layout: &Layout) -> Result<f64> {
+        let setup = self
+            .gramian
+            .as_ref()
+            .ok_or_else(|| Error::invalid("--criteria", "controllability was not requested"))?;
+        let n = self.study.modes.count;
+        layout.validate(&self.study.arm, self.study.min_gap)?;
+        let modes = solver.solve(
+            &self.study.arm,
+            layout,
+            Boundary::Clamped,
+            self.study.mesh.elements,
+            n,
+        )?;
+        let model = ReducedModel::from_fe(
+            &self.study.arm,
+            layout,
+            &modes,
+            self.study.control.piezo_hub_coupling,
+            self.study.damping_ratio,
+        )?;
+        let omega: Vec<f64> = model.omega.iter().copied().collect();
+        let g_q: DMatrix<f64> = model.g_q.clone();
+        Ok(ModalGramian::new(&omega, &setup.zeta)?.hac_liu_index(&g_q))
+    }
+
+    /// The value of one criterion at `layout` (a fresh workspace per call: the objective
+    /// of the optimisers, `Fn(&Layout) -> Result<f64> + Sync`).
+    pub fn value(&self, criterion: Criterion, layout: &Layout) -> Result<f64> {
+        match criterion {
+            Criterion::MaxFreq => {
+                let freq = if self.criteria.contains(&Criterion::MaxFreq) {
+                    self.freq.clone()
+                } else {
+                    self.freq
+                        .clone()
+                        .with_max_freq(Some(vec![1.0 / self.modes as f64; self.modes]))?
+                };
+                let mut values = vec![0.0; self.modes + 1];
+                freq.evaluate(&mut ModalSolver::new(), layout, &mut values, &mut [])?;
+                Ok(values[self.modes])
+            }
+            Criterion::Controllability => self.controllability(&mut ModalSolver::new(), layout),
+            Criterion::VibrationEnergy => {
+                Ok(self.metrics(&mut EvalWorkspace::new(), layout)?.j_vib)
+            }
+            Criterion::ResidualVibration => {
+                Ok(self.metrics(&mut EvalWorkspace::new(), layout)?.j_res)
+            }
+        }
+    }
+}
+
+/// Error when the sampled closed loop of a run is unstable (spectral radius ≥ 1 before, or
+/// after a braked stop): such a run's metrics are not to be ranked.
+pub fn check_loop(m: &Metrics) -> Result<()> {
+    let after = m.loop_spectral_radius_after_stop.unwrap_or(0.0);
+    // NaN radii (eigenvalues not computable) count as unstable.
+    if !(m.loop_spectral_radius < 1.0) || !(after < 1.0) {
+        return Err(Error::Numerical(format!(
+            "sampled closed loop unstable: spectral radius {:.6}{}",
+            m.loop_spectral_radius,
+            m.loop_spectral_radius_after_stop
+                .map(|r| format!(", after the stop {r:.6}"))
+                .unwrap_or_default()
+        )));
+    }
+    Ok(())
+}
+
+impl Evaluator for CriteriaEvaluator {
+    type Workspace = CriteriaWorkspace;
+
+    fn workspace(&self) -> CriteriaWorkspace {
+        CriteriaWorkspace::default()
+    }
+
+    fn columns(&self) -> Vec<String> {
+        let mut c = self.freq.columns();
+        for crit in &self.criteria {
+            if *crit != Criterion::MaxFreq {
+                c.push(crit.column().to_string());
+            }
+        }
+        if self.closed_loop() {
+            c.push("loop_radius".to_string());
+        }
+        c
+    }
+
+    fn baseline(&self) -> Vec<Option<f64>> {
+        let mut b = self.freq.baseline();
+        b.resize(self.columns().len(), None);
+        b
+    }
+
+    fn shape_modes(&self) -> usize {
+        self.freq.shape_modes()
+    }
+
+    fn shape_points(&self) -> usize {
+        self.freq.shape_points()
+    }
+
+    fn evaluate(
+        &self,
+        ws: &mut CriteriaWorkspace,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        let nf = self.freq.columns().len();
+        self.freq
+            .evaluate(&mut ws.solver, layout, &mut values[..nf], shapes)?;
+        let mut col = nf;
+        let mut metrics: Option<Metrics> = None;
+        for crit in &self.criteria {
+            let v = match crit {
+                Criterion::MaxFreq => continue,
+                Criterion::Controllability => self.controllability(&mut ws.solver, layout)?,
+                Criterion::VibrationEnergy | Criterion::ResidualVibration => {
+                    if metrics.is_none() {
+                        let m = evaluate(&self.study, layout, self.controller, &mut ws.eval)?;
+                        values[values.len() - 1] = m.loop_spectral_radius;
+                        check_loop(&m)?;
+                        metrics = Some(m);
+                    }
+                    let m = metrics.as_ref().expect("metrics computed above");
+                    if *crit == Criterion::VibrationEnergy {
+                        m.j_vib
+                    } else {
+                        m.j_res
+                    }
+                }
+            };
+            values[col] = v;
+            col += 1;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn criterion_names_work() {
+        for c in Criterion::ALL {
+            assert_eq!(c.name().parse::<Criterion>().unwrap(), c);
+            assert_eq!(c.column().parse::<Criterion>().unwrap(), c);
+        }
+        assert!("fastest".parse::<Criterion>().is_err());
+    }
+
+    #[test]
+    fn controllability_needs_damping_captures_errors() {
+        let study = Study::default();
+        let err = CriteriaEvaluator::new(
+            &study,
+            2,
+            &[Criterion::Controllability],
+            ControllerKind::Smc,
+        )
+        .unwrap_err();
+        assert!(err.is_bad_input());
+        assert!(err.to_string().contains("damping.ratio"));
+    }
+
+    #[test]
+    fn columns_work() {
+        let mut study = Study::default();
+        study.damping_ratio = 0.01;
+        let e = CriteriaEvaluator::new(
+            &study,
+            2,
+            &[
+                Criterion::ResidualVibration,
+                Criterion::MaxFreq,
+                Criterion::Controllability,
+                Criterion::ResidualVibration,
+            ],
+            ControllerKind::Smc,
+        )
+        .unwrap();
+        assert_eq!(
+            e.columns(),
+            [
+                "f1_hz",
+                "f2_hz",
+                "max_freq",
+                "j_res",
+                "controllability",
+                "loop_radius"
+            ]
+        );
+    }
+
+    /// The Hac–Liu index from the evaluator equals the one computed by hand from the FE
+    /// modes: for one mode, W = g²/(4ζω³) diag(1, ω²) and the index is
+    /// (w11 + w22) √(w11 w22) (a closed form independent of the Gramian code).
+    #[test]
+    fn controllability_one_mode_works() {
+        let mut study = Study::default();
+        study.damping_ratio = 0.02;
+        study.modes.count = 1;
+        study.modes.plant = 1;
+        study.layout = Layout::new(vec![0.1]);
+        let e = CriteriaEvaluator::new(
+            &study,
+            1,
+            &[Criterion::Controllability],
+            ControllerKind::Smc,
+        )
+        .unwrap();
+        let idx = e.value(Criterion::Controllability, &study.layout).unwrap();
+        let modes = ModalSolver::new()
+            .solve(&study.arm, &study.layout, Boundary::Clamped, 100, 1)
+            .unwrap();
+        let w = modes.omega[0];
+        let kappa = study.arm.kappa();
+        let g = kappa * (modes.shape_at(0, 0.14).slope - modes.shape_at(0, 0.1).slope);
+        let w11 = g * g / (4.0 * 0.02 * w.powi(3));
+        let w22 = w11 * w * w;
+        let expected = (w11 + w22) * (w11 * w22).sqrt();
+        // Both sides use the same FE slopes; the tolerance covers round-off only.
+        assert!((idx / expected - 1.0).abs() < 1e-9, "{idx} vs {expected}");
+    }
+
+    /// A closed-loop row: frequencies equal the FE's, j_res equals a direct evaluate, the
+    /// loop radius is below 1 at the reference layout.
+    #[test]
+    fn closed_loop_row_works() {
+        let study = Study::default();
+        let e = CriteriaEvaluator::new(
+            &study,
+            2,
+            &[Criterion::VibrationEnergy, Criterion::ResidualVibration],
+            ControllerKind::Smc,
+        )
+        .unwrap();
+        let mut ws = e.workspace();
+        let mut v = vec![f64::NAN; e.columns().len()];
+        e.evaluate(&mut ws, &study.layout, &mut v, &mut []).unwrap();
+        let m = evaluate(
+            &study,
+            &study.layout,
+            ControllerKind::Smc,
+            &mut EvalWorkspace::new(),
+        )
+        .unwrap();
+        assert!((v[2] - m.j_vib).abs() <= 1e-15 * m.j_vib.abs());
+        assert!((v[3] - m.j_res).abs() <= 1e-15 * m.j_res.abs());
+        assert!(v[4] < 1.0);
+        assert!(
+            (e.value(Criterion::ResidualVibration, &study.layout)
+                .unwrap()
+                - m.j_res)
+                .abs()
+                <= 1e-15 * m.j_res
+        );
+    }
+}
