@@ -164,7 +164,7 @@ impl CriteriaEvaluator {
             None
         })?;
         let gramian = if unique.contains(&Criterion::Controllability) {
-            if !(study.damping_ratio > 0.0) {
+            if study.damping_ratio.is_nan() || study.damping_ratio <= 0.0 {
                 return Err(Error::invalid(
                     "damping.ratio",
                     format!(
@@ -283,7 +283,8 @@ impl CriteriaEvaluator {
 pub fn check_loop(m: &Metrics) -> Result<()> {
     let after = m.loop_spectral_radius_after_stop.unwrap_or(0.0);
     // NaN radii (eigenvalues not computable) count as unstable.
-    if !(m.loop_spectral_radius < 1.0) || !(after < 1.0) {
+    let stable = |r: f64| r.is_finite() && r < 1.0;
+    if !stable(m.loop_spectral_radius) || !stable(after) {
         return Err(Error::Numerical(format!(
             "sampled closed loop unstable: spectral radius {:.6}{}",
             m.loop_spectral_radius,
