@@ -397,8 +397,10 @@ mod tests {
 
     #[test]
     fn columns_work() {
-        let mut study = Study::default();
-        study.damping_ratio = 0.01;
+        let study = Study {
+            damping_ratio: 0.01,
+            ..Study::default()
+        };
         let e = CriteriaEvaluator::new(
             &study,
             2,
@@ -429,8 +431,10 @@ mod tests {
     /// (w11 + w22) √(w11 w22) (a closed form independent of the Gramian code).
     #[test]
     fn controllability_one_mode_works() {
-        let mut study = Study::default();
-        study.damping_ratio = 0.02;
+        let mut study = Study {
+            damping_ratio: 0.02,
+            ..Study::default()
+        };
         study.modes.count = 1;
         study.modes.plant = 1;
         study.layout = Layout::new(vec![0.1]);
