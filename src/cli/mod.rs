@@ -38,6 +38,24 @@ pub fn exit_status(err: &anyhow::Error) -> u8 {
     }
 }
 
+/// The error message for stderr: the chain of causes joined by `: ` (like anyhow's `{:#}`),
+/// leaving out a cause whose text the message already contains (library errors such as
+/// `Error::Io` print their source themselves).
+pub fn message(err: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if msg.contains(&text) {
+            continue;
+        }
+        if !msg.is_empty() {
+            msg.push_str(": ");
+        }
+        msg.push_str(&text);
+    }
+    msg
+}
+
 /// What every command gets: the checked study and where its results go.
 pub struct Context {
     /// The study after overrides and validation.
@@ -84,6 +102,13 @@ impl Context {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn message_works() {
+        let io = std::io::Error::other("disk full");
+        let err = anyhow::Error::new(sfm_place::Error::io("out/modes.csv", io)).context("writing");
+        // The I/O error already prints its source: it is not repeated.
+        assert_eq!(super::message(&err), "writing: out/modes.csv: disk full");
+    }
     #[test]
     fn clap_definition_works() {
         use clap::CommandFactory;

@@ -95,7 +95,7 @@ impl Lanczos {
             let m = j + 1;
             let exhausted = m == max_steps || b <= 1e-14 * a.abs();
             if m >= want {
-                worst = self.check(m, want, b);
+                worst = self.check(m, want, b)?;
                 if worst <= tol || (m == dim && b <= 1e-14 * a.abs()) {
                     break;
                 }
@@ -124,13 +124,13 @@ impl Lanczos {
 
     /// Eigenvalues of `T_m` and the last components of its eigenvectors; returns the worst
     /// relative residual `|β s_{m,i}|/θ_i` over the `want` largest θ.
-    fn check(&mut self, m: usize, want: usize, b: f64) -> f64 {
-        self.tridiag(m, false);
+    fn check(&mut self, m: usize, want: usize, b: f64) -> Result<f64> {
+        self.tridiag(m, false)?;
         let mut worst: f64 = 0.0;
         for &i in self.order.iter().take(want) {
             worst = worst.max((b * self.z[i]).abs() / self.d[i].abs());
         }
-        worst
+        Ok(worst)
     }
 
     fn count_converged(&self, want: usize, tol: f64, b: f64) -> usize {
@@ -143,8 +143,8 @@ impl Lanczos {
 
     /// Diagonalises `T_m` into `d` (eigenvalues) and `z` (last row of the eigenvector
     /// matrix if `!full`, the whole m×m row-major matrix if `full`); `order` sorts `d`
-    /// descending.
-    fn tridiag(&mut self, m: usize, full: bool) {
+    /// descending. Errors when QL does not converge (only with non-finite entries).
+    fn tridiag(&mut self, m: usize, full: bool) -> Result<()> {
         self.d.clear();
         self.d.extend_from_slice(&self.alpha[..m]);
         self.e.clear();
@@ -160,15 +160,23 @@ impl Lanczos {
         } else {
             self.z[m - 1] = 1.0;
         }
-        tql(&mut self.d, &mut self.e, &mut self.z, rows);
+        if !tql(&mut self.d, &mut self.e, &mut self.z, rows) {
+            return Err(Error::EigenNoConvergence {
+                converged: 0,
+                wanted: m,
+                iterations: m,
+                residual: f64::NAN,
+            });
+        }
         self.order.clear();
         self.order.extend(0..m);
         let d = &self.d;
         self.order.sort_unstable_by(|&a, &b| d[b].total_cmp(&d[a]));
+        Ok(())
     }
 
     fn finish(&mut self, m: usize, want: usize) -> Result<()> {
-        self.tridiag(m, true);
+        self.tridiag(m, true)?;
         self.theta.clear();
         for &i in self.order.iter().take(want) {
             self.theta.push(self.d[i]);
@@ -202,9 +210,14 @@ pub(crate) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
 
 /// Implicit QL with Wilkinson shifts for a symmetric tridiagonal matrix (diagonal `d`,
 /// off-diagonal `e[i]` between i and i+1, `e[n−1] = 0`). The rotations are applied to
-/// the `rows` rows of `z` (row-major, n columns).
-fn tql(d: &mut [f64], e: &mut [f64], z: &mut [f64], rows: usize) {
+/// the `rows` rows of `z` (row-major, n columns). Returns false if an eigenvalue needs more
+/// than 100 QL sweeps, which happens only for non-finite entries (finite input converges in
+/// a few sweeps per eigenvalue); `d`, `z` are then meaningless.
+fn tql(d: &mut [f64], e: &mut [f64], z: &mut [f64], rows: usize) -> bool {
     let n = d.len();
+    if d.iter().chain(e.iter()).any(|v| !v.is_finite()) {
+        return false;
+    }
     for l in 0..n {
         let mut iter = 0;
         loop {
@@ -220,7 +233,9 @@ fn tql(d: &mut [f64], e: &mut [f64], z: &mut [f64], rows: usize) {
                 break;
             }
             iter += 1;
-            assert!(iter <= 100, "tridiagonal QL did not converge");
+            if iter > 100 {
+                return false;
+            }
             let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
             let mut r = g.hypot(1.0);
             g = d[m] - d[l] + e[l] / (g + r.copysign(g));
@@ -260,6 +275,7 @@ fn tql(d: &mut [f64], e: &mut [f64], z: &mut [f64], rows: usize) {
             e[m] = 0.0;
         }
     }
+    true
 }
 
 #[cfg(test)]
@@ -277,7 +293,7 @@ mod tests {
         for i in 0..n {
             z[i * n + i] = 1.0;
         }
-        tql(&mut d, &mut e, &mut z, n);
+        assert!(tql(&mut d, &mut e, &mut z, n));
         let mut got = d.clone();
         got.sort_by(f64::total_cmp);
         for (k, g) in got.iter().enumerate() {
@@ -296,6 +312,17 @@ mod tests {
                 }
                 assert!((t - d[j] * z[i * n + j]).abs() < 1e-14);
             }
+        }
+    }
+
+    #[test]
+    fn tql_captures_errors() {
+        // Non-finite entries are reported, not looped on or panicked over.
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut d = vec![2.0, bad, 2.0];
+            let mut e = vec![-1.0, -1.0, 0.0];
+            let mut z = vec![0.0, 0.0, 1.0];
+            assert!(!tql(&mut d, &mut e, &mut z, 1));
         }
     }
 }

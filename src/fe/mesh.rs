@@ -3,6 +3,16 @@
 use crate::error::{Error, Result};
 use crate::model::{Arm, Layout, Section};
 
+/// Largest accepted target element count.
+///
+/// Above it the banded solver loses the lowest modes: K's condition number grows like
+/// N⁴, and with the reference arm the first frequency's error against the exact
+/// stepped-beam solution was measured at 4e-10 (clamped) and 3e-8 (hub) at 2000 elements,
+/// 2.6e-9 / 1.5e-7 at 3000, 1.6e-5 / 6e-4 at 5000 and 15 % / 63 % at 20000 (where the
+/// solver's Ritz-value consistency check rejects the result). The discretisation error
+/// at 2000 elements is far below that rounding level, so finer meshes buy nothing.
+pub const MAX_ELEMENTS: usize = 2_000;
+
 /// A 1-D mesh of `[0, L]`: `nodes.len() = elements + 1` positions (m), ascending, and per
 /// element its [`Section`] and whether it lies under a PZT pair.
 ///
@@ -27,7 +37,8 @@ pub struct Mesh {
 impl Mesh {
     /// Builds the mesh for `arm` with the pairs of `layout`, aiming at `target_elements`.
     ///
-    /// Errors: `target_elements == 0`, or a layout that does not fit on the beam.
+    /// Errors: `target_elements` not in `1..=`[`MAX_ELEMENTS`], or a layout that does not
+    /// fit on the beam.
     pub fn build(arm: &Arm, layout: &Layout, target_elements: usize) -> Result<Mesh> {
         let mut mesh = Mesh::default();
         let mut scratch = Vec::new();
@@ -62,10 +73,10 @@ impl Mesh {
         target: usize,
         breaks: &mut Vec<f64>,
     ) -> Result<()> {
-        if target == 0 {
+        if !(1..=MAX_ELEMENTS).contains(&target) {
             return Err(Error::invalid(
                 "mesh.elements",
-                "the element count must be at least 1",
+                format!("the element count must be between 1 and {MAX_ELEMENTS} (got {target})"),
             ));
         }
         layout.validate(arm, 0.0)?;
@@ -150,6 +161,9 @@ mod tests {
     fn mesh_build_captures_errors() {
         let arm = Arm::reference();
         assert!(Mesh::build(&arm, &Layout::bare(), 0).is_err());
+        // An absurd count is an error, not an attempt to allocate it.
+        assert!(Mesh::build(&arm, &Layout::bare(), 1_000_000_000).is_err());
+        assert!(Mesh::build(&arm, &Layout::bare(), MAX_ELEMENTS).is_ok());
         assert!(Mesh::build(&arm, &Layout::new(vec![0.39]), 10).is_err());
     }
 }

@@ -31,9 +31,9 @@ mod mesh;
 mod modal;
 
 pub use assembly::Assembled;
-pub use mesh::Mesh;
+pub use mesh::{Mesh, MAX_ELEMENTS};
 pub use modal::{
-    hub_coupling, modal_checks, HubCoupling, ModalChecks, ModalSolver, Modes, ShapeValue,
+    hub_coupling, modal_checks, HubCoupling, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES,
 };
 
 /// Element matrices and Hermite shape functions (re-exported for tests and other modules).

@@ -16,6 +16,12 @@ const LANCZOS_TOL: f64 = 1e-12;
 /// defect `max |φ_iᵀ M φ_j − δ_ij|` of the returned modes (machine level is ~1e-16·√N).
 const ACCEPT: f64 = 1e-10;
 
+/// Largest number of modes [`ModalSolver`] computes in one solve. The Lanczos basis holds
+/// about `3 n + 30` vectors of the DOF count, so this bounds memory (≈ 0.2 GB at
+/// [`crate::fe::MAX_ELEMENTS`]) and time (a few seconds); far more modes than a controller
+/// or a plant model uses, and above the FE mesh's accurate range at the default mesh.
+pub const MAX_MODES: usize = 100;
+
 /// Value of a mode shape and its derivatives at a point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ShapeValue {
@@ -164,7 +170,7 @@ impl ModalSolver {
     /// The `n_modes` lowest vibration modes of `arm` with `layout`, meshed with
     /// `elements` target elements.
     ///
-    /// Errors: bad layout or element count, too many modes for the mesh, a shifted matrix
+    /// Errors: bad layout or element count, too many modes for the mesh or more than [`MAX_MODES`], a shifted matrix
     /// that is not positive definite, or an eigensolve that misses the accuracy
     /// ([`Error::EigenNoConvergence`]).
     pub fn solve(
@@ -227,6 +233,12 @@ impl ModalSolver {
     ) -> Result<()> {
         if n_modes == 0 {
             return Err(Error::invalid("modes.count", "at least one mode is needed"));
+        }
+        if n_modes > MAX_MODES {
+            return Err(Error::invalid(
+                "modes.count",
+                format!("at most {MAX_MODES} modes can be computed (asked {n_modes})"),
+            ));
         }
         self.mesh.rebuild(arm, layout, elements, &mut self.breaks)?;
         self.sys.assemble(arm, &self.mesh, boundary);

@@ -44,8 +44,11 @@ pub const EMBEDDED_STUDY_NAME: &str = "<embedded paper study>";
 /// File name shown in messages about a command-line override.
 pub const COMMAND_LINE: &str = "command line";
 
-/// Largest accepted `mesh.elements`.
-pub const MAX_ELEMENTS: usize = 20_000;
+/// Largest accepted `mesh.elements` ([`crate::fe::MAX_ELEMENTS`]).
+pub const MAX_ELEMENTS: usize = crate::fe::MAX_ELEMENTS;
+
+/// Largest accepted `modes.count` and `modes.plant` ([`crate::fe::MAX_MODES`]).
+pub const MAX_MODES: usize = crate::fe::MAX_MODES;
 
 /// Relative tolerance for "the step divides the control period".
 const DIVIDES_TOL: f64 = 1e-9;
@@ -507,6 +510,10 @@ fn key_at(text: &str, pos: usize) -> String {
     if let Some(h) = header_of(line) {
         return h;
     }
+    // An unclosed header `[beam`: name what follows the bracket.
+    if let Some(inner) = line.strip_prefix('[') {
+        return clean_key(inner.trim_start_matches('['));
+    }
     let table = text[..line_start]
         .lines()
         .rev()
@@ -576,8 +583,8 @@ impl StudyFile {
     /// torque limits, gains that scale a term (λ, k1, k2, r_τ, r_U, Bryson scales) > 0;
     /// tip mass, tip rotary inertia, hub radius, min_gap, δ, k3, boundary layer, Q
     /// entries, rate gain ≥ 0; `actuator.d31 ≠ 0`; `actuator.length ≤ beam.length`; pairs
-    /// on the beam and not overlapping ([`Layout::validate`]); `1 ≤ mesh.elements ≤ 20000`;
-    /// `1 ≤ modes.count ≤ modes.plant ≤ 2·mesh.elements`; `0 ≤ damping.ratio < 1`;
+    /// on the beam and not overlapping ([`Layout::validate`]); `1 ≤ mesh.elements ≤ 2000`;
+    /// `1 ≤ modes.count ≤ modes.plant ≤ min(2·mesh.elements, 100)`; `0 ≤ damping.ratio < 1`;
     /// `t_end > 0`; `duration > 0`; `step > 0` dividing `1/control_rate` (1e-9 relative);
     /// `initial_q` no longer than `modes.plant`; with `preset = "paper"`, `q` has
     /// `2·modes.count` entries (unless `modes.count` was overridden on the command line:
@@ -688,6 +695,20 @@ impl StudyFile {
             return Err(c.err(
                 "modes.plant",
                 format!("must be at least modes.count = {count} (got {plant})"),
+            ));
+        }
+        if plant > MAX_MODES {
+            let key = if count > MAX_MODES {
+                "modes.count"
+            } else {
+                "modes.plant"
+            };
+            return Err(c.err(
+                key,
+                format!(
+                    "must be at most {MAX_MODES} (got {})",
+                    if count > MAX_MODES { count } else { plant }
+                ),
             ));
         }
         if plant > 2 * elements {
@@ -913,5 +934,6 @@ mod tests {
         assert_eq!(key_at(text, 2), "name");
         assert_eq!(key_at(text, text.find("lqr").unwrap()), "control.lqr");
         assert_eq!(key_at(text, text.find("2.0").unwrap()), "control.lqr.q");
+        assert_eq!(key_at("[beam\nlength = 1\n", 1), "beam");
     }
 }
