@@ -316,7 +316,7 @@ fn number_rules_captures_errors() {
 fn boundary_values_accepted_works() {
     // Edges of the rules that must pass: zero tip mass and hub radius, a pair flush with
     // the tip, pairs exactly touching, the Q length not checked for the Bryson preset,
-    // a step equal to the control period, the largest mesh (2000 elements).
+    // a step equal to the control period, the largest mesh (1000 elements).
     let ok = [
         "[tip]\nmass = 0.0\n[hub]\nradius = 0.0",
         "[placement]\npairs = [0.36]",
@@ -325,7 +325,7 @@ fn boundary_values_accepted_works() {
         "[control.lqr]\npreset = \"bryson\"\nq = []",
         "[simulation]\nstep = 5e-4",
         "[simulation]\nstep = 2.5e-5",
-        "[mesh]\nelements = 2000",
+        "[mesh]\nelements = 1000",
         "[actuator]\nkappa_model = 1",
         "[beam]\nlength = 1",
     ];

@@ -6,12 +6,15 @@ use crate::model::{Arm, Layout, Section};
 /// Largest accepted target element count.
 ///
 /// Above it the banded solver loses the lowest modes: K's condition number grows like
-/// N⁴, and with the reference arm the first frequency's error against the exact
-/// stepped-beam solution was measured at 4e-10 (clamped) and 3e-8 (hub) at 2000 elements,
-/// 2.6e-9 / 1.5e-7 at 3000, 1.6e-5 / 6e-4 at 5000 and 15 % / 63 % at 20000 (where the
-/// solver's Ritz-value consistency check rejects the result). The discretisation error
-/// at 2000 elements is far below that rounding level, so finer meshes buy nothing.
-pub const MAX_ELEMENTS: usize = 2_000;
+/// N⁴. With the reference arm the first frequency's error against the exact stepped-beam
+/// solution was measured at 4e-13 (clamped) and 1.5e-12 (hub) at 1000 elements, 4e-10 and
+/// 3e-8 at 2000, 2.6e-9 and 1.5e-7 at 3000, 1.6e-5 and 6e-4 at 5000, 15 % and 63 % at
+/// 20000. The solver's consistency check (Ritz value against Rayleigh quotient, 1e-3)
+/// rejects those inaccurate results, but it already trips at 2000 elements for the bare
+/// beam with the hub boundary (1.2e-3); at 1000 elements it has a margin of about 16×.
+/// The discretisation error at 1000 elements (≈ 1e-15 on f₁) is far below rounding, so
+/// finer meshes buy nothing.
+pub const MAX_ELEMENTS: usize = 1_000;
 
 /// A 1-D mesh of `[0, L]`: `nodes.len() = elements + 1` positions (m), ascending, and per
 /// element its [`Section`] and whether it lies under a PZT pair.

@@ -583,7 +583,7 @@ impl StudyFile {
     /// torque limits, gains that scale a term (λ, k1, k2, r_τ, r_U, Bryson scales) > 0;
     /// tip mass, tip rotary inertia, hub radius, min_gap, δ, k3, boundary layer, Q
     /// entries, rate gain ≥ 0; `actuator.d31 ≠ 0`; `actuator.length ≤ beam.length`; pairs
-    /// on the beam and not overlapping ([`Layout::validate`]); `1 ≤ mesh.elements ≤ 2000`;
+    /// on the beam and not overlapping ([`Layout::validate`]); `1 ≤ mesh.elements ≤ 1000`;
     /// `1 ≤ modes.count ≤ modes.plant ≤ min(2·mesh.elements, 100)`; `0 ≤ damping.ratio < 1`;
     /// `t_end > 0`; `duration > 0`; `step > 0` dividing `1/control_rate` (1e-9 relative);
     /// `initial_q` no longer than `modes.plant`; with `preset = "paper"`, `q` has
