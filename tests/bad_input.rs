@@ -184,7 +184,7 @@ fn bad_counts_and_settings_captures_errors() {
     bad_study("[modes]\ncount = 0\n", "modes.count");
     bad_study("[modes]\ncount = 3\nplant = 2\n", "modes.plant");
     bad_study(
-        "[modes]\ncount = 101\nplant = 101\n[control.lqr]\npreset = \"bryson\"\n",
+        "[modes]\ncount = 31\nplant = 31\n[control.lqr]\npreset = \"bryson\"\n",
         "modes.count",
     );
     bad_study(
@@ -290,8 +290,8 @@ fn bad_flags_captures_errors() {
     bad_flags(&["--elements", "1001"], "`--elements`");
     bad_flags(&["--elements", "1e3"], "--elements");
     bad_flags(&["--modes", "0"], "`--modes`");
-    bad_flags(&["--modes", "101"], "`--modes`");
-    bad_flags(&["--modes", "30", "--elements", "10"], "`--modes`");
+    bad_flags(&["--modes", "31"], "`--modes`");
+    bad_flags(&["--modes", "25", "--elements", "10"], "`--modes`");
     bad_flags(&["--boundary", "pinned"], "--boundary");
     bad_flags(&["--method", "guess"], "--method");
     bad_flags(&["--unknown-flag"], "--unknown-flag");

@@ -16,11 +16,13 @@ const LANCZOS_TOL: f64 = 1e-12;
 /// defect `max |φ_iᵀ M φ_j − δ_ij|` of the returned modes (machine level is ~1e-16·√N).
 const ACCEPT: f64 = 1e-10;
 
-/// Largest number of modes [`ModalSolver`] computes in one solve. The Lanczos basis holds
-/// about `3 n + 30` vectors of the DOF count, so this bounds memory (≈ 0.2 GB at
-/// [`crate::fe::MAX_ELEMENTS`]) and time (a few seconds); far more modes than a controller
-/// or a plant model uses, and above the FE mesh's accurate range at the default mesh.
-pub const MAX_MODES: usize = 100;
+/// Largest number of modes [`ModalSolver`] computes in one solve: far more than a
+/// controller or a plant model uses. Bounds memory and time (the Lanczos basis holds about
+/// `3 n + 30` vectors), and stays inside the range where the solve meets its own 1e-10
+/// residual and M-orthonormality acceptance at the finest mesh: at 1000 elements 50 modes
+/// failed it (1.9e-10 with a tip rotary inertia of 0.1 kg m²) and 100 modes failed it even
+/// for the reference arm with the hub boundary (1.2e-10); 30 modes passed.
+pub const MAX_MODES: usize = 30;
 
 /// Value of a mode shape and its derivatives at a point.
 #[derive(Debug, Clone, Copy, PartialEq)]

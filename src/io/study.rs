@@ -584,7 +584,7 @@ impl StudyFile {
     /// tip mass, tip rotary inertia, hub radius, min_gap, δ, k3, boundary layer, Q
     /// entries, rate gain ≥ 0; `actuator.d31 ≠ 0`; `actuator.length ≤ beam.length`; pairs
     /// on the beam and not overlapping ([`Layout::validate`]); `1 ≤ mesh.elements ≤ 1000`;
-    /// `1 ≤ modes.count ≤ modes.plant ≤ min(2·mesh.elements, 100)`; `0 ≤ damping.ratio < 1`;
+    /// `1 ≤ modes.count ≤ modes.plant ≤ min(2·mesh.elements, 30)`; `0 ≤ damping.ratio < 1`;
     /// `t_end > 0`; `duration > 0`; `step > 0` dividing `1/control_rate` (1e-9 relative);
     /// `initial_q` no longer than `modes.plant`; with `preset = "paper"`, `q` has
     /// `2·modes.count` entries (unless `modes.count` was overridden on the command line:
