@@ -52,7 +52,24 @@ pub enum Command {
     /// mode_shapes.csv, modes.png).
     #[command(after_help = EXAMPLES)]
     Modes(commands::modes::ModesArgs),
+    /// Exhaustive sweep of the pair starts over a grid (sweep.csv, sweep.json, plots).
+    #[command(after_help = SWEEP_EXAMPLES)]
+    Sweep(commands::sweep::SweepArgs),
+    /// Join the shards of a sweep into sweep.csv, sweep.json and the plots.
+    #[command(after_help = SWEEP_EXAMPLES)]
+    Merge(commands::merge::MergeArgs),
 }
+
+const SWEEP_EXAMPLES: &str = "\
+Examples:
+  sfm-place sweep --pairs 1 --step 1mm           f1, f2 against the start of one pair
+  sfm-place sweep --pairs 2                      two pairs on a 5 mm grid, heat maps
+  sfm-place sweep --pairs 2 --criteria max-freq,controllability --study s.toml
+  sfm-place sweep --pairs 2 --step 1mm --resume  continue an interrupted sweep
+  sfm-place --out r sweep --pairs 2 --shard 3/8  one of eight slices (e.g. a job array)
+  sfm-place --out r merge r/sweep.shard-*-of-8.csv
+
+Ctrl-C stops a sweep with the finished rows saved (exit status 130); --resume continues.";
 
 /// Root boundary condition (`--boundary`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -25,8 +25,15 @@ pub fn run() -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Exit status for an error: 2 when bad input caused it (a study value, a flag), else 1.
+/// Exit status for an error: 130 when interrupted (Ctrl-C, work saved), 2 when bad input
+/// caused it (a study value, a flag), else 1.
 pub fn exit_status(err: &anyhow::Error) -> u8 {
+    if err
+        .chain()
+        .any(|e| matches!(e.downcast_ref(), Some(sfm_place::Error::Interrupted)))
+    {
+        return 130;
+    }
     let bad_input = err.chain().any(|e| {
         e.downcast_ref::<sfm_place::Error>()
             .is_some_and(|e| e.is_bad_input())

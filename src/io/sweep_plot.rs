@@ -1,11 +1,14 @@
 //! Plots of a placement sweep (SPEC §8).
 //!
-//! - One pair: `sweep.png`, one panel per frequency column f_k against the pair start a,
-//!   with the bare-beam frequency f_k⁰ dashed and the local maxima marked (filled: interior,
-//!   open: end point).
-//! - Two pairs: `sweep_<col>.png` per frequency column, a heat map over (a1, a2) with a
-//!   colour bar in Hz; the infeasible region (a2 < a1 + L_p + gap) and failed candidates
-//!   stay blank; the best layout of that column is marked.
+//! - One pair: `sweep.png`, one panel per frequency column f_k and per criterion column
+//!   (`max_freq`, `controllability`, `j_vib`, `j_res`) against the pair start a, with the
+//!   bare-beam value dashed, the local maxima marked (filled: interior, open: end point),
+//!   the best of a minimised criterion marked, and the placement rule's two starts as
+//!   dotted verticals.
+//! - Two pairs: `sweep_<col>.png` per plotted column (`sweep_f1.png`, `sweep_f2.png`,
+//!   `sweep_max_freq.png`, `sweep_j_res.png`, …), a heat map over (a1, a2) with a colour
+//!   bar in the column's unit; the infeasible region (a2 < a1 + L_p + gap) and failed
+//!   candidates stay blank; the best layout of that column is marked.
 //!
 //! Files are written atomically (temporary file, then rename); SVG copies on request.
 
@@ -16,7 +19,9 @@ use plotters::prelude::*;
 
 use super::plot::{init_fonts, FONT};
 use crate::error::{Error, Result};
-use crate::placement::{is_frequency_column, MaximumKind, SweepReport, SweepTable};
+use crate::placement::{
+    column_sense, is_frequency_column, MaximumKind, Sense, SweepReport, SweepTable,
+};
 
 const LINE_COLOURS: [RGBColor; 4] = [
     RGBColor(31, 119, 180),
@@ -34,18 +39,12 @@ pub fn plot_sweep(
     svg: bool,
 ) -> Result<Vec<PathBuf>> {
     init_fonts();
-    let freq: Vec<(usize, String)> = table
-        .columns
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| is_frequency_column(c))
-        .map(|(i, c)| (i, c.clone()))
-        .collect();
+    let freq = plotted_columns(table);
     let mut files = Vec::new();
     let exts: &[&str] = if svg { &["png", "svg"] } else { &["png"] };
     match table.pairs {
         1 if !freq.is_empty() => {
-            let (w, h) = (1000u32, 60 + 330 * freq.len() as u32);
+            let (w, h) = (1000u32, 60 + 340 * freq.len() as u32);
             for ext in exts {
                 let path = out_dir.join(format!("sweep.{ext}"));
                 render(&path, (w, h), Figure::OnePair(table, report, &freq))?;
@@ -54,10 +53,10 @@ pub fn plot_sweep(
         }
         2 => {
             for (c, name) in &freq {
-                let stem = name.trim_end_matches("_hz");
+                let stem = name.strip_suffix("_hz").unwrap_or(name);
                 for ext in exts {
                     let path = out_dir.join(format!("sweep_{stem}.{ext}"));
-                    render(&path, (900, 760), Figure::Map(table, report, *c, name))?;
+                    render(&path, (900, 780), Figure::Map(table, report, *c, name))?;
                     files.push(path);
                 }
             }
@@ -68,6 +67,64 @@ pub fn plot_sweep(
 }
 
 type DrawResult = std::result::Result<(), String>;
+
+/// The columns drawn: frequencies, then the criteria (columns with a best sense), in CSV
+/// order; not `mac_*` or `loop_radius`.
+fn plotted_columns(table: &SweepTable) -> Vec<(usize, String)> {
+    let freq = table
+        .columns
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| is_frequency_column(c));
+    let crit = table
+        .columns
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| !is_frequency_column(c) && column_sense(c).is_some());
+    freq.chain(crit).map(|(i, c)| (i, c.clone())).collect()
+}
+
+/// Short symbol and axis label (with unit) of a column.
+fn describe(name: &str) -> (String, String) {
+    if let Some(k) = name.strip_prefix('f').and_then(|r| r.strip_suffix("_hz")) {
+        return (format!("f{k}"), format!("f{k} (Hz)"));
+    }
+    match name {
+        "max_freq" => ("max_freq".into(), "max_freq = Σ w_k f_k / f_k⁰ (1)".into()),
+        "controllability" => (
+            "controllability".into(),
+            "Hac–Liu controllability index".into(),
+        ),
+        "j_vib" => ("J_vib".into(), "J_vib (J s)".into()),
+        "j_res" => ("J_res".into(), "J_res (J s)".into()),
+        other => (other.into(), other.into()),
+    }
+}
+
+/// A value of a column, formatted with its unit.
+fn value_text(name: &str, v: f64) -> String {
+    if is_frequency_column(name) {
+        format!("{v:.3} Hz")
+    } else if name == "max_freq" {
+        format!("{v:.4}")
+    } else if name.starts_with("j_") {
+        format!("{v:.3e} J s")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+/// Tick label of a column's values: fixed point for moderate ranges, else exponent.
+fn tick_text(v: f64, lo: f64, hi: f64) -> String {
+    let m = lo.abs().max(hi.abs());
+    if (1e-2..1e5).contains(&m) {
+        let span = (hi - lo).abs().max(1e-300);
+        let digits = (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.2e}")
+    }
+}
 
 /// What to draw (dispatched to any backend).
 enum Figure<'a> {
@@ -108,23 +165,47 @@ fn one_pair<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     table: &SweepTable,
     report: &SweepReport,
-    freq: &[(usize, String)],
+    cols: &[(usize, String)],
 ) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
+    let (head, body) = root.split_vertically(60);
     let title = format!(
-        "{}: natural frequencies against the position of one PZT pair (step {} mm)",
+        "{}: sweep of one PZT pair over its start a (step {} mm, {} layouts)",
         report.study,
-        report.grid.step_m * 1e3
+        report.grid.step_m * 1e3,
+        table.rows()
     );
-    let root = root.titled(&title, (FONT, 22).into_font()).map_err(err)?;
-    let panels = root.split_evenly((freq.len(), 1));
+    head.draw(&Text::new(
+        title,
+        (20, 8),
+        (FONT, 22).into_font().color(&BLACK),
+    ))
+    .map_err(err)?;
+    let rule = report.placement_rule.as_ref();
+    let subtitle = match rule {
+        Some(r) => format!(
+            "placement rule (first pair where f1 peaks, second at the best interior local maximum of f2): a = {:.3} m and {:.3} m{}",
+            r.placement[0],
+            r.placement[1],
+            if r.feasible { "" } else { " (overlap: infeasible)" }
+        ),
+        None => "placement rule: not applicable (no interior local maximum of f2)".to_string(),
+    };
+    head.draw(&Text::new(
+        subtitle,
+        (20, 36),
+        (FONT, 15).into_font().color(&RGBColor(80, 80, 80)),
+    ))
+    .map_err(err)?;
+    let panels = body.split_evenly((cols.len(), 1));
     let a: Vec<f64> = (0..table.rows()).map(|r| table.start(r)[0]).collect();
     let (a_lo, a_hi) = (
         a.first().copied().unwrap_or(0.0),
         a.last().copied().unwrap_or(1.0),
     );
-    for (p, ((c, name), panel)) in freq.iter().zip(&panels).enumerate() {
-        let k = name.trim_start_matches('f').trim_end_matches("_hz");
+    let a_hi = a_hi.max(a_lo + 1e-9);
+    for (p, ((c, name), panel)) in cols.iter().zip(&panels).enumerate() {
+        let (symbol, axis) = describe(name);
         let colour = LINE_COLOURS[p % LINE_COLOURS.len()];
         let f: Vec<f64> = (0..table.rows()).map(|r| table.value(r, *c)).collect();
         let bare = report.baseline.get(name).copied();
@@ -138,23 +219,50 @@ fn one_pair<DB: DrawingBackend>(
         if !lo.is_finite() {
             (lo, hi) = (0.0, 1.0);
         }
-        let pad = 0.08 * (hi - lo).max(1e-9 * hi.abs().max(1.0));
+        // Room above the data for the legend and the labels of the maxima.
+        let span = if hi > lo {
+            hi - lo
+        } else {
+            1e-3 * hi.abs().max(f64::MIN_POSITIVE)
+        };
+        let (y_lo, y_hi) = (lo - 0.08 * span, hi + 0.45 * span);
         let mut chart = ChartBuilder::on(panel)
             .margin(12)
+            .margin_left(20)
             .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(a_lo..a_hi.max(a_lo + 1e-9), (lo - pad)..(hi + pad))
+            .y_label_area_size(80)
+            .build_cartesian_2d(a_lo..a_hi, y_lo..y_hi)
             .map_err(err)?;
         chart
             .configure_mesh()
             .x_desc("pair start a (m)")
-            .y_desc("frequency (Hz)")
+            .y_desc(axis.clone())
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 17))
             .x_label_formatter(&|v| format!("{v:.2}"))
-            .y_label_formatter(&|v| format!("{v:.1}"))
+            .y_label_formatter(&|v| tick_text(*v, lo, hi))
+            .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(err)?;
+        if let Some(r) = rule.filter(|_| name == "f1_hz" || name == "f2_hz") {
+            let grey = RGBColor(120, 120, 120);
+            for (i, &x) in r.placement.iter().enumerate() {
+                let s = chart
+                    .draw_series(DashedLineSeries::new(
+                        [(x, y_lo), (x, hi + 0.1 * span)],
+                        3,
+                        4,
+                        grey.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+                if i == 0 {
+                    s.label("placement rule's pair starts")
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], grey.stroke_width(2))
+                        });
+                }
+            }
+        }
         // Split the line at failed candidates.
         let mut segment = Vec::new();
         let mut first = true;
@@ -172,7 +280,7 @@ fn one_pair<DB: DrawingBackend>(
                     .draw_series(LineSeries::new(segment.drain(..), colour.stroke_width(2)))
                     .map_err(err)?;
                 if first {
-                    s.label(format!("f{k} with the pair at a"))
+                    s.label(format!("{symbol} with the pair at a"))
                         .legend(move |(x, y)| {
                             PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                         });
@@ -181,6 +289,11 @@ fn one_pair<DB: DrawingBackend>(
             }
         }
         if let Some(f0) = bare {
+            let what = if is_frequency_column(name) {
+                format!("bare beam {symbol}⁰ = {}", value_text(name, f0))
+            } else {
+                format!("bare beam: {}", value_text(name, f0))
+            };
             chart
                 .draw_series(DashedLineSeries::new(
                     [(a_lo, f0), (a_hi, f0)],
@@ -189,9 +302,21 @@ fn one_pair<DB: DrawingBackend>(
                     BLACK.stroke_width(1),
                 ))
                 .map_err(err)?
-                .label(format!("bare beam f{k}⁰ = {f0:.3} Hz"))
+                .label(what)
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         }
+        // Labels of the marked points, kept inside the plot near its ends.
+        let label_at = |x: f64| -> (i32, i32) {
+            let t = (x - a_lo) / (a_hi - a_lo);
+            let dx = if t < 0.1 {
+                6
+            } else if t > 0.85 {
+                -120
+            } else {
+                -50
+            };
+            (dx, -24)
+        };
         if let Some(maxima) = report
             .local_maxima_detail
             .as_ref()
@@ -228,17 +353,41 @@ fn one_pair<DB: DrawingBackend>(
                 chart
                     .draw_series(std::iter::once(
                         EmptyElement::at((m.a_m, m.value))
-                            + Text::new(format!("{:.3} m", m.a_m), (-48, -24), (FONT, 14)),
+                            + Text::new(
+                                format!("{:.3} m: {}", m.a_m, value_text(name, m.value)),
+                                label_at(m.a_m),
+                                (FONT, 14),
+                            ),
+                    ))
+                    .map_err(err)?;
+            }
+        }
+        if column_sense(name) == Some(Sense::Min) {
+            if let Some(b) = report.best.get(name) {
+                let p = (b.placement[0], b.value);
+                chart
+                    .draw_series([Cross::new(p, 8, RED.stroke_width(3))])
+                    .map_err(err)?
+                    .label("best (minimum)")
+                    .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
+                chart
+                    .draw_series(std::iter::once(
+                        EmptyElement::at(p)
+                            + Text::new(
+                                format!("{:.3} m: {}", p.0, value_text(name, p.1)),
+                                label_at(p.0),
+                                (FONT, 14),
+                            ),
                     ))
                     .map_err(err)?;
             }
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
             .border_style(BLACK)
-            .label_font((FONT, 15))
+            .label_font((FONT, 14))
             .draw()
             .map_err(err)?;
     }
@@ -253,13 +402,14 @@ fn heat_map<DB: DrawingBackend>(
     name: &str,
 ) -> DrawResult {
     root.fill(&WHITE).map_err(err)?;
-    let k = name.trim_start_matches('f').trim_end_matches("_hz");
+    let (symbol, axis) = describe(name);
     let title = format!(
-        "{}: f{k} (Hz) over the starts of two PZT pairs",
-        report.study
+        "{}: {axis} over the starts of two PZT pairs (step {} mm)",
+        report.study,
+        report.grid.step_m * 1e3
     );
-    let root = root.titled(&title, (FONT, 22).into_font()).map_err(err)?;
-    let (main, bar) = root.split_horizontally(760);
+    let root = root.titled(&title, (FONT, 21).into_font()).map_err(err)?;
+    let (main, bar) = root.split_horizontally(740);
     let step = report.grid.step_m;
     let a_max = (report.grid.points.max(1) - 1) as f64 * step;
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -273,8 +423,8 @@ fn heat_map<DB: DrawingBackend>(
     if !lo.is_finite() {
         (lo, hi) = (0.0, 1.0);
     }
-    if hi - lo <= 1e-12 * hi.abs().max(1.0) {
-        hi = lo + 1e-9 * lo.abs().max(1.0);
+    if hi <= lo {
+        hi = lo + 1e-3 * lo.abs().max(f64::MIN_POSITIVE);
     }
     let colour = |v: f64| ViridisRGB::get_color_normalized(v, lo, hi);
     let h = step / 2.0;
@@ -307,33 +457,59 @@ fn heat_map<DB: DrawingBackend>(
             })
         }))
         .map_err(err)?;
+    let text = |s: String, y: f64, size: u32| {
+        Text::new(
+            s,
+            (0.36 * a_max, y * a_max),
+            (FONT, size).into_font().color(&BLACK),
+        )
+    };
     if let Some(best) = report.best.get(name) {
         let p = (best.placement[0], best.placement[1]);
         chart
             .draw_series([
-                Cross::new(p, 9, WHITE.stroke_width(5)),
-                Cross::new(p, 8, RED.stroke_width(3)),
+                Cross::new(p, 10, WHITE.stroke_width(6)),
+                Cross::new(p, 9, RED.stroke_width(3)),
             ])
             .map_err(err)?;
-        let label = format!(
-            "best: a = ({:.3}, {:.3}) m, f{k} = {:.3} Hz",
-            p.0, p.1, best.value
-        );
+        let sense = match column_sense(name) {
+            Some(Sense::Min) => "min",
+            _ => "max",
+        };
         chart
-            .draw_series(std::iter::once(Text::new(
-                label,
-                (0.42 * a_max, 0.12 * a_max),
-                (FONT, 16).into_font().color(&BLACK),
-            )))
-            .map_err(err)?;
-        chart
-            .draw_series(std::iter::once(Text::new(
-                "blank: pairs overlap (infeasible) or evaluation failed".to_string(),
-                (0.42 * a_max, 0.06 * a_max),
-                (FONT, 14).into_font().color(&BLACK),
-            )))
+            .draw_series([
+                text(
+                    format!("× best ({sense}): a = ({:.3}, {:.3}) m", p.0, p.1),
+                    0.18,
+                    16,
+                ),
+                text(
+                    format!("   {symbol} = {}", value_text(name, best.value)),
+                    0.13,
+                    16,
+                ),
+            ])
             .map_err(err)?;
     }
+    let failed = report.failed;
+    chart
+        .draw_series([
+            text(
+                "blank: the pairs overlap (a2 < a1 + L_p + gap)".to_string(),
+                0.07,
+                14,
+            ),
+            text(
+                if failed > 0 {
+                    format!("or the evaluation failed ({failed} layouts)")
+                } else {
+                    "(no evaluation failed)".to_string()
+                },
+                0.035,
+                14,
+            ),
+        ])
+        .map_err(err)?;
 
     // Colour bar.
     let mut cb = ChartBuilder::on(&bar)
@@ -341,16 +517,16 @@ fn heat_map<DB: DrawingBackend>(
         .margin_bottom(65)
         .margin_right(10)
         .y_label_area_size(0)
-        .right_y_label_area_size(70)
+        .right_y_label_area_size(95)
         .build_cartesian_2d(0.0..1.0, lo..hi)
         .map_err(err)?;
     cb.configure_mesh()
         .disable_mesh()
         .disable_x_axis()
-        .y_desc(format!("f{k} (Hz)"))
+        .y_desc(axis)
         .label_style((FONT, 14))
         .axis_desc_style((FONT, 16))
-        .y_label_formatter(&|v| format!("{v:.2}"))
+        .y_label_formatter(&|v| tick_text(*v, lo, hi))
         .draw()
         .map_err(err)?;
     let n = 200;

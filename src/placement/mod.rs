@@ -21,8 +21,8 @@ pub use merge::merge_shards;
 pub use optimise::{optimise, Evaluation, Method, OptimiseParams, OptimiseResult, PlacementSpace};
 pub use report::{
     local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
-    MaximumKind, ModeIdentity, ReportContext, ShardInfo, SweepReport, SweepTable, Timing,
-    MAC_THRESHOLD,
+    MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport, SweepTable,
+    Timing, MAC_THRESHOLD,
 };
 pub use sweep::{
     format_f64, run_sweep, shard_range, sweep_stem, SweepOptions, SweepSpec, SweepSummary,

@@ -241,6 +241,26 @@ pub struct ModeIdentity {
     pub flags: Vec<MacFlag>,
 }
 
+/// The reference study's rule read off a one-pair sweep (SPEC §7): the first pair where f1
+/// peaks (its largest value on the grid), the second pair at the largest interior local
+/// maximum of f2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlacementRule {
+    /// Where f1 peaks (m).
+    pub f1_peak_m: f64,
+    /// f1 there (Hz).
+    pub f1_hz: f64,
+    /// The largest interior local maximum of f2 (m).
+    pub f2_interior_maximum_m: f64,
+    /// f2 there (Hz).
+    pub f2_hz: f64,
+    /// The two starts, ascending (m).
+    pub placement: Vec<f64>,
+    /// Whether the two pairs fit side by side: their grid points are at least the grid's
+    /// separation apart (`|a2 − a1| ≥ L_p + min_gap` on the grid).
+    pub feasible: bool,
+}
+
 /// A shard's slice of the candidate list.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShardInfo {
@@ -281,6 +301,10 @@ pub struct SweepReport {
     pub local_maxima_detail: Option<BTreeMap<String, Vec<LocalMaximum>>>,
     /// One pair only: the largest interior local maximum of each column.
     pub best_interior_maximum: Option<BTreeMap<String, LocalMaximum>>,
+    /// One pair only: the reference study's placement rule applied to this sweep (needs
+    /// `f1_hz` and an interior local maximum of `f2_hz`).
+    #[serde(default)]
+    pub placement_rule: Option<PlacementRule>,
     /// MAC flags (when shapes were sampled).
     pub mode_identity: Option<ModeIdentity>,
     /// Set for a shard's own summary.
@@ -344,6 +368,7 @@ impl SweepReport {
         }
 
         let (mut local_maxima, mut detail, mut best_interior) = (None, None, None);
+        let mut placement_rule = None;
         if table.pairs == 1 && ctx.shard.is_none() {
             let (mut lm, mut dt, mut bi) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
             for (c, name) in table.columns.iter().enumerate() {
@@ -368,6 +393,18 @@ impl SweepReport {
                 }
                 lm.insert(name.clone(), maxima.iter().map(|m| m.a_m).collect());
                 dt.insert(name.clone(), maxima);
+            }
+            if let (Some(peak), Some(m2)) = (best.get("f1_hz"), bi.get("f2_hz")) {
+                let (a1, a2) = (peak.placement[0], m2.a_m);
+                let steps = ((a2 - a1).abs() / grid.step()).round() as usize;
+                placement_rule = Some(PlacementRule {
+                    f1_peak_m: a1,
+                    f1_hz: peak.value,
+                    f2_interior_maximum_m: a2,
+                    f2_hz: m2.value,
+                    placement: vec![a1.min(a2), a1.max(a2)],
+                    feasible: steps >= grid.separation(),
+                });
             }
             (local_maxima, detail, best_interior) = (Some(lm), Some(dt), Some(bi));
         }
@@ -432,6 +469,7 @@ impl SweepReport {
             local_maxima,
             local_maxima_detail: detail,
             best_interior_maximum: best_interior,
+            placement_rule,
             mode_identity,
             shard: ctx.shard,
         })

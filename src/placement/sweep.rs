@@ -202,6 +202,14 @@ pub fn run_sweep<E: Evaluator>(
         &point_text,
     )?;
 
+    // A summary of an earlier run would not describe the rows now being written.
+    match std::fs::remove_file(&json_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(Error::io(&json_path, e));
+        }
+        _ => {}
+    }
+
     let threads = rayon::current_num_threads();
     let total = end - start;
     let chunk = if spec.chunk > 0 {

@@ -1,6 +1,8 @@
 //! One file per command. Each has an `Args` struct and a `run` function.
 
+pub mod merge;
 pub mod modes;
+pub mod sweep;
 
 use super::args::{Cli, Command};
 
@@ -8,5 +10,7 @@ use super::args::{Cli, Command};
 pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
         Command::Modes(args) => modes::run(&cli.global, args),
+        Command::Sweep(args) => sweep::run(&cli.global, args),
+        Command::Merge(args) => merge::run(&cli.global, args),
     }
 }

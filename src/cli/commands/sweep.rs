@@ -1,0 +1,482 @@
+//! `sfm-place sweep`: the exhaustive placement sweep (SPEC §7, §8).
+//!
+//! Every ordered, non-overlapping layout of `--pairs P` pairs with starts on the grid
+//! `a = i·Δx` is evaluated by the library's [`CriteriaEvaluator`] (frequencies, the
+//! requested criteria) in parallel, and written to `sweep.csv` (in candidate order, flushed
+//! chunk by chunk), `sweep.json` (best layouts, local maxima, mode identity), plots and
+//! `study.resolved.toml`. Ctrl-C stops the run between chunks with the finished rows saved
+//! (exit status 130); `--resume` continues it. `--shard K/N` runs one slice of the
+//! candidates; `sfm-place merge` joins the slices.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use anyhow::Context as _;
+use clap::{Args, ValueEnum};
+use sfm_place::io::{study_to_toml, Overrides};
+use sfm_place::model::ControllerKind;
+use sfm_place::placement::{
+    column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,
+    Criterion, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
+};
+
+use crate::cli::args::{BoundaryArg, GlobalArgs};
+use crate::cli::Context;
+
+/// Set by Ctrl-C; the sweep checks it between chunks.
+static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// Flags of `sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Number of pairs P placed on the grid (≥ 1).
+    #[arg(long, value_name = "P", allow_hyphen_values = true)]
+    pub pairs: usize,
+    /// Grid step Δx of the pair starts, in m (or with a unit: `5mm`).
+    #[arg(long, value_name = "DX", default_value = "0.005", value_parser = parse_length, allow_hyphen_values = true)]
+    pub step: f64,
+    /// Criteria columns besides the frequencies, comma separated: max-freq,
+    /// controllability, vibration-energy, residual-vibration.
+    #[arg(long, value_name = "C1,C2,…", value_delimiter = ',', value_parser = parse_criterion)]
+    pub criteria: Vec<Criterion>,
+    /// Controller of the closed-loop criteria (vibration-energy, residual-vibration).
+    #[arg(long, value_enum, default_value_t = ControllerArg::Composite)]
+    pub controller: ControllerArg,
+    /// Continue the sweep in --out: keep its finished rows, evaluate the rest.
+    #[arg(long)]
+    pub resume: bool,
+    /// Only slice K of N of the candidates (1 ≤ K ≤ N); writes sweep.shard-K-of-N.csv/json.
+    #[arg(long, value_name = "K/N", value_parser = parse_shard)]
+    pub shard: Option<(usize, usize)>,
+    /// Also write the plots as SVG.
+    #[arg(long)]
+    pub svg: bool,
+    /// Skip the mode-identity check (no mode shapes sampled, no mac_f* columns).
+    #[arg(long)]
+    pub no_mac: bool,
+    /// Candidates per flush to the CSV (the Ctrl-C and resume granularity); default:
+    /// automatic.
+    #[arg(long, value_name = "N")]
+    pub chunk: Option<usize>,
+    /// Number of modes, i.e. frequency columns (overrides modes.count).
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    pub modes: Option<usize>,
+    /// Target number of beam elements (overrides mesh.elements).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub elements: Option<usize>,
+    /// Root boundary condition of the frequency columns (overrides mesh.boundary).
+    #[arg(long, value_enum)]
+    pub boundary: Option<BoundaryArg>,
+}
+
+/// `--controller`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// Fuzzy sliding-mode hub torque plus LQR on the modes (torque and PZT voltages).
+    Composite,
+    /// The sliding-mode hub torque alone.
+    Smc,
+    /// Sliding-mode torque plus collocated PZT rate feedback.
+    #[value(name = "smc-pzt")]
+    SmcPzt,
+    /// No control (τ = U = 0).
+    None,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Composite => ControllerKind::Composite,
+            ControllerArg::Smc => ControllerKind::Smc,
+            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
+            ControllerArg::None => ControllerKind::None,
+        }
+    }
+}
+
+/// Parses a length in m, optionally with a unit `m` or `mm` (`0.005`, `5mm`).
+pub fn parse_length(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, scale) = if let Some(n) = t.strip_suffix("mm") {
+        (n, 1e-3)
+    } else if let Some(n) = t.strip_suffix('m') {
+        (n, 1.0)
+    } else {
+        (t, 1.0)
+    };
+    match num.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v * scale),
+        _ => Err(format!(
+            "`{s}` is not a length; expected a number in m (e.g. 0.005) or with mm (5mm)"
+        )),
+    }
+}
+
+/// Parses a criterion name (`max-freq`, …).
+pub fn parse_criterion(s: &str) -> Result<Criterion, String> {
+    s.trim().parse::<Criterion>().map_err(|e| match e {
+        sfm_place::Error::InvalidParameter { reason, .. } => reason,
+        other => other.to_string(),
+    })
+}
+
+/// Parses `K/N` with 1 ≤ K ≤ N.
+pub fn parse_shard(s: &str) -> Result<(usize, usize), String> {
+    let bad = || format!("`{s}` is not a shard; expected K/N with 1 ≤ K ≤ N, e.g. 3/8");
+    let (k, n) = s.split_once('/').ok_or_else(bad)?;
+    let k: usize = k.trim().parse().map_err(|_| bad())?;
+    let n: usize = n.trim().parse().map_err(|_| bad())?;
+    if k == 0 || k > n {
+        return Err(format!("shard {k}/{n}: need 1 ≤ K ≤ N"));
+    }
+    Ok((k, n))
+}
+
+/// Runs `sweep`.
+pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
+    let overrides = Overrides {
+        placement: None,
+        elements: args.elements,
+        boundary: args.boundary.map(Into::into),
+        modes: args.modes,
+    };
+    let ctx = Context::new(global, &overrides)?;
+    let study = &ctx.study;
+    // Check everything before writing anything: bad input leaves no output behind.
+    let evaluator = CriteriaEvaluator::new(
+        study,
+        study.modes.count,
+        &args.criteria,
+        args.controller.into(),
+    )?;
+    let mut spec = SweepSpec::new(args.pairs, args.step).with_mac(!args.no_mac);
+    if let Some(c) = args.chunk {
+        if c == 0 {
+            return Err(sfm_place::Error::invalid(
+                "--chunk",
+                "need at least 1 candidate per chunk",
+            )
+            .into());
+        }
+        spec = spec.with_chunk(c);
+    }
+    let grid = spec.grid(study)?;
+    let (start, end) = shard_range(grid.count(), args.shard)?;
+    if args.resume {
+        check_resume(&ctx.out, &study_to_toml(&ctx.study))?;
+    }
+    ctx.prepare_output()?;
+
+    install_ctrlc()?;
+    let opts = SweepOptions {
+        out_dir: ctx.out.clone(),
+        resume: args.resume,
+        shard: args.shard,
+        progress: !ctx.quiet,
+        cancel: Some(&CANCEL),
+    };
+    ctx.say(format!(
+        "sweep of {} pair{} at step {} mm on study `{}`: {} layouts{}, {} thread{}",
+        grid.pairs(),
+        if grid.pairs() == 1 { "" } else { "s" },
+        grid.step() * 1e3,
+        study.name,
+        end - start,
+        match args.shard {
+            Some((k, n)) => format!(" (shard {k}/{n} of {})", grid.count()),
+            None => String::new(),
+        },
+        rayon::current_num_threads(),
+        if rayon::current_num_threads() == 1 {
+            ""
+        } else {
+            "s"
+        },
+    ));
+    let summary = match run_sweep(study, &spec, &evaluator, &opts) {
+        Ok(s) => s,
+        Err(sfm_place::Error::Interrupted) => {
+            let csv = ctx.out.join(format!("{}.csv", sweep_stem(args.shard)));
+            let rows = std::fs::read_to_string(&csv)
+                .map(|t| t.lines().count().saturating_sub(1))
+                .unwrap_or(0);
+            eprintln!(
+                "interrupted: {rows} of {} layouts are saved in {}",
+                end - start,
+                csv.display()
+            );
+            eprintln!("resume with: {}", resume_command());
+            return Err(sfm_place::Error::Interrupted.into());
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let plots = write_plots(&summary, &ctx.out, args.svg)?;
+    if !ctx.quiet {
+        print_summary(&summary);
+        print_written(&summary, &plots, &ctx.out, true);
+    }
+    Ok(())
+}
+
+/// With `--resume`, the study of the run being continued (its `study.resolved.toml`) must
+/// be the one now resolved: rows of two different studies must not be mixed.
+fn check_resume(out: &Path, resolved: &str) -> anyhow::Result<()> {
+    let path = out.join("study.resolved.toml");
+    match std::fs::read_to_string(&path) {
+        Ok(old) if old != resolved => Err(sfm_place::Error::invalid(
+            "--resume",
+            format!(
+                "{} differs from the study of this run (other study file or flags); run without --resume to start afresh",
+                path.display()
+            ),
+        )
+        .into()),
+        _ => Ok(()),
+    }
+}
+
+/// Ctrl-C once: stop between chunks with the rows saved. Twice: exit at once (the CSV
+/// holds every flushed chunk; `--resume` drops a partial last line).
+fn install_ctrlc() -> anyhow::Result<()> {
+    ctrlc::set_handler(|| {
+        if CANCEL.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+        eprintln!("\nstopping after the current chunk (Ctrl-C again to stop at once)…");
+    })
+    .context("installing the Ctrl-C handler")
+}
+
+/// The command line of this run with `--resume` added (shell-quoted where needed).
+fn resume_command() -> String {
+    let mut words: Vec<String> = std::env::args().collect();
+    if !words.iter().any(|w| w == "--resume") {
+        words.push("--resume".into());
+    }
+    words
+        .iter()
+        .map(|w| {
+            if !w.is_empty()
+                && w.bytes()
+                    .all(|b| b.is_ascii_alphanumeric() || b"-_./,=:".contains(&b))
+            {
+                w.clone()
+            } else {
+                format!("'{}'", w.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Draws the sweep's plots (not for shards: their slices are partial; merge draws them).
+pub fn write_plots(
+    summary: &SweepSummary,
+    out: &Path,
+    svg: bool,
+) -> anyhow::Result<Vec<std::path::PathBuf>> {
+    if summary.report.shard.is_some() {
+        return Ok(Vec::new());
+    }
+    #[cfg(feature = "plot")]
+    {
+        Ok(sfm_place::io::sweep_plot::plot_sweep(
+            &summary.table,
+            &summary.report,
+            out,
+            svg,
+        )?)
+    }
+    #[cfg(not(feature = "plot"))]
+    {
+        let _ = (out, svg);
+        Ok(Vec::new())
+    }
+}
+
+/// Formats a value of column `name` with its unit.
+fn value_text(name: &str, v: f64) -> String {
+    if is_frequency_column(name) {
+        format!("{v:.4} Hz")
+    } else if name == "max_freq" {
+        format!("{v:.6}")
+    } else if name.starts_with("j_") {
+        format!("{v:.4e} J s")
+    } else {
+        format!("{v:.4e}")
+    }
+}
+
+fn starts_text(a: &[f64]) -> String {
+    let parts: Vec<String> = a.iter().map(|x| format!("{x:.3}")).collect();
+    if parts.len() == 1 {
+        format!("a = {} m", parts[0])
+    } else {
+        format!("a = ({}) m", parts.join(", "))
+    }
+}
+
+/// Prints count, time, throughput, the best layout per column, for one pair the local
+/// maxima and the placement rule, and the mode-identity check.
+pub fn print_summary(summary: &SweepSummary) {
+    let r = &summary.report;
+    if let Some(t) = &r.timing {
+        println!(
+            "{} layouts ({} evaluated{}) in {:.2} s: {:.0} layouts/s on {} thread{}; {} failed",
+            r.rows,
+            t.evaluated,
+            if t.resumed_rows > 0 {
+                format!(", {} resumed", t.resumed_rows)
+            } else {
+                String::new()
+            },
+            t.wall_s,
+            t.layouts_per_s,
+            t.threads,
+            if t.threads == 1 { "" } else { "s" },
+            r.failed
+        );
+    } else {
+        println!("{} layouts; {} failed", r.rows, r.failed);
+    }
+    let width = r.best.keys().map(String::len).max().unwrap_or(0);
+    println!("best layout per column:");
+    for name in r.columns.iter().filter(|c| r.best.contains_key(*c)) {
+        let b = &r.best[name];
+        let sense = match column_sense(name) {
+            Some(Sense::Min) => "min",
+            _ => "max",
+        };
+        println!(
+            "  {name:<width$}  {sense} {:>16}  at {}",
+            value_text(name, b.value),
+            starts_text(&b.placement)
+        );
+    }
+    if let Some(detail) = &r.local_maxima_detail {
+        println!("local maxima along a:");
+        for name in r.columns.iter().filter(|c| detail.contains_key(*c)) {
+            let list: Vec<String> = detail[name]
+                .iter()
+                .map(|m| {
+                    format!(
+                        "{:.3} m ({}, {})",
+                        m.a_m,
+                        match m.kind {
+                            MaximumKind::End => "end",
+                            MaximumKind::Interior => "interior",
+                        },
+                        value_text(name, m.value)
+                    )
+                })
+                .collect();
+            println!(
+                "  {name:<width$}  {}",
+                if list.is_empty() {
+                    "none".to_string()
+                } else {
+                    list.join("; ")
+                }
+            );
+        }
+    }
+    if r.grid.pairs == 1 && r.shard.is_none() {
+        match &r.placement_rule {
+            Some(rule) => println!(
+                "placement rule (first pair where f1 peaks, second at the best interior local maximum of f2): a = {:.3}, {:.3} m{}",
+                rule.placement[0],
+                rule.placement[1],
+                if rule.feasible {
+                    String::new()
+                } else {
+                    " (not feasible: the two pairs would overlap)".to_string()
+                }
+            ),
+            None => println!(
+                "placement rule: not applicable (needs f1 and an interior local maximum of f2)"
+            ),
+        }
+    }
+    if let Some(mi) = &r.mode_identity {
+        let mins: Vec<String> = mi
+            .min_mac
+            .iter()
+            .map(|(k, v)| format!("{} {v:.4}", k.trim_end_matches("_hz")))
+            .collect();
+        if mi.flags.is_empty() {
+            println!(
+                "mode identity: MAC ≥ {} between all {} neighbouring layouts (lowest: {})",
+                mi.threshold,
+                mi.checked,
+                mins.join(", ")
+            );
+        } else {
+            println!(
+                "mode identity: {} flag{} with MAC < {} (lowest: {}); see mode_identity in sweep.json",
+                mi.flags.len(),
+                if mi.flags.len() == 1 { "" } else { "s" },
+                mi.threshold,
+                mins.join(", ")
+            );
+            for f in mi.flags.iter().take(5) {
+                println!(
+                    "  {} between {} and {}: MAC {:.4}",
+                    f.mode.trim_end_matches("_hz"),
+                    starts_text(&f.previous),
+                    starts_text(&f.placement),
+                    f.mac
+                );
+            }
+        }
+    }
+}
+
+/// Prints the files written.
+pub fn print_written(
+    summary: &SweepSummary,
+    plots: &[std::path::PathBuf],
+    out: &Path,
+    with_study: bool,
+) {
+    let mut names: Vec<String> = [&summary.csv_path, &summary.json_path]
+        .into_iter()
+        .chain(plots)
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .collect();
+    if with_study {
+        names.push("study.resolved.toml".into());
+    }
+    println!("wrote {} to {}", names.join(", "), out.display());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_length_works() {
+        assert!((parse_length("0.005").unwrap() - 0.005).abs() < 1e-18);
+        assert!((parse_length("5mm").unwrap() - 0.005).abs() < 1e-18);
+        assert!((parse_length("0.01 m").unwrap() - 0.01).abs() < 1e-18);
+        assert!((parse_length("-1").unwrap() + 1.0).abs() < 1e-18);
+        assert!(parse_length("five").is_err());
+        assert!(parse_length("nan").is_err());
+    }
+
+    #[test]
+    fn parse_shard_works() {
+        assert_eq!(parse_shard("1/2"), Ok((1, 2)));
+        assert_eq!(parse_shard(" 8/8"), Ok((8, 8)));
+        assert!(parse_shard("3/2").is_err());
+        assert!(parse_shard("0/2").is_err());
+        assert!(parse_shard("2").is_err());
+        assert!(parse_shard("a/b").is_err());
+    }
+
+    #[test]
+    fn parse_criterion_works() {
+        assert_eq!(parse_criterion("max-freq"), Ok(Criterion::MaxFreq));
+        assert_eq!(parse_criterion("j_res"), Ok(Criterion::ResidualVibration));
+        assert!(parse_criterion("fastest").unwrap_err().contains("unknown"));
+    }
+}
