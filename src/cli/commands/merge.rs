@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use sfm_place::io::{create_output_dir, write_atomic};
+use sfm_place::io::write_atomic;
 use sfm_place::placement::{merge_shards, SweepReport};
 
 use super::sweep::{print_summary, print_written, write_plots};
@@ -35,7 +35,7 @@ pub fn run(global: &GlobalArgs, args: &MergeArgs) -> anyhow::Result<()> {
         }
     };
     let resolved = resolved_study(&files)?;
-    create_output_dir(&out)?;
+    // The merge checks every shard before it creates the folder: bad input writes nothing.
     let summary = merge_shards(&files, &out)?;
     if let Some(text) = &resolved {
         write_atomic(&out.join("study.resolved.toml"), text.as_bytes())?;

@@ -403,7 +403,9 @@ pub fn print_summary(summary: &SweepSummary) {
             .iter()
             .map(|(k, v)| format!("{} {v:.4}", k.trim_end_matches("_hz")))
             .collect();
-        if mi.flags.is_empty() {
+        if mi.checked == 0 {
+            println!("mode identity: no neighbouring layouts to compare");
+        } else if mi.flags.is_empty() {
             println!(
                 "mode identity: MAC ≥ {} between all {} neighbouring layouts (lowest: {})",
                 mi.threshold,
