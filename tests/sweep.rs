@@ -468,7 +468,12 @@ fn plots_are_written_works() {
     let d2 = dir.join("two");
     let s = run_sweep(&study, &SweepSpec::new(2, 0.005), &e, &opts(&d2)).unwrap();
     let files = sfm_place::io::sweep_plot::plot_sweep(&s.table, &s.report, &d2, false).unwrap();
-    assert_eq!(files.len(), 2);
+    // One map per frequency column and per criterion column (max_freq).
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["sweep_f1.png", "sweep_f2.png", "sweep_max_freq.png"]);
     for f in &files {
         // A real PNG with content (signature + more than a blank image's few kB).
         let bytes = std::fs::read(f).unwrap();
