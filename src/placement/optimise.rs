@@ -23,12 +23,21 @@
 //!   the evaluation budget is split evenly among them; runs execute in parallel with rayon
 //!   (`parallel`), results are collected by start index, so the result and the history's
 //!   order are the same for any thread count.
+//! - One level of parallelism (no nested rayon loops): with several starts the starts run
+//!   in parallel and each run evaluates sequentially; with one start the particle swarm's
+//!   population is evaluated in parallel instead; the grid's points are evaluated in
+//!   parallel and its refinement is sequential.
+//! - A [`SearchObserver`] sees every evaluation (progress, journals) and may answer an
+//!   evaluation from a cache ([`SearchObserver::cached`]); since every search is a
+//!   deterministic function of the values it receives, a cache holding the exact values of
+//!   an earlier run of the same search replays that run (resume after an interruption).
 //! - Each run normalises the objective by `|f(z₀)|` of its first point (so tolerances and
 //!   the annealing temperature are relative); the history keeps the raw values.
 //! - Objective failures (`Err`, NaN) are recorded and seen by the solver as `+∞`.
 //! - The budget is enforced per evaluation: a run stops when it is spent, whatever the
 //!   solver's own iteration state; the best layout comes from the history.
-//! - Particle swarm evaluates each population in parallel (rayon, collected by index).
+//! - Particle swarm evaluates each population in parallel (rayon, collected by index) when
+//!   it is the only level of parallelism (one start).
 //! - Particle swarm and annealing end with a Nelder–Mead polish from the run's best point,
 //!   on a fraction of the run's budget (`polish`, default 0.2; 0 for the pure method).
 //! - Grid: the caller's candidate start values, all ordered feasible combinations (others
@@ -207,6 +216,33 @@ fn fold(x: f64) -> f64 {
     }
 }
 
+/// What a caller sees of a search while it runs, and an optional cache of evaluations.
+///
+/// Both methods are called from the evaluating threads (hence `Sync`); the order of the
+/// calls among parallel evaluations is not deterministic, the search result is.
+pub trait SearchObserver: Sync {
+    /// A stored outcome for `layout` (objective value, error message), or `None` to
+    /// evaluate the objective. The stored value must be what the objective returns for
+    /// that layout (bit for bit) for a replay to follow the original search. Defaults to
+    /// `None`.
+    fn cached(&self, layout: &Layout) -> Option<(f64, Option<String>)> {
+        let _ = layout;
+        None
+    }
+
+    /// Called after each evaluation (computed or cached; `index` and `start` are not yet
+    /// set, `best_so_far` is `+∞`). Defaults to doing nothing.
+    fn evaluated(&self, evaluation: &Evaluation) {
+        let _ = evaluation;
+    }
+}
+
+/// The observer that sees nothing and caches nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoObserver;
+
+impl SearchObserver for NoObserver {}
+
 /// The search method.
 #[derive(Clone, Debug)]
 pub enum Method {
@@ -350,6 +386,8 @@ pub struct Evaluation {
     pub elapsed: f64,
     /// Best value in the history up to and including this entry.
     pub best_so_far: f64,
+    /// True if the value came from the observer's cache instead of the objective.
+    pub replayed: bool,
 }
 
 /// Outcome of a search.
@@ -402,18 +440,42 @@ pub fn optimise<F>(
 where
     F: Fn(&Layout) -> Result<f64> + Sync,
 {
+    optimise_observed(space, objective, params, &NoObserver)
+}
+
+/// [`optimise`] with an observer that sees every evaluation and may answer from a cache
+/// (see [`SearchObserver`]). The result does not depend on the observer as long as its
+/// cached values are the objective's.
+pub fn optimise_observed<F>(
+    space: &PlacementSpace,
+    objective: &F,
+    params: &OptimiseParams,
+    observer: &dyn SearchObserver,
+) -> Result<OptimiseResult>
+where
+    F: Fn(&Layout) -> Result<f64> + Sync,
+{
     let clock = Instant::now();
+    let ev = Eval {
+        objective,
+        observer,
+        clock,
+    };
     let runs: Vec<(usize, Vec<Evaluation>)> = match &params.method {
-        Method::Grid(values) => grid_search(space, objective, params, values, clock)?,
+        Method::Grid(values) => grid_search(space, &ev, params, values)?,
         _ => {
             let starts = params.starts;
             let per_start = (params.budget / starts).max(1);
+            // One level of parallelism: across starts, or inside the single start.
+            let outer = params.parallel && starts > 1;
+            let mut inner = params.clone();
+            inner.parallel = params.parallel && !outer;
             let run = |k: usize| -> Result<(usize, Vec<Evaluation>)> {
                 let seed = splitmix64(params.seed.wrapping_add(k as u64));
-                let evals = run_start(space, objective, params, seed, per_start, None, clock)?;
+                let evals = run_start(space, &ev, &inner, seed, per_start, None)?;
                 Ok((k, evals))
             };
-            if params.parallel {
+            if outer {
                 (0..starts)
                     .into_par_iter()
                     .map(run)
@@ -466,10 +528,9 @@ fn finish(runs: Vec<(usize, Vec<Evaluation>)>) -> Result<OptimiseResult> {
 /// Grid points (in parallel), then one Nelder–Mead refinement from the best.
 fn grid_search<F>(
     space: &PlacementSpace,
-    objective: &F,
+    ev: &Eval<'_, F>,
     params: &OptimiseParams,
     values: &[f64],
-    clock: Instant,
 ) -> Result<Vec<(usize, Vec<Evaluation>)>>
 where
     F: Fn(&Layout) -> Result<f64> + Sync,
@@ -497,7 +558,7 @@ where
             ),
         ));
     }
-    let evaluate_one = |layout: &Layout| evaluate(objective, layout, clock);
+    let evaluate_one = |layout: &Layout| ev.evaluate(layout);
     let grid: Vec<Evaluation> = if params.parallel {
         layouts.par_iter().map(evaluate_one).collect()
     } else {
@@ -512,14 +573,15 @@ where
     if let Some(best) = best {
         let z0 = space.coordinates(&best)?;
         let remaining = params.budget - runs[0].1.len();
+        let mut sequential = params.clone();
+        sequential.parallel = false;
         let refine = run_start(
             space,
-            objective,
-            params,
+            ev,
+            &sequential,
             splitmix64(params.seed),
             remaining,
             Some(z0),
-            clock,
         )?;
         runs.push((1, refine));
     }
@@ -555,26 +617,47 @@ fn combinations(
     }
 }
 
-/// Evaluates the objective once, catching failures.
-fn evaluate<F>(objective: &F, layout: &Layout, clock: Instant) -> Evaluation
+/// The objective with its observer and the search's clock.
+struct Eval<'a, F> {
+    objective: &'a F,
+    observer: &'a dyn SearchObserver,
+    clock: Instant,
+}
+
+impl<F> Eval<'_, F>
 where
     F: Fn(&Layout) -> Result<f64> + Sync,
 {
-    let t = Instant::now();
-    let (value, error) = match objective(layout) {
-        Ok(v) if v.is_nan() => (f64::INFINITY, Some("objective returned NaN".to_string())),
-        Ok(v) => (v, None),
-        Err(e) => (f64::INFINITY, Some(e.to_string())),
-    };
-    Evaluation {
-        index: 0,
-        start: 0,
-        layout: layout.clone(),
-        value,
-        error,
-        seconds: t.elapsed().as_secs_f64(),
-        elapsed: clock.elapsed().as_secs_f64(),
-        best_so_far: f64::INFINITY,
+    /// Evaluates the objective once (or takes the observer's cached outcome), catching
+    /// failures, and tells the observer.
+    fn evaluate(&self, layout: &Layout) -> Evaluation {
+        let t = Instant::now();
+        let (value, error, replayed) = match self.observer.cached(layout) {
+            Some((v, e)) => (v, e, true),
+            None => {
+                let (v, e) = match (self.objective)(layout) {
+                    Ok(v) if v.is_nan() => {
+                        (f64::INFINITY, Some("objective returned NaN".to_string()))
+                    }
+                    Ok(v) => (v, None),
+                    Err(e) => (f64::INFINITY, Some(e.to_string())),
+                };
+                (v, e, false)
+            }
+        };
+        let e = Evaluation {
+            index: 0,
+            start: 0,
+            layout: layout.clone(),
+            value,
+            error,
+            seconds: t.elapsed().as_secs_f64(),
+            elapsed: self.clock.elapsed().as_secs_f64(),
+            best_so_far: f64::INFINITY,
+            replayed,
+        };
+        self.observer.evaluated(&e);
+        e
     }
 }
 
@@ -593,8 +676,7 @@ impl std::error::Error for BudgetSpent {}
 /// The argmin problem of one run: maps coordinates to layouts, records every evaluation.
 struct RunProblem<'a, F> {
     space: &'a PlacementSpace,
-    objective: &'a F,
-    clock: Instant,
+    ev: &'a Eval<'a, F>,
     budget: usize,
     parallel: bool,
     /// Objective divisor `|f(z₀)|` (1 if that is 0 or not finite).
@@ -627,7 +709,7 @@ where
         if self.remaining() == 0 {
             return Err(argmin::core::Error::new(BudgetSpent));
         }
-        let e = evaluate(self.objective, &self.space.layout(z), self.clock);
+        let e = self.ev.evaluate(&self.space.layout(z));
         let v = e.value / self.scale;
         self.record.lock().expect("history lock").push(e);
         Ok(v)
@@ -644,17 +726,11 @@ where
             .iter()
             .map(|z| self.space.layout(z.borrow()))
             .collect();
-        let (objective, clock) = (self.objective, self.clock);
+        let ev = self.ev;
         let evals: Vec<Evaluation> = if self.parallel {
-            layouts
-                .par_iter()
-                .map(|l| evaluate(objective, l, clock))
-                .collect()
+            layouts.par_iter().map(|l| ev.evaluate(l)).collect()
         } else {
-            layouts
-                .iter()
-                .map(|l| evaluate(objective, l, clock))
-                .collect()
+            layouts.iter().map(|l| ev.evaluate(l)).collect()
         };
         let values = evals.iter().map(|e| e.value / self.scale).collect();
         self.record.lock().expect("history lock").extend(evals);
@@ -704,12 +780,11 @@ fn splitmix64(x: u64) -> u64 {
 /// One run of the chosen argmin solver; returns its evaluations in solver order.
 fn run_start<F>(
     space: &PlacementSpace,
-    objective: &F,
+    ev: &Eval<'_, F>,
     params: &OptimiseParams,
     seed: u64,
     budget: usize,
     z0: Option<Vec<f64>>,
-    clock: Instant,
 ) -> Result<Vec<Evaluation>>
 where
     F: Fn(&Layout) -> Result<f64> + Sync,
@@ -729,7 +804,7 @@ where
     let z0 = z0.unwrap_or_else(|| (0..p).map(|_| unit(&mut rng)).collect());
     let record = Mutex::new(Vec::with_capacity(budget));
     // First point: sets the objective scale (and is the solvers' starting point).
-    let first = evaluate(objective, &space.layout(&z0), clock);
+    let first = ev.evaluate(&space.layout(&z0));
     let scale = if first.value.is_finite() && first.value.abs() > 0.0 {
         first.value.abs()
     } else {
@@ -741,8 +816,7 @@ where
     }
     let problem = RunProblem {
         space,
-        objective,
-        clock,
+        ev,
         budget,
         parallel: params.parallel,
         scale,
@@ -822,12 +896,11 @@ where
             let z = space.coordinates(&best)?;
             let polish = run_start(
                 space,
-                objective,
+                ev,
                 &nm,
                 splitmix64(seed ^ 0x0F0F),
                 polish_budget,
                 Some(z),
-                clock,
             )?;
             evals.extend(polish);
         }
@@ -843,6 +916,207 @@ fn first_cost(scale: f64, record: &Mutex<Vec<Evaluation>>) -> f64 {
         .expect("history lock")
         .first()
         .map_or(f64::INFINITY, |e| e.value / scale)
+}
+
+/// Journal of a search's evaluations: one CSV row per computed evaluation, appended and
+/// handed to the operating system at once (no buffering), so a run killed at any point
+/// leaves every finished evaluation on disk. Read back as a cache keyed by the exact
+/// layout (bit patterns of the starts), it lets a resumed search replay the interrupted
+/// one without evaluating again ([`SearchObserver`]).
+///
+/// File format (`optimize.journal.csv`):
+/// ```text
+/// # sfm-place search journal: <fingerprint of the search's settings, one line>
+/// a1_m,…,aP_m,value,error
+/// 0,0.255,-1.0345,            (numbers: shortest round-trip decimals, `inf` if failed)
+/// ```
+/// A last line without its newline (the kill struck mid-write) is dropped on resume.
+/// Evaluations of one search are also memoised in memory: a layout met twice is
+/// evaluated once.
+#[derive(Debug)]
+pub struct Journal {
+    path: std::path::PathBuf,
+    pairs: usize,
+    file: Mutex<std::fs::File>,
+    cache: std::sync::RwLock<std::collections::HashMap<Vec<u64>, (f64, Option<String>)>>,
+    loaded: usize,
+    failure: Mutex<Option<Error>>,
+}
+
+const JOURNAL_MAGIC: &str = "# sfm-place search journal: ";
+
+impl Journal {
+    /// A new, empty journal at `path` (an existing file is replaced) for a search of
+    /// `pairs` pairs with settings `fingerprint` (one line of text that identifies the
+    /// search: a resume with another fingerprint is refused).
+    pub fn create(path: &std::path::Path, pairs: usize, fingerprint: &str) -> Result<Self> {
+        use std::io::Write;
+        assert!(!fingerprint.contains('\n'), "fingerprint must be one line");
+        let mut file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+        let mut head = format!("{JOURNAL_MAGIC}{fingerprint}\n");
+        for i in 1..=pairs {
+            head.push_str(&format!("a{i}_m,"));
+        }
+        head.push_str("value,error\n");
+        file.write_all(head.as_bytes())
+            .map_err(|e| Error::io(path, e))?;
+        Ok(Journal {
+            path: path.to_path_buf(),
+            pairs,
+            file: Mutex::new(file),
+            cache: Default::default(),
+            loaded: 0,
+            failure: Mutex::new(None),
+        })
+    }
+
+    /// Reopens the journal at `path` to continue the search: loads its rows as the cache
+    /// and appends after them. A missing file starts a new journal.
+    ///
+    /// Errors: [`Error::InvalidParameter`] (key `--resume`) if the file is not a journal,
+    /// was written by a search with another fingerprint, or a complete row does not parse;
+    /// [`Error::Io`] on file errors.
+    pub fn resume(path: &std::path::Path, pairs: usize, fingerprint: &str) -> Result<Self> {
+        if !path.exists() {
+            return Self::create(path, pairs, fingerprint);
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let bad = |reason: String| {
+            Error::invalid("--resume", format!("journal {}: {reason}", path.display()))
+        };
+        // Complete lines only: a row cut by the kill is dropped (and cut off the file).
+        let valid = text.rfind('\n').map_or(0, |i| i + 1);
+        let mut lines = text[..valid].lines();
+        let head = lines.next().unwrap_or("");
+        let Some(found) = head.strip_prefix(JOURNAL_MAGIC) else {
+            return Err(bad("not a search journal (first line)".into()));
+        };
+        if found != fingerprint {
+            return Err(bad(format!(
+                "written by a search with other settings; run without --resume to start \
+                 afresh.\n  journal: {found}\n  now:     {fingerprint}"
+            )));
+        }
+        let _header = lines.next();
+        let mut cache = std::collections::HashMap::new();
+        let mut loaded = 0;
+        for (n, line) in lines.enumerate() {
+            let mut rdr = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(line.as_bytes());
+            let rec = rdr
+                .records()
+                .next()
+                .and_then(|r| r.ok())
+                .ok_or_else(|| bad(format!("row {} is not CSV", n + 1)))?;
+            if rec.len() != pairs + 2 {
+                return Err(bad(format!(
+                    "row {} has {} fields, expected {}",
+                    n + 1,
+                    rec.len(),
+                    pairs + 2
+                )));
+            }
+            let num = |i: usize| {
+                rec[i]
+                    .parse::<f64>()
+                    .map_err(|_| bad(format!("row {}: `{}` is not a number", n + 1, &rec[i])))
+            };
+            let key = (0..pairs)
+                .map(|i| num(i).map(f64::to_bits))
+                .collect::<Result<Vec<u64>>>()?;
+            let value = num(pairs)?;
+            let error = (!rec[pairs + 1].is_empty()).then(|| rec[pairs + 1].to_string());
+            cache.entry(key).or_insert((value, error));
+            loaded += 1;
+        }
+        let file = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(|e| Error::io(path, e))?;
+        file.set_len(valid as u64).map_err(|e| Error::io(path, e))?;
+        drop(file);
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| Error::io(path, e))?;
+        Ok(Journal {
+            path: path.to_path_buf(),
+            pairs,
+            file: Mutex::new(file),
+            cache: std::sync::RwLock::new(cache),
+            loaded,
+            failure: Mutex::new(None),
+        })
+    }
+
+    /// Number of rows read back by [`Journal::resume`].
+    pub fn loaded(&self) -> usize {
+        self.loaded
+    }
+
+    /// The first write error, if any (a journal that could not be written does not stop
+    /// the search, but the caller must not claim that it can be resumed).
+    pub fn finish(self) -> Result<()> {
+        match self.failure.into_inner().expect("journal lock") {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    fn key(layout: &Layout) -> Vec<u64> {
+        layout.starts().iter().map(|a| a.to_bits()).collect()
+    }
+
+    /// Appends a computed evaluation and memoises it.
+    fn append(&self, e: &Evaluation) {
+        use std::io::Write;
+        assert_eq!(
+            e.layout.pairs(),
+            self.pairs,
+            "journal of {} pairs",
+            self.pairs
+        );
+        let mut fields: Vec<String> = e
+            .layout
+            .starts()
+            .iter()
+            .map(|&a| super::sweep::format_f64(a))
+            .collect();
+        fields.push(super::sweep::format_f64(e.value));
+        fields.push(e.error.clone().unwrap_or_default());
+        let mut w = csv::Writer::from_writer(Vec::new());
+        w.write_record(&fields).expect("in-memory CSV write");
+        let row = w.into_inner().expect("in-memory CSV flush");
+        self.cache
+            .write()
+            .expect("journal cache lock")
+            .entry(Self::key(&e.layout))
+            .or_insert((e.value, e.error.clone()));
+        let mut file = self.file.lock().expect("journal lock");
+        if let Err(err) = file.write_all(&row) {
+            let mut failure = self.failure.lock().expect("journal lock");
+            if failure.is_none() {
+                *failure = Some(Error::io(&self.path, err));
+            }
+        }
+    }
+}
+
+impl SearchObserver for Journal {
+    fn cached(&self, layout: &Layout) -> Option<(f64, Option<String>)> {
+        self.cache
+            .read()
+            .expect("journal cache lock")
+            .get(&Self::key(layout))
+            .cloned()
+    }
+
+    fn evaluated(&self, evaluation: &Evaluation) {
+        if !evaluation.replayed {
+            self.append(evaluation);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -879,5 +1153,59 @@ mod tests {
         assert!(PlacementSpace::new(0.5, 0.05, 0, 0.0).is_err());
         assert!(PlacementSpace::new(0.5, 0.05, 2, -0.1).is_err());
         assert!(PlacementSpace::new(0.5, 0.25, 2, 0.0).is_ok()); // exactly fits: S = 0
+    }
+
+    /// A search journalled, cut (last row half-written), resumed: the resumed search
+    /// evaluates only what the journal lacks and ends with the same history.
+    #[test]
+    fn journal_resume_works() {
+        let dir = std::env::temp_dir().join(format!("sfm-journal-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("j.csv");
+        let space = PlacementSpace::new(0.5, 0.05, 2, 0.0).unwrap();
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        let f = |l: &Layout| -> Result<f64> {
+            calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let a = l.starts();
+            if a[0] < 0.02 {
+                return Err(Error::Numerical(
+                    "too close, \"quoted\", to the root".into(),
+                ));
+            }
+            Ok((a[0] - 0.1).powi(2) + (20.0 * a[1]).sin() * 1e-3 + 1.0 / 3.0)
+        };
+        let params = OptimiseParams::new(Method::NelderMead)
+            .with_seed(4)
+            .with_budget(400)
+            .unwrap();
+        let j = Journal::create(&path, 2, "test v1").unwrap();
+        let full = optimise_observed(&space, &f, &params, &j).unwrap();
+        j.finish().unwrap();
+        let computed = calls.swap(0, std::sync::atomic::Ordering::Relaxed);
+        assert!(computed < full.evaluations(), "duplicates are memoised");
+        // Keep the header and the first 50 rows, then half a row.
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        let cut = lines[..52].join("\n") + "\n" + &lines[52][..5];
+        std::fs::write(&path, cut).unwrap();
+        assert!(Journal::resume(&path, 2, "test v2").is_err());
+        let j = Journal::resume(&path, 2, "test v1").unwrap();
+        assert_eq!(j.loaded(), 50);
+        let again = optimise_observed(&space, &f, &params, &j).unwrap();
+        j.finish().unwrap();
+        assert_eq!(
+            calls.load(std::sync::atomic::Ordering::Relaxed),
+            computed - 50
+        );
+        assert_eq!(full.history.len(), again.history.len());
+        for (x, y) in full.history.iter().zip(&again.history) {
+            assert_eq!(x.layout.starts(), y.layout.starts());
+            assert_eq!(x.value.to_bits(), y.value.to_bits());
+            assert_eq!(x.error, y.error);
+        }
+        // The repaired journal parses completely again.
+        let j = Journal::resume(&path, 2, "test v1").unwrap();
+        assert_eq!(j.loaded(), computed);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
