@@ -52,6 +52,9 @@ pub enum Command {
     /// mode_shapes.csv, modes.png).
     #[command(after_help = EXAMPLES)]
     Modes(commands::modes::ModesArgs),
+    /// Search the pair layout that optimises one criterion (optimize.json, optimize.png,
+    /// optimize_map.png, optimize.journal.csv for --resume).
+    Optimize(commands::optimize::OptimizeArgs),
 }
 
 /// Root boundary condition (`--boundary`).

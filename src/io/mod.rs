@@ -6,6 +6,8 @@
 //! - [`ModesReport`]: the `modes` command's table, CSV files and plot.
 
 mod modes_report;
+#[cfg(feature = "plot")]
+pub mod optimize_plot;
 mod output;
 #[cfg(feature = "plot")]
 pub mod plot;

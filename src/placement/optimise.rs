@@ -72,6 +72,7 @@ pub struct PlacementSpace {
     min_gap: f64,
     pairs: usize,
     slack: f64,
+    resolution: f64,
 }
 
 impl PlacementSpace {
@@ -123,7 +124,31 @@ impl PlacementSpace {
             min_gap,
             pairs,
             slack: slack.max(0.0),
+            resolution: 0.0,
         })
+    }
+
+    /// Placement resolution r (m, ≥ 0): the free offsets `s_i` of [`Self::layout`] are
+    /// rounded to multiples of r (and kept ≤ S), so every layout lies on a lattice of
+    /// spacing r shifted by the pitch `L_p + g`, and neighbouring pairs either touch or
+    /// leave at least r between them. This keeps the FE mesh free of the needle elements
+    /// that a pair end a few nanometres from the root or from a neighbour would create
+    /// (their stiffness ~ 1/l³ ruins the conditioning: spurious frequency changes and
+    /// failed eigen-solves). 0: no rounding. Defaults to 0.
+    pub fn with_resolution(mut self, resolution: f64) -> Result<Self> {
+        if !(resolution.is_finite() && resolution >= 0.0) {
+            return Err(Error::invalid(
+                "optimise.resolution",
+                format!("{resolution} m must be ≥ 0"),
+            ));
+        }
+        self.resolution = resolution;
+        Ok(self)
+    }
+
+    /// The placement resolution (m), 0 for none.
+    pub fn resolution(&self) -> f64 {
+        self.resolution
     }
 
     /// The space of `pairs` pairs of the arm's actuator on its beam.
@@ -155,10 +180,17 @@ impl PlacementSpace {
         u.sort_by(f64::total_cmp);
         let pitch = self.patch_length + self.min_gap;
         let last = self.beam_length - self.patch_length;
+        let r = self.resolution;
         let starts = u
             .iter()
             .enumerate()
-            .map(|(i, &ui)| (i as f64 * pitch + self.slack * ui).clamp(0.0, last.max(0.0)))
+            .map(|(i, &ui)| {
+                let mut s = self.slack * ui;
+                if r > 0.0 {
+                    s = ((s / r).round() * r).min(self.slack);
+                }
+                (i as f64 * pitch + s).clamp(0.0, last.max(0.0))
+            })
             .collect();
         Layout::new(starts)
     }
@@ -1145,6 +1177,31 @@ mod tests {
             (z[0] - 0.2).abs() < 1e-12 && (z[1] - 0.4).abs() < 1e-12 && (z[2] - 0.7).abs() < 1e-12
         );
         assert!((fold(-0.25) - 0.25).abs() < 1e-15 && (fold(1.25) - 0.75).abs() < 1e-15);
+    }
+
+    #[test]
+    fn resolution_works() {
+        // Offsets on multiples of 1e-4 m; pairs touch or keep ≥ 1e-4 m; always feasible.
+        let space = PlacementSpace::new(0.4, 0.04, 2, 0.0)
+            .unwrap()
+            .with_resolution(1e-4)
+            .unwrap();
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        for _ in 0..10_000 {
+            let z: Vec<f64> = (0..2).map(|_| 3.0 * unit(&mut rng) - 1.0).collect();
+            let a = space.layout(&z);
+            let a = a.starts();
+            assert!(space.is_feasible(a));
+            for (i, &ai) in a.iter().enumerate() {
+                let q = (ai - 0.04 * i as f64) / 1e-4;
+                // Round-off of one multiplication and one addition only.
+                assert!((q - q.round()).abs() < 1e-9, "{a:?}");
+            }
+            let gap = a[1] - a[0] - 0.04;
+            assert!(gap.abs() < 1e-12 || gap > 1e-4 - 1e-12, "{a:?}");
+        }
+        assert!((space.layout(&[1e-7, 0.5]).starts()[0]).abs() < 1e-15);
+        assert!(space.clone().with_resolution(-1.0).is_err());
     }
 
     #[test]

@@ -1,6 +1,7 @@
 //! One file per command. Each has an `Args` struct and a `run` function.
 
 pub mod modes;
+pub mod optimize;
 
 use super::args::{Cli, Command};
 
@@ -8,5 +9,6 @@ use super::args::{Cli, Command};
 pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
     match &cli.command {
         Command::Modes(args) => modes::run(&cli.global, args),
+        Command::Optimize(args) => optimize::run(&cli.global, args),
     }
 }

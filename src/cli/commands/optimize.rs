@@ -1,0 +1,809 @@
+//! `sfm-place optimize`: search the pair layout that optimises one criterion (SPEC §7,
+//! §8). Writes `optimize.json` (best layout, settings, counts, timing, the whole history),
+//! `optimize.journal.csv` (every computed evaluation, for `--resume`), `optimize.png`
+//! (convergence), `optimize_map.png` (one or two pairs: the criterion over a scan with the
+//! search's points and its best layout) and `study.resolved.toml`.
+//!
+//! Maximised criteria (`max-freq`, `controllability`) are minimised as −value; the files
+//! and the table give the criterion's own value. `--resume` replays the journal of an
+//! interrupted run of the same settings as a cache keyed by the exact layout, so the
+//! deterministic search retraces its path without evaluating again: the outputs equal
+//! those of an uninterrupted run except the timing fields (`timing`, and `seconds`,
+//! `elapsed` of each history entry).
+
+use std::io::IsTerminal;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context as _;
+use clap::{Args, ValueEnum};
+use rayon::prelude::*;
+use serde::Serialize;
+use sfm_place::io::study_to_toml;
+use sfm_place::model::{ControllerKind, Layout, Study};
+use sfm_place::placement::{
+    optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Journal, Method,
+    OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver, Sense,
+};
+use sfm_place::sim::Metrics;
+use sfm_place::Error;
+
+use crate::cli::args::{GlobalArgs, StudyOverrideArgs};
+use crate::cli::Context;
+
+/// Largest number of pairs searched.
+const MAX_PAIRS: usize = 4;
+
+/// Flags of `optimize`.
+#[derive(Debug, Args)]
+pub struct OptimizeArgs {
+    /// Study overrides (`--placement` sets the default pair count).
+    #[command(flatten)]
+    pub overrides: StudyOverrideArgs,
+    /// The criterion to optimise.
+    #[arg(long, value_enum)]
+    pub criterion: CriterionArg,
+    /// Number of pairs P (1 … 4); default: the study's placement's (2 for a bare beam).
+    #[arg(long, value_name = "P", allow_hyphen_values = true)]
+    pub pairs: Option<usize>,
+    /// Search method.
+    #[arg(long, value_enum, default_value_t = MethodArg::NelderMead)]
+    pub method: MethodArg,
+    /// Seed of all random choices.
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Independent starts (the grid method refines once from its best point).
+    #[arg(long, value_name = "K", default_value_t = 4)]
+    pub starts: usize,
+    /// Total evaluation budget; default per start 60·P (nelder-mead), 100·P (pso, anneal);
+    /// grid: its points + 100·P.
+    #[arg(long, value_name = "N")]
+    pub budget: Option<usize>,
+    /// Weights w_1,…,w_m of max-freq (m = modes.count; default equal).
+    #[arg(
+        long,
+        value_name = "W1,…",
+        value_delimiter = ',',
+        allow_hyphen_values = true
+    )]
+    pub weights: Option<Vec<f64>>,
+    /// Controller of the closed-loop criteria.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Composite)]
+    pub controller: ControllerArg,
+    /// Grid step of the grid method (m), the same grid as `sweep --step`.
+    #[arg(
+        long,
+        value_name = "DX",
+        default_value_t = 0.005,
+        allow_hyphen_values = true
+    )]
+    pub step: f64,
+    /// Step (m) of the scan drawn under the map of a one- or two-pair search; default: the
+    /// grid itself for the grid method, else 5 mm (P = 1) / 10 mm (P = 2), doubled for the
+    /// closed-loop criteria; 0 draws no map.
+    #[arg(long, value_name = "DX", allow_hyphen_values = true)]
+    pub map_step: Option<f64>,
+    /// Placement resolution (m): pair offsets are rounded to multiples of it (keeps
+    /// needle elements out of the FE mesh; 0: none).
+    #[arg(
+        long,
+        value_name = "DX",
+        default_value_t = 1e-4,
+        allow_hyphen_values = true
+    )]
+    pub resolution: f64,
+    /// Continue an interrupted run from its optimize.journal.csv (same settings).
+    #[arg(long)]
+    pub resume: bool,
+}
+
+/// `--criterion`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum CriterionArg {
+    /// Weighted normalised frequencies Σ w_k f_k / f_k⁰ (maximised).
+    MaxFreq,
+    /// Hac–Liu controllability index (maximised; needs damping.ratio > 0).
+    Controllability,
+    /// Closed-loop vibration energy J_vib (minimised).
+    VibrationEnergy,
+    /// Closed-loop residual vibration energy J_res after the move (minimised).
+    ResidualVibration,
+}
+
+impl From<CriterionArg> for Criterion {
+    fn from(c: CriterionArg) -> Self {
+        match c {
+            CriterionArg::MaxFreq => Criterion::MaxFreq,
+            CriterionArg::Controllability => Criterion::Controllability,
+            CriterionArg::VibrationEnergy => Criterion::VibrationEnergy,
+            CriterionArg::ResidualVibration => Criterion::ResidualVibration,
+        }
+    }
+}
+
+/// `--method`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Exhaustive grid of step --step, then Nelder–Mead from its best point.
+    Grid,
+    /// Nelder–Mead simplex from random points.
+    NelderMead,
+    /// Particle swarm, then a Nelder–Mead polish.
+    Pso,
+    /// Simulated annealing, then a Nelder–Mead polish.
+    Anneal,
+}
+
+impl MethodArg {
+    fn name(self) -> &'static str {
+        match self {
+            MethodArg::Grid => "grid",
+            MethodArg::NelderMead => "nelder-mead",
+            MethodArg::Pso => "pso",
+            MethodArg::Anneal => "anneal",
+        }
+    }
+}
+
+/// `--controller`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// Fuzzy SMC plus fast LQR.
+    Composite,
+    /// Slow controller only.
+    Smc,
+    /// SMC torque plus collocated PZT rate feedback.
+    SmcPzt,
+    /// No control.
+    None,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Composite => ControllerKind::Composite,
+            ControllerArg::Smc => ControllerKind::Smc,
+            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
+            ControllerArg::None => ControllerKind::None,
+        }
+    }
+}
+
+/// Settings of the search as written to optimize.json (and, with the study, the
+/// journal's fingerprint).
+#[derive(Debug, Clone, Serialize)]
+struct Settings {
+    criterion: String,
+    sense: &'static str,
+    pairs: usize,
+    method: &'static str,
+    seed: u64,
+    starts: usize,
+    budget: usize,
+    step_m: Option<f64>,
+    grid_points: Option<usize>,
+    weights: Option<Vec<f64>>,
+    controller: Option<String>,
+    nelder_mead_tolerance: f64,
+    resolution_m: f64,
+    min_gap_m: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Best {
+    placement: Vec<f64>,
+    value: f64,
+    frequencies_hz: Vec<f64>,
+    bare_frequencies_hz: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    metrics: Option<Metrics>,
+}
+
+#[derive(Debug, Serialize)]
+struct Counts {
+    evaluations: usize,
+    failed: usize,
+    distinct_layouts: usize,
+    per_start: Vec<usize>,
+    start_best: Vec<Option<f64>>,
+    grid_points: Option<usize>,
+    map_points: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct Timing {
+    seconds: f64,
+    search_seconds: f64,
+    evaluated: usize,
+    replayed: usize,
+    journal_rows_loaded: usize,
+    threads: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct HistoryEntry {
+    index: usize,
+    start: usize,
+    placement: Vec<f64>,
+    value: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    error: Option<String>,
+    best_so_far: Option<f64>,
+    seconds: f64,
+    elapsed: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    study: String,
+    settings: Settings,
+    best: Best,
+    counts: Counts,
+    timing: Timing,
+    history: Vec<HistoryEntry>,
+}
+
+/// The observer of the command: journal (cache and record) plus the progress bar.
+struct Observer<'a> {
+    journal: &'a Journal,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+impl SearchObserver for Observer<'_> {
+    fn cached(&self, layout: &Layout) -> Option<(f64, Option<String>)> {
+        self.journal.cached(layout)
+    }
+
+    fn evaluated(&self, evaluation: &Evaluation) {
+        self.journal.evaluated(evaluation);
+        if let Some(bar) = &self.bar {
+            bar.inc(1);
+        }
+    }
+}
+
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+/// FNV-1a hash (64 bit) of a text: a short fingerprint of the resolved study.
+fn fnv1a(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// Runs `optimize`.
+pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
+    let clock = Instant::now();
+    let ctx = Context::new(global, &args.overrides.overrides())?;
+    let study = &ctx.study;
+    let criterion = Criterion::from(args.criterion);
+    let controller = ControllerKind::from(args.controller);
+
+    // --- Check every input before anything is written. ---
+    let pairs = args.pairs.unwrap_or(match study.layout.pairs() {
+        p @ 1..=MAX_PAIRS => p,
+        _ => 2,
+    });
+    if !(1..=MAX_PAIRS).contains(&pairs) {
+        return Err(Error::invalid(
+            "--pairs",
+            format!("{pairs} pairs: the search takes 1 to {MAX_PAIRS} pairs"),
+        )
+        .into());
+    }
+    let space = PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)
+        .map_err(|e| rename_key(e, "placement.pairs", "--pairs"))?
+        .with_resolution(args.resolution)
+        .map_err(|e| rename_key(e, "optimise.resolution", "--resolution"))?;
+    let mut evaluator = CriteriaEvaluator::new(study, study.modes.count, &[criterion], controller)?;
+    if let Some(w) = &args.weights {
+        if criterion != Criterion::MaxFreq {
+            return Err(Error::invalid(
+                "--weights",
+                format!("weights apply to max-freq only, not to {criterion}"),
+            )
+            .into());
+        }
+        evaluator = evaluator.with_weights(w.clone())?;
+    }
+    if args.starts == 0 {
+        return Err(Error::invalid("--starts", "need at least one start").into());
+    }
+    if !(args.step.is_finite() && args.step > 0.0) {
+        return Err(
+            Error::invalid("--step", format!("step {} m must be positive", args.step)).into(),
+        );
+    }
+    let (method, grid_points) = match args.method {
+        MethodArg::Grid => {
+            let g = Grid::new(&study.arm, args.step, 1, study.min_gap)?;
+            let values: Vec<f64> = (0..g.points()).map(|i| g.position(i)).collect();
+            let count = Grid::new(&study.arm, args.step, pairs, study.min_gap)?.count();
+            (Method::Grid(values), Some(count as usize))
+        }
+        MethodArg::NelderMead => (Method::NelderMead, None),
+        MethodArg::Pso => (Method::ParticleSwarm, None),
+        MethodArg::Anneal => (Method::SimulatedAnnealing, None),
+    };
+    let budget = args.budget.unwrap_or(match grid_points {
+        Some(n) => n + 100 * pairs,
+        None if args.method == MethodArg::NelderMead => 60 * pairs * args.starts,
+        None => 100 * pairs * args.starts,
+    });
+    if let Some(n) = grid_points {
+        if budget <= n {
+            return Err(Error::invalid(
+                "--budget",
+                format!("{budget} evaluations do not cover the {n} grid layouts plus a refinement"),
+            )
+            .into());
+        }
+    }
+    let map_step = match args.map_step {
+        Some(s) if !(s.is_finite() && s >= 0.0) => {
+            return Err(Error::invalid("--map-step", format!("{s} m must be ≥ 0")).into())
+        }
+        Some(s) => s,
+        None if args.method == MethodArg::Grid => args.step,
+        None => {
+            let base = if pairs == 1 { 0.005 } else { 0.01 };
+            if criterion.is_closed_loop() {
+                2.0 * base
+            } else {
+                base
+            }
+        }
+    };
+    let tolerance = 1e-10;
+    let params = OptimiseParams::new(method)
+        .with_seed(args.seed)
+        .with_starts(args.starts)?
+        .with_budget(budget)?
+        .with_tolerance(tolerance)?;
+    let settings = Settings {
+        criterion: criterion.name().to_string(),
+        sense: match criterion.sense() {
+            Sense::Max => "max",
+            Sense::Min => "min",
+        },
+        pairs,
+        method: args.method.name(),
+        seed: args.seed,
+        starts: args.starts,
+        budget,
+        step_m: grid_points.map(|_| args.step),
+        grid_points,
+        weights: (criterion == Criterion::MaxFreq).then(|| {
+            args.weights
+                .clone()
+                .unwrap_or_else(|| vec![1.0 / study.modes.count as f64; study.modes.count])
+        }),
+        controller: criterion.is_closed_loop().then(|| controller.to_string()),
+        nelder_mead_tolerance: tolerance,
+        resolution_m: args.resolution,
+        min_gap_m: study.min_gap,
+    };
+    let fingerprint = format!(
+        "{} study-fnv1a={:016x}",
+        serde_json::to_string(&settings).expect("settings serialise"),
+        fnv1a(&study_to_toml(study))
+    );
+
+    // --- Search. ---
+    ctx.prepare_output()?;
+    let journal_path = ctx.out.join("optimize.journal.csv");
+    let journal = if args.resume {
+        Journal::resume(&journal_path, pairs, &fingerprint)?
+    } else {
+        Journal::create(&journal_path, pairs, &fingerprint)?
+    };
+    let loaded = journal.loaded();
+    if args.resume {
+        ctx.say(format!(
+            "resuming from {} ({} evaluations journalled)",
+            journal_path.display(),
+            journal.loaded()
+        ));
+    }
+    let sign = match criterion.sense() {
+        Sense::Max => -1.0,
+        Sense::Min => 1.0,
+    };
+    let objective = |layout: &Layout| -> sfm_place::Result<f64> {
+        evaluator.value(criterion, layout).map(|v| sign * v)
+    };
+    let bar = (!ctx.quiet && std::io::stderr().is_terminal()).then(|| {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(budget as u64),
+            indicatif::ProgressDrawTarget::stderr(),
+        );
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{msg} {bar:40} {pos}/{len} evaluations (≤ budget) [{elapsed_precise}]",
+        ) {
+            bar.set_style(style);
+        }
+        bar.set_message(format!("optimize {criterion}"));
+        bar
+    });
+    let observer = Observer {
+        journal: &journal,
+        bar,
+    };
+    let t_search = Instant::now();
+    let result = optimise_observed(&space, &objective, &params, &observer)?;
+    let search_seconds = t_search.elapsed().as_secs_f64();
+    if let Some(bar) = &observer.bar {
+        bar.finish_and_clear();
+    }
+
+    // --- The best layout in detail. ---
+    let best_value = sign * result.best_value;
+    let mut ws = evaluator.workspace();
+    let mut values = vec![f64::NAN; evaluator.columns().len()];
+    evaluator
+        .evaluate(&mut ws, &result.best, &mut values, &mut [])
+        .with_context(|| format!("re-evaluating the best layout {:?}", result.best.starts()))?;
+    let frequencies_hz = values[..study.modes.count].to_vec();
+    let metrics = if criterion.is_closed_loop() {
+        Some(evaluator.metrics(&mut ws.eval, &result.best)?)
+    } else {
+        None
+    };
+
+    // --- Map (one or two pairs). ---
+    let map = if pairs <= 2 && map_step > 0.0 {
+        Some(scan(
+            study,
+            pairs,
+            map_step,
+            args.method,
+            &result,
+            &observer,
+            &objective,
+            sign,
+        )?)
+    } else {
+        None
+    };
+    journal.finish()?;
+
+    // --- Report. ---
+    let failed = result.history.iter().filter(|e| e.error.is_some()).count();
+    let mut distinct: Vec<Vec<u64>> = result
+        .history
+        .iter()
+        .map(|e| e.layout.starts().iter().map(|a| a.to_bits()).collect())
+        .collect();
+    distinct.sort();
+    distinct.dedup();
+    let mut per_start = vec![0; result.start_best.len()];
+    for e in &result.history {
+        per_start[e.start] += 1;
+    }
+    let replayed = result.history.iter().filter(|e| e.replayed).count();
+    let report = Report {
+        study: study.name.clone(),
+        settings: settings.clone(),
+        best: Best {
+            placement: result.best.starts().to_vec(),
+            value: best_value,
+            frequencies_hz: frequencies_hz.clone(),
+            bare_frequencies_hz: evaluator.bare_frequencies().to_vec(),
+            metrics,
+        },
+        counts: Counts {
+            evaluations: result.evaluations(),
+            failed,
+            distinct_layouts: distinct.len(),
+            per_start,
+            start_best: result.start_best.iter().map(|v| finite(sign * v)).collect(),
+            grid_points,
+            map_points: map.as_ref().map_or(0, |m| m.scan.len()),
+        },
+        timing: Timing {
+            seconds: clock.elapsed().as_secs_f64(),
+            search_seconds,
+            evaluated: result.evaluations() - replayed,
+            replayed,
+            journal_rows_loaded: loaded,
+            threads: rayon::current_num_threads(),
+        },
+        history: result
+            .history
+            .iter()
+            .map(|e| HistoryEntry {
+                index: e.index,
+                start: e.start,
+                placement: e.layout.starts().to_vec(),
+                value: finite(sign * e.value),
+                error: e.error.clone(),
+                best_so_far: finite(sign * e.best_so_far),
+                seconds: e.seconds,
+                elapsed: e.elapsed,
+            })
+            .collect(),
+    };
+    let json = serde_json::to_string_pretty(&report).expect("report serialises");
+    sfm_place::io::write_atomic(&ctx.out.join("optimize.json"), json.as_bytes())?;
+    let mut written = vec!["optimize.json", "optimize.journal.csv"];
+    #[cfg(feature = "plot")]
+    {
+        plots(&ctx.out, study, &settings, &result, sign, map.as_ref())?;
+        written.push("optimize.png");
+        if map.is_some() {
+            written.push("optimize_map.png");
+        }
+    }
+    written.push("study.resolved.toml");
+
+    ctx.say(table(&report, study, criterion));
+    ctx.say(format!(
+        "wrote {} to {}",
+        written.join(", "),
+        ctx.out.display()
+    ));
+    Ok(())
+}
+
+/// Replaces the key of a bad-input error (the engine names study keys; the flag is what
+/// the user typed here).
+fn rename_key(e: Error, from: &str, to: &str) -> Error {
+    match e {
+        Error::InvalidParameter { key, reason } if key == from => Error::invalid(to, reason),
+        other => other,
+    }
+}
+
+/// The map's data: the grid evaluations of a grid search at its own step, or a scan of
+/// the `step` grid (through the journal's cache, in parallel).
+#[derive(Debug)]
+struct MapData {
+    step: f64,
+    scan: Vec<(Vec<f64>, f64)>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn scan<F>(
+    study: &Study,
+    pairs: usize,
+    step: f64,
+    method: MethodArg,
+    result: &OptimiseResult,
+    observer: &Observer<'_>,
+    objective: &F,
+    sign: f64,
+) -> anyhow::Result<MapData>
+where
+    F: Fn(&Layout) -> sfm_place::Result<f64> + Sync,
+{
+    let grid_step = matches!(method, MethodArg::Grid);
+    let grid = Grid::new(&study.arm, step, pairs, study.min_gap)?;
+    let mut layouts = Vec::with_capacity(grid.count() as usize);
+    let mut idx = vec![0; pairs];
+    let mut starts = vec![0.0; pairs];
+    grid.unrank(0, &mut idx);
+    loop {
+        grid.starts(&idx, &mut starts);
+        layouts.push(Layout::new(starts.clone()));
+        if !grid.advance(&mut idx) {
+            break;
+        }
+    }
+    let scan: Vec<(Vec<f64>, f64)> = if grid_step {
+        // The grid search's own points (start 0) when they are this grid.
+        let pts: Vec<(Vec<f64>, f64)> = result
+            .history
+            .iter()
+            .filter(|e| e.start == 0)
+            .map(|e| (e.layout.starts().to_vec(), sign * e.value))
+            .collect();
+        if pts.len() == layouts.len() {
+            pts
+        } else {
+            evaluate_all(&layouts, observer, objective, sign)
+        }
+    } else {
+        evaluate_all(&layouts, observer, objective, sign)
+    };
+    Ok(MapData { step, scan })
+}
+
+fn evaluate_all<F>(
+    layouts: &[Layout],
+    observer: &Observer<'_>,
+    objective: &F,
+    sign: f64,
+) -> Vec<(Vec<f64>, f64)>
+where
+    F: Fn(&Layout) -> sfm_place::Result<f64> + Sync,
+{
+    layouts
+        .par_iter()
+        .map(|l| {
+            let v = match observer.journal.cached(l) {
+                Some((v, _)) => v,
+                None => {
+                    let t = Instant::now();
+                    let (v, error) = match objective(l) {
+                        Ok(v) if !v.is_nan() => (v, None),
+                        Ok(_) => (f64::INFINITY, Some("objective returned NaN".to_string())),
+                        Err(e) => (f64::INFINITY, Some(e.to_string())),
+                    };
+                    observer.journal.evaluated(&Evaluation {
+                        index: 0,
+                        start: 0,
+                        layout: l.clone(),
+                        value: v,
+                        error,
+                        seconds: t.elapsed().as_secs_f64(),
+                        elapsed: 0.0,
+                        best_so_far: f64::INFINITY,
+                        replayed: false,
+                    });
+                    v
+                }
+            };
+            (l.starts().to_vec(), sign * v)
+        })
+        .collect()
+}
+
+#[cfg(feature = "plot")]
+fn plots(
+    out: &Path,
+    study: &Study,
+    settings: &Settings,
+    result: &OptimiseResult,
+    sign: f64,
+    map: Option<&MapData>,
+) -> anyhow::Result<()> {
+    use sfm_place::io::optimize_plot::{plot_convergence, plot_map, ConvergenceLine, SearchMap};
+    let label = value_label(settings);
+    let mut lines = Vec::new();
+    for k in 0..result.start_best.len() {
+        let mut best = f64::INFINITY;
+        let points = result
+            .history
+            .iter()
+            .filter(|e| e.start == k)
+            .enumerate()
+            .map(|(n, e)| {
+                best = best.min(e.value);
+                ((n + 1) as f64, sign * best)
+            })
+            .collect();
+        let name = if settings.method == "grid" {
+            if k == 0 {
+                "grid points".to_string()
+            } else {
+                "Nelder–Mead refinement".to_string()
+            }
+        } else {
+            format!("start {k}")
+        };
+        lines.push(ConvergenceLine {
+            label: name,
+            points,
+        });
+    }
+    let title = format!(
+        "{}: {} of {} pair(s), {} (seed {}), {} evaluations",
+        study.name,
+        settings.criterion,
+        settings.pairs,
+        settings.method,
+        settings.seed,
+        result.evaluations()
+    );
+    plot_convergence(
+        &out.join("optimize.png"),
+        &title,
+        &label,
+        &lines,
+        sign * result.best_value,
+    )?;
+    if let Some(m) = map {
+        let map = SearchMap {
+            title: format!(
+                "{}: {} over the layouts (scan step {} mm)",
+                study.name,
+                settings.criterion,
+                m.step * 1e3
+            ),
+            value_label: label,
+            step: m.step,
+            a_max: study.arm.beam.length - study.arm.actuator.length,
+            scan: m.scan.clone(),
+            evaluated: result
+                .history
+                .iter()
+                .map(|e| (e.layout.starts().to_vec(), sign * e.value))
+                .collect(),
+            best: (result.best.starts().to_vec(), sign * result.best_value),
+        };
+        plot_map(&out.join("optimize_map.png"), &map)?;
+    }
+    Ok(())
+}
+
+fn value_label(settings: &Settings) -> String {
+    match settings.criterion.as_str() {
+        "max-freq" => "max_freq = Σ w_k f_k/f_k⁰".to_string(),
+        "controllability" => "Hac–Liu index".to_string(),
+        "vibration-energy" => "J_vib (J s)".to_string(),
+        _ => "J_res (J s)".to_string(),
+    }
+}
+
+/// The printed summary.
+fn table(r: &Report, study: &Study, criterion: Criterion) -> String {
+    use std::fmt::Write;
+    let s = &r.settings;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "optimize {} ({}imised) on study {}: {} pair(s), method {}, seed {}, {} start(s), budget {}",
+        s.criterion,
+        if s.sense == "max" { "max" } else { "min" },
+        study.name,
+        s.pairs,
+        s.method,
+        s.seed,
+        s.starts,
+        s.budget
+    );
+    let _ = writeln!(
+        t,
+        "  {} evaluations ({} failed, {} distinct layouts) in {:.2} s",
+        r.counts.evaluations, r.counts.failed, r.counts.distinct_layouts, r.timing.seconds
+    );
+    let a: Vec<String> = r.best.placement.iter().map(|a| format!("{a:.6}")).collect();
+    let _ = writeln!(t, "  best layout   a = {} m", a.join(", "));
+    let _ = writeln!(t, "  {:<13} {:.9e}", criterion.column(), r.best.value);
+    let _ = writeln!(t, "  mode  frequency (Hz)  bare beam (Hz)  change");
+    for (k, (f, f0)) in r
+        .best
+        .frequencies_hz
+        .iter()
+        .zip(&r.best.bare_frequencies_hz)
+        .enumerate()
+    {
+        let _ = writeln!(
+            t,
+            "  {:>4}  {:>14.4}  {:>14.4}  {:>+6.2} %",
+            k + 1,
+            f,
+            f0,
+            100.0 * (f / f0 - 1.0)
+        );
+    }
+    if let Some(m) = &r.best.metrics {
+        let _ = writeln!(
+            t,
+            "  closed loop ({}): J_vib {:.4e} J s, J_res {:.4e} J s, J_qs {:.4e} J s",
+            s.controller.as_deref().unwrap_or("?"),
+            m.j_vib,
+            m.j_res,
+            m.j_qs
+        );
+        let _ = writeln!(
+            t,
+            "    tracking error RMS {:.4e} rad, max {:.4e} rad, final {:.4e} rad; settling {:.4} s",
+            m.rms_error_rad, m.max_error_rad, m.final_error_rad, m.settling_time_s
+        );
+        let _ = writeln!(
+            t,
+            "    peak torque {:.4} N m, peak voltage {:.2} V, residual tip {:.4e} m, loop spectral radius {:.6}{}",
+            m.peak_torque_nm,
+            m.peak_voltage_v,
+            m.residual_tip_m,
+            m.loop_spectral_radius,
+            m.loop_spectral_radius_after_stop
+                .map(|r| format!(" (after the stop {r:.6})"))
+                .unwrap_or_default()
+        );
+    }
+    t.trim_end().to_string()
+}
