@@ -473,7 +473,10 @@ fn plots_are_written_works() {
         .iter()
         .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names, ["sweep_f1.png", "sweep_f2.png", "sweep_max_freq.png"]);
+    assert_eq!(
+        names,
+        ["sweep_f1.png", "sweep_f2.png", "sweep_max_freq.png"]
+    );
     for f in &files {
         // A real PNG with content (signature + more than a blank image's few kB).
         let bytes = std::fs::read(f).unwrap();

@@ -58,6 +58,9 @@ pub enum Command {
     /// Join the shards of a sweep into sweep.csv, sweep.json and the plots.
     #[command(after_help = SWEEP_EXAMPLES)]
     Merge(commands::merge::MergeArgs),
+    /// Search the pair layout that optimises one criterion (optimize.json, optimize.png,
+    /// optimize_map.png, optimize.journal.csv for --resume).
+    Optimize(commands::optimize::OptimizeArgs),
 }
 
 const SWEEP_EXAMPLES: &str = "\

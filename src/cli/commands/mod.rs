@@ -2,6 +2,7 @@
 
 pub mod merge;
 pub mod modes;
+pub mod optimize;
 pub mod sweep;
 
 use super::args::{Cli, Command};
@@ -12,5 +13,6 @@ pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
         Command::Modes(args) => modes::run(&cli.global, args),
         Command::Sweep(args) => sweep::run(&cli.global, args),
         Command::Merge(args) => merge::run(&cli.global, args),
+        Command::Optimize(args) => optimize::run(&cli.global, args),
     }
 }
