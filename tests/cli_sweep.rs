@@ -134,16 +134,16 @@ fn sweep_shards_merge_works() {
     assert!(!dir.path().join("partial").exists());
 }
 
-/// A sweep slow enough to be stopped part-way (≈ 1.5 s: 361 layouts at 3000 elements),
-/// flushed every 8 layouts.
+/// A sweep slow enough to be stopped part-way (≈ 3 s: 721 one-pair layouts at 0.5 mm,
+/// each a closed-loop run for the residual-vibration column), flushed every 8 layouts.
 const SLOW: [&str; 9] = [
     "sweep",
     "--pairs",
     "1",
     "--step",
-    "1mm",
-    "--elements",
-    "3000",
+    "0.5mm",
+    "--criteria",
+    "residual-vibration",
     "--chunk",
     "8",
 ];
@@ -195,7 +195,7 @@ fn interrupt_and_resume(signal: &str) -> usize {
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     let text = read(&csv);
     let saved = text.lines().count() - 1;
-    assert!(saved < 361, "not interrupted: {saved} rows ({stderr})");
+    assert!(saved < 721, "not interrupted: {saved} rows ({stderr})");
     if signal == "-INT" {
         // Clean stop: status 130, every row complete, how to resume printed.
         assert_eq!(out.status.code(), Some(130), "{stderr}");
@@ -203,7 +203,7 @@ fn interrupt_and_resume(signal: &str) -> usize {
         assert!(stderr.contains("resume with:"), "{stderr}");
         assert!(stderr.contains("--resume"), "{stderr}");
         assert!(
-            stderr.contains(&format!("interrupted: {saved} of 361 layouts")),
+            stderr.contains(&format!("interrupted: {saved} of 721 layouts")),
             "{stderr}"
         );
     } else {
@@ -229,7 +229,7 @@ fn interrupt_and_resume(signal: &str) -> usize {
     );
     let json: serde_json::Value =
         serde_json::from_str(&read(&dir.path().join("cut/sweep.json"))).unwrap();
-    assert_eq!(json["rows"], 361);
+    assert_eq!(json["rows"], 721);
     assert_eq!(json["timing"]["resumed_rows"].as_u64(), Some(saved as u64));
     saved
 }
