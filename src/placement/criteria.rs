@@ -9,11 +9,18 @@
 //!   `j_res`, minimise): the closed-loop run of SPEC §6 with the chosen controller
 //!   ([`crate::sim::evaluate`]).
 //!
-//! A closed-loop candidate whose linearised sampled loop is unstable (spectral radius
-//! ≥ 1, before or after a braked stop) is not ranked: its evaluation is an error
-//! ("sampled loop unstable"), recorded in the sweep's `status` column and treated as +∞ by
-//! the optimisers. The spectral radius of every closed-loop candidate is kept in an extra
-//! column `loop_radius`.
+//! Loop health ([`check_loop`]): a closed-loop candidate whose linearised sampled loop is
+//! unstable is not ranked: its evaluation is an error ("sampled closed loop unstable",
+//! with the radii), recorded in the sweep's `status` column (its values left empty, so
+//! `sweep.json`'s `best` never picks it) and treated as +∞ by the optimisers. Unstable
+//! means a spectral radius ≥ 1 before the stop (the hub loop is closed, so a healthy loop
+//! is strictly inside the unit circle), or > 1 + [`MARGINAL_RADIUS_TOL`] after a braked
+//! stop: after the lock the arm is the plant's own modes plus whatever the pairs do, and a
+//! mode that no pair acts on (always, under `smc`, with ζ = 0) is undamped, radius 1 up to
+//! round-off and RK4's tiny dissipation. Such a marginal loop does not grow: its J_res is
+//! the energy left at the lock times the remaining time, a real value, not luck.
+//! Every valid closed-loop row carries its radii in the extra columns `loop_radius`
+//! (before the stop) and, when the study brakes, `loop_radius_after_stop`.
 //!
 //! [`CriteriaEvaluator`] is the sweep's [`Evaluator`]; [`CriteriaEvaluator::value`] is the
 //! optimisers' objective.
@@ -278,13 +285,23 @@ impl CriteriaEvaluator {
     }
 }
 
-/// Error when the sampled closed loop of a run is unstable (spectral radius ≥ 1 before, or
-/// after a braked stop): such a run's metrics are not to be ranked.
+/// How far above 1 the spectral radius after a braked stop may be and still count as
+/// marginal (undamped modes, see the module docs), not unstable: 1e-6 per control period,
+/// a growth of at most e^(1e-6 · samples) (< 0.5 % over the 1.5 s after the reference
+/// stop at 2 kHz), far above the linearisation's round-off (≈ 1e-9) and far below any real
+/// instability (k_r = 3e4 at the root: 1.58 before the stop).
+pub const MARGINAL_RADIUS_TOL: f64 = 1e-6;
+
+/// Error when the sampled closed loop of a run is unstable (spectral radius ≥ 1 before the
+/// stop, or > 1 + [`MARGINAL_RADIUS_TOL`] after a braked stop; NaN counts as unstable):
+/// such a run's metrics are not to be ranked. See the module docs.
 pub fn check_loop(m: &Metrics) -> Result<()> {
+    let before = m.loop_spectral_radius;
     let after = m.loop_spectral_radius_after_stop.unwrap_or(0.0);
-    // NaN radii (eigenvalues not computable) count as unstable.
-    let stable = |r: f64| r.is_finite() && r < 1.0;
-    if !stable(m.loop_spectral_radius) || !stable(after) {
+    // NaN radii (eigenvalues not computable) fail both comparisons.
+    let stable_before = before.is_finite() && before < 1.0;
+    let stable_after = after.is_finite() && after <= 1.0 + MARGINAL_RADIUS_TOL;
+    if !stable_before || !stable_after {
         return Err(Error::Numerical(format!(
             "sampled closed loop unstable: spectral radius {:.6}{}",
             m.loop_spectral_radius,
@@ -312,6 +329,9 @@ impl Evaluator for CriteriaEvaluator {
         }
         if self.closed_loop() {
             c.push("loop_radius".to_string());
+            if self.study.simulation.brake {
+                c.push("loop_radius_after_stop".to_string());
+            }
         }
         c
     }
@@ -349,8 +369,15 @@ impl Evaluator for CriteriaEvaluator {
                 Criterion::VibrationEnergy | Criterion::ResidualVibration => {
                     if metrics.is_none() {
                         let m = evaluate(&self.study, layout, self.controller, &mut ws.eval)?;
-                        values[values.len() - 1] = m.loop_spectral_radius;
                         check_loop(&m)?;
+                        let nv = values.len();
+                        match m.loop_spectral_radius_after_stop {
+                            Some(after) if self.study.simulation.brake => {
+                                values[nv - 2] = m.loop_spectral_radius;
+                                values[nv - 1] = after;
+                            }
+                            _ => values[nv - 1] = m.loop_spectral_radius,
+                        }
                         metrics = Some(m);
                     }
                     let m = metrics.as_ref().expect("metrics computed above");
@@ -457,6 +484,68 @@ mod tests {
         let expected = (w11 + w22) * (w11 * w22).sqrt();
         // Both sides use the same FE slopes; the tolerance covers round-off only.
         assert!((idx / expected - 1.0).abs() < 1e-9, "{idx} vs {expected}");
+    }
+
+    /// The health rule on hand-set radii: strictly inside before the stop; after the stop
+    /// up to 1 + tol (marginal) is accepted, beyond it or NaN is not.
+    #[test]
+    fn check_loop_captures_errors() {
+        let m = |before: f64, after: Option<f64>| Metrics {
+            loop_spectral_radius: before,
+            loop_spectral_radius_after_stop: after,
+            ..Metrics::default()
+        };
+        assert!(check_loop(&m(0.997, None)).is_ok());
+        assert!(check_loop(&m(0.997, Some(0.99))).is_ok());
+        assert!(check_loop(&m(0.997, Some(1.0 + 1e-9))).is_ok());
+        assert!(check_loop(&m(0.997, Some(1.0 + 0.5 * MARGINAL_RADIUS_TOL))).is_ok());
+        assert!(check_loop(&m(0.997, Some(1.0 + 2.0 * MARGINAL_RADIUS_TOL))).is_err());
+        assert!(check_loop(&m(1.0, None)).is_err());
+        assert!(check_loop(&m(1.58, Some(0.99))).is_err());
+        assert!(check_loop(&m(f64::NAN, None)).is_err());
+        assert!(check_loop(&m(0.997, Some(f64::NAN))).is_err());
+        let msg = check_loop(&m(1.5837, Some(0.9965)))
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("unstable") && msg.contains("1.583700") && msg.contains("0.996500"));
+    }
+
+    /// With the brake the row has both radii, and they equal the run's.
+    #[test]
+    fn braked_row_has_both_radii_works() {
+        let mut study = Study::default();
+        study.simulation.brake = true;
+        let e = CriteriaEvaluator::new(
+            &study,
+            2,
+            &[Criterion::ResidualVibration],
+            ControllerKind::SmcPzt,
+        )
+        .unwrap();
+        assert_eq!(
+            e.columns(),
+            [
+                "f1_hz",
+                "f2_hz",
+                "j_res",
+                "loop_radius",
+                "loop_radius_after_stop"
+            ]
+        );
+        let mut v = vec![f64::NAN; 5];
+        e.evaluate(&mut e.workspace(), &study.layout, &mut v, &mut [])
+            .unwrap();
+        let m = evaluate(
+            &study,
+            &study.layout,
+            ControllerKind::SmcPzt,
+            &mut EvalWorkspace::new(),
+        )
+        .unwrap();
+        assert!((v[2] - m.j_res).abs() <= 1e-15 * m.j_res);
+        assert!((v[3] - m.loop_spectral_radius).abs() < 1e-15);
+        assert!((v[4] - m.loop_spectral_radius_after_stop.unwrap()).abs() < 1e-15);
+        assert!(v[3] < 1.0 && v[4] < 1.0);
     }
 
     /// A closed-loop row: frequencies equal the FE's, j_res equals a direct evaluate, the

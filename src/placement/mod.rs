@@ -13,7 +13,9 @@ mod optimise;
 mod report;
 mod sweep;
 
-pub use criteria::{check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion};
+pub use criteria::{
+    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, MARGINAL_RADIUS_TOL,
+};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
 pub use grid::Grid;
