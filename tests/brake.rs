@@ -358,3 +358,54 @@ fn sweep_and_optimize_skip_unstable_candidates_works() {
     // The refinement may only improve on the grid's best.
     assert!(v <= j_best * (1.0 + 1e-12));
 }
+
+/// A slow instability after the stop that the health check must catch: the composite gain
+/// (designed for the free hub, SPEC §5) on one pair at a = 0.076 m, whose span hardly
+/// bends mode 2 (g_q ≈ −2.9e-5 vs 2.5e-4 on mode 1), pumps energy into mode 2 after the
+/// lock: radius ≈ 1 + 1.6e-6 per period. Independent confirmation: over a 60 s run the
+/// energy grows between t = 20 s and 59 s (by ≈ e^(2·1.6e-6·2000·39) ≈ 1.28), while at
+/// a = 0.082 m (radius < 1) it decays by orders of magnitude.
+#[test]
+fn composite_spillover_after_stop_is_rejected_works() {
+    let energy_at = |a: f64| {
+        let mut s = braked_study();
+        s.simulation.duration = 60.0;
+        s.layout = Layout::new(vec![a]);
+        let mut ws = EvalWorkspace::new();
+        let plant = plant_model(&s, &s.layout, &mut ws.solver).unwrap();
+        let mut h = TimeHistory::new(2000);
+        let m = simulate_model(
+            &s,
+            &plant,
+            ControllerKind::Composite,
+            &mut ws.sim,
+            Some(&mut h),
+        )
+        .unwrap();
+        let ie = h.columns().iter().position(|c| c == "energy_j").unwrap();
+        (m, h.row(20)[ie], h.row(59)[ie])
+    };
+    let (m, e20, e59) = energy_at(0.076);
+    let after = m.loop_spectral_radius_after_stop.unwrap();
+    println!("composite, a = 0.076: radius after {after:.9}, E(20 s) {e20:.4e}, E(59 s) {e59:.4e}");
+    assert!(
+        after > 1.0 + MARGINAL_RADIUS_TOL && after < 1.0 + 1e-5,
+        "{after}"
+    );
+    assert!(check_loop(&m).is_err());
+    let growth = e59 / e20;
+    let predicted = after.powf(2.0 * 2000.0 * 39.0);
+    assert!(growth > 1.05, "energy must grow: {growth}");
+    // The energy at 20 s still holds a decaying mode-1 remainder: a loose match.
+    assert!(
+        (growth / predicted - 1.0).abs() < 0.2,
+        "{growth} vs {predicted}"
+    );
+    let (m, e20, e59) = energy_at(0.082);
+    println!(
+        "composite, a = 0.082: radius after {:.9}, E(20 s) {e20:.4e}, E(59 s) {e59:.4e}",
+        m.loop_spectral_radius_after_stop.unwrap()
+    );
+    check_loop(&m).unwrap();
+    assert!(e59 < 1e-3 * e20);
+}

@@ -18,7 +18,9 @@
 //! stop: after the lock the arm is the plant's own modes plus whatever the pairs do, and a
 //! mode that no pair acts on (always, under `smc`, with ζ = 0) is undamped, radius 1 up to
 //! round-off and RK4's tiny dissipation. Such a marginal loop does not grow: its J_res is
-//! the energy left at the lock times the remaining time, a real value, not luck.
+//! the energy left at the lock times the remaining time, a real value, not luck. A radius
+//! even slightly above that (a gain that pumps energy into a mode the pair hardly reaches)
+//! is a real instability and is rejected.
 //! Every valid closed-loop row carries its radii in the extra columns `loop_radius`
 //! (before the stop) and, when the study brakes, `loop_radius_after_stop`.
 //!
@@ -286,11 +288,12 @@ impl CriteriaEvaluator {
 }
 
 /// How far above 1 the spectral radius after a braked stop may be and still count as
-/// marginal (undamped modes, see the module docs), not unstable: 1e-6 per control period,
-/// a growth of at most e^(1e-6 · samples) (< 0.5 % over the 1.5 s after the reference
-/// stop at 2 kHz), far above the linearisation's round-off (≈ 1e-9) and far below any real
-/// instability (k_r = 3e4 at the root: 1.58 before the stop).
-pub const MARGINAL_RADIUS_TOL: f64 = 1e-6;
+/// marginal (undamped modes, see the module docs), not unstable: 1e-9. The linearisation's
+/// round-off on the lossless arm under `smc` is ≈ 1e-15 (measured over the reference
+/// sweeps); a real slow instability is larger: the composite gain (designed for the free
+/// hub) on a pair at a ≈ 0.076 m, where the pair hardly reaches mode 2, gives 1 + 1.6e-6,
+/// and a 60 s run shows that mode's energy growing at the matching rate.
+pub const MARGINAL_RADIUS_TOL: f64 = 1e-9;
 
 /// Error when the sampled closed loop of a run is unstable (spectral radius ≥ 1 before the
 /// stop, or > 1 + [`MARGINAL_RADIUS_TOL`] after a braked stop; NaN counts as unstable):
@@ -497,7 +500,7 @@ mod tests {
         };
         assert!(check_loop(&m(0.997, None)).is_ok());
         assert!(check_loop(&m(0.997, Some(0.99))).is_ok());
-        assert!(check_loop(&m(0.997, Some(1.0 + 1e-9))).is_ok());
+        assert!(check_loop(&m(0.997, Some(1.0 + 1e-15))).is_ok());
         assert!(check_loop(&m(0.997, Some(1.0 + 0.5 * MARGINAL_RADIUS_TOL))).is_ok());
         assert!(check_loop(&m(0.997, Some(1.0 + 2.0 * MARGINAL_RADIUS_TOL))).is_err());
         assert!(check_loop(&m(1.0, None)).is_err());

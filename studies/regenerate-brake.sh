@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Regenerates results/paper-brake/: where placement decides the closed loop (issue 8,
+# README "When does placement matter in closed loop?").
+#
+#   cargo build --release && studies/regenerate-brake.sh
+#
+# For each controller C of smc, composite (Bryson preset), smc-pzt:
+#   brake/sweep-1pair-C     sweep --pairs 1 --step 1mm --criteria residual-vibration,vibration-energy
+#   brake/sweep-2pair-C     sweep --pairs 2 --step 5mm (STEP2) --criteria residual-vibration --no-mac
+#   brake/optimize-1pair-C  optimize --criterion residual-vibration --pairs 1 --method pso --seed 0
+#   brake/optimize-2pair-C  optimize --criterion residual-vibration --pairs 2 --method pso --seed 0
+#   brake/simulate-C        simulate at the reference layout (0, 0.255 m), if the binary has
+#                           the simulate command
+# on studies/paper-brake.toml (the hub locks at t_e), and the same sweeps without the brake
+# under no-brake/ on the reference study with the Bryson preset (paper-bryson.toml, written
+# by this script: studies/paper.toml plus `[control.lqr] preset = "bryson"`; smc and smc-pzt
+# do not use the LQR weights, so their no-brake results are those of studies/paper.toml).
+# The two-pair frequency maps (sweep_f1.png, sweep_f2.png) are the same as in
+# results/paper/sweep-2pair and are not kept here. Each run prints its wall time to
+# results/paper-brake/timing.txt.
+#
+# Settings through the environment: BIN (default target/release/sfm-place), OUT (default
+# results/paper-brake), STEP1 (default 1mm), STEP2 (default 5mm), RAYON_NUM_THREADS.
+set -euo pipefail
+
+BIN=${BIN:-target/release/sfm-place}
+OUT=${OUT:-results/paper-brake}
+STEP1=${STEP1:-1mm}
+STEP2=${STEP2:-5mm}
+STUDY=studies/paper-brake.toml
+CONTROLLERS=(smc composite smc-pzt)
+
+mkdir -p "$OUT/brake" "$OUT/no-brake"
+NOBRAKE="$OUT/no-brake/paper-bryson.toml"
+cat > "$NOBRAKE" <<'EOF'
+# The reference study (studies/paper.toml) with the Bryson preset of the fast LQR and no
+# brake: the no-brake side of results/paper-brake (written by studies/regenerate-brake.sh).
+name = "paper-bryson"
+[control.lqr]
+preset = "bryson"
+EOF
+
+TIMING="$OUT/timing.txt"
+: > "$TIMING"
+run() { # run <label> <args…>: the command with its wall time appended to timing.txt
+    local label=$1
+    shift
+    local t0 t1
+    t0=$(date +%s.%N)
+    "$BIN" --quiet "$@"
+    t1=$(date +%s.%N)
+    printf '%-28s %8.2f s   %s\n' "$label" "$(echo "$t1 - $t0" | bc)" "$*" | tee -a "$TIMING"
+}
+
+for c in "${CONTROLLERS[@]}"; do
+    for side in brake no-brake; do
+        study=$STUDY
+        [ "$side" = no-brake ] && study=$NOBRAKE
+        run "$side/sweep-1pair-$c" --study "$study" --out "$OUT/$side/sweep-1pair-$c" \
+            sweep --pairs 1 --step "$STEP1" --criteria residual-vibration,vibration-energy \
+            --controller "$c"
+        run "$side/sweep-2pair-$c" --study "$study" --out "$OUT/$side/sweep-2pair-$c" \
+            sweep --pairs 2 --step "$STEP2" --criteria residual-vibration --controller "$c" \
+            --no-mac
+        rm -f "$OUT/$side/sweep-2pair-$c/sweep_f1.png" "$OUT/$side/sweep-2pair-$c/sweep_f2.png"
+    done
+    for p in 1 2; do
+        run "brake/optimize-${p}pair-$c" --study "$STUDY" --out "$OUT/brake/optimize-${p}pair-$c" \
+            optimize --criterion residual-vibration --pairs "$p" --controller "$c" \
+            --method pso --seed 0
+        # The journal only serves --resume of an interrupted run.
+        rm -f "$OUT/brake/optimize-${p}pair-$c/optimize.journal.csv"
+    done
+done
+
+if "$BIN" simulate --help > /dev/null 2>&1; then
+    for c in "${CONTROLLERS[@]}"; do
+        run "brake/simulate-$c" --study "$STUDY" --out "$OUT/brake/simulate-$c" \
+            simulate --placement 0,0.255 --controller "$c"
+    done
+else
+    echo "no simulate command in $BIN: simulate runs skipped" | tee -a "$TIMING"
+fi
