@@ -16,7 +16,9 @@
 # by this script: studies/paper.toml plus `[control.lqr] preset = "bryson"`; smc and smc-pzt
 # do not use the LQR weights, so their no-brake results are those of studies/paper.toml).
 # The two-pair frequency maps (sweep_f1.png, sweep_f2.png) are the same as in
-# results/paper/sweep-2pair and are not kept here. Each run prints its wall time to
+# results/paper/sweep-2pair and are not kept here; see below for the other figures left out.
+# With FINE2=1 it also runs the two-pair smc-pzt sweep on a 1 mm grid (≈ 50 000 layouts,
+# minutes) into brake/sweep-2pair-smc-pzt/1mm, keeping only its sweep.json and J_res map. Each run prints its wall time to
 # results/paper-brake/timing.txt.
 #
 # Settings through the environment: BIN (default target/release/sfm-place), OUT (default
@@ -63,15 +65,29 @@ for c in "${CONTROLLERS[@]}"; do
             sweep --pairs 2 --step "$STEP2" --criteria residual-vibration --controller "$c" \
             --no-mac
         rm -f "$OUT/$side/sweep-2pair-$c/sweep_f1.png" "$OUT/$side/sweep-2pair-$c/sweep_f2.png"
+        # The one-pair figures of the no-brake side are left out (0.4 MB each; the CSVs
+        # hold the curves, and the brake side's figures show the same f1, f2 panels).
+        [ "$side" = no-brake ] && rm -f "$OUT/$side/sweep-1pair-$c/sweep.png"
     done
     for p in 1 2; do
         run "brake/optimize-${p}pair-$c" --study "$STUDY" --out "$OUT/brake/optimize-${p}pair-$c" \
             optimize --criterion residual-vibration --pairs "$p" --controller "$c" \
             --method pso --seed 0
-        # The journal only serves --resume of an interrupted run.
-        rm -f "$OUT/brake/optimize-${p}pair-$c/optimize.journal.csv"
+        # The journal only serves --resume of an interrupted run; the convergence plot is
+        # left out to keep the results small (optimize.json has the history), and the map
+        # only kept for two pairs (for one pair it repeats the sweep's J_res panel).
+        rm -f "$OUT/brake/optimize-${p}pair-$c/optimize.journal.csv" \
+            "$OUT/brake/optimize-${p}pair-$c/optimize.png"
+        [ "$p" = 1 ] && rm -f "$OUT/brake/optimize-${p}pair-$c/optimize_map.png"
     done
 done
+
+if [ "${FINE2:-0}" = 1 ]; then
+    d="$OUT/brake/sweep-2pair-smc-pzt/1mm"
+    run "brake/sweep-2pair-smc-pzt-1mm" --study "$STUDY" --out "$d" \
+        sweep --pairs 2 --step 1mm --criteria residual-vibration --controller smc-pzt --no-mac
+    rm -f "$d/sweep.csv" "$d/sweep_f1.png" "$d/sweep_f2.png"
+fi
 
 if "$BIN" simulate --help > /dev/null 2>&1; then
     for c in "${CONTROLLERS[@]}"; do
