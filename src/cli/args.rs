@@ -60,6 +60,7 @@ pub enum Command {
     Merge(commands::merge::MergeArgs),
     /// Search the pair layout that optimises one criterion (optimize.json, optimize.png,
     /// optimize_map.png, optimize.journal.csv for --resume).
+    #[command(after_help = OPTIMIZE_EXAMPLES)]
     Optimize(commands::optimize::OptimizeArgs),
 }
 
@@ -73,6 +74,18 @@ Examples:
   sfm-place --out r merge r/sweep.shard-*-of-8.csv
 
 Ctrl-C stops a sweep with the finished rows saved (exit status 130); --resume continues.";
+
+const OPTIMIZE_EXAMPLES: &str = "\
+Examples:
+  sfm-place optimize --criterion max-freq                       two pairs, Nelder–Mead, 4 starts
+  sfm-place optimize --criterion max-freq --pairs 3 --method pso --seed 7
+  sfm-place optimize --criterion residual-vibration --pairs 1 --controller smc
+  sfm-place optimize --criterion controllability --study studies/paper-damped.toml
+  sfm-place optimize --criterion max-freq --method grid --step 1mm
+  sfm-place optimize --criterion vibration-energy --resume      continue an interrupted search
+
+Ctrl-C stops a search with the finished evaluations in optimize.journal.csv; --resume
+continues it.";
 
 /// Root boundary condition (`--boundary`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

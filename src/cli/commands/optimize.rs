@@ -70,18 +70,20 @@ pub struct OptimizeArgs {
     /// Controller of the closed-loop criteria.
     #[arg(long, value_enum, default_value_t = ControllerArg::Composite)]
     pub controller: ControllerArg,
-    /// Grid step of the grid method (m), the same grid as `sweep --step`.
+    /// Grid step of the grid method, in m (or with a unit: `5mm`), the same grid as
+    /// `sweep --step`.
     #[arg(
         long,
         value_name = "DX",
-        default_value_t = 0.005,
+        default_value = "0.005",
+        value_parser = super::sweep::parse_length,
         allow_hyphen_values = true
     )]
     pub step: f64,
     /// Step (m) of the scan drawn under the map of a one- or two-pair search; default: the
     /// grid itself for the grid method, else 5 mm (P = 1) / 10 mm (P = 2), doubled for the
     /// closed-loop criteria; 0 draws no map.
-    #[arg(long, value_name = "DX", allow_hyphen_values = true)]
+    #[arg(long, value_name = "DX", value_parser = super::sweep::parse_length, allow_hyphen_values = true)]
     pub map_step: Option<f64>,
     /// Placement resolution (m): pair offsets are rounded to multiples of it (keeps
     /// needle elements out of the FE mesh; 0: none).
