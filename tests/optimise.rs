@@ -250,3 +250,64 @@ fn settings_capture_errors() {
         .unwrap();
     assert!(optimise(&space, &f, &p).is_err());
 }
+
+/// Two basins on the two-pair space: a wide, shallow one around (0.2, 0.35) (value −1)
+/// and a narrow, deep one at the root corner (0, 0.05) (value −2, radius ~0.1 m), the
+/// shape of the placement landscapes (a sharp optimum where both pairs sit at the root, a
+/// broad secondary one mid-beam). Nelder–Mead from one random point lands in the wide
+/// basin (0 of 8 seeds here); with the default screen (10 P random points per start, the
+/// run starts from the best) the 4-start search finds the deep basin for every seed tried.
+#[test]
+fn screened_starts_find_the_narrow_basin_works() {
+    let space = PlacementSpace::new(L, LP, 2, 0.0).unwrap();
+    let f = checked(&space, |a| {
+        let wide = ((a[0] - 0.2).powi(2) + (a[1] - 0.35).powi(2)) / 0.2f64.powi(2);
+        let deep = (a[0].powi(2) + (a[1] - 0.05).powi(2)) / 0.1f64.powi(2);
+        -(-wide).exp() - 2.0 * (-deep).exp()
+    });
+    let mut single_found = 0;
+    for seed in 0..8 {
+        let res = optimise(
+            &space,
+            &f,
+            &params(Method::NelderMead, seed)
+                .with_starts(4)
+                .unwrap()
+                .with_budget(480)
+                .unwrap(),
+        )
+        .unwrap();
+        check_history(&res, 480);
+        assert!(
+            res.best_value < -1.99,
+            "seed {seed}: best {:?} f = {}",
+            res.best.starts(),
+            res.best_value
+        );
+        // Each start spends 20 evaluations on its screen, then runs the simplex.
+        for start in 0..4 {
+            let n = res.history.iter().filter(|e| e.start == start).count();
+            assert!(n > 20, "start {start}: {n} evaluations");
+        }
+        let unscreened = optimise(
+            &space,
+            &f,
+            &params(Method::NelderMead, seed)
+                .with_starts(1)
+                .unwrap()
+                .with_budget(120)
+                .unwrap()
+                .with_screen(1),
+        )
+        .unwrap();
+        if unscreened.best_value < -1.99 {
+            single_found += 1;
+        }
+    }
+    println!("unscreened single starts in the deep basin: {single_found} of 8");
+    // The test objective is hard for an unscreened local start (else it shows nothing).
+    assert!(
+        single_found <= 4,
+        "{single_found} of 8 unscreened starts found it"
+    );
+}

@@ -31,8 +31,10 @@
 //!   evaluation from a cache ([`SearchObserver::cached`]); since every search is a
 //!   deterministic function of the values it receives, a cache holding the exact values of
 //!   an earlier run of the same search replays that run (resume after an interruption).
-//! - Each run normalises the objective by `|f(z₀)|` of its first point (so tolerances and
-//!   the annealing temperature are relative); the history keeps the raw values.
+//! - Nelder–Mead and annealing runs begin with a short random screen
+//!   ([`OptimiseParams::with_screen`]) and start from its best point; each run normalises
+//!   the objective by `|f(z₀)|` of its starting point (so tolerances and the annealing
+//!   temperature are relative); the history keeps the raw values.
 //! - Objective failures (`Err`, NaN) are recorded and seen by the solver as `+∞`.
 //! - The budget is enforced per evaluation: a run stops when it is spent, whatever the
 //!   solver's own iteration state; the best layout comes from the history.
@@ -302,6 +304,7 @@ pub struct OptimiseParams {
     tolerance: f64,
     temperature: f64,
     polish: f64,
+    screen: Option<usize>,
 }
 
 impl OptimiseParams {
@@ -317,7 +320,18 @@ impl OptimiseParams {
             tolerance: 1e-12,
             temperature: 0.1,
             polish: 0.2,
+            screen: None,
         }
+    }
+
+    /// Random points drawn and evaluated at the beginning of each Nelder–Mead or annealing
+    /// start; the run starts from the best of them (0 or 1: from one random point).
+    /// Defaults to `min(10 P, budget per start / 4)`: on the multimodal placement
+    /// landscapes a local solver from one random point ends in a secondary maximum for a
+    /// good share of the starts, a short screen puts it in the main basin.
+    pub fn with_screen(mut self, points: usize) -> Self {
+        self.screen = Some(points);
+        self
     }
 
     /// Fraction of each particle-swarm / annealing run's budget spent on a final Nelder–Mead
@@ -833,17 +847,38 @@ where
     };
     let budget = budget - polish_budget;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let z0 = z0.unwrap_or_else(|| (0..p).map(|_| unit(&mut rng)).collect());
     let record = Mutex::new(Vec::with_capacity(budget));
-    // First point: sets the objective scale (and is the solvers' starting point).
-    let first = ev.evaluate(&space.layout(&z0));
-    let scale = if first.value.is_finite() && first.value.abs() > 0.0 {
-        first.value.abs()
+    // Starting point: the given one, or the best of a random screen (one point for the
+    // particle swarm, which draws its own population). Its value sets the objective scale.
+    let screen = match (&z0, &params.method) {
+        (Some(_), _) | (None, Method::ParticleSwarm) => 1,
+        (None, _) => params
+            .screen
+            .unwrap_or((10 * p).min(budget / 4))
+            .clamp(1, budget.max(1)),
+    };
+    let candidates: Vec<Vec<f64>> = match z0 {
+        Some(z) => vec![z],
+        None => (0..screen)
+            .map(|_| (0..p).map(|_| unit(&mut rng)).collect())
+            .collect(),
+    };
+    let mut best: Option<(usize, f64)> = None;
+    for (i, z) in candidates.iter().enumerate() {
+        let e = ev.evaluate(&space.layout(z));
+        if best.is_none_or(|(_, v)| e.value < v) {
+            best = Some((i, e.value));
+        }
+        record.lock().expect("history lock").push(e);
+    }
+    let (best_index, best_value) = best.expect("at least one starting candidate");
+    let z0 = candidates[best_index].clone();
+    let scale = if best_value.is_finite() && best_value.abs() > 0.0 {
+        best_value.abs()
     } else {
         1.0
     };
-    record.lock().expect("history lock").push(first);
-    if budget <= 1 {
+    if budget <= screen {
         return Ok(record.into_inner().expect("history lock"));
     }
     let problem = RunProblem {
@@ -903,7 +938,11 @@ where
             Executor::new(problem, solver)
                 .configure(|s| {
                     s.param(z0.clone())
-                        .cost(first_cost(scale, &record))
+                        .cost(if best_value.is_finite() {
+                            best_value / scale
+                        } else {
+                            f64::INFINITY
+                        })
                         .max_iters(budget as u64)
                 })
                 .run()
@@ -938,16 +977,6 @@ where
         }
     }
     Ok(evals)
-}
-
-/// Normalised value of the run's first evaluation (the annealing's initial cost, so it is not
-/// evaluated twice).
-fn first_cost(scale: f64, record: &Mutex<Vec<Evaluation>>) -> f64 {
-    record
-        .lock()
-        .expect("history lock")
-        .first()
-        .map_or(f64::INFINITY, |e| e.value / scale)
 }
 
 /// Journal of a search's evaluations: one CSV row per computed evaluation, appended and
