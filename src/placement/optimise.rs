@@ -979,6 +979,9 @@ where
     Ok(evals)
 }
 
+/// Outcomes by layout key (bit patterns of the starts): value and error message.
+type JournalCache = std::collections::HashMap<Vec<u64>, (f64, Option<String>)>;
+
 /// Journal of a search's evaluations: one CSV row per computed evaluation, appended and
 /// handed to the operating system at once (no buffering), so a run killed at any point
 /// leaves every finished evaluation on disk. Read back as a cache keyed by the exact
@@ -999,7 +1002,7 @@ pub struct Journal {
     path: std::path::PathBuf,
     pairs: usize,
     file: Mutex<std::fs::File>,
-    cache: std::sync::RwLock<std::collections::HashMap<Vec<u64>, (f64, Option<String>)>>,
+    cache: std::sync::RwLock<JournalCache>,
     loaded: usize,
     failure: Mutex<Option<Error>>,
 }
