@@ -3,8 +3,9 @@
 # the exhaustive 1 mm grid sweep. Writes results/paper/optimize-methods/methods.md (a
 # Markdown table) and keeps each run's outputs under $WORK (default: a temporary folder).
 #
-#   studies/optimize-methods.sh            # ≈ 10 min on 2 cores (the closed-loop 1 mm
-#                                          # two-pair grid is most of it)
+#   studies/optimize-methods.sh            # ≈ 15 min on 2 cores (the closed-loop 1 mm
+#                                          # two-pair grids are most of it)
+#   WORK=/tmp/om studies/optimize-methods.sh   # keep the runs; a rerun reuses the grids
 #   SEED=7 STARTS=8 studies/optimize-methods.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -36,12 +37,16 @@ for pairs in 1 2; do
         study=$(study_of "$crit")
         col=$(column_of "$crit")
         grid_dir="$work/grid-p$pairs-$crit"
-        mkdir -p "$grid_dir"
-        "$bin" --study "$study" --out "$grid_dir" sweep --pairs "$pairs" --step 1mm \
-            --criteria "$crit" --no-mac >"$grid_dir/summary.txt"
-        grid_line=$(grep -E "^  $col " "$grid_dir/summary.txt")
+        # The grid sweeps are the slow part: kept in $WORK and reused by a rerun.
+        if [[ ! -s $grid_dir/summary.txt ]]; then
+            mkdir -p "$grid_dir"
+            "$bin" --study "$study" --out "$grid_dir" sweep --pairs "$pairs" --step 1mm \
+                --criteria "$crit" --no-mac >"$grid_dir/summary.tmp"
+            mv "$grid_dir/summary.tmp" "$grid_dir/summary.txt"
+        fi
+        grid_line=$(grep -m1 -E "^  $col +(max|min) " "$grid_dir/summary.txt")
         grid_value=$(awk '{print $3}' <<<"$grid_line")
-        grid_layout=$(sed -E 's/.*at a = ([^ ]+) m.*/\1/' <<<"$grid_line")
+        grid_layout=$(sed -E 's/.* at a = \(?([^)]*)\)? m$/\1/' <<<"$grid_line")
         grid_count=$(sed -E 's/^([0-9]+) layouts.*/\1/;q' <(sed -n 2p "$grid_dir/summary.txt"))
         for method in grid nelder-mead pso anneal; do
             dir="$work/opt-p$pairs-$crit-$method"

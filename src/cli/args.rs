@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use sfm_place::io::Overrides;
-use sfm_place::model::Boundary;
+use sfm_place::model::{Boundary, ControllerKind};
 
 use super::commands;
 
@@ -86,6 +86,31 @@ Examples:
 
 Ctrl-C stops a search with the finished evaluations in optimize.journal.csv; --resume
 continues it.";
+
+/// Controller of a closed-loop run or criterion (`--controller`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// Fuzzy sliding-mode hub torque plus LQR on the modes (torque and PZT voltages).
+    Composite,
+    /// The sliding-mode hub torque alone.
+    Smc,
+    /// Sliding-mode torque plus collocated PZT rate feedback.
+    #[value(name = "smc-pzt")]
+    SmcPzt,
+    /// No control (τ = U = 0).
+    None,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Composite => ControllerKind::Composite,
+            ControllerArg::Smc => ControllerKind::Smc,
+            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
+            ControllerArg::None => ControllerKind::None,
+        }
+    }
+}
 
 /// Root boundary condition (`--boundary`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -28,7 +28,7 @@ use sfm_place::placement::{
 use sfm_place::sim::Metrics;
 use sfm_place::Error;
 
-use crate::cli::args::{GlobalArgs, StudyOverrideArgs};
+use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
 
 /// Largest number of pairs searched.
@@ -143,30 +143,6 @@ impl MethodArg {
             MethodArg::NelderMead => "nelder-mead",
             MethodArg::Pso => "pso",
             MethodArg::Anneal => "anneal",
-        }
-    }
-}
-
-/// `--controller`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    /// Fuzzy SMC plus fast LQR.
-    Composite,
-    /// Slow controller only.
-    Smc,
-    /// SMC torque plus collocated PZT rate feedback.
-    SmcPzt,
-    /// No control.
-    None,
-}
-
-impl From<ControllerArg> for ControllerKind {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Composite => ControllerKind::Composite,
-            ControllerArg::Smc => ControllerKind::Smc,
-            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
-            ControllerArg::None => ControllerKind::None,
         }
     }
 }

@@ -12,15 +12,14 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use sfm_place::io::{study_to_toml, Overrides};
-use sfm_place::model::ControllerKind;
 use sfm_place::placement::{
     column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,
     Criterion, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
 };
 
-use crate::cli::args::{BoundaryArg, GlobalArgs};
+use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
 use crate::cli::Context;
 
 /// Set by Ctrl-C; the sweep checks it between chunks.
@@ -67,31 +66,6 @@ pub struct SweepArgs {
     /// Root boundary condition of the frequency columns (overrides mesh.boundary).
     #[arg(long, value_enum)]
     pub boundary: Option<BoundaryArg>,
-}
-
-/// `--controller`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    /// Fuzzy sliding-mode hub torque plus LQR on the modes (torque and PZT voltages).
-    Composite,
-    /// The sliding-mode hub torque alone.
-    Smc,
-    /// Sliding-mode torque plus collocated PZT rate feedback.
-    #[value(name = "smc-pzt")]
-    SmcPzt,
-    /// No control (τ = U = 0).
-    None,
-}
-
-impl From<ControllerArg> for ControllerKind {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Composite => ControllerKind::Composite,
-            ControllerArg::Smc => ControllerKind::Smc,
-            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
-            ControllerArg::None => ControllerKind::None,
-        }
-    }
 }
 
 /// Parses a length in m, optionally with a unit `m` or `mm` (`0.005`, `5mm`).
