@@ -16,7 +16,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::output::write_atomic_with;
-use super::plot::{init_fonts, FONT};
+use super::plot::{init_fonts, pair_heat_map, FONT};
 use crate::error::{Error, Result};
 
 const COLOURS: [RGBColor; 6] = [
@@ -255,52 +255,18 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         .titled(&map.title, (FONT, 20).into_font())
         .map_err(err)?;
     let (main, bar) = root.split_horizontally(760);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for (_, v) in &map.scan {
-        if v.is_finite() {
-            lo = lo.min(*v);
-            hi = hi.max(*v);
-        }
-    }
-    if !lo.is_finite() {
-        (lo, hi) = (0.0, 1.0);
-    }
-    if hi - lo <= 1e-12 * hi.abs().max(1e-300) {
-        hi = lo + 1e-9 * lo.abs().max(1.0);
-    }
-    let colour = |v: f64| ViridisRGB::get_color_normalized(v, lo, hi);
-    let h = map.step / 2.0;
     let a_max = map.a_max;
-    let mut chart = ChartBuilder::on(&main)
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(-h..a_max + h, -h..a_max + h)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("start of pair 1, a1 (m)")
-        .y_desc("start of pair 2, a2 (m)")
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 17))
-        .x_label_formatter(&|v| format!("{v:.2}"))
-        .y_label_formatter(&|v| format!("{v:.2}"))
-        .draw()
-        .map_err(err)?;
-    chart
-        .draw_series(
-            map.scan
-                .iter()
-                .filter(|(_, v)| v.is_finite())
-                .map(|(a, v)| {
-                    Rectangle::new(
-                        [(a[0] - h, a[1] - h), (a[0] + h, a[1] + h)],
-                        colour(*v).filled(),
-                    )
-                }),
-        )
-        .map_err(err)?;
+    let cells: Vec<(f64, f64, f64)> = map.scan.iter().map(|(a, v)| (a[0], a[1], *v)).collect();
+    let tick = |v: f64, _: f64, _: f64| format!("{v:.3e}");
+    let mut chart = pair_heat_map(
+        &main,
+        &bar,
+        &cells,
+        map.step,
+        a_max,
+        &map.value_label,
+        &tick,
+    )?;
     chart
         .draw_series(
             map.evaluated
@@ -331,29 +297,5 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
             )))
             .map_err(err)?;
     }
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(15)
-        .margin_bottom(65)
-        .margin_right(10)
-        .y_label_area_size(0)
-        .right_y_label_area_size(100)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(err)?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc(map.value_label.clone())
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 15))
-        .y_label_formatter(&|v| format!("{v:.3e}"))
-        .draw()
-        .map_err(err)?;
-    let n = 200;
-    cb.draw_series((0..n).map(|i| {
-        let y0 = lo + (hi - lo) * i as f64 / n as f64;
-        let y1 = lo + (hi - lo) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, y0), (1.0, y1)], colour(0.5 * (y0 + y1)).filled())
-    }))
-    .map_err(err)?;
     root.present().map_err(err)
 }

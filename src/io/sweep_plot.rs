@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plot::{init_fonts, FONT};
+use super::plot::{init_fonts, pair_heat_map, FONT};
 use crate::error::{Error, Result};
 use crate::placement::{
     column_sense, is_frequency_column, MaximumKind, Sense, SweepReport, SweepTable,
@@ -412,51 +412,13 @@ fn heat_map<DB: DrawingBackend>(
     let (main, bar) = root.split_horizontally(740);
     let step = report.grid.step_m;
     let a_max = (report.grid.points.max(1) - 1) as f64 * step;
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for r in 0..table.rows() {
-        let v = table.value(r, c);
-        if v.is_finite() {
-            lo = lo.min(v);
-            hi = hi.max(v);
-        }
-    }
-    if !lo.is_finite() {
-        (lo, hi) = (0.0, 1.0);
-    }
-    if hi <= lo {
-        hi = lo + 1e-3 * lo.abs().max(f64::MIN_POSITIVE);
-    }
-    let colour = |v: f64| ViridisRGB::get_color_normalized(v, lo, hi);
-    let h = step / 2.0;
-    let mut chart = ChartBuilder::on(&main)
-        .margin(15)
-        .x_label_area_size(50)
-        .y_label_area_size(70)
-        .build_cartesian_2d(-h..a_max + h, -h..a_max + h)
-        .map_err(err)?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("start of pair 1, a1 (m)")
-        .y_desc("start of pair 2, a2 (m)")
-        .label_style((FONT, 15))
-        .axis_desc_style((FONT, 17))
-        .x_label_formatter(&|v| format!("{v:.2}"))
-        .y_label_formatter(&|v| format!("{v:.2}"))
-        .draw()
-        .map_err(err)?;
-    chart
-        .draw_series((0..table.rows()).filter_map(|r| {
-            let v = table.value(r, c);
+    let cells: Vec<(f64, f64, f64)> = (0..table.rows())
+        .map(|r| {
             let a = table.start(r);
-            v.is_finite().then(|| {
-                Rectangle::new(
-                    [(a[0] - h, a[1] - h), (a[0] + h, a[1] + h)],
-                    colour(v).filled(),
-                )
-            })
-        }))
-        .map_err(err)?;
+            (a[0], a[1], table.value(r, c))
+        })
+        .collect();
+    let mut chart = pair_heat_map(&main, &bar, &cells, step, a_max, &axis, &tick_text)?;
     let text = |s: String, y: f64, size: u32| {
         Text::new(
             s,
@@ -511,30 +473,5 @@ fn heat_map<DB: DrawingBackend>(
         ])
         .map_err(err)?;
 
-    // Colour bar.
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(15)
-        .margin_bottom(65)
-        .margin_right(10)
-        .y_label_area_size(0)
-        .right_y_label_area_size(95)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(err)?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc(axis)
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 16))
-        .y_label_formatter(&|v| tick_text(*v, lo, hi))
-        .draw()
-        .map_err(err)?;
-    let n = 200;
-    cb.draw_series((0..n).map(|i| {
-        let y0 = lo + (hi - lo) * i as f64 / n as f64;
-        let y1 = lo + (hi - lo) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, y0), (1.0, y1)], colour(0.5 * (y0 + y1)).filled())
-    }))
-    .map_err(err)?;
     root.present().map_err(err)
 }
