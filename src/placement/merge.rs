@@ -10,7 +10,7 @@
 use std::path::{Path, PathBuf};
 
 use super::report::{ReportContext, SweepReport, SweepTable, Timing};
-use super::sweep::{format_f64, SweepSummary};
+use super::sweep::{check_candidate_rows, format_f64, RowMismatch, SweepSummary};
 use crate::error::{Error, Result};
 
 /// Merges shard CSVs (any order; each with its `.json` beside it) into `out_dir/sweep.csv`
@@ -103,8 +103,6 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
     let mut out = first.columns.join(",");
     out.push('\n');
     let header_len = out.len();
-    let mut idx = vec![0; grid.pairs()];
-    let mut expect = String::new();
     let (mut wall, mut evaluated, mut threads) = (0.0, 0u64, 0usize);
     for (path, meta, info) in &shards {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
@@ -133,25 +131,17 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
                 ),
             ));
         }
-        for (r, line) in body.lines().enumerate() {
-            let rank = info.start + r as u64;
-            if r == 0 {
-                grid.unrank(rank, &mut idx);
-            } else {
-                grid.advance(&mut idx);
-            }
-            expect.clear();
-            for &i in &idx {
-                expect.push_str(&point_text[i]);
-                expect.push(',');
-            }
-            if !line.starts_with(&expect) {
-                return Err(bad(
-                    path,
-                    r + 2,
-                    format!("row is not candidate {rank} (`{expect}…`)"),
-                ));
-            }
+        if let Err(RowMismatch::Other {
+            row,
+            rank,
+            expected,
+        }) = check_candidate_rows(&grid, &point_text, info.start, rows, body)
+        {
+            return Err(bad(
+                path,
+                row + 2,
+                format!("row is not candidate {rank} (`{expected}…`)"),
+            ));
         }
         out.push_str(body);
         if let Some(t) = &meta.timing {

@@ -523,41 +523,79 @@ fn open_csv(
     }
     let keep = content.rfind('\n').map_or(0, |p| p + 1);
     let body = &content[header.len()..keep];
-    let mut idx = vec![0; grid.pairs()];
-    let mut rows = 0u64;
-    let mut expect = String::new();
-    for (r, line) in body.lines().enumerate() {
-        let rank = start + r as u64;
-        if rank >= end {
+    let rows = match check_candidate_rows(grid, point_text, start, end - start, body) {
+        Ok(rows) => rows,
+        Err(RowMismatch::TooMany { row }) => {
             return Err(bad(
-                r + 2,
+                row + 2,
                 format!(
                     "more rows than the {} candidates of this sweep",
                     end - start
                 ),
-            ));
+            ))
         }
-        if r == 0 {
+        Err(RowMismatch::Other { row, expected, .. }) => {
+            return Err(bad(
+                row + 2,
+                format!("row does not start with the expected candidate `{expected}`"),
+            ))
+        }
+    };
+    f.set_len(keep as u64).map_err(io)?;
+    f.seek(SeekFrom::End(0)).map_err(io)?;
+    Ok((f, rows))
+}
+
+/// Why a sweep file's rows are not the expected candidates ([`check_candidate_rows`]).
+pub(crate) enum RowMismatch {
+    /// Row `row` (0-based, after the header) is one more than the slice holds.
+    TooMany { row: usize },
+    /// Row `row` is not candidate `rank`, whose starts begin the line as `expected`.
+    Other {
+        row: usize,
+        rank: u64,
+        expected: String,
+    },
+}
+
+/// Checks that the rows of `body` are the candidates `start, start + 1, …` of `grid`, in
+/// order and at most `limit` of them: each line begins with the candidate's starts as
+/// `point_text` gives them, each followed by a comma. Returns the number of rows.
+pub(crate) fn check_candidate_rows(
+    grid: &Grid,
+    point_text: &[String],
+    start: u64,
+    limit: u64,
+    body: &str,
+) -> std::result::Result<u64, RowMismatch> {
+    let mut idx = vec![0; grid.pairs()];
+    let mut expected = String::new();
+    let mut rows = 0u64;
+    for (row, line) in body.lines().enumerate() {
+        if rows >= limit {
+            return Err(RowMismatch::TooMany { row });
+        }
+        let rank = start + rows;
+        if row == 0 {
             grid.unrank(rank, &mut idx);
         } else {
             grid.advance(&mut idx);
         }
-        expect.clear();
+        expected.clear();
         for &i in &idx {
-            expect.push_str(&point_text[i]);
-            expect.push(',');
+            expected.push_str(&point_text[i]);
+            expected.push(',');
         }
-        if !line.starts_with(&expect) {
-            return Err(bad(
-                r + 2,
-                format!("row does not start with the expected candidate `{expect}`"),
-            ));
+        if !line.starts_with(&expected) {
+            return Err(RowMismatch::Other {
+                row,
+                rank,
+                expected,
+            });
         }
         rows += 1;
     }
-    f.set_len(keep as u64).map_err(io)?;
-    f.seek(SeekFrom::End(0)).map_err(io)?;
-    Ok((f, rows))
+    Ok(rows)
 }
 
 fn progress_bar(enabled: bool, total: u64, done: u64) -> Option<indicatif::ProgressBar> {
