@@ -248,7 +248,7 @@ impl ModesReport {
 
     #[cfg(feature = "plot")]
     fn draw(&self, path: &Path) -> std::result::Result<(), Box<dyn std::error::Error>> {
-        use crate::io::plot::{init_fonts, FONT};
+        use crate::io::plot::{draw_legend, init_fonts, FONT, PALETTE};
         use plotters::prelude::*;
         init_fonts();
         let root = BitMapBackend::new(path, (1100, 650)).into_drawing_area();
@@ -285,14 +285,7 @@ impl ModesReport {
             [(0.0, 0.0), (self.beam_length, 0.0)],
             RGBColor(120, 120, 120).stroke_width(1),
         ))?;
-        let colours = [
-            RGBColor(31, 119, 180),
-            RGBColor(214, 39, 40),
-            RGBColor(44, 160, 44),
-            RGBColor(148, 103, 189),
-            RGBColor(140, 86, 75),
-            RGBColor(23, 190, 207),
-        ];
+        let colours = PALETTE;
         for k in 0..self.modes() {
             let colour = colours[k % colours.len()];
             let w = self.normalised_shape(k);
@@ -306,13 +299,7 @@ impl ModesReport {
                     PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
                 });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .label_font((FONT, 16))
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .draw()?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 16)?;
         root.present()?;
         Ok(())
     }

@@ -16,17 +16,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::output::write_atomic_with;
-use super::plot::{init_fonts, pair_heat_map, FONT};
+use super::plot::{draw_legend, init_fonts, pair_heat_map, tick_text, FONT, PALETTE};
 use crate::error::{Error, Result};
-
-const COLOURS: [RGBColor; 6] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(255, 127, 14),
-    RGBColor(23, 190, 207),
-];
 
 /// The running best of one start: `(evaluation number within the start (1-based), best
 /// value so far)`.
@@ -124,11 +115,11 @@ pub fn plot_convergence(
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 17))
             .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.4e}"))
+            .y_label_formatter(&|v| tick_text(*v, lo, hi))
             .draw()
             .map_err(err)?;
         for (i, line) in lines.iter().enumerate() {
-            let c = COLOURS[i % COLOURS.len()];
+            let c = PALETTE[i % PALETTE.len()];
             let pts: Vec<(f64, f64)> = line
                 .points
                 .iter()
@@ -155,14 +146,7 @@ pub fn plot_convergence(
                 .label(format!("best {best:.6e}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font((FONT, 15))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
         root.present().map_err(err)
     })
 }
@@ -207,7 +191,7 @@ fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 17))
         .x_label_formatter(&|v| format!("{v:.2}"))
-        .y_label_formatter(&|v| format!("{v:.4e}"))
+        .y_label_formatter(&|v| tick_text(*v, lo, hi))
         .draw()
         .map_err(err)?;
     let mut scan: Vec<(f64, f64)> = map
@@ -218,34 +202,27 @@ fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         .collect();
     scan.sort_by(|a, b| a.0.total_cmp(&b.0));
     chart
-        .draw_series(LineSeries::new(scan, COLOURS[0].stroke_width(2)))
+        .draw_series(LineSeries::new(scan, PALETTE[0].stroke_width(2)))
         .map_err(err)?
         .label(format!("scan (step {} mm)", map.step * 1e3))
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], COLOURS[0].stroke_width(2)));
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0].stroke_width(2)));
     chart
         .draw_series(
             map.evaluated
                 .iter()
                 .filter(|p| p.1.is_finite())
-                .map(|p| Circle::new((p.0[0], p.1), 3, COLOURS[1].filled())),
+                .map(|p| Circle::new((p.0[0], p.1), 3, PALETTE[1].filled())),
         )
         .map_err(err)?
         .label("evaluated by the search")
-        .legend(|(x, y)| Circle::new((x + 10, y), 3, COLOURS[1].filled()));
+        .legend(|(x, y)| Circle::new((x + 10, y), 3, PALETTE[1].filled()));
     let b = (map.best.0[0], map.best.1);
     chart
         .draw_series([Cross::new(b, 9, BLACK.stroke_width(3))])
         .map_err(err)?
         .label(format!("best: a = {:.4} m, {:.6e}", b.0, b.1))
         .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 15))
-        .draw()
-        .map_err(err)?;
+    draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present().map_err(err)
 }
 
@@ -257,7 +234,6 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
     let (main, bar) = root.split_horizontally(760);
     let a_max = map.a_max;
     let cells: Vec<(f64, f64, f64)> = map.scan.iter().map(|(a, v)| (a[0], a[1], *v)).collect();
-    let tick = |v: f64, _: f64, _: f64| format!("{v:.3e}");
     let mut chart = pair_heat_map(
         &main,
         &bar,
@@ -265,7 +241,7 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         map.step,
         a_max,
         &map.value_label,
-        &tick,
+        &tick_text,
     )?;
     chart
         .draw_series(

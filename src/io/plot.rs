@@ -120,3 +120,50 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
     .map_err(draw_err)?;
     Ok(chart)
 }
+
+/// Line colours of the plots (a colour-blind-safe "tab10" subset), in order of use.
+pub(crate) const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
+
+/// Draws the legend of `chart`'s labelled series at `position`: white, slightly
+/// translucent box with a black border, text of `size` px.
+pub(crate) fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> std::result::Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.88))
+        .border_style(BLACK)
+        .label_font((FONT, size))
+        .draw()
+        .map_err(draw_err)
+}
+
+/// Tick label of a value axis spanning `lo..hi`: fixed point for moderate magnitudes, else
+/// exponent form, with as many digits as the span needs.
+pub(crate) fn tick_text(v: f64, lo: f64, hi: f64) -> String {
+    let m = lo.abs().max(hi.abs());
+    if (1e-2..1e5).contains(&m) {
+        let span = (hi - lo).abs().max(1e-300);
+        let digits = (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        // Enough mantissa digits to tell ticks a fraction of the span apart.
+        let span = (hi - lo).abs().max(1e-300 * m.max(1e-300));
+        let digits = ((m / span).log10().ceil() + 1.0).clamp(2.0, 6.0) as usize;
+        format!("{v:.digits$e}")
+    }
+}

@@ -17,18 +17,11 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plot::{init_fonts, pair_heat_map, FONT};
+use super::plot::{draw_legend, init_fonts, pair_heat_map, tick_text, FONT, PALETTE};
 use crate::error::{Error, Result};
 use crate::placement::{
     column_sense, is_frequency_column, MaximumKind, Sense, SweepReport, SweepTable,
 };
-
-const LINE_COLOURS: [RGBColor; 4] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-];
 
 /// Draws the plots of a sweep into `out_dir` (PNG; also SVG if `svg`) and returns the
 /// files written. Sweeps of three or more pairs have no plot (empty list).
@@ -114,18 +107,6 @@ fn value_text(name: &str, v: f64) -> String {
     }
 }
 
-/// Tick label of a column's values: fixed point for moderate ranges, else exponent.
-fn tick_text(v: f64, lo: f64, hi: f64) -> String {
-    let m = lo.abs().max(hi.abs());
-    if (1e-2..1e5).contains(&m) {
-        let span = (hi - lo).abs().max(1e-300);
-        let digits = (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize;
-        format!("{v:.digits$}")
-    } else {
-        format!("{v:.2e}")
-    }
-}
-
 /// What to draw (dispatched to any backend).
 enum Figure<'a> {
     OnePair(&'a SweepTable, &'a SweepReport, &'a [(usize, String)]),
@@ -206,7 +187,7 @@ fn one_pair<DB: DrawingBackend>(
     let a_hi = a_hi.max(a_lo + 1e-9);
     for (p, ((c, name), panel)) in cols.iter().zip(&panels).enumerate() {
         let (symbol, axis) = describe(name);
-        let colour = LINE_COLOURS[p % LINE_COLOURS.len()];
+        let colour = PALETTE[p % PALETTE.len()];
         let f: Vec<f64> = (0..table.rows()).map(|r| table.value(r, *c)).collect();
         let bare = report.baseline.get(name).copied();
         let (mut lo, mut hi) = f
@@ -382,14 +363,7 @@ fn one_pair<DB: DrawingBackend>(
                     .map_err(err)?;
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     }
     root.present().map_err(err)
 }
