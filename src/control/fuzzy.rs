@@ -11,7 +11,7 @@
 //!   defuzzification, integrated exactly: on each interval `[j/6, (j+1)/6]` only the
 //!   output terms j and j+1 are nonzero, the aggregated membership is the max of mins of
 //!   the four lines `w_j, 1 − u, w_{j+1}, u` (`u` the local coordinate), so it is
-//!   linear between their pairwise crossings, and Simpson's rule on each linear piece
+//!   linear between their pairwise crossings, and the trapezoid rule on each linear piece
 //!   integrates `∫μ` and `∫yμ` exactly.
 //!
 //! Rule table [`RULES`] `Ψ(DS row, S column)` as in SPEC §5.
@@ -89,22 +89,39 @@ pub fn fuzzy_gain(s: f64, ds: f64) -> f64 {
             continue;
         }
         // Breakpoints in the local coordinate u ∈ [0, 1]: pairwise crossings of the lines
-        // a, 1 − u, b, u.
-        let mut pts = [0.0, 1.0, 1.0 - a, b, 0.5, a, 1.0 - b];
-        pts.sort_by(f64::total_cmp);
-        let y0 = j as f64 * h;
-        for k in 0..pts.len() - 1 {
-            let (u0, u1) = (pts[k].clamp(0.0, 1.0), pts[k + 1].clamp(0.0, 1.0));
-            if u1 - u0 <= 0.0 {
-                continue;
+        // a, 1 − u, b, u. Between them μ is linear, so the trapezoid rule is exact:
+        // ∫μ = Σ Δ (μ0 + μ1)/2, ∫yμ = Σ Δ (y0 (2μ0 + μ1) + y1 (μ0 + 2μ1))/6.
+        let mut pts = [
+            0.0,
+            1.0,
+            (1.0 - a).clamp(0.0, 1.0),
+            b.clamp(0.0, 1.0),
+            0.5,
+            a.clamp(0.0, 1.0),
+            (1.0 - b).clamp(0.0, 1.0),
+        ];
+        // Insertion sort of seven numbers (no allocation, no comparator calls).
+        for i in 1..pts.len() {
+            let v = pts[i];
+            let mut k = i;
+            while k > 0 && pts[k - 1] > v {
+                pts[k] = pts[k - 1];
+                k -= 1;
             }
-            let mu = |u: f64| a.min(1.0 - u).max(b.min(u));
-            let um = 0.5 * (u0 + u1);
-            let (m0, mm, m1) = (mu(u0), mu(um), mu(u1));
-            let (ya, ym, yb) = (y0 + u0 * h, y0 + um * h, y0 + u1 * h);
+            pts[k] = v;
+        }
+        let mu = |u: f64| a.min(1.0 - u).max(b.min(u));
+        let y0 = j as f64 * h;
+        let (mut u0, mut m0) = (pts[0], mu(pts[0]));
+        for &u1 in &pts[1..] {
+            let m1 = mu(u1);
             let len = (u1 - u0) * h;
-            area += len / 6.0 * (m0 + 4.0 * mm + m1);
-            moment += len / 6.0 * (ya * m0 + 4.0 * ym * mm + yb * m1);
+            if len > 0.0 {
+                let (ya, yb) = (y0 + u0 * h, y0 + u1 * h);
+                area += 0.5 * len * (m0 + m1);
+                moment += len / 6.0 * (ya * (2.0 * m0 + m1) + yb * (m0 + 2.0 * m1));
+            }
+            (u0, m0) = (u1, m1);
         }
     }
     if area > 0.0 {

@@ -54,21 +54,31 @@ impl Rk4 {
     pub fn step<R: Rhs + ?Sized>(&mut self, rhs: &R, t: f64, x: &mut [f64], h: f64) {
         let n = rhs.dim();
         assert!(x.len() == n && self.k1.len() == n, "RK4 workspace size");
-        rhs.eval(t, x, &mut self.k1);
-        for i in 0..n {
-            self.tmp[i] = x[i] + 0.5 * h * self.k1[i];
+        let (k1, k2, k3, k4, tmp) = (
+            &mut self.k1[..n],
+            &mut self.k2[..n],
+            &mut self.k3[..n],
+            &mut self.k4[..n],
+            &mut self.tmp[..n],
+        );
+        let x = &mut x[..n];
+        let hh = 0.5 * h;
+        rhs.eval(t, x, k1);
+        for ((ti, xi), ki) in tmp.iter_mut().zip(x.iter()).zip(k1.iter()) {
+            *ti = xi + hh * ki;
         }
-        rhs.eval(t + 0.5 * h, &self.tmp, &mut self.k2);
-        for i in 0..n {
-            self.tmp[i] = x[i] + 0.5 * h * self.k2[i];
+        rhs.eval(t + hh, tmp, k2);
+        for ((ti, xi), ki) in tmp.iter_mut().zip(x.iter()).zip(k2.iter()) {
+            *ti = xi + hh * ki;
         }
-        rhs.eval(t + 0.5 * h, &self.tmp, &mut self.k3);
-        for i in 0..n {
-            self.tmp[i] = x[i] + h * self.k3[i];
+        rhs.eval(t + hh, tmp, k3);
+        for ((ti, xi), ki) in tmp.iter_mut().zip(x.iter()).zip(k3.iter()) {
+            *ti = xi + h * ki;
         }
-        rhs.eval(t + h, &self.tmp, &mut self.k4);
-        for i in 0..n {
-            x[i] += h / 6.0 * (self.k1[i] + 2.0 * (self.k2[i] + self.k3[i]) + self.k4[i]);
+        rhs.eval(t + h, tmp, k4);
+        let h6 = h / 6.0;
+        for (i, xi) in x.iter_mut().enumerate() {
+            *xi += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         }
     }
 }

@@ -12,7 +12,7 @@
 
 use super::integrator::Rk4;
 use super::metrics::{Metrics, TimeHistory};
-use super::system::{LoopRhs, PlantRhs, INTEGRALS};
+use super::system::{Kernel, LoopRhs, PlantRhs, INTEGRALS};
 use super::trajectory::Quintic;
 use crate::control::{Command, Controller, Observation};
 use crate::dynamics::ReducedModel;
@@ -129,6 +129,7 @@ pub struct Simulator {
     zb: Vec<f64>,
     zc: Vec<f64>,
     mem: Vec<f64>,
+    kernel: Kernel,
 }
 
 /// Running extremes and sums of a run.
@@ -164,6 +165,7 @@ impl Simulator {
         }
         self.u.clear();
         self.u.resize(p, 0.0);
+        self.kernel.load(plant);
     }
 
     /// Saturates `cmd` into (τ, self.u); returns (τ, saturated?).
@@ -191,7 +193,6 @@ impl Simulator {
     #[allow(clippy::too_many_arguments)]
     fn segment(
         &mut self,
-        plant: &ReducedModel,
         s: &RunSettings,
         tau: f64,
         braked: bool,
@@ -206,13 +207,9 @@ impl Simulator {
         let residual = ta >= te - TIME_TOL * te;
         let steps = ((tb - ta) / s.step - 1e-9).ceil().max(1.0) as usize;
         let h = (tb - ta) / steps as f64;
+        self.kernel.hold(tau, &self.u, braked);
         let rhs = LoopRhs {
-            plant: PlantRhs {
-                model: plant,
-                tau,
-                u: &self.u,
-                braked,
-            },
+            kernel: &self.kernel,
             trajectory: &s.trajectory,
             residual,
         };
@@ -220,9 +217,9 @@ impl Simulator {
             let t = ta + k as f64 * h;
             self.rk.step(&rhs, t, &mut self.x, h);
             let t1 = if k + 1 == steps { tb } else { t + h };
-            let e = (s.trajectory.at(t1).angle - self.x[0]).abs();
+            let e = (s.trajectory.angle(t1) - self.x[0]).abs();
             tr.max_error = tr.max_error.max(e);
-            let w = plant.tip_deflection(&self.x).abs();
+            let w = self.kernel.tip(&self.x).abs();
             tr.peak_tip = tr.peak_tip.max(w);
             if residual {
                 tr.residual_tip = tr.residual_tip.max(w);
@@ -365,14 +362,14 @@ impl Simulator {
             }
             // Integrate the period, split at t_e.
             if t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te {
-                self.segment(plant, s, tau, braked, t0, te, &mut tr);
+                self.segment(s, tau, braked, t0, te, &mut tr);
                 if s.brake {
                     plant.lock_hub(&mut self.x);
                     braked = true;
                 }
-                self.segment(plant, s, tau, braked, te, t1, &mut tr);
+                self.segment(s, tau, braked, te, t1, &mut tr);
             } else {
-                self.segment(plant, s, tau, braked, t0, t1, &mut tr);
+                self.segment(s, tau, braked, t0, t1, &mut tr);
             }
             Self::check(plant, &self.x, t1)?;
         }

@@ -47,31 +47,215 @@ impl Rhs for PlantRhs<'_> {
 /// Number of integral states appended to the plant state by [`LoopRhs`].
 pub(crate) const INTEGRALS: usize = 4;
 
+/// Constants of the plant's right-hand side, flattened out of a [`ReducedModel`] once per
+/// run so that the sample loop reads plain slices (no nalgebra indexing, no
+/// recomputation of `m_θq m_θqᵀ`, `ω²`, `2ζω`).
+///
+/// Under the zero-order hold the input terms are constant over a control period, so
+/// [`Kernel::hold`] folds them once per period: `f_τ = τ + g_θ U`, `f_u = g_q U`.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Kernel {
+    n: usize,
+    j0: f64,
+    /// `m_θq m_θqᵀ`.
+    mm: f64,
+    /// `m_θq` (n).
+    m: Vec<f64>,
+    /// `ω_k²` (n).
+    w2: Vec<f64>,
+    /// `2 ζ_k ω_k` (n).
+    c: Vec<f64>,
+    /// `φ_k(L)` (n).
+    phi: Vec<f64>,
+    /// `g_q` row-major (n × p).
+    gq: Vec<f64>,
+    /// `g_θ` (p).
+    gt: Vec<f64>,
+    /// Held `τ + g_θ U`.
+    f_tau: f64,
+    /// Held `g_q U` (n).
+    f_u: Vec<f64>,
+    /// Hub locked for the held period.
+    braked: bool,
+}
+
+impl Kernel {
+    /// Refills the constants from `model` (reuses the buffers' capacity).
+    pub(crate) fn load(&mut self, model: &ReducedModel) {
+        model.assert_consistent();
+        let n = model.modes();
+        let p = model.pairs();
+        self.n = n;
+        self.j0 = model.j0;
+        self.mm = model.m_theta_q.norm_squared();
+        let fill = |v: &mut Vec<f64>, it: &mut dyn Iterator<Item = f64>| {
+            v.clear();
+            v.extend(it);
+        };
+        fill(&mut self.m, &mut model.m_theta_q.iter().copied());
+        fill(&mut self.w2, &mut model.omega.iter().map(|w| w * w));
+        fill(
+            &mut self.c,
+            &mut model.omega.iter().zip(&model.zeta).map(|(w, z)| 2.0 * z * w),
+        );
+        fill(&mut self.phi, &mut model.phi_tip.iter().copied());
+        fill(
+            &mut self.gq,
+            &mut (0..n * p).map(|j| model.g_q[(j / p, j % p)]),
+        );
+        fill(&mut self.gt, &mut model.g_theta.iter().copied());
+        self.f_u.clear();
+        self.f_u.resize(n, 0.0);
+        self.f_tau = 0.0;
+        self.braked = false;
+    }
+
+    /// Folds the held inputs of one period: `f_τ = τ + g_θ U`, `f_u = g_q U`.
+    #[track_caller]
+    pub(crate) fn hold(&mut self, tau: f64, u: &[f64], braked: bool) {
+        let p = self.gt.len();
+        assert_eq!(u.len(), p, "held voltages");
+        self.f_tau = tau + self.gt.iter().zip(u).map(|(g, v)| g * v).sum::<f64>();
+        for (f, row) in self.f_u.iter_mut().zip(self.gq.chunks_exact(p.max(1))) {
+            *f = if p == 0 {
+                0.0
+            } else {
+                row.iter().zip(u).map(|(g, v)| g * v).sum()
+            };
+        }
+        self.braked = braked;
+    }
+
+    /// Tip deflection `φ(L) q` of the state `x`.
+    #[inline]
+    pub(crate) fn tip(&self, x: &[f64]) -> f64 {
+        self.phi
+            .iter()
+            .zip(&x[1..=self.n])
+            .map(|(p, q)| p * q)
+            .sum()
+    }
+}
+
 /// The plant plus the run integrals as extra states (SPEC §6):
 /// `[x, J_vib, J_res, ∫e² dt, ∫w_L² dt]` with integrands `½(q'ᵀq' + qᵀKq)`,
 /// the same when `residual` is set (the step lies in t ≥ t_e), `(θ_d − θ)²`, `w_L²`.
+///
+/// The same equations as [`ReducedModel::accelerations`] (Schur complement on the θ row),
+/// fused with the integrands in one pass over the modes.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct LoopRhs<'a> {
-    pub plant: PlantRhs<'a>,
+    pub kernel: &'a Kernel,
     pub trajectory: &'a Quintic,
     pub residual: bool,
 }
 
 impl Rhs for LoopRhs<'_> {
     fn dim(&self) -> usize {
-        self.plant.model.state_len() + INTEGRALS
+        2 * self.kernel.n + 2 + INTEGRALS
     }
     #[inline]
     fn eval(&self, t: f64, x: &[f64], dx: &mut [f64]) {
-        let m = self.plant.model;
-        let ns = m.state_len();
-        self.plant.eval_plant(x, dx);
-        let ev = m.vibration_energy(x);
-        let e = self.trajectory.at(t).angle - x[0];
-        let w = m.tip_deflection(x);
-        dx[ns] = ev;
-        dx[ns + 1] = if self.residual { ev } else { 0.0 };
-        dx[ns + 2] = e * e;
-        dx[ns + 3] = w * w;
+        let kn = self.kernel;
+        let n = kn.n;
+        let ns = 2 * n + 2;
+        let x = &x[..ns];
+        let (dx, dxi) = dx.split_at_mut(ns);
+        let q = &x[1..=n];
+        let thd = x[n + 1];
+        let qd = &x[n + 2..];
+        // Element-wise (a runtime-length copy_from_slice calls memmove).
+        for (d, v) in dx[..=n].iter_mut().zip(&x[n + 1..]) {
+            *d = *v;
+        }
+        let (head, qdd) = dx.split_at_mut(n + 2);
+        let (mut qq, mut qqd, mut mf, mut ev, mut w) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        let th2 = if kn.braked { 0.0 } else { thd * thd };
+        for k in 0..n {
+            let (qk, qdk, w2) = (q[k], qd[k], kn.w2[k]);
+            let fk = kn.f_u[k] + th2 * qk - kn.c[k] * qdk - w2 * qk;
+            qdd[k] = fk;
+            mf += kn.m[k] * fk;
+            qq += qk * qk;
+            qqd += qk * qdk;
+            ev += qdk * qdk + w2 * qk * qk;
+            w += kn.phi[k] * qk;
+        }
+        if kn.braked {
+            head[0] = 0.0;
+            head[n + 1] = 0.0;
+        } else {
+            let thdd = (kn.f_tau - 2.0 * thd * qqd - mf) / (kn.j0 + qq - kn.mm);
+            head[n + 1] = thdd;
+            for (a, m) in qdd.iter_mut().zip(&kn.m) {
+                *a -= m * thdd;
+            }
+        }
+        let ev = 0.5 * ev;
+        let e = self.trajectory.angle(t) - x[0];
+        dxi[0] = ev;
+        dxi[1] = if self.residual { ev } else { 0.0 };
+        dxi[2] = e * e;
+        dxi[3] = w * w;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    #[test]
+    fn loop_rhs_matches_plant_rhs_works() {
+        // The fused kernel evaluates the same equations as ReducedModel::accelerations
+        // (independent code path): agreement to round-off.
+        let m = ReducedModel {
+            j0: 0.0101,
+            m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
+            omega: DVector::from_vec(vec![42.0, 280.0]),
+            zeta: DVector::from_vec(vec![0.01, 0.02]),
+            g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
+            g_theta: DVector::from_vec(vec![2.5e-4, 2.5e-4]),
+            kappa: 2.5e-4,
+            phi_tip: DVector::from_vec(vec![3.5, -3.0]),
+            tip_radius: 0.4175,
+            half_thickness: 0.00135,
+        };
+        let traj = Quintic {
+            theta0: 0.0,
+            theta_end: 1.0,
+            t_end: 0.5,
+        };
+        let x = [0.3, 0.002, -0.0004, 1.2, 0.05, -0.3, 0.0, 0.0, 0.0, 0.0];
+        let u = [12.0, -40.0];
+        for braked in [false, true] {
+            let mut k = Kernel::default();
+            k.load(&m);
+            k.hold(0.07, &u, braked);
+            let rhs = LoopRhs {
+                kernel: &k,
+                trajectory: &traj,
+                residual: true,
+            };
+            let mut dx = [0.0; 10];
+            rhs.eval(0.2, &x, &mut dx);
+            let plant = PlantRhs {
+                model: &m,
+                tau: 0.07,
+                u: &u,
+                braked,
+            };
+            let mut dp = [0.0; 6];
+            plant.eval(0.2, &x[..6], &mut dp);
+            for i in 0..6 {
+                assert!((dx[i] - dp[i]).abs() < 1e-12 * dp[i].abs().max(1.0), "{i}");
+            }
+            let ev = m.vibration_energy(&x);
+            assert!((dx[6] - ev).abs() < 1e-15 && (dx[7] - ev).abs() < 1e-15);
+            let e = traj.at(0.2).angle - x[0];
+            assert!((dx[8] - e * e).abs() < 1e-15);
+            let w = m.tip_deflection(&x);
+            assert!((dx[9] - w * w).abs() < 1e-18 && (k.tip(&x) - w).abs() < 1e-18);
+        }
     }
 }

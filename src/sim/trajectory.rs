@@ -38,6 +38,18 @@ impl From<TrajectorySettings> for Quintic {
 }
 
 impl Quintic {
+    /// θ_d alone at time `t` (s) (the integrands' hot path; same polynomial as
+    /// [`Quintic::at`]).
+    #[inline]
+    pub fn angle(&self, t: f64) -> f64 {
+        if t >= self.t_end {
+            return self.theta_end;
+        }
+        let s = (t / self.t_end).max(0.0);
+        let s3 = s * s * s;
+        self.theta0 + (self.theta_end - self.theta0) * (s3 * (10.0 + s * (6.0 * s - 15.0)))
+    }
+
     /// θ_d, θ_d', θ_d'' at time `t` (s); constant θ_e for t ≥ t_e, θ_0 for t ≤ 0.
     #[inline]
     pub fn at(&self, t: f64) -> Reference {
@@ -81,6 +93,10 @@ mod tests {
             let (a, b, c) = (q.at(t - h), q.at(t), q.at(t + h));
             assert!(((c.angle - a.angle) / (2.0 * h) - b.rate).abs() < 1e-7);
             assert!(((c.rate - a.rate) / (2.0 * h) - b.accel).abs() < 1e-5);
+        }
+        for &t in &[-0.1, 0.0, 0.05, 0.13, 0.25, 0.41, 0.5, 0.7] {
+            // Horner form against the expanded polynomial: round-off only.
+            assert!((q.angle(t) - q.at(t).angle).abs() < 1e-14);
         }
         let e = q.at(0.7);
         assert!((e.angle - 1.2).abs() < 1e-15 && e.rate.abs() < 1e-15);
