@@ -25,8 +25,15 @@ pub fn run() -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Exit status for an error: 2 when bad input caused it (a study value, a flag), else 1.
+/// Exit status for an error: 130 when interrupted (Ctrl-C, work saved), 2 when bad input
+/// caused it (a study value, a flag), else 1.
 pub fn exit_status(err: &anyhow::Error) -> u8 {
+    if err
+        .chain()
+        .any(|e| matches!(e.downcast_ref(), Some(sfm_place::Error::Interrupted)))
+    {
+        return 130;
+    }
     let bad_input = err.chain().any(|e| {
         e.downcast_ref::<sfm_place::Error>()
             .is_some_and(|e| e.is_bad_input())
@@ -36,6 +43,24 @@ pub fn exit_status(err: &anyhow::Error) -> u8 {
     } else {
         1
     }
+}
+
+/// The error message for stderr: the chain of causes joined by `: ` (like anyhow's `{:#}`),
+/// leaving out a cause whose text the message already contains (library errors such as
+/// `Error::Io` print their source themselves).
+pub fn message(err: &anyhow::Error) -> String {
+    let mut msg = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if msg.contains(&text) {
+            continue;
+        }
+        if !msg.is_empty() {
+            msg.push_str(": ");
+        }
+        msg.push_str(&text);
+    }
+    msg
 }
 
 /// What every command gets: the checked study and where its results go.
@@ -84,6 +109,13 @@ impl Context {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn message_works() {
+        let io = std::io::Error::other("disk full");
+        let err = anyhow::Error::new(sfm_place::Error::io("out/modes.csv", io)).context("writing");
+        // The I/O error already prints its source: it is not repeated.
+        assert_eq!(super::message(&err), "writing: out/modes.csv: disk full");
+    }
     #[test]
     fn clap_definition_works() {
         use clap::CommandFactory;
