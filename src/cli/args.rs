@@ -61,6 +61,10 @@ pub enum Command {
     /// Search the pair layout that optimises one criterion (optimize.json, optimize.png,
     /// optimize_map.png, optimize.journal.csv for --resume).
     Optimize(commands::optimize::OptimizeArgs),
+    /// Closed-loop run of a controller on the arm (simulation.csv, simulation.json,
+    /// simulation.png; --compare overlays a second controller).
+    #[command(after_help = commands::simulate::EXAMPLES)]
+    Simulate(commands::simulate::SimulateArgs),
 }
 
 const SWEEP_EXAMPLES: &str = "\

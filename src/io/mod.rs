@@ -3,7 +3,8 @@
 //! - [`StudyFile`] → [`crate::model::Study`]: study files (SPEC §8), overrides, the
 //!   embedded reference study, `study.resolved.toml`;
 //! - [`write_atomic`], [`CsvTable`]: result files (temporary file, fsync, rename);
-//! - [`ModesReport`]: the `modes` command's table, CSV files and plot.
+//! - [`ModesReport`]: the `modes` command's table, CSV files and plot;
+//! - [`SimulationReport`]: the `simulate` command's runs, files, table and plot.
 
 mod modes_report;
 #[cfg(feature = "plot")]
@@ -11,12 +12,16 @@ pub mod optimize_plot;
 mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
+#[cfg(feature = "plot")]
+pub mod sim_plot;
+mod sim_report;
 mod study;
 #[cfg(feature = "plot")]
 pub mod sweep_plot;
 
 pub use modes_report::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use output::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
+pub use sim_report::{SimRun, SimulationReport, MAX_ROWS, STRAIN_POINTS};
 pub use study::{
     load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile, DampingFile,
     HubFile, KappaFile, LqrFile, MeshFile, ModesFile, Overrides, PlacementFile, PztFile,

@@ -8,7 +8,7 @@ use crate::control::{
 };
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
-use crate::fe::ModalSolver;
+use crate::fe::{ModalSolver, Modes};
 use crate::model::{Boundary, ControllerKind, Layout, Study};
 
 /// The fast design of the composite controller of `study` for the plant `plant` (on its
@@ -91,6 +91,16 @@ pub fn plant_model(
     layout: &Layout,
     solver: &mut ModalSolver,
 ) -> Result<ReducedModel> {
+    plant_and_modes(study, layout, solver).map(|(plant, _)| plant)
+}
+
+/// [`plant_model`] together with the FE clamped modes it was projected from (for the
+/// shapes along the beam, e.g. the surface strain `ε(x) = (h_b/2) Σ φ_k''(x) q_k`).
+pub fn plant_and_modes(
+    study: &Study,
+    layout: &Layout,
+    solver: &mut ModalSolver,
+) -> Result<(ReducedModel, Modes)> {
     layout.validate(&study.arm, study.min_gap)?;
     let n = study.modes.plant.max(study.modes.count);
     let modes = solver.solve(
@@ -100,13 +110,14 @@ pub fn plant_model(
         study.mesh.elements,
         n,
     )?;
-    ReducedModel::from_fe(
+    let plant = ReducedModel::from_fe(
         &study.arm,
         layout,
         &modes,
         study.control.piezo_hub_coupling,
         study.damping_ratio,
-    )
+    )?;
+    Ok((plant, modes))
 }
 
 /// Closed-loop metrics of `controller` on `study` with the pairs at `layout`: FE modes,

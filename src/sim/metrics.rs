@@ -49,7 +49,9 @@ pub struct Metrics {
     pub loop_spectral_radius_after_stop: Option<f64>,
 }
 
-/// Decimated time history of a run: one row per recorded control sample, columns as
+/// Decimated time history of a run: one row per recorded control sample (the state at
+/// the sample time and the command applied from it), plus a last row with the final
+/// state at T, columns as
 /// [`TimeHistory::columns`] (SPEC §8 `simulation.csv`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TimeHistory {

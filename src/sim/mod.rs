@@ -13,7 +13,8 @@ mod system;
 mod trajectory;
 
 pub use evaluation::{
-    build_controller, composite_design, evaluate, plant_model, simulate_model, EvalWorkspace,
+    build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
+    EvalWorkspace,
 };
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};

@@ -374,6 +374,30 @@ impl Simulator {
             Self::check(plant, &self.x, t1)?;
         }
         let t_final = s.duration;
+        if let Some(h) = history.as_deref_mut() {
+            // The final state, with the command held over the last period.
+            let x = &self.x[..ns];
+            let r = s.trajectory.at(t_final);
+            let tau = if braked { 0.0 } else { prev_tau.unwrap_or(0.0) };
+            let row = [
+                t_final,
+                r.angle,
+                x[0],
+                plant.tip_angle(x),
+                r.angle - x[0],
+                self.cmd.s,
+                self.cmd.psi,
+                tau,
+                self.cmd.tau_s,
+                self.cmd.tau_f,
+            ];
+            h.push(
+                row.into_iter()
+                    .chain(self.u.iter().copied())
+                    .chain(x[1..=n].iter().copied())
+                    .chain([plant.tip_deflection(x), plant.energy(x)]),
+            );
+        }
         let band = 0.02 * tr.peak_tip;
         let settling = match self.envelope.iter().rev().find(|(_, w)| *w > band) {
             Some(&(t, _)) => (t - te).max(0.0),

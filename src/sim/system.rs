@@ -96,7 +96,11 @@ impl Kernel {
         fill(&mut self.w2, &mut model.omega.iter().map(|w| w * w));
         fill(
             &mut self.c,
-            &mut model.omega.iter().zip(&model.zeta).map(|(w, z)| 2.0 * z * w),
+            &mut model
+                .omega
+                .iter()
+                .zip(&model.zeta)
+                .map(|(w, z)| 2.0 * z * w),
         );
         fill(&mut self.phi, &mut model.phi_tip.iter().copied());
         fill(

@@ -1,0 +1,221 @@
+//! `sfm-place simulate`: one closed-loop run of SPEC §6 on the study's arm and layout
+//! (optionally a second controller overlaid). Writes `simulation.csv`,
+//! `simulation_compare.csv` (with `--compare`), `simulation.json`, `simulation.png` and
+//! `study.resolved.toml`, and prints a metrics table.
+
+use anyhow::Context as _;
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
+
+use sfm_place::io::{
+    parse_study, Overrides, SimulationReport, StudyFile, COMMAND_LINE, EMBEDDED_STUDY,
+    EMBEDDED_STUDY_NAME,
+};
+use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
+use sfm_place::Error;
+
+use crate::cli::args::{GlobalArgs, StudyOverrideArgs};
+use crate::cli::Context;
+
+/// `simulate --help` examples.
+pub const EXAMPLES: &str = "\
+Examples:
+  sfm-place simulate                                  composite controller, reference arm
+  sfm-place simulate --controller smc                 sliding mode on the torque only
+  sfm-place simulate --compare smc --preset bryson    composite (Bryson weights) against smc
+  sfm-place simulate --fast-design coupled --preset bryson --plant-modes 3
+  sfm-place simulate --placement 0.0,0.04 --controller smc-pzt --brake
+  sfm-place --out /tmp/run --study s.toml simulate --duration 3
+
+Writes simulation.csv (columns t_s, theta_d_rad, theta_rad, theta_tip_rad, error_rad, s, psi,
+tau_nm, tau_s_nm, tau_f_nm, u1_v … up_v, q1 … qn, w_tip_m, energy_j), simulation_compare.csv
+with --compare, simulation.json (design matrices, gains, loop_spectral_radius, metrics),
+simulation.png and study.resolved.toml. A loop spectral radius ≥ 1 (unstable sampled loop)
+is warned about. Exit status: 0 success, 2 bad input (study or flags), 1 other failure.";
+
+/// Flags of `simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Study overrides (placement, mesh, modes).
+    #[command(flatten)]
+    pub overrides: StudyOverrideArgs,
+    /// Controller to run.
+    #[arg(long, value_enum, default_value_t = ControllerArg::Composite)]
+    pub controller: ControllerArg,
+    /// A second controller, run on the same arm and overlaid in the plots
+    /// (simulation_compare.csv).
+    #[arg(long, value_enum, value_name = "CONTROLLER")]
+    pub compare: Option<ControllerArg>,
+    /// LQR weight preset (overrides control.lqr.preset).
+    #[arg(long, value_enum)]
+    pub preset: Option<PresetArg>,
+    /// Model of the fast design (overrides control.lqr.fast_design).
+    #[arg(long, value_enum)]
+    pub fast_design: Option<FastDesignArg>,
+    /// Simulated plant modes (overrides modes.plant; at least modes.count).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub plant_modes: Option<usize>,
+    /// Lock the hub at the end of the move (sets simulation.brake = true).
+    #[arg(long)]
+    pub brake: bool,
+    /// Simulated time in s (overrides simulation.duration).
+    #[arg(long, value_name = "T", allow_hyphen_values = true)]
+    pub duration: Option<f64>,
+    /// PZT rate-feedback gain k_r in V s/rad (overrides control.pzt.rate_gain).
+    #[arg(long, value_name = "K", allow_hyphen_values = true)]
+    pub rate_gain: Option<f64>,
+}
+
+/// `--controller`, `--compare`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// Fuzzy sliding-mode torque plus the fast LQR (torque and pairs).
+    Composite,
+    /// Fuzzy sliding-mode torque only.
+    Smc,
+    /// Sliding-mode torque plus collocated PZT rate feedback.
+    SmcPzt,
+    /// No control (τ = U = 0).
+    None,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Composite => ControllerKind::Composite,
+            ControllerArg::Smc => ControllerKind::Smc,
+            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
+            ControllerArg::None => ControllerKind::None,
+        }
+    }
+}
+
+/// `--preset`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PresetArg {
+    /// Q and R from control.lqr.q, r_torque, r_voltage.
+    Paper,
+    /// Bryson's rule from control.lqr.bryson_*.
+    Bryson,
+}
+
+/// `--fast-design`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FastDesignArg {
+    /// Fast model with the hub free (the published method).
+    Decoupled,
+    /// Linearised arm with the slow loop's linear part closed.
+    Coupled,
+}
+
+impl SimulateArgs {
+    /// Writes the simulate-specific overrides into the raw study; returns the keys set,
+    /// with their flags (to name the flag in validation errors).
+    fn apply(&self, raw: &mut StudyFile) -> Vec<(&'static str, &'static str)> {
+        let mut set = Vec::new();
+        if let Some(p) = self.preset {
+            raw.control.lqr.preset = match p {
+                PresetArg::Paper => LqrPreset::Paper,
+                PresetArg::Bryson => LqrPreset::Bryson,
+            };
+            set.push(("control.lqr.preset", "--preset"));
+        }
+        if let Some(d) = self.fast_design {
+            raw.control.lqr.fast_design = match d {
+                FastDesignArg::Decoupled => FastDesign::Decoupled,
+                FastDesignArg::Coupled => FastDesign::Coupled,
+            };
+            set.push(("control.lqr.fast_design", "--fast-design"));
+        }
+        if let Some(n) = self.plant_modes {
+            raw.modes.plant = n;
+            set.push(("modes.plant", "--plant-modes"));
+        }
+        if self.brake {
+            raw.simulation.brake = true;
+            set.push(("simulation.brake", "--brake"));
+        }
+        if let Some(t) = self.duration {
+            raw.simulation.duration = t;
+            set.push(("simulation.duration", "--duration"));
+        }
+        if let Some(k) = self.rate_gain {
+            raw.control.pzt.rate_gain = k;
+            set.push(("control.pzt.rate_gain", "--rate-gain"));
+        }
+        set
+    }
+}
+
+/// Runs `simulate`.
+pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
+    let study = load(global.study.as_deref(), &args.overrides.overrides(), args)?;
+    let out = global
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&study.name));
+    let ctx = Context {
+        study,
+        out,
+        quiet: global.quiet,
+    };
+    let controller = ControllerKind::from(args.controller);
+    let compare = args.compare.map(ControllerKind::from);
+    // Compute first: a failure leaves no output folder behind.
+    let report = SimulationReport::run(&ctx.study, controller, compare)
+        .with_context(|| format!("simulating `{controller}`"))?;
+    ctx.prepare_output()?;
+    report.write_files(&ctx.out)?;
+    ctx.say(report.table());
+    ctx.say(format!(
+        "wrote simulation.csv, {}simulation.json, {}study.resolved.toml to {}",
+        if compare.is_some() {
+            "simulation_compare.csv, "
+        } else {
+            ""
+        },
+        if cfg!(feature = "plot") {
+            "simulation.png, "
+        } else {
+            ""
+        },
+        ctx.out.display()
+    ));
+    Ok(())
+}
+
+/// Loads the study like [`sfm_place::io::load_study`], with the simulate flags written
+/// into the raw study before validation (so they are checked like file values).
+fn load(path: Option<&Path>, overrides: &Overrides, args: &SimulateArgs) -> anyhow::Result<Study> {
+    let (text, file) = match path {
+        None => (EMBEDDED_STUDY.to_string(), EMBEDDED_STUDY_NAME.to_string()),
+        Some(p) => {
+            let file = p.display().to_string();
+            let text = std::fs::read_to_string(p).map_err(|e| Error::Study {
+                file: file.clone(),
+                key: "--study".into(),
+                reason: format!("cannot read the study file: {e}"),
+            })?;
+            (text, file)
+        }
+    };
+    let mut raw = parse_study(&text, &file)?;
+    raw.apply(overrides);
+    let set = args.apply(&mut raw);
+    Ok(raw.into_study(&file).map_err(|e| name_flag(e, &set))?)
+}
+
+/// A validation error on a key that a simulate flag set names the flag instead.
+fn name_flag(e: Error, set: &[(&'static str, &'static str)]) -> Error {
+    match e {
+        Error::Study { key, reason, file } => match set.iter().find(|(k, _)| *k == key) {
+            Some((_, flag)) => Error::Study {
+                file: COMMAND_LINE.into(),
+                key: (*flag).into(),
+                reason,
+            },
+            None => Error::Study { file, key, reason },
+        },
+        other => other,
+    }
+}

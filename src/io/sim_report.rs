@@ -1,0 +1,408 @@
+//! The `simulate` report (SPEC §8): one closed-loop run of SPEC §6 (optionally a second
+//! controller for comparison), with `simulation.csv`, `simulation_compare.csv`,
+//! `simulation.json`, `simulation.png` and a metrics table.
+//!
+//! - `simulation.csv`: columns of [`TimeHistory::columns`] (`t_s, theta_d_rad, theta_rad,
+//!   theta_tip_rad, error_rad, s, psi, tau_nm, tau_s_nm, tau_f_nm, u1_v … up_v, q1 … qn,
+//!   w_tip_m, energy_j`), one row every [`SimulationReport::history_every`]-th control
+//!   sample (at most [`MAX_ROWS`] rows) plus the final state;
+//! - `simulation.json`: `epsilon` (s), `kappa` (N m/V), `g_q`, `g_theta`, `a_f`, `b_f`
+//!   (the continuous design model: Â, B̂ of SPEC §5 on the physical tip-scaled state for
+//!   every controller, the coupled model for `fast_design = "coupled"`), `lqr`,
+//!   `control_rate_hz`, `q`, `r`, `k_f`, `riccati_residual` (null without a fast
+//!   design), `loop_spectral_radius`, `separation_ratio` (λ ε), `warnings`, `metrics`
+//!   (all SPEC §8 keys), and `compare` (controller and metrics) with `--compare`.
+//!   Matrices are arrays of rows.
+//! - the surface strain along the beam for the plot:
+//!   `ε(x, t) = (h_b/2) Σ_k φ_k''(x) q_k(t)` on [`STRAIN_POINTS`] points over the beam,
+//!   from the FE mode shapes' curvature.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use nalgebra::{DMatrix, DVector};
+use serde_json::{json, Value};
+
+use crate::control::CompositeDesign;
+use crate::dynamics::SlowFastSplit;
+use crate::error::{Error, Result};
+use crate::fe::ModalSolver;
+use crate::io::output::{write_atomic, CsvTable};
+use crate::model::{ControllerKind, FastState, LqrKind, Study};
+use crate::sim::{
+    build_controller, composite_design, plant_and_modes, Metrics, RunSettings, Simulator,
+    TimeHistory,
+};
+
+/// Most rows of `simulation.csv` (besides the final state): the history records every
+/// `⌈samples / MAX_ROWS⌉`-th control sample.
+pub const MAX_ROWS: usize = 2000;
+
+/// Points of the x grid of the strain map (evenly spaced over the beam, ends included).
+pub const STRAIN_POINTS: usize = 101;
+
+/// One recorded closed-loop run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimRun {
+    /// The controller.
+    pub controller: ControllerKind,
+    /// Metrics of the run (SPEC §6).
+    pub metrics: Metrics,
+    /// Decimated time history.
+    pub history: TimeHistory,
+}
+
+/// Everything `simulate` writes and prints.
+#[derive(Debug, Clone)]
+pub struct SimulationReport {
+    /// Study name.
+    pub study: String,
+    /// Pair starts a_i (m).
+    pub placement: Vec<f64>,
+    /// Pair length L_p (m).
+    pub pair_length: f64,
+    /// Beam length L (m).
+    pub beam_length: f64,
+    /// Plant modes N (simulated).
+    pub plant_modes: usize,
+    /// Controller modes n.
+    pub controller_modes: usize,
+    /// ε = 1/ω_1 (s) of the controller model.
+    pub epsilon: f64,
+    /// κ (N m/V).
+    pub kappa: f64,
+    /// `g_q` of the plant (N × p).
+    pub g_q: DMatrix<f64>,
+    /// `g_θ` (p).
+    pub g_theta: DVector<f64>,
+    /// Continuous design model A (Â of SPEC §5 unless the coupled design is used).
+    pub a_f: DMatrix<f64>,
+    /// Continuous design input matrix B (inputs `[τ_f, U_f]`).
+    pub b_f: DMatrix<f64>,
+    /// The fast design (composite controller only).
+    pub design: Option<CompositeDesign>,
+    /// Riccati equation of the fast design.
+    pub lqr: LqrKind,
+    /// Control rate (Hz).
+    pub control_rate_hz: f64,
+    /// Separation ratio λ ε.
+    pub separation_ratio: f64,
+    /// Torque limit (N m) and voltage limit (V), for the plot.
+    pub limits: (f64, f64),
+    /// Move time t_e (s).
+    pub t_end: f64,
+    /// The hub locks at t_e (braked stop).
+    pub brake: bool,
+    /// Warnings (design, loop health).
+    pub warnings: Vec<String>,
+    /// The run.
+    pub main: SimRun,
+    /// The comparison run (`--compare`).
+    pub compare: Option<SimRun>,
+    /// x grid of the strain map (m).
+    pub strain_x: Vec<f64>,
+    /// `(h_b/2) φ_k''(x)` per plant mode on `strain_x` (strain per unit modal coordinate).
+    pub strain_shapes: Vec<Vec<f64>>,
+}
+
+/// Rows of a matrix as JSON arrays.
+fn rows(m: &DMatrix<f64>) -> Value {
+    Value::Array(
+        (0..m.nrows())
+            .map(|i| Value::from(m.row(i).iter().copied().collect::<Vec<f64>>()))
+            .collect(),
+    )
+}
+
+/// A NotStabilisable design failure is bad input (the layout): say which layout.
+fn layout_error(e: Error, study: &Study) -> Error {
+    match e {
+        Error::NotStabilisable { reason } => {
+            let spans: Vec<String> = study
+                .layout
+                .spans(study.arm.actuator.length)
+                .map(|(a, b)| format!("[{a}, {b}]"))
+                .collect();
+            Error::invalid(
+                "placement.pairs",
+                format!(
+                    "the fast design cannot stabilise the arm with pairs over {} m: {reason}",
+                    if spans.is_empty() {
+                        "(none)".to_string()
+                    } else {
+                        spans.join(", ")
+                    }
+                ),
+            )
+        }
+        other => other,
+    }
+}
+
+impl SimulationReport {
+    /// Runs `controller` (and `compare`, if any) on the study's arm and layout.
+    ///
+    /// Errors: bad settings (e.g. `control.lqr.q` of the wrong length for the paper
+    /// preset, `placement.pairs` with a mode no input reaches) as bad input; a diverged
+    /// simulation as [`Error::SimulationDiverged`].
+    pub fn run(
+        study: &Study,
+        controller: ControllerKind,
+        compare: Option<ControllerKind>,
+    ) -> Result<Self> {
+        let mut solver = ModalSolver::new();
+        let (plant, modes) = plant_and_modes(study, &study.layout, &mut solver)?;
+        let n = study.modes.count;
+        let model = plant.truncated(n.min(plant.modes()));
+        let split = SlowFastSplit::new(&model);
+        let needs_design = |k: ControllerKind| k == ControllerKind::Composite;
+        let design = if needs_design(controller) {
+            Some(composite_design(study, &plant).map_err(|e| layout_error(e, study))?)
+        } else {
+            None
+        };
+        if compare.is_some_and(needs_design) && design.is_none() {
+            composite_design(study, &plant).map_err(|e| layout_error(e, study))?;
+        }
+        let (a_f, b_f) = match &design {
+            Some(d) => (d.a_f.clone(), d.b_f.clone()),
+            None => split.fast_subsystem(&model, FastState::Physical),
+        };
+        let settings = RunSettings::from_study(study);
+        let samples = settings.samples();
+        let every = samples.div_ceil(MAX_ROWS).max(1);
+        let mut sim = Simulator::new();
+        let mut one = |kind: ControllerKind| -> Result<SimRun> {
+            let mut c =
+                build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
+            let mut history = TimeHistory::new(every);
+            let metrics = sim.run(&plant, c.as_mut(), &settings, Some(&mut history))?;
+            Ok(SimRun {
+                controller: kind,
+                metrics,
+                history,
+            })
+        };
+        let main = one(controller)?;
+        let compare = compare.map(&mut one).transpose()?;
+        let mut warnings = design
+            .as_ref()
+            .map(|d| d.warnings.clone())
+            .unwrap_or_default();
+        for r in std::iter::once(&main).chain(compare.as_ref()) {
+            let rho = r.metrics.loop_spectral_radius;
+            if rho >= 1.0 {
+                warnings.push(format!(
+                    "{}: loop spectral radius {rho:.4} ≥ 1: the linearised sampled loop is unstable; metrics that look good are luck",
+                    r.controller
+                ));
+            }
+            if let Some(after) = r.metrics.loop_spectral_radius_after_stop {
+                if after >= 1.0 {
+                    warnings.push(format!(
+                        "{}: loop spectral radius after the braked stop {after:.4} ≥ 1 (unstable)",
+                        r.controller
+                    ));
+                }
+            }
+        }
+        let beam_length = study.arm.beam.length;
+        let strain_x: Vec<f64> = (0..STRAIN_POINTS)
+            .map(|i| beam_length * i as f64 / (STRAIN_POINTS - 1) as f64)
+            .collect();
+        let strain_shapes = (0..plant.modes())
+            .map(|k| {
+                strain_x
+                    .iter()
+                    .map(|&x| plant.half_thickness * modes.shape_at(k, x).curvature)
+                    .collect()
+            })
+            .collect();
+        Ok(SimulationReport {
+            study: study.name.clone(),
+            placement: study.layout.starts().to_vec(),
+            pair_length: study.arm.actuator.length,
+            beam_length,
+            plant_modes: plant.modes(),
+            controller_modes: model.modes(),
+            epsilon: split.epsilon,
+            kappa: plant.kappa,
+            g_q: plant.g_q.clone(),
+            g_theta: plant.g_theta.clone(),
+            a_f,
+            b_f,
+            design,
+            lqr: study.control.lqr.lqr,
+            control_rate_hz: study.simulation.control_rate,
+            separation_ratio: study.control.smc.lambda * split.epsilon,
+            limits: (study.control.max_torque, study.arm.actuator.max_voltage),
+            t_end: study.trajectory.t_end,
+            brake: study.simulation.brake,
+            warnings,
+            main,
+            compare,
+            strain_x,
+            strain_shapes,
+        })
+    }
+
+    /// Control samples between two recorded rows.
+    pub fn history_every(&self) -> usize {
+        self.main.history.every
+    }
+
+    /// The time history of `run` as a CSV table (SPEC §8 columns).
+    pub fn history_csv(run: &SimRun) -> CsvTable {
+        let mut t = CsvTable::new(run.history.columns());
+        for r in run.history.rows() {
+            t.push_f64(r);
+        }
+        t
+    }
+
+    /// Surface strain `ε(x_j, t)` (-) of history row `i` of `run` on [`Self::strain_x`].
+    pub fn strain_row(&self, run: &SimRun, i: usize) -> Vec<f64> {
+        let row = run.history.row(i);
+        let p = self.placement.len();
+        let q = &row[10 + p..10 + p + self.plant_modes];
+        (0..self.strain_x.len())
+            .map(|j| {
+                self.strain_shapes
+                    .iter()
+                    .zip(q)
+                    .map(|(s, qk)| s[j] * qk)
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// `simulation.json` (see the module docs).
+    pub fn json(&self) -> Value {
+        let d = self.design.as_ref();
+        let metrics = |m: &Metrics| serde_json::to_value(m).expect("metrics serialise");
+        let mut v = json!({
+            "study": self.study,
+            "controller": self.main.controller.to_string(),
+            "placement_m": self.placement,
+            "plant_modes": self.plant_modes,
+            "controller_modes": self.controller_modes,
+            "epsilon": self.epsilon,
+            "kappa": self.kappa,
+            "g_q": rows(&self.g_q),
+            "g_theta": self.g_theta.iter().copied().collect::<Vec<f64>>(),
+            "a_f": rows(&self.a_f),
+            "b_f": rows(&self.b_f),
+            "lqr": d.map(|_| match self.lqr {
+                LqrKind::Discrete => "discrete",
+                LqrKind::Continuous => "continuous",
+            }),
+            "control_rate_hz": self.control_rate_hz,
+            "q": d.map(|d| rows(&d.q)),
+            "r": d.map(|d| rows(&d.r)),
+            "k_f": d.map(|d| rows(&d.k_f)),
+            "riccati_residual": d.map(|d| d.riccati_residual),
+            "loop_spectral_radius": self.main.metrics.loop_spectral_radius,
+            "separation_ratio": self.separation_ratio,
+            "history_every_samples": self.history_every(),
+            "brake": self.brake,
+            "warnings": self.warnings,
+            "metrics": metrics(&self.main.metrics),
+        });
+        if let Some(c) = &self.compare {
+            v["compare"] = json!({
+                "controller": c.controller.to_string(),
+                "loop_spectral_radius": c.metrics.loop_spectral_radius,
+                "metrics": metrics(&c.metrics),
+            });
+        }
+        v
+    }
+
+    /// The metrics table (both controllers side by side with `--compare`), with the
+    /// warnings below it.
+    pub fn table(&self) -> String {
+        let runs: Vec<&SimRun> = std::iter::once(&self.main)
+            .chain(self.compare.as_ref())
+            .collect();
+        let mut s = String::new();
+        let pairs: Vec<String> = self.placement.iter().map(|a| format!("{a}")).collect();
+        let _ = writeln!(
+            s,
+            "Closed loop, pairs at [{}] m, {} plant modes ({} in the controller), {} Hz, λε = {:.3}",
+            pairs.join(", "),
+            self.plant_modes,
+            self.controller_modes,
+            self.control_rate_hz,
+            self.separation_ratio
+        );
+        let _ = write!(s, "{:<28}", "metric");
+        for r in &runs {
+            let _ = write!(s, "  {:>14}", r.controller.to_string());
+        }
+        if runs.len() == 2 {
+            let _ = write!(s, "  {:>10}", "ratio");
+        }
+        s.push('\n');
+        type Get = fn(&Metrics) -> f64;
+        let lines: [(&str, Get); 15] = [
+            ("J_vib (J s)", |m| m.j_vib),
+            ("J_res (J s)", |m| m.j_res),
+            ("J_qs (J s)", |m| m.j_qs),
+            ("RMS error (rad)", |m| m.rms_error_rad),
+            ("max error (rad)", |m| m.max_error_rad),
+            ("final error (rad)", |m| m.final_error_rad),
+            ("residual tip (m)", |m| m.residual_tip_m),
+            ("settling time (s)", |m| m.settling_time_s),
+            ("RMS tip (m)", |m| m.rms_tip_m),
+            ("peak torque (N m)", |m| m.peak_torque_nm),
+            ("peak voltage (V)", |m| m.peak_voltage_v),
+            ("control energy (V² s)", |m| m.control_energy_v2s),
+            ("saturation (fraction)", |m| m.saturation_fraction),
+            ("chatter (fraction)", |m| m.chatter_fraction),
+            ("loop spectral radius", |m| m.loop_spectral_radius),
+        ];
+        for (name, get) in lines {
+            let _ = write!(s, "{name:<28}");
+            for r in &runs {
+                let _ = write!(s, "  {:>14.4e}", get(&r.metrics));
+            }
+            if runs.len() == 2 {
+                let (a, b) = (get(&runs[0].metrics), get(&runs[1].metrics));
+                if b.abs() > 0.0 {
+                    let _ = write!(s, "  {:>10.3}", a / b);
+                } else {
+                    let _ = write!(s, "  {:>10}", "-");
+                }
+            }
+            s.push('\n');
+        }
+        for r in &runs {
+            if let Some(v) = r.metrics.loop_spectral_radius_after_stop {
+                let _ = writeln!(
+                    s,
+                    "{}: loop spectral radius after the stop {v:.4}",
+                    r.controller
+                );
+            }
+        }
+        for w in &self.warnings {
+            let _ = writeln!(s, "warning: {w}");
+        }
+        s
+    }
+
+    /// Writes `simulation.csv`, `simulation_compare.csv` (with a comparison run),
+    /// `simulation.json` and (with the `plot` feature) `simulation.png` into `dir`
+    /// (which must exist), each atomically.
+    pub fn write_files(&self, dir: &Path) -> Result<()> {
+        Self::history_csv(&self.main).write(&dir.join("simulation.csv"))?;
+        if let Some(c) = &self.compare {
+            Self::history_csv(c).write(&dir.join("simulation_compare.csv"))?;
+        }
+        let json = serde_json::to_string_pretty(&self.json()).expect("JSON of plain data");
+        write_atomic(&dir.join("simulation.json"), json.as_bytes())?;
+        #[cfg(feature = "plot")]
+        crate::io::sim_plot::plot(self, &dir.join("simulation.png"))?;
+        Ok(())
+    }
+}
