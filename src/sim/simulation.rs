@@ -374,7 +374,7 @@ impl Simulator {
             Self::check(plant, &self.x, t1)?;
         }
         let t_final = s.duration;
-        if let Some(h) = history.as_deref_mut() {
+        if let Some(h) = history {
             // The final state, with the command held over the last period.
             let x = &self.x[..ns];
             let r = s.trajectory.at(t_final);
