@@ -1,7 +1,8 @@
-//! `simulation.png`: the time history of a `simulate` run (SPEC §8) in seven panels —
+//! `simulation.png`: the time history of a `simulate` run (SPEC §8) in nine panels —
 //! switching gain ψ; torque τ with τ_s and τ_f; pair voltages; hub angle θ with θ_d and
-//! the tip angle; modal coordinates; tip deflection; and the surface strain along the beam
-//! over time as an x–t heat map with a colour bar. A comparison run is overlaid dashed.
+//! the tip angle; tracking error θ_d − θ; modal coordinates; tip deflection; mechanical
+//! energy; and the surface strain along the beam over time as an x–t heat map with a
+//! colour bar. A comparison run is overlaid dashed.
 
 use std::path::Path;
 
@@ -108,6 +109,69 @@ fn line_panel(
             } else {
                 PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
             }
+        });
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FONT, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(150, 150, 150))
+        .draw()?;
+    Ok(())
+}
+
+/// A panel with a logarithmic y axis spanning at most `decades` below the largest value;
+/// points below the floor (e.g. zero at rest) are drawn at the floor.
+fn log_panel(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    title: &str,
+    y_desc: &str,
+    t_max: f64,
+    decades: f64,
+    lines: &[Line],
+) -> DrawResult {
+    let hi = lines
+        .iter()
+        .flat_map(|l| l.points.iter().map(|p| p.1))
+        .filter(|y| y.is_finite())
+        .fold(0.0f64, f64::max)
+        .max(1e-300);
+    let lowest = lines
+        .iter()
+        .flat_map(|l| l.points.iter().map(|p| p.1))
+        .filter(|y| y.is_finite() && *y > 0.0)
+        .fold(hi, f64::min);
+    let lo = lowest.max(hi * 10f64.powf(-decades));
+    let (lo, hi) = (lo / 2.0, hi * 2.0);
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, (FONT, 20))
+        .margin(10)
+        .x_label_area_size(42)
+        .y_label_area_size(78)
+        .build_cartesian_2d(0.0..t_max, (lo..hi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("time t (s)")
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .light_line_style(RGBColor(235, 235, 235))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .draw()?;
+    for l in lines {
+        let colour = l.colour;
+        let style = colour.stroke_width(2);
+        let pts = l.points.iter().map(|&(t, y)| (t, y.max(lo)));
+        let series = if l.dashed {
+            chart.draw_series(DashedLineSeries::new(pts, 7, 5, style))?
+        } else {
+            chart.draw_series(LineSeries::new(pts, style))?
+        };
+        let dashed = l.dashed;
+        series.label(l.label.clone()).legend(move |(x, y)| {
+            let len = if dashed { 8 } else { 20 };
+            PathElement::new(vec![(x, y), (x + len, y)], colour.stroke_width(2))
         });
     }
     chart
@@ -252,7 +316,7 @@ fn strain_panel(
 
 fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
     init_fonts();
-    let root = BitMapBackend::new(path, (1600, 2050)).into_drawing_area();
+    let root = BitMapBackend::new(path, (1600, 2550)).into_drawing_area();
     root.fill(&WHITE)?;
     let runs: Vec<&SimRun> = std::iter::once(&report.main)
         .chain(report.compare.as_ref())
@@ -261,11 +325,11 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
     let title = format!(
         "{}: {}{} — pairs at [{}] m, {} plant modes, {} Hz control{} (dashed: {})",
         report.study,
-        report.main.controller,
+        report.run_label(&report.main),
         report
             .compare
             .as_ref()
-            .map_or(String::new(), |c| format!(" vs {}", c.controller)),
+            .map_or(String::new(), |c| format!(" vs {}", report.run_label(c))),
         pairs.join(", "),
         report.plant_modes,
         report.control_rate_hz,
@@ -280,8 +344,8 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
             .map_or("none".to_string(), |c| c.controller.to_string()),
     );
     let root = root.titled(&title, (FONT, 24).into_font())?;
-    let (grid, strain) = root.split_vertically(1470);
-    let panels = grid.split_evenly((3, 2));
+    let (grid, strain) = root.split_vertically(1960);
+    let panels = grid.split_evenly((4, 2));
     let t_max = report
         .main
         .history
@@ -383,6 +447,23 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         t_max,
         &lines,
     )?;
+    // Tracking error.
+    let mut lines = Vec::new();
+    for (ri, r) in runs.iter().enumerate() {
+        lines.push(Line {
+            label: label("e = θ_d − θ", r),
+            points: column(r, 4, 1e3),
+            colour: colour(ri, 0),
+            dashed: ri > 0,
+        });
+    }
+    line_panel(
+        &panels[4],
+        "Tracking error of the hub",
+        "e (mrad)",
+        t_max,
+        &lines,
+    )?;
     // Modal coordinates.
     let mut lines = Vec::new();
     for (ri, r) in runs.iter().enumerate() {
@@ -396,7 +477,7 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         }
     }
     line_panel(
-        &panels[4],
+        &panels[5],
         "Modal coordinates (mass-normalised modes)",
         "q_k (√kg m)",
         t_max,
@@ -413,7 +494,26 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         });
     }
     let wtitle = format!("Tip deflection w_L (move ends at t_e = {} s)", report.t_end);
-    line_panel(&panels[5], &wtitle, "w_L (mm)", t_max, &lines)?;
+    line_panel(&panels[6], &wtitle, "w_L (mm)", t_max, &lines)?;
+    // Energy.
+    let i_e = i_w + 1;
+    let mut lines = Vec::new();
+    for (ri, r) in runs.iter().enumerate() {
+        lines.push(Line {
+            label: label("E", r),
+            points: column(r, i_e, 1e3),
+            colour: colour(ri, 0),
+            dashed: ri > 0,
+        });
+    }
+    log_panel(
+        &panels[7],
+        "Mechanical energy E = ½ v^T M(q) v + ½ q^T K q (hub and beam, log scale)",
+        "E (mJ)",
+        t_max,
+        8.0,
+        &lines,
+    )?;
     strain_panel(&strain, report, t_max)?;
     root.present()?;
     Ok(())

@@ -28,7 +28,7 @@ use crate::dynamics::SlowFastSplit;
 use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::io::output::{write_atomic, CsvTable};
-use crate::model::{ControllerKind, FastState, LqrKind, Study};
+use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
 use crate::sim::{
     build_controller, composite_design, plant_and_modes, Metrics, RunSettings, Simulator,
     TimeHistory,
@@ -40,6 +40,10 @@ pub const MAX_ROWS: usize = 2000;
 
 /// Points of the x grid of the strain map (evenly spaced over the beam, ends included).
 pub const STRAIN_POINTS: usize = 101;
+
+/// Spectral radii up to `1 + RHO_TOL` count as marginal (e.g. an undamped arm that no
+/// input reaches after a braked stop), not unstable.
+pub const RHO_TOL: f64 = 1e-6;
 
 /// One recorded closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,6 +87,10 @@ pub struct SimulationReport {
     pub design: Option<CompositeDesign>,
     /// Riccati equation of the fast design.
     pub lqr: LqrKind,
+    /// Weight preset of the fast design (`paper` | `bryson`).
+    pub preset: &'static str,
+    /// Model of the fast design (`decoupled` | `coupled`).
+    pub fast_design: &'static str,
     /// Control rate (Hz).
     pub control_rate_hz: f64,
     /// Separation ratio λ ε.
@@ -191,16 +199,16 @@ impl SimulationReport {
             .unwrap_or_default();
         for r in std::iter::once(&main).chain(compare.as_ref()) {
             let rho = r.metrics.loop_spectral_radius;
-            if rho >= 1.0 {
+            if rho > 1.0 + RHO_TOL {
                 warnings.push(format!(
-                    "{}: loop spectral radius {rho:.4} ≥ 1: the linearised sampled loop is unstable; metrics that look good are luck",
+                    "{}: loop spectral radius {rho:.4} > 1: the linearised sampled loop is unstable; metrics that look good are luck",
                     r.controller
                 ));
             }
             if let Some(after) = r.metrics.loop_spectral_radius_after_stop {
-                if after >= 1.0 {
+                if after > 1.0 + RHO_TOL {
                     warnings.push(format!(
-                        "{}: loop spectral radius after the braked stop {after:.4} ≥ 1 (unstable)",
+                        "{}: loop spectral radius after the braked stop {after:.4} > 1 (unstable)",
                         r.controller
                     ));
                 }
@@ -233,6 +241,14 @@ impl SimulationReport {
             b_f,
             design,
             lqr: study.control.lqr.lqr,
+            preset: match study.control.lqr.preset {
+                LqrPreset::Paper => "paper",
+                LqrPreset::Bryson => "bryson",
+            },
+            fast_design: match study.control.lqr.fast_design {
+                FastDesign::Decoupled => "decoupled",
+                FastDesign::Coupled => "coupled",
+            },
             control_rate_hz: study.simulation.control_rate,
             separation_ratio: study.control.smc.lambda * split.epsilon,
             limits: (study.control.max_torque, study.arm.actuator.max_voltage),
@@ -244,6 +260,16 @@ impl SimulationReport {
             strain_x,
             strain_shapes,
         })
+    }
+
+    /// The name of `run`'s controller, with the preset and fast design for `composite`
+    /// (e.g. `composite (bryson, coupled)`).
+    pub fn run_label(&self, run: &SimRun) -> String {
+        if run.controller == ControllerKind::Composite {
+            format!("{} ({}, {})", run.controller, self.preset, self.fast_design)
+        } else {
+            run.controller.to_string()
+        }
     }
 
     /// Control samples between two recorded rows.
@@ -297,6 +323,8 @@ impl SimulationReport {
                 LqrKind::Continuous => "continuous",
             }),
             "control_rate_hz": self.control_rate_hz,
+            "preset": d.map(|_| self.preset),
+            "fast_design": d.map(|_| self.fast_design),
             "q": d.map(|d| rows(&d.q)),
             "r": d.map(|d| rows(&d.r)),
             "k_f": d.map(|d| rows(&d.k_f)),
@@ -335,9 +363,21 @@ impl SimulationReport {
             self.control_rate_hz,
             self.separation_ratio
         );
+        if runs
+            .iter()
+            .any(|r| r.controller == ControllerKind::Composite)
+        {
+            let _ = writeln!(
+                s,
+                "composite: preset {}, fast design {}",
+                self.preset, self.fast_design
+            );
+        }
+        let labels: Vec<String> = runs.iter().map(|r| r.controller.to_string()).collect();
+        let w = 14;
         let _ = write!(s, "{:<28}", "metric");
-        for r in &runs {
-            let _ = write!(s, "  {:>14}", r.controller.to_string());
+        for l in &labels {
+            let _ = write!(s, "  {l:>w$}");
         }
         if runs.len() == 2 {
             let _ = write!(s, "  {:>10}", "ratio");
@@ -364,7 +404,7 @@ impl SimulationReport {
         for (name, get) in lines {
             let _ = write!(s, "{name:<28}");
             for r in &runs {
-                let _ = write!(s, "  {:>14.4e}", get(&r.metrics));
+                let _ = write!(s, "  {:>w$}", format!("{:.4e}", get(&r.metrics)));
             }
             if runs.len() == 2 {
                 let (a, b) = (get(&runs[0].metrics), get(&runs[1].metrics));
