@@ -9,8 +9,9 @@
 //! - `simulation.json`: `epsilon` (s), `kappa` (N m/V), `g_q`, `g_theta`, `a_f`, `b_f`
 //!   (the continuous design model: Â, B̂ of SPEC §5 on the physical tip-scaled state for
 //!   every controller, the coupled model for `fast_design = "coupled"`), `lqr`,
-//!   `control_rate_hz`, `q`, `r`, `k_f`, `riccati_residual` (null without a fast
-//!   design), `loop_spectral_radius`, `separation_ratio` (λ ε), `warnings`, `metrics`
+//!   `control_rate_hz`, `preset`, `fast_design`, `q`, `r`, `k_f`, `riccati_residual`
+//!   (of the composite run's fast design, main or comparison; null when neither run is
+//!   composite), `loop_spectral_radius` (of the main run), `separation_ratio` (λ ε), `warnings`, `metrics`
 //!   (all SPEC §8 keys), and `compare` (controller and metrics) with `--compare`.
 //!   Matrices are arrays of rows.
 //! - the surface strain along the beam for the plot:
@@ -83,7 +84,7 @@ pub struct SimulationReport {
     pub a_f: DMatrix<f64>,
     /// Continuous design input matrix B (inputs `[τ_f, U_f]`).
     pub b_f: DMatrix<f64>,
-    /// The fast design (composite controller only).
+    /// The fast design (when the main or the comparison run is composite).
     pub design: Option<CompositeDesign>,
     /// Riccati equation of the fast design.
     pub lqr: LqrKind,
@@ -164,14 +165,12 @@ impl SimulationReport {
         let model = plant.truncated(n.min(plant.modes()));
         let split = SlowFastSplit::new(&model);
         let needs_design = |k: ControllerKind| k == ControllerKind::Composite;
-        let design = if needs_design(controller) {
+        // The fast design of whichever run is composite (reported in simulation.json).
+        let design = if needs_design(controller) || compare.is_some_and(needs_design) {
             Some(composite_design(study, &plant).map_err(|e| layout_error(e, study))?)
         } else {
             None
         };
-        if compare.is_some_and(needs_design) && design.is_none() {
-            composite_design(study, &plant).map_err(|e| layout_error(e, study))?;
-        }
         let (a_f, b_f) = match &design {
             Some(d) => (d.a_f.clone(), d.b_f.clone()),
             None => split.fast_subsystem(&model, FastState::Physical),
