@@ -97,11 +97,8 @@ fn line_panel(
     for l in lines {
         let colour = l.colour;
         let style = colour.stroke_width(2);
-        let series = if l.dashed {
-            chart.draw_series(DashedLineSeries::new(l.points.iter().copied(), 7, 5, style))?
-        } else {
-            chart.draw_series(LineSeries::new(l.points.iter().copied(), style))?
-        };
+        let segs = segments(&chart, &l.points, l.dashed, style);
+        let series = chart.draw_series(segs)?;
         let dashed = l.dashed;
         series.label(l.label.clone()).legend(move |(x, y)| {
             if dashed {
@@ -119,6 +116,32 @@ fn line_panel(
         .border_style(RGBColor(150, 150, 150))
         .draw()?;
     Ok(())
+}
+
+/// The segments of a polyline through `pts`, each drawn on its own: plotters joins the
+/// segments of a wide line with unlimited miters, which a limit cycle at the Nyquist
+/// frequency (a zig-zag of 4000 points) turns into spikes across the figure. A dashed
+/// line keeps the segments whose start lies in the first 7 of every 12 pixels of length.
+fn segments<X, Y>(
+    chart: &ChartContext<'_, BitMapBackend<'_>, Cartesian2d<X, Y>>,
+    pts: &[(f64, f64)],
+    dashed: bool,
+    style: ShapeStyle,
+) -> Vec<PathElement<(f64, f64)>>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let mut out = Vec::with_capacity(pts.len());
+    let mut length = 0.0;
+    for w in pts.windows(2) {
+        let (a, b) = (chart.backend_coord(&w[0]), chart.backend_coord(&w[1]));
+        if !dashed || length % 12.0 < 7.0 {
+            out.push(PathElement::new(vec![w[0], w[1]], style));
+        }
+        length += f64::from(b.0 - a.0).hypot(f64::from(b.1 - a.1));
+    }
+    out
 }
 
 /// A panel with a logarithmic y axis spanning at most `decades` below the largest value;
@@ -162,12 +185,9 @@ fn log_panel(
     for l in lines {
         let colour = l.colour;
         let style = colour.stroke_width(2);
-        let pts = l.points.iter().map(|&(t, y)| (t, y.max(lo)));
-        let series = if l.dashed {
-            chart.draw_series(DashedLineSeries::new(pts, 7, 5, style))?
-        } else {
-            chart.draw_series(LineSeries::new(pts, style))?
-        };
+        let pts: Vec<(f64, f64)> = l.points.iter().map(|&(t, y)| (t, y.max(lo))).collect();
+        let segs = segments(&chart, &pts, l.dashed, style);
+        let series = chart.draw_series(segs)?;
         let dashed = l.dashed;
         series.label(l.label.clone()).legend(move |(x, y)| {
             let len = if dashed { 8 } else { 20 };

@@ -5,7 +5,7 @@
 //! - `simulation.csv`: columns of [`TimeHistory::columns`] (`t_s, theta_d_rad, theta_rad,
 //!   theta_tip_rad, error_rad, s, psi, tau_nm, tau_s_nm, tau_f_nm, u1_v … up_v, q1 … qn,
 //!   w_tip_m, energy_j`), one row every [`SimulationReport::history_every`]-th control
-//!   sample (at most [`MAX_ROWS`] rows) plus the final state;
+//!   sample (at most `max_rows`, default [`MAX_ROWS`]) plus the final state;
 //! - `simulation.json`: `epsilon` (s), `kappa` (N m/V), `g_q`, `g_theta`, `a_f`, `b_f`
 //!   (the continuous design model: Â, B̂ of SPEC §5 on the physical tip-scaled state for
 //!   every controller, the coupled model for `fast_design = "coupled"`), `lqr`,
@@ -35,9 +35,13 @@ use crate::sim::{
     TimeHistory,
 };
 
-/// Most rows of `simulation.csv` (besides the final state): the history records every
-/// `⌈samples / MAX_ROWS⌉`-th control sample.
+/// Default for the most rows of `simulation.csv` (besides the final state): the history
+/// records every `⌈samples / max_rows⌉`-th control sample.
 pub const MAX_ROWS: usize = 2000;
+
+/// Most control samples kept in memory for the plot (a finer record than the CSV's, so
+/// that a limit cycle at the Nyquist frequency is not aliased away in the figure).
+pub const PLOT_ROWS: usize = 50_000;
 
 /// Points of the x grid of the strain map (evenly spaced over the beam, ends included).
 pub const STRAIN_POINTS: usize = 101;
@@ -104,6 +108,8 @@ pub struct SimulationReport {
     pub brake: bool,
     /// Warnings (design, loop health).
     pub warnings: Vec<String>,
+    /// Recorded rows between two rows of the CSV files.
+    pub csv_every: usize,
     /// The run.
     pub main: SimRun,
     /// The comparison run (`--compare`).
@@ -149,7 +155,8 @@ fn layout_error(e: Error, study: &Study) -> Error {
 }
 
 impl SimulationReport {
-    /// Runs `controller` (and `compare`, if any) on the study's arm and layout.
+    /// Runs `controller` (and `compare`, if any) on the study's arm and layout, recording
+    /// at most `max_rows` control samples (evenly spaced; at least 1) plus the final state.
     ///
     /// Errors: bad settings (e.g. `control.lqr.q` of the wrong length for the paper
     /// preset, `placement.pairs` with a mode no input reaches) as bad input; a diverged
@@ -158,6 +165,7 @@ impl SimulationReport {
         study: &Study,
         controller: ControllerKind,
         compare: Option<ControllerKind>,
+        max_rows: usize,
     ) -> Result<Self> {
         let mut solver = ModalSolver::new();
         let (plant, modes) = plant_and_modes(study, &study.layout, &mut solver)?;
@@ -177,7 +185,8 @@ impl SimulationReport {
         };
         let settings = RunSettings::from_study(study);
         let samples = settings.samples();
-        let every = samples.div_ceil(MAX_ROWS).max(1);
+        let every = samples.div_ceil(PLOT_ROWS).max(1);
+        let csv_every = samples.div_ceil(max_rows.max(1)).max(1).div_ceil(every);
         let mut sim = Simulator::new();
         let mut one = |kind: ControllerKind| -> Result<SimRun> {
             let mut c =
@@ -254,6 +263,7 @@ impl SimulationReport {
             t_end: study.trajectory.t_end,
             brake: study.simulation.brake,
             warnings,
+            csv_every,
             main,
             compare,
             strain_x,
@@ -271,16 +281,20 @@ impl SimulationReport {
         }
     }
 
-    /// Control samples between two recorded rows.
+    /// Control samples between two rows of `simulation.csv`.
     pub fn history_every(&self) -> usize {
-        self.main.history.every
+        self.main.history.every * self.csv_every
     }
 
-    /// The time history of `run` as a CSV table (SPEC §8 columns).
-    pub fn history_csv(run: &SimRun) -> CsvTable {
+    /// The time history of `run` as a CSV table (SPEC §8 columns): every
+    /// [`Self::csv_every`]-th recorded row and the final state.
+    pub fn history_csv(&self, run: &SimRun) -> CsvTable {
         let mut t = CsvTable::new(run.history.columns());
-        for r in run.history.rows() {
-            t.push_f64(r);
+        let last = run.history.len().saturating_sub(1);
+        for (i, r) in run.history.rows().enumerate() {
+            if i % self.csv_every == 0 || i == last {
+                t.push_f64(r);
+            }
         }
         t
     }
@@ -434,9 +448,11 @@ impl SimulationReport {
     /// `simulation.json` and (with the `plot` feature) `simulation.png` into `dir`
     /// (which must exist), each atomically.
     pub fn write_files(&self, dir: &Path) -> Result<()> {
-        Self::history_csv(&self.main).write(&dir.join("simulation.csv"))?;
+        self.history_csv(&self.main)
+            .write(&dir.join("simulation.csv"))?;
         if let Some(c) = &self.compare {
-            Self::history_csv(c).write(&dir.join("simulation_compare.csv"))?;
+            self.history_csv(c)
+                .write(&dir.join("simulation_compare.csv"))?;
         }
         let json = serde_json::to_string_pretty(&self.json()).expect("JSON of plain data");
         write_atomic(&dir.join("simulation.json"), json.as_bytes())?;

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 use sfm_place::io::{
     parse_study, Overrides, SimulationReport, StudyFile, COMMAND_LINE, EMBEDDED_STUDY,
-    EMBEDDED_STUDY_NAME,
+    EMBEDDED_STUDY_NAME, MAX_ROWS,
 };
 use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
 use sfm_place::Error;
@@ -61,6 +61,10 @@ pub struct SimulateArgs {
     /// Simulated time in s (overrides simulation.duration).
     #[arg(long, value_name = "T", allow_hyphen_values = true)]
     pub duration: Option<f64>,
+    /// Most rows of simulation.csv: every k-th control sample is recorded so that at most
+    /// ROWS are (plus the final state); metrics always use every sample and sub-step.
+    #[arg(long, value_name = "ROWS", default_value_t = MAX_ROWS, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
+    pub rows: usize,
     /// PZT rate-feedback gain k_r in V s/rad (overrides control.pzt.rate_gain).
     #[arg(long, value_name = "K", allow_hyphen_values = true)]
     pub rate_gain: Option<f64>,
@@ -162,7 +166,7 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
     let controller = ControllerKind::from(args.controller);
     let compare = args.compare.map(ControllerKind::from);
     // Compute first: a failure leaves no output folder behind.
-    let report = SimulationReport::run(&ctx.study, controller, compare)
+    let report = SimulationReport::run(&ctx.study, controller, compare, args.rows)
         .with_context(|| format!("simulating `{controller}`"))?;
     ctx.prepare_output()?;
     report.write_files(&ctx.out)?;
