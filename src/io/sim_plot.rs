@@ -528,7 +528,7 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
     }
     log_panel(
         &panels[7],
-        "Mechanical energy E = ½ v^T M(q) v + ½ q^T K q (hub and beam, log scale)",
+        "Mechanical energy E = ½ v^T M(q) v + ½ q^T K q (log scale, floor 1e-8 × peak)",
         "E (mJ)",
         t_max,
         8.0,
