@@ -1,10 +1,12 @@
 //! Cost of one closed-loop evaluation (FE modes, reduced model, controller design, 2 s
 //! sampled-data run at 2 kHz with RK4 at 1e-4 s, loop spectral radius) on the reference
-//! arm, per controller. Target: < 5 ms per evaluation on one core.
+//! arm, per controller. Target: < 5 ms per evaluation on one core. The `parts` group
+//! splits it: the FE modes and reduced model (`plant_model`) and the run on a ready
+//! model (`simulate_model`: design, 4000 samples, 20000 RK4 steps, spectral radius).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::model::{ControllerKind, Study};
-use sfm_place::sim::{evaluate, EvalWorkspace};
+use sfm_place::sim::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
 
 fn closed_loop(c: &mut Criterion) {
@@ -23,5 +25,27 @@ fn closed_loop(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, closed_loop);
+fn parts(c: &mut Criterion) {
+    let mut group = c.benchmark_group("parts");
+    let study = Study::default();
+    let mut ws = EvalWorkspace::new();
+    group.bench_function("plant_model", |b| {
+        b.iter(|| plant_model(black_box(&study), &study.layout, &mut ws.solver).unwrap())
+    });
+    let plant = plant_model(&study, &study.layout, &mut ws.solver).unwrap();
+    for kind in [ControllerKind::Smc, ControllerKind::Composite] {
+        group.bench_with_input(
+            BenchmarkId::new("simulate_model", kind),
+            &kind,
+            |b, &kind| {
+                b.iter(|| {
+                    simulate_model(black_box(&study), &plant, kind, &mut ws.sim, None).unwrap()
+                })
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, closed_loop, parts);
 criterion_main!(benches);
