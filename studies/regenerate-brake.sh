@@ -9,8 +9,8 @@
 #   brake/sweep-2pair-C     sweep --pairs 2 --step 5mm (STEP2) --criteria residual-vibration --no-mac
 #   brake/optimize-1pair-C  optimize --criterion residual-vibration --pairs 1 --method pso --seed 0
 #   brake/optimize-2pair-C  optimize --criterion residual-vibration --pairs 2 --method pso --seed 0
-#   brake/simulate-C        simulate at the reference layout (0, 0.255 m), if the binary has
-#                           the simulate command
+#   brake/simulate-C        simulate --placement 0,0.255 --controller C --rows 400 (smc-pzt:
+#                           also --compare smc, with the figure), if the binary has simulate
 # on studies/paper-brake.toml (the hub locks at t_e), and the same sweeps without the brake
 # under no-brake/ on the reference study with the Bryson preset (paper-bryson.toml, written
 # by this script: studies/paper.toml plus `[control.lqr] preset = "bryson"`; smc and smc-pzt
@@ -91,8 +91,13 @@ fi
 
 if "$BIN" simulate --help > /dev/null 2>&1; then
     for c in "${CONTROLLERS[@]}"; do
+        # smc-pzt's figure overlays smc (dashed); the other two keep JSON and a CSV of
+        # 400 rows only (the figure is 1 MB).
+        compare=()
+        [ "$c" = smc-pzt ] && compare=(--compare smc)
         run "brake/simulate-$c" --study "$STUDY" --out "$OUT/brake/simulate-$c" \
-            simulate --placement 0,0.255 --controller "$c"
+            simulate --placement 0,0.255 --controller "$c" --rows 400 "${compare[@]}"
+        [ "$c" = smc-pzt ] || rm -f "$OUT/brake/simulate-$c/simulation.png"
     done
 else
     echo "no simulate command in $BIN: simulate runs skipped" | tee -a "$TIMING"
