@@ -222,12 +222,13 @@ fn unstable_loop_is_rejected_works() {
     match evaluate(&study, &root, ControllerKind::SmcPzt, &mut ws) {
         Ok(m) => {
             println!(
-                "k_r = 3e4, pair at 0: J_res {:.4e} (a number that must not be ranked), radius {:.6}",
-                m.j_res, m.loop_spectral_radius
+                "k_r = 3e4, pair at 0: J_res {:.4e} (a number that must not be ranked), radius {:.6}, saturated samples {:.3}",
+                m.j_res, m.loop_spectral_radius, m.saturation_fraction
             );
             assert!(m.loop_spectral_radius > 1.0);
-            // Lower than the best stable one-pair layout at this gain (J_res ≈ 6.4e-5 at
-            // a = 0.0158 m, see the next test): ranking it would pick a limit cycle.
+            // Lower than any stable one-pair layout at this gain (the next test's sweep
+            // and optimize find ≈ 6.4–7.2e-5 just outside the unstable region, a ≈ 0.016
+            // to 0.02 m): ranking it would pick an unstable loop held by saturation.
             assert!(m.j_res < 6.3e-5, "{}", m.j_res);
             let err = check_loop(&m).unwrap_err().to_string();
             assert!(err.contains("unstable"), "{err}");
