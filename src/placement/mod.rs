@@ -2,7 +2,8 @@
 //!
 //! The exhaustive sweep: a [`Grid`] of ordered, non-overlapping layouts is evaluated by
 //! an [`Evaluator`] in parallel by [`run_sweep`], written to `sweep.csv`/`sweep.json`
-//! ([`SweepReport`]); shards are joined by [`merge_shards`].
+//! ([`SweepReport`]); shards are joined by [`merge_shards`]. Trade-offs between criteria:
+//! [`pareto_front`].
 
 mod criteria;
 mod evaluator;
@@ -10,6 +11,7 @@ mod frequency;
 mod grid;
 mod merge;
 mod optimise;
+mod pareto;
 mod report;
 mod sweep;
 
@@ -18,6 +20,7 @@ pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
 pub use grid::Grid;
 pub use merge::merge_shards;
+pub use pareto::{dominates, pareto_front};
 pub use optimise::{optimise, Evaluation, Method, OptimiseParams, OptimiseResult, PlacementSpace};
 pub use report::{
     local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
