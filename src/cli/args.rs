@@ -61,6 +61,10 @@ pub enum Command {
     /// Search the pair layout that optimises one criterion (optimize.json, optimize.png,
     /// optimize_map.png, optimize.journal.csv for --resume).
     Optimize(commands::optimize::OptimizeArgs),
+    /// The whole method on one study into one folder: modes, sweeps, Pareto set,
+    /// optimisers, closed-loop runs, sensitivity, report.md and report.html (default
+    /// folder results/<study name>/study/).
+    Study(commands::study::StudyArgs),
 }
 
 const SWEEP_EXAMPLES: &str = "\

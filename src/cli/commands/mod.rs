@@ -3,6 +3,7 @@
 pub mod merge;
 pub mod modes;
 pub mod optimize;
+pub mod study;
 pub mod sweep;
 
 use super::args::{Cli, Command};
@@ -14,5 +15,6 @@ pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
         Command::Sweep(args) => sweep::run(&cli.global, args),
         Command::Merge(args) => merge::run(&cli.global, args),
         Command::Optimize(args) => optimize::run(&cli.global, args),
+        Command::Study(args) => study::run(&cli.global, args),
     }
 }

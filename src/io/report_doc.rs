@@ -1,0 +1,637 @@
+//! The text of the study report: a [`Document`] built from a [`StudySummary`], read top to
+//! bottom — headline findings, parameters and assumptions, modes, the one- and two-pair
+//! sweeps, the trade-off between criteria, the optimisers, the closed-loop runs, the
+//! sensitivity of the choice, and how the folder was made.
+
+use super::report::Document;
+use super::report_study::{StudySummary, Tradeoff};
+
+/// `(a1, a2) m` with millimetre resolution.
+fn layout(p: &[f64]) -> String {
+    let parts: Vec<String> = p.iter().map(|v| format!("{v:.3}")).collect();
+    format!("({}) m", parts.join(", "))
+}
+
+fn layout_bare(p: &[f64]) -> String {
+    let parts: Vec<String> = p.iter().map(|v| format!("{v:.3}")).collect();
+    parts.join(", ")
+}
+
+fn sci(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.4e}")
+    } else {
+        "–".into()
+    }
+}
+
+fn opt_sci(v: Option<f64>) -> String {
+    v.map_or("–".into(), sci)
+}
+
+fn pct(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:+.1} %")
+    } else {
+        "–".into()
+    }
+}
+
+fn mm(v: f64) -> String {
+    format!("{:.1}", v * 1e3)
+}
+
+/// What the trade-off says about frequency-based placement, in words.
+fn verdict(t: &Tradeoff) -> String {
+    let same = t.layout_distance_m < 5e-4;
+    let mut s = if same {
+        format!(
+            "**The frequency-based optimum is also the closed-loop optimum**: the two-pair layout \
+             with the highest `max_freq`, a = {}, is the one with the lowest vibration energy \
+             (J_vib = {} J s).",
+            layout(&t.max_freq_best.placement),
+            sci(t.j_vib_best.value)
+        )
+    } else {
+        format!(
+            "**The frequency-based optimum is not the closed-loop optimum**: the highest \
+             `max_freq` is at a = {} with J_vib = {} J s, the lowest J_vib at a = {} \
+             (J_vib = {} J s): {} more vibration energy, layouts {} mm apart.",
+            layout(&t.max_freq_best.placement),
+            sci(t.j_vib_at_max_freq_best),
+            layout(&t.j_vib_best.placement),
+            sci(t.j_vib_best.value),
+            pct(t.j_vib_loss_of_max_freq_best_percent),
+            mm(t.layout_distance_m)
+        )
+    };
+    if let (Some(j), Some(l)) = (t.rule_j_vib, t.rule_j_vib_loss_percent) {
+        s.push_str(&format!(
+            " The placement rule's layout has J_vib = {} J s, {} against the best.",
+            sci(j),
+            pct(l)
+        ));
+    }
+    if let (Some(j), Some(l)) = (t.reference_j_vib, t.reference_j_vib_loss_percent) {
+        s.push_str(&format!(
+            " The study's own layout has J_vib = {} J s ({}).",
+            sci(j),
+            pct(l)
+        ));
+    }
+    s
+}
+
+/// The report of a study run.
+pub fn document(s: &StudySummary) -> Document {
+    let p = &s.parameters;
+    let mut d = Document::new(format!(
+        "PZT pair placement on the `{}` arm: the whole method in one run",
+        s.study
+    ));
+    d.paragraph(format!(
+        "Written by `{} {}` (`sfm-place study`{}) in {:.1} s on {} thread{}. Everything below \
+         comes from the files in this folder; `summary.json` holds every number of this report.",
+        s.software.name,
+        s.software.version,
+        if s.plan.quick { " --quick" } else { "" },
+        s.wall_s,
+        s.threads,
+        if s.threads == 1 { "" } else { "s" }
+    ));
+
+    // --- Headline. ---
+    d.heading(2, "Findings");
+    let mut items = Vec::new();
+    if let (Some(b1), Some(f1)) = (s.modes.bare_hz.first(), s.modes.patched_hz.first()) {
+        items.push(format!(
+            "Bare beam ({} root): f1⁰ = {b1:.4} Hz{}. With the study's pairs at a = {}: f1 = {f1:.4} Hz{}.",
+            s.modes.boundary,
+            s.modes.bare_hz.get(1).map_or(String::new(), |v| format!(", f2⁰ = {v:.4} Hz")),
+            layout(&s.modes.placement),
+            s.modes.patched_hz.get(1).map_or(String::new(), |v| format!(", f2 = {v:.4} Hz")),
+        ));
+    }
+    if let Some(r) = &s.one_pair.rule {
+        items.push(format!(
+            "One pair ({} mm grid): f1 peaks at a = {:.3} m ({:.4} Hz), the best interior maximum of f2 is at a = {:.3} m ({:.4} Hz); the **placement rule gives a = {}**{}.",
+            mm(s.one_pair.step_m),
+            r.f1_peak_m,
+            r.f1_hz,
+            r.f2_interior_maximum_m,
+            r.f2_hz,
+            layout(&r.placement),
+            if r.feasible { "" } else { " (not feasible: the pairs overlap)" }
+        ));
+    }
+    let t = &s.tradeoff;
+    items.push(format!(
+        "Two pairs ({} mm grid, {} layouts, {} failed): best `max_freq` = {:.5} at a = {}; lowest J_vib = {} J s at a = {}.",
+        mm(s.two_pair.step_m),
+        s.two_pair.rows,
+        s.two_pair.failed,
+        t.max_freq_best.value,
+        layout(&t.max_freq_best.placement),
+        sci(t.j_vib_best.value),
+        layout(&t.j_vib_best.placement)
+    ));
+    items.push(verdict(t));
+    if let Some(f) = s.pareto.first() {
+        items.push(format!(
+            "Pareto set of (max `max_freq`, min J_vib): {} layout{}; adding the controllability index: {} layout{}.",
+            f.layouts.len(),
+            if f.layouts.len() == 1 { "" } else { "s" },
+            s.pareto.get(1).map_or(0, |f| f.layouts.len()),
+            if s.pareto.get(1).map_or(0, |f| f.layouts.len()) == 1 { "" } else { "s" },
+        ));
+    }
+    if let Some(rho) = s.two_pair.rank_correlation.get("max_freq/j_vib") {
+        items.push(format!(
+            "Over the grid, `max_freq` and J_vib have Spearman rank correlation {rho:.3}{}{}.",
+            s.two_pair
+                .rank_correlation
+                .get("f1_hz/j_vib")
+                .map_or(String::new(), |r| format!("; f1 and J_vib {r:.3}")),
+            s.two_pair
+                .rank_correlation
+                .get("f2_hz/j_vib")
+                .map_or(String::new(), |r| format!(", f2 and J_vib {r:.3}")),
+        ));
+    }
+    let comp = s.closed_loop.iter().find(|r| {
+        r.layout.contains("vibration-energy optimum") && r.controller == "composite"
+    });
+    let smc = comp.and_then(|c| {
+        s.closed_loop
+            .iter()
+            .find(|r| r.layout == c.layout && r.controller == "smc")
+    });
+    if let (Some(c), Some(m)) = (comp, smc) {
+        items.push(format!(
+            "At the J_vib optimum a = {}, the composite controller (fuzzy SMC + LQR on the modes with the PZT voltages) leaves J_vib = {} J s and a residual tip vibration of {:.3} mm, against {} J s and {:.3} mm with sliding mode on the hub alone ({} J_vib).",
+            layout(&c.placement),
+            sci(c.metrics.j_vib),
+            1e3 * c.metrics.residual_tip_m,
+            sci(m.metrics.j_vib),
+            1e3 * m.metrics.residual_tip_m,
+            pct(100.0 * (c.metrics.j_vib / m.metrics.j_vib - 1.0)),
+        ));
+    }
+    if s.sensitivity.len() > 1 {
+        let worst_j = s
+            .sensitivity
+            .iter()
+            .max_by(|a, b| a.j_vib_best_shift_m.total_cmp(&b.j_vib_best_shift_m))
+            .expect("rows");
+        let worst_f = s
+            .sensitivity
+            .iter()
+            .max_by(|a, b| a.max_freq_best_shift_m.total_cmp(&b.max_freq_best_shift_m))
+            .expect("rows");
+        items.push(format!(
+            "Sensitivity ({} variants): the J_vib optimum moves by at most {} mm ({}), the `max_freq` optimum by at most {} mm ({}).",
+            s.sensitivity.len() - 1,
+            mm(worst_j.j_vib_best_shift_m),
+            worst_j.variant,
+            mm(worst_f.max_freq_best_shift_m),
+            worst_f.variant
+        ));
+    }
+    d.list(items);
+
+    // --- Parameters. ---
+    d.heading(2, "Parameters and assumptions");
+    let row = |k: &str, v: String, u: &str, note: &str| {
+        vec![k.to_string(), v, u.to_string(), note.to_string()]
+    };
+    d.table(
+        "Inputs of this run (the full study is in `study.resolved.toml`).",
+        vec!["quantity".into(), "value".into(), "unit".into(), "note".into()],
+        vec![
+            row("beam length L", format!("{}", p.beam_length_m), "m", ""),
+            row("patch length L_p", format!("{}", p.patch_length_m), "m", "one pair = two collocated patches"),
+            row("d31", format!("{:.3e}", p.d31_m_per_v), "m/V", "sets the PZT moment per volt κ"),
+            row("voltage limit", format!("{}", p.max_voltage_v), "V", "PZT voltages saturate here"),
+            row("torque limit", format!("{}", p.max_torque_nm), "N m", "hub motor"),
+            row("tip mass", format!("{}", p.tip_mass_kg), "kg", ""),
+            row("modal damping ζ", format!("{}", p.damping_ratio), "–", "every mode, closed-loop runs"),
+            row(
+                "ζ of the controllability index",
+                format!("{}", p.controllability_zeta),
+                "–",
+                if (p.controllability_zeta - p.damping_ratio).abs() > 1e-15 {
+                    "assumed: the index needs ζ > 0 (Gramian of an undamped model is unbounded)"
+                } else {
+                    "the study's"
+                },
+            ),
+            row("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped modes (SPEC §4)"),
+            row("FE mesh", format!("{}", p.elements), "elements", "target count"),
+            row("modes (controller, criteria)", format!("{}", p.modes), "–", ""),
+            row("modes (simulated plant)", format!("{}", p.plant_modes), "–", ""),
+            row(
+                "trajectory",
+                format!("{} → {}", p.theta0_rad, p.theta_end_rad),
+                "rad",
+                &format!("quintic rest-to-rest move in t_e = {} s", p.t_end_s),
+            ),
+            row("simulated time", format!("{}", p.duration_s), "s", &format!("RK4 step {} s", p.step_s)),
+            row("control rate", format!("{}", p.control_rate_hz), "Hz", "zero-order hold"),
+            row("least gap between pairs", format!("{}", p.min_gap_m), "m", ""),
+            row("the study's layout", layout_bare(&p.reference_placement), "m", "pair starts"),
+        ],
+    );
+    d.paragraph(
+        "Criteria (SPEC §7): `max_freq` = Σ_k w_k f_k / f_k⁰ with equal weights (maximise); \
+         `controllability` = Hac–Liu index of the modal Gramian (maximise); `J_vib` = ∫ ½ (q'ᵀq' + qᵀKq) dt \
+         over the closed-loop run of the composite controller (minimise); `J_res` the same \
+         integral after the move (minimise). A layout whose sampled closed loop is unstable is \
+         not ranked (it is marked failed in the sweep).",
+    );
+
+    // --- Modes. ---
+    d.heading(2, "Modes of the arm");
+    let mrows: Vec<Vec<String>> = s
+        .modes
+        .bare_hz
+        .iter()
+        .zip(&s.modes.patched_hz)
+        .enumerate()
+        .map(|(k, (b, f))| {
+            vec![
+                format!("{}", k + 1),
+                format!("{b:.4}"),
+                format!("{f:.4}"),
+                format!("{:+.2}", 100.0 * (f / b - 1.0)),
+            ]
+        })
+        .collect();
+    d.table(
+        format!(
+            "Natural frequencies, {} root, bare beam against the study's pairs at a = {}.",
+            s.modes.boundary,
+            layout(&s.modes.placement)
+        ),
+        vec![
+            "mode".into(),
+            "bare f⁰ (Hz)".into(),
+            "with pairs f (Hz)".into(),
+            "change (%)".into(),
+        ],
+        mrows,
+    );
+    d.figure(
+        "modes/modes.png",
+        "Mode shapes of the arm with the study's pairs (normalised to unit maximum; pair spans shaded).",
+    );
+
+    // --- One pair. ---
+    d.heading(2, "One pair: where the frequencies peak");
+    d.paragraph(format!(
+        "A single pair is moved along the beam in {} mm steps ({} layouts, `sweep-1pair/`). \
+         The reference study's rule puts the first pair where f1 peaks and the second at the \
+         best interior local maximum of f2.",
+        mm(s.one_pair.step_m),
+        s.one_pair.rows
+    ));
+    d.figure(
+        "sweep-1pair/sweep.png",
+        "One pair: frequencies, `max_freq` and the closed-loop J_vib against the pair start a (bare beam dashed, local maxima marked, the rule's two starts dotted).",
+    );
+    let lm: Vec<String> = s
+        .one_pair
+        .local_maxima
+        .iter()
+        .map(|(k, v)| {
+            format!(
+                "`{k}`: local maxima at a = {} m",
+                v.iter()
+                    .map(|a| format!("{a:.3}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+        .chain(s.one_pair.best.get("j_vib").map(|b| {
+            format!(
+                "`j_vib`: lowest at a = {:.3} m ({} J s)",
+                b.placement[0],
+                sci(b.value)
+            )
+        }))
+        .collect();
+    d.list(lm);
+
+    // --- Two pairs. ---
+    d.heading(2, "Two pairs: every criterion over the grid");
+    d.paragraph(format!(
+        "Every ordered, non-overlapping layout of two pairs with starts on a {} mm grid: {} \
+         layouts, each with an FE modal solve, the controllability index and a closed-loop \
+         run of the composite controller ({:.1} s, `sweep-2pair/`).",
+        mm(s.two_pair.step_m),
+        s.two_pair.rows,
+        s.two_pair.wall_s
+    ));
+    let order = ["f1_hz", "f2_hz", "max_freq", "controllability", "j_vib", "j_res"];
+    let brows: Vec<Vec<String>> = order
+        .iter()
+        .filter_map(|c| s.two_pair.best.get(*c).map(|b| (c, b)))
+        .map(|(c, b)| {
+            vec![
+                format!("`{c}`"),
+                if c.starts_with("j_") { "min" } else { "max" }.to_string(),
+                layout_bare(&b.placement),
+                if c.ends_with("_hz") {
+                    format!("{:.4}", b.value)
+                } else if *c == "max_freq" {
+                    format!("{:.5}", b.value)
+                } else {
+                    sci(b.value)
+                },
+            ]
+        })
+        .collect();
+    d.table(
+        "Best two-pair layout of the grid per column.",
+        vec![
+            "column".into(),
+            "sense".into(),
+            "a1, a2 (m)".into(),
+            "value".into(),
+        ],
+        brows,
+    );
+    if !s.two_pair.named.is_empty() {
+        let nrows: Vec<Vec<String>> = s
+            .two_pair
+            .named
+            .iter()
+            .map(|(n, v)| {
+                let g = |c: &str| v.get(c).copied().unwrap_or(f64::NAN);
+                vec![
+                    if n == "reference" { "study's layout".into() } else { "placement rule".into() },
+                    format!("{:.4}", g("f1_hz")),
+                    format!("{:.4}", g("f2_hz")),
+                    format!("{:.5}", g("max_freq")),
+                    sci(g("controllability")),
+                    sci(g("j_vib")),
+                    sci(g("j_res")),
+                ]
+            })
+            .collect();
+        d.table(
+            "The study's layout and the placement rule's on the same grid.",
+            vec![
+                "layout".into(),
+                "f1 (Hz)".into(),
+                "f2 (Hz)".into(),
+                "max_freq".into(),
+                "controllability".into(),
+                "J_vib (J s)".into(),
+                "J_res (J s)".into(),
+            ],
+            nrows,
+        );
+    }
+    for (file, caption) in [
+        ("sweep_f1.png", "f1 over the two pair starts (blank: the pairs overlap)."),
+        ("sweep_f2.png", "f2 over the two pair starts."),
+        ("sweep_j_vib.png", "Closed-loop vibration energy J_vib of the composite controller over the two pair starts."),
+        ("sweep_controllability.png", "Hac–Liu controllability index over the two pair starts."),
+    ] {
+        d.figure(format!("sweep-2pair/{file}"), caption);
+    }
+
+    // --- Trade-off. ---
+    d.heading(2, "Trade-off: frequency against closed-loop vibration energy");
+    d.paragraph(verdict(t));
+    d.figure(
+        "pareto.png",
+        "Every two-pair layout of the grid: `max_freq` against J_vib, coloured by the controllability index; the Pareto set ringed.",
+    );
+    for f in &s.pareto {
+        let names: Vec<String> = f.objectives.iter().map(|(n, _)| n.clone()).collect();
+        let frows: Vec<Vec<String>> = f
+            .layouts
+            .iter()
+            .map(|l| {
+                let g = |c: &str| l.values.get(c).copied().unwrap_or(f64::NAN);
+                vec![
+                    layout_bare(&l.placement),
+                    format!("{:.4}", g("f1_hz")),
+                    format!("{:.4}", g("f2_hz")),
+                    format!("{:.5}", g("max_freq")),
+                    sci(g("controllability")),
+                    sci(g("j_vib")),
+                ]
+            })
+            .collect();
+        d.table(
+            format!(
+                "Pareto set of ({}) over the grid: {} non-dominated layout{}.",
+                f.objectives
+                    .iter()
+                    .map(|(n, s)| format!("{s} `{n}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                f.layouts.len(),
+                if f.layouts.len() == 1 { "" } else { "s" }
+            ),
+            vec![
+                "a1, a2 (m)".into(),
+                "f1 (Hz)".into(),
+                "f2 (Hz)".into(),
+                "max_freq".into(),
+                "controllability".into(),
+                "J_vib (J s)".into(),
+            ],
+            frows,
+        );
+        let _ = names;
+    }
+    let crows: Vec<Vec<String>> = s
+        .two_pair
+        .rank_correlation
+        .iter()
+        .map(|(k, v)| vec![format!("`{}`", k.replace('/', "` – `")), format!("{v:.3}")])
+        .collect();
+    d.table(
+        "Spearman rank correlation between columns over the grid (−1: one rises exactly as the other falls).",
+        vec!["columns".into(), "ρ".into()],
+        crows,
+    );
+
+    // --- Optimisers. ---
+    d.heading(2, "Optimisers under each criterion");
+    d.paragraph(format!(
+        "Nelder–Mead on the feasible reparametrisation of two pairs (SPEC §7), {} random starts, \
+         {} evaluations per start, placement resolution 0.1 mm, against the best of the {} mm \
+         grid above.",
+        s.plan.optimise_starts,
+        s.plan.optimise_budget_per_start_pair * 2,
+        mm(s.two_pair.step_m)
+    ));
+    let orows: Vec<Vec<String>> = s
+        .optimise
+        .iter()
+        .map(|o| {
+            vec![
+                format!("`{}`", o.criterion),
+                o.sense.clone(),
+                layout_bare(&o.best.placement),
+                sci(o.best.value),
+                o.grid_best
+                    .as_ref()
+                    .map_or("–".into(), |g| layout_bare(&g.placement)),
+                opt_sci(o.grid_best.as_ref().map(|g| g.value)),
+                format!("{}", o.evaluations),
+                format!("{:.1}", o.wall_s),
+            ]
+        })
+        .collect();
+    d.table(
+        "Optimiser best against grid best (`optimize.csv`).",
+        vec![
+            "criterion".into(),
+            "sense".into(),
+            "optimiser a1, a2 (m)".into(),
+            "value".into(),
+            "grid a1, a2 (m)".into(),
+            "grid value".into(),
+            "evaluations".into(),
+            "time (s)".into(),
+        ],
+        orows,
+    );
+
+    // --- Closed loop. ---
+    d.heading(2, "Closed loop: composite controller against sliding mode");
+    d.paragraph(
+        "Each chosen layout is run with the composite controller (fuzzy sliding mode on the hub \
+         torque plus a discrete LQR on the modes driving the hub torque and the PZT voltages) and \
+         with the sliding-mode hub torque alone (`smc`, PZT voltages zero). Layouts within 0.5 mm \
+         of each other are one row (names joined by `=`).",
+    );
+    let lrows: Vec<Vec<String>> = s
+        .closed_loop
+        .iter()
+        .map(|r| {
+            let m = &r.metrics;
+            vec![
+                r.layout.clone(),
+                layout_bare(&r.placement),
+                r.controller.clone(),
+                sci(m.j_vib),
+                sci(m.j_res),
+                format!("{:.3}", 1e3 * m.rms_error_rad),
+                format!("{:.3}", 1e3 * m.residual_tip_m),
+                format!("{:.3}", m.settling_time_s),
+                format!("{:.2}", m.peak_torque_nm),
+                format!("{:.1}", m.peak_voltage_v),
+            ]
+        })
+        .collect();
+    d.table(
+        "Closed-loop metrics (`closed_loop.csv`): J in J s, RMS tracking error in mrad, residual tip vibration (max |w_L| after the move) in mm, 2 % settling time of the tip after the move in s, peak torque in N m, peak voltage in V.",
+        vec![
+            "layout".into(),
+            "a1, a2 (m)".into(),
+            "controller".into(),
+            "J_vib".into(),
+            "J_res".into(),
+            "RMS error".into(),
+            "residual tip".into(),
+            "settling".into(),
+            "peak τ".into(),
+            "peak U".into(),
+        ],
+        lrows,
+    );
+    d.figure(
+        "closed_loop.png",
+        "Time histories of the move: composite against SMC at the J_vib optimum, and the composite controller at another chosen layout (dashed); the end of the move t_e dotted.",
+    );
+
+    // --- Sensitivity. ---
+    d.heading(2, "Sensitivity of the chosen layout");
+    d.paragraph(format!(
+        "One input changed at a time; for each variant the placement rule is re-read from a \
+         one-pair scan ({} mm), the `max_freq` optimum is a grid search on {} mm refined by \
+         Nelder–Mead, the J_vib optimum a grid search on {} mm refined by Nelder–Mead. The \
+         closed-loop model uses clamped modes whatever the boundary of the frequency model, so \
+         the boundary variant moves the frequency-based choices only. Shifts are the largest \
+         change of a pair start against the first row.",
+        mm(s.plan.one_pair_step_m),
+        mm(s.plan.two_pair_step_m),
+        mm(s.plan.sensitivity_step_m)
+    ));
+    let srows: Vec<Vec<String>> = s
+        .sensitivity
+        .iter()
+        .map(|r| {
+            vec![
+                r.variant.clone(),
+                r.rule.as_deref().map_or("–".into(), |p| {
+                    format!("{}{}", layout_bare(p), if r.rule_feasible { "" } else { " (overlap)" })
+                }),
+                layout_bare(&r.max_freq_best.placement),
+                format!("{:.5}", r.max_freq_best.value),
+                layout_bare(&r.j_vib_best.placement),
+                sci(r.j_vib_best.value),
+                pct(100.0 * (r.j_vib_at_max_freq_best / r.j_vib_best.value - 1.0)),
+                r.j_vib_at_rule
+                    .map_or("–".into(), |j| pct(100.0 * (j / r.j_vib_best.value - 1.0))),
+                mm(r.max_freq_best_shift_m),
+                mm(r.j_vib_best_shift_m),
+            ]
+        })
+        .collect();
+    d.table(
+        "Chosen layouts per variant (`sensitivity.csv`); the J_vib columns give the extra vibration energy of the `max_freq` optimum and of the rule's layout over the J_vib optimum.",
+        vec![
+            "variant".into(),
+            "rule a1, a2 (m)".into(),
+            "max_freq a1, a2 (m)".into(),
+            "max_freq".into(),
+            "J_vib a1, a2 (m)".into(),
+            "J_vib (J s)".into(),
+            "J_vib of max_freq opt.".into(),
+            "J_vib of rule".into(),
+            "max_freq shift (mm)".into(),
+            "J_vib shift (mm)".into(),
+        ],
+        srows,
+    );
+
+    // --- Reproduction. ---
+    d.heading(2, "How this folder was made");
+    d.code(if s.plan.quick {
+        "cargo run --release -- --out <folder> study --quick".to_string()
+    } else {
+        format!(
+            "cargo run --release -- --out results/{}/study study",
+            s.study
+        )
+    });
+    let trows: Vec<Vec<String>> = s
+        .stage_seconds
+        .iter()
+        .map(|(k, v)| vec![k.clone(), format!("{v:.1}")])
+        .chain(std::iter::once(vec![
+            "**total**".to_string(),
+            format!("{:.1}", s.wall_s),
+        ]))
+        .collect();
+    d.table(
+        "Wall time per stage (s); the machine may have been shared.",
+        vec!["stage".into(), "time (s)".into()],
+        trows,
+    );
+    d.list([
+        "`modes/`: `modes.csv`, `mode_shapes.csv`, `modes.png` of the study's layout.",
+        "`sweep-1pair/`, `sweep-2pair/`: `sweep.csv` (every layout), `sweep.json` (best, local maxima, rule, mode identity), maps; each as `sfm-place sweep` writes them.",
+        "`pareto.csv`: the Pareto set of (`max_freq`, J_vib, controllability); `pareto.png`.",
+        "`optimize.csv`, `closed_loop.csv`, `closed_loop.png`, `sensitivity.csv`.",
+        "`summary.json`: every number of this report; `study.resolved.toml`: the study used.",
+    ]);
+    d
+}

@@ -1,0 +1,359 @@
+//! Figures of the study report (`sfm-place study`) that no single command draws.
+//!
+//! - [`plot_pareto`]: `pareto.png`, every two-pair layout as a point of `max_freq` (x)
+//!   against `J_vib` (y), coloured by the controllability index, the Pareto set of
+//!   (max `max_freq`, min `J_vib`) ringed and joined, named layouts marked.
+//! - [`plot_closed_loop`]: `closed_loop.png`, four panels over time (tip deflection,
+//!   tracking error, hub torque, voltage of pair 1) for a few recorded runs, the end of
+//!   the move t_e dotted.
+//!
+//! Files are written atomically (temporary file beside the target, then rename).
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use super::output::write_atomic_with;
+use super::plot::{init_fonts, FONT};
+use super::report_study::ParetoFront;
+use crate::error::{Error, Result};
+use crate::placement::SweepTable;
+use crate::sim::TimeHistory;
+
+type DrawResult = std::result::Result<(), String>;
+
+fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+const COLOURS: [RGBColor; 4] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+];
+
+fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<()>
+where
+    F: Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
+{
+    init_fonts();
+    write_atomic_with(path, |tmp| {
+        draw(BitMapBackend::new(tmp, size).into_drawing_area()).map_err(|reason| Error::Plot {
+            path: path.to_path_buf(),
+            reason,
+        })
+    })
+}
+
+/// `(lo, hi)` of the finite values, padded by 5 % (a unit range when there are none).
+fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = 0.05 * (hi - lo).max(1e-9 * hi.abs().max(1e-300));
+    (lo - pad, hi + pad)
+}
+
+/// Draws `pareto.png` (see the module docs). `marks` are named layouts (an empty layout
+/// or one not on the grid is left out).
+pub fn plot_pareto(
+    path: &Path,
+    table: &SweepTable,
+    front: &ParetoFront,
+    marks: &[(&str, Vec<f64>)],
+) -> Result<()> {
+    let col = |n: &str| {
+        table.column(n).ok_or_else(|| Error::Plot {
+            path: path.to_path_buf(),
+            reason: format!("the sweep has no column `{n}`"),
+        })
+    };
+    let (cm, cj) = (col("max_freq")?, col("j_vib")?);
+    let cc = table.column("controllability");
+    let ok: Vec<usize> = (0..table.rows())
+        .filter(|&r| table.status[r] == "ok")
+        .collect();
+    let x = |r: usize| table.value(r, cm);
+    let y = |r: usize| 1e3 * table.value(r, cj);
+    let z = |r: usize| cc.map_or(f64::NAN, |c| table.value(r, c));
+    render(path, (1000, 720), |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let root = root
+            .titled(
+                "Two pairs: frequency criterion against closed-loop vibration energy",
+                (FONT, 21).into_font(),
+            )
+            .map_err(err)?;
+        let (main, bar) = root.split_horizontally(850);
+        let (x0, x1) = padded(ok.iter().map(|&r| x(r)));
+        let (y0, y1) = padded(ok.iter().map(|&r| y(r)));
+        let (z0, mut z1) = {
+            let (l, h) = ok
+                .iter()
+                .map(|&r| z(r))
+                .filter(|v| v.is_finite())
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                    (l.min(v), h.max(v))
+                });
+            if l.is_finite() {
+                (l, h)
+            } else {
+                (0.0, 1.0)
+            }
+        };
+        if z1 <= z0 {
+            z1 = z0 + 1e-3 * z0.abs().max(f64::MIN_POSITIVE);
+        }
+        let colour = |v: f64| {
+            if v.is_finite() {
+                ViridisRGB::get_color_normalized(v, z0, z1)
+            } else {
+                RGBColor(150, 150, 150)
+            }
+        };
+        let mut chart = ChartBuilder::on(&main)
+            .margin(15)
+            .x_label_area_size(50)
+            .y_label_area_size(80)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("max_freq = mean of f_k / f_k⁰ (1, larger is better)")
+            .y_desc("J_vib (mJ s, smaller is better)")
+            .label_style((FONT, 15))
+            .axis_desc_style((FONT, 17))
+            .light_line_style(RGBColor(235, 235, 235))
+            .x_label_formatter(&|v| format!("{v:.2}"))
+            .y_label_formatter(&|v| format!("{v:.2}"))
+            .draw()
+            .map_err(err)?;
+        chart
+            .draw_series(
+                ok.iter()
+                    .map(|&r| Circle::new((x(r), y(r)), 3, colour(z(r)).filled())),
+            )
+            .map_err(err)?
+            .label(format!("{} grid layouts (colour: controllability)", ok.len()))
+            .legend(|(a, b)| Circle::new((a + 10, b), 4, ViridisRGB::get_color(0.5).filled()));
+        let fp: Vec<(f64, f64)> = front
+            .layouts
+            .iter()
+            .filter_map(|p| Some((*p.values.get("max_freq")?, 1e3 * p.values.get("j_vib")?)))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(fp.clone(), RED.stroke_width(2)))
+            .map_err(err)?;
+        chart
+            .draw_series(
+                fp.iter()
+                    .map(|&p| Circle::new(p, 9, RED.stroke_width(3))),
+            )
+            .map_err(err)?
+            .label(format!(
+                "Pareto set (max max_freq, min J_vib): {} layout{}",
+                fp.len(),
+                if fp.len() == 1 { "" } else { "s" }
+            ))
+            .legend(|(a, b)| Circle::new((a + 10, b), 7, RED.stroke_width(3)));
+        if let (Some(p), Some(q)) = (front.layouts.first(), fp.first()) {
+            chart
+                .draw_series([Text::new(
+                    format!(
+                        "  a = ({:.3}, {:.3}) m",
+                        p.placement[0],
+                        p.placement.get(1).copied().unwrap_or(f64::NAN)
+                    ),
+                    (q.0 - 0.3 * (x1 - x0), q.1 + 0.02 * (y1 - y0)),
+                    (FONT, 15).into_font().color(&RED),
+                )])
+                .map_err(err)?;
+        }
+        for (i, (name, layout)) in marks.iter().enumerate() {
+            let Some(r) = super::report_study::find_row(table, layout) else {
+                continue;
+            };
+            let p = (x(r), y(r));
+            let label = format!(
+                "{name}: a = ({:.3}, {:.3}) m",
+                layout[0],
+                layout.get(1).copied().unwrap_or(f64::NAN)
+            );
+            let style = BLACK.stroke_width(2);
+            if i == 0 {
+                chart
+                    .draw_series([Rectangle::new(
+                        [
+                            (p.0 - 0.006 * (x1 - x0), p.1 - 0.008 * (y1 - y0)),
+                            (p.0 + 0.006 * (x1 - x0), p.1 + 0.008 * (y1 - y0)),
+                        ],
+                        style,
+                    )])
+                    .map_err(err)?
+                    .label(label)
+                    .legend(move |(a, b)| {
+                        Rectangle::new([(a + 5, b - 5), (a + 15, b + 5)], style)
+                    });
+            } else {
+                chart
+                    .draw_series([TriangleMarker::new(p, 9, BLACK.filled())])
+                    .map_err(err)?
+                    .label(label)
+                    .legend(|(a, b)| TriangleMarker::new((a + 10, b), 6, BLACK.filled()));
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font((FONT, 15))
+            .draw()
+            .map_err(err)?;
+
+        // Colour bar of the controllability index.
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(15)
+            .margin_bottom(65)
+            .margin_right(5)
+            .y_label_area_size(0)
+            .right_y_label_area_size(95)
+            .build_cartesian_2d(0.0..1.0, z0..z1)
+            .map_err(err)?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc("controllability index")
+            .label_style((FONT, 13))
+            .axis_desc_style((FONT, 15))
+            .y_label_formatter(&|v| format!("{v:.1e}"))
+            .draw()
+            .map_err(err)?;
+        let n = 200;
+        cb.draw_series((0..n).map(|i| {
+            let a = z0 + (z1 - z0) * i as f64 / n as f64;
+            let b = z0 + (z1 - z0) * (i + 1) as f64 / n as f64;
+            Rectangle::new([(0.0, a), (1.0, b)], colour(0.5 * (a + b)).filled())
+        }))
+        .map_err(err)?;
+        root.present().map_err(err)
+    })
+}
+
+/// One run of [`plot_closed_loop`].
+pub struct HistoryLine<'a> {
+    /// Legend label.
+    pub label: String,
+    /// The recorded history.
+    pub history: &'a TimeHistory,
+    /// Dashed line.
+    pub dashed: bool,
+}
+
+/// Draws `closed_loop.png` (see the module docs); `t_end` is the end of the move (s).
+pub fn plot_closed_loop(path: &Path, title: &str, t_end: f64, runs: &[HistoryLine<'_>]) -> Result<()> {
+    // (column, scale, panel title)
+    let panels: [(&str, f64, &str); 4] = [
+        ("w_tip_m", 1e3, "tip deflection w_L (mm)"),
+        ("error_rad", 1e3, "tracking error θ_d − θ (mrad)"),
+        ("tau_nm", 1.0, "hub torque τ (N m)"),
+        ("u1_v", 1.0, "voltage of pair 1, U_1 (V)"),
+    ];
+    render(path, (1200, 860), |root| {
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, (FONT, 21).into_font()).map_err(err)?;
+        let areas = root.split_evenly((2, 2));
+        for (k, (area, (name, scale, desc))) in areas.iter().zip(panels).enumerate() {
+            let series: Vec<Vec<(f64, f64)>> = runs
+                .iter()
+                .map(|run| {
+                    let cols = run.history.columns();
+                    let t = cols.iter().position(|c| c == "t_s");
+                    let c = cols.iter().position(|c| c == name);
+                    match (t, c) {
+                        (Some(t), Some(c)) => run
+                            .history
+                            .rows()
+                            .map(|row| (row[t], scale * row[c]))
+                            .collect(),
+                        _ => Vec::new(),
+                    }
+                })
+                .collect();
+            let t_max = series
+                .iter()
+                .flatten()
+                .map(|p| p.0)
+                .fold(0.0f64, f64::max)
+                .max(1e-9);
+            let (lo, hi) = padded(series.iter().flatten().map(|p| p.1));
+            let mut chart = ChartBuilder::on(area)
+                .margin(12)
+                .caption(desc, (FONT, 17))
+                .x_label_area_size(40)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..t_max, lo..hi)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("time t (s)")
+                .label_style((FONT, 14))
+                .axis_desc_style((FONT, 15))
+                .light_line_style(RGBColor(235, 235, 235))
+                .x_label_formatter(&|v| format!("{v:.1}"))
+                .y_label_formatter(&|v| {
+                    let m = lo.abs().max(hi.abs());
+                    if m >= 10.0 {
+                        format!("{v:.0}")
+                    } else if m >= 1.0 {
+                        format!("{v:.1}")
+                    } else {
+                        format!("{v:.2}")
+                    }
+                })
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(t_end, lo), (t_end, hi)],
+                    4,
+                    4,
+                    RGBColor(120, 120, 120).stroke_width(1),
+                ))
+                .map_err(err)?;
+            for (i, (run, pts)) in runs.iter().zip(series).enumerate() {
+                let c = COLOURS[i % COLOURS.len()];
+                let style = c.stroke_width(2);
+                let drawn = if run.dashed {
+                    chart.draw_series(DashedLineSeries::new(pts, 7, 4, style))
+                } else {
+                    chart.draw_series(LineSeries::new(pts, style))
+                }
+                .map_err(err)?;
+                if k == 0 {
+                    drawn.label(run.label.clone()).legend(move |(a, b)| {
+                        PathElement::new(vec![(a, b), (a + 22, b)], c.stroke_width(2))
+                    });
+                }
+            }
+            if k == 0 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperRight)
+                    .background_style(WHITE.mix(0.9))
+                    .border_style(BLACK)
+                    .label_font((FONT, 14))
+                    .draw()
+                    .map_err(err)?;
+            }
+        }
+        root.present().map_err(err)
+    })
+}

@@ -1,0 +1,300 @@
+//! Sensitivity of the chosen layouts to the uncertain inputs (part of `sfm-place study`).
+//!
+//! The study is changed one input at a time — d31 by ±20 %, the tip mass to 0 and
+//! 0.06 kg, the modal damping ratio to 0, 1 % and 2 %, the root boundary of the frequency
+//! model to the other of clamped/hub (values equal to the study's own are skipped) — and
+//! for each variant the three choices of a layout are made again:
+//!
+//! - the placement rule, from a one-pair frequency scan on the study plan's one-pair grid
+//!   (read off by [`SweepReport::from_table`], the sweep's own rule);
+//! - the `max-freq` optimum of two pairs: grid search on the two-pair grid, refined by
+//!   Nelder–Mead ([`Method::Grid`]);
+//! - the `vibration-energy` (J_vib) optimum of two pairs: grid search on the plan's
+//!   sensitivity grid, refined by Nelder–Mead.
+//!
+//! The closed-loop model is always built on the clamped modes (SPEC §4), so the boundary
+//! variant changes the frequency-based choices only. Variants run in parallel, each search
+//! inside sequentially (one level of parallelism).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::output::{format_f64, CsvTable};
+use super::report_study::{distance, signed, Point, StudyPlan, StudyProgress, STAGES};
+use crate::error::Result;
+use crate::model::{Boundary, ControllerKind, Layout, Study};
+use crate::placement::{
+    optimise, CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo,
+    Method, OptimiseParams, PlacementSpace, ReportContext, SweepReport, SweepTable,
+};
+
+/// One variant of the study and its chosen layouts.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensitivityRow {
+    /// Short name (`d31 −20 %`).
+    pub variant: String,
+    /// The changed key and its value (`actuator.d31 = -2.192e-10`).
+    pub change: String,
+    /// The placement rule's layout (None if the rule does not apply).
+    pub rule: Option<Vec<f64>>,
+    /// Whether the rule's two pairs fit side by side.
+    pub rule_feasible: bool,
+    /// The `max-freq` optimum and its value.
+    pub max_freq_best: Point,
+    /// The J_vib optimum and its value (J s).
+    pub j_vib_best: Point,
+    /// J_vib of the `max-freq` optimum (J s).
+    pub j_vib_at_max_freq_best: f64,
+    /// J_vib of the rule's layout (J s), when feasible and stable.
+    pub j_vib_at_rule: Option<f64>,
+    /// Largest start difference of the J_vib optimum from the study's own (m).
+    pub j_vib_best_shift_m: f64,
+    /// Largest start difference of the `max-freq` optimum from the study's own (m).
+    pub max_freq_best_shift_m: f64,
+}
+
+/// The variants of `study` (the study itself first, named `as given`).
+pub fn variants(study: &Study) -> Vec<(String, String, Study)> {
+    let mut v = vec![("as given".to_string(), "—".to_string(), study.clone())];
+    let d31 = study.arm.actuator.d31;
+    for (name, f) in [("d31 −20 %", 0.8), ("d31 +20 %", 1.2)] {
+        let mut s = study.clone();
+        s.arm.actuator.d31 = d31 * f;
+        v.push((name.into(), format!("actuator.d31 = {:.4e} m/V", d31 * f), s));
+    }
+    for m in [0.0, 0.06] {
+        if (study.arm.tip.mass - m).abs() > 1e-12 {
+            let mut s = study.clone();
+            s.arm.tip.mass = m;
+            v.push((format!("tip mass {m} kg"), format!("tip.mass = {m} kg"), s));
+        }
+    }
+    for z in [0.0, 0.01, 0.02] {
+        if (study.damping_ratio - z).abs() > 1e-12 {
+            let s = Study {
+                damping_ratio: z,
+                ..study.clone()
+            };
+            v.push((
+                format!("damping {} %", z * 100.0),
+                format!("damping.ratio = {z}"),
+                s,
+            ));
+        }
+    }
+    let other = match study.mesh.boundary {
+        Boundary::Clamped => Boundary::Hub,
+        Boundary::Hub => Boundary::Clamped,
+    };
+    let mut s = study.clone();
+    s.mesh.boundary = other;
+    v.push((
+        format!("{other} boundary"),
+        format!("mesh.boundary = \"{other}\""),
+        s,
+    ));
+    v
+}
+
+/// The placement rule of a one-pair frequency scan of `study` on a grid of `step`.
+fn rule_of(study: &Study, step: f64) -> Result<(Option<Vec<f64>>, bool)> {
+    let grid = Grid::new(&study.arm, step, 1, study.min_gap)?;
+    let eval = FrequencyEvaluator::new(study, study.modes.count)?;
+    let columns = eval.columns();
+    let mut ws = eval.workspace();
+    let mut table = SweepTable {
+        header: std::iter::once("a1_m".to_string())
+            .chain(columns.iter().cloned())
+            .chain(std::iter::once("status".to_string()))
+            .collect(),
+        pairs: 1,
+        columns: columns.clone(),
+        starts: Vec::new(),
+        values: Vec::new(),
+        status: Vec::new(),
+    };
+    let mut row = vec![0.0; columns.len()];
+    for i in 0..grid.points() {
+        let a = grid.position(i);
+        let status = match eval.evaluate(&mut ws, &Layout::new(vec![a]), &mut row, &mut []) {
+            Ok(()) => "ok".to_string(),
+            Err(e) => {
+                row.fill(f64::NAN);
+                e.to_string()
+            }
+        };
+        table.starts.push(a);
+        table.values.extend_from_slice(&row);
+        table.status.push(status);
+    }
+    let baseline: BTreeMap<String, f64> = columns
+        .iter()
+        .zip(eval.baseline())
+        .filter_map(|(c, b)| b.map(|b| (c.clone(), b)))
+        .collect();
+    let report = SweepReport::from_table(
+        &table,
+        ReportContext {
+            study: study.name.clone(),
+            grid: GridInfo::new(&grid, study.min_gap),
+            baseline,
+            shape_points: 0,
+            timing: None,
+            shard: None,
+        },
+    )?;
+    Ok(match report.placement_rule {
+        Some(r) => (Some(r.placement), r.feasible),
+        None => (None, false),
+    })
+}
+
+/// Grid search of `criterion` over two pairs on a grid of `step`, refined by Nelder–Mead
+/// (sequential: the variants run in parallel).
+fn grid_optimum(
+    study: &Study,
+    criterion: Criterion,
+    step: f64,
+    refine: usize,
+    progress: &dyn StudyProgress,
+) -> Result<Point> {
+    let evaluator =
+        CriteriaEvaluator::new(study, study.modes.count, &[criterion], ControllerKind::Composite)?;
+    let space = PlacementSpace::from_arm(&study.arm, 2, study.min_gap)?.with_resolution(1e-4)?;
+    let line = Grid::new(&study.arm, step, 1, study.min_gap)?;
+    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
+    let count = Grid::new(&study.arm, step, 2, study.min_gap)?.count() as usize;
+    let params = OptimiseParams::new(Method::Grid(values))
+        .with_budget(count + refine)?
+        .with_parallel(false)
+        .with_tolerance(1e-10)?;
+    let sign = signed(criterion);
+    let objective = |l: &Layout| -> Result<f64> {
+        let v = evaluator.value(criterion, l).map(|v| sign * v);
+        progress.advance(1);
+        v
+    };
+    let res = optimise(&space, &objective, &params)?;
+    Ok(Point {
+        placement: res.best.starts().to_vec(),
+        value: sign * res.best_value,
+    })
+}
+
+/// Work units of [`sensitivity`] for a progress bar (an upper bound).
+pub fn sensitivity_work(study: &Study, plan: &StudyPlan) -> u64 {
+    let count = |step: f64| {
+        Grid::new(&study.arm, step, 2, study.min_gap).map_or(0, |g| g.count())
+    };
+    let per = count(plan.two_pair_step_m)
+        + count(plan.sensitivity_step_m)
+        + 2 * 2 * plan.refine_budget_per_pair as u64;
+    per * variants(study).len() as u64
+}
+
+/// Runs every variant (see the module docs); the first row is the study itself.
+pub fn sensitivity(
+    study: &Study,
+    plan: &StudyPlan,
+    progress: &dyn StudyProgress,
+) -> Result<Vec<SensitivityRow>> {
+    let vars = variants(study);
+    progress.stage(6, STAGES, "sensitivity", sensitivity_work(study, plan));
+    let refine = 2 * plan.refine_budget_per_pair;
+    let rows: Vec<SensitivityRow> = vars
+        .par_iter()
+        .map(|(name, change, s)| -> Result<SensitivityRow> {
+            let (rule, rule_feasible) = rule_of(s, plan.one_pair_step_m)?;
+            let mf = grid_optimum(s, Criterion::MaxFreq, plan.two_pair_step_m, refine, progress)?;
+            let jv = grid_optimum(
+                s,
+                Criterion::VibrationEnergy,
+                plan.sensitivity_step_m,
+                refine,
+                progress,
+            )?;
+            let j = CriteriaEvaluator::new(
+                s,
+                s.modes.count,
+                &[Criterion::VibrationEnergy],
+                ControllerKind::Composite,
+            )?;
+            let j_of = |p: &[f64]| j.value(Criterion::VibrationEnergy, &Layout::new(p.to_vec()));
+            let j_vib_at_max_freq_best = j_of(&mf.placement)?;
+            let j_vib_at_rule = match (&rule, rule_feasible) {
+                (Some(r), true) => j_of(r).ok(),
+                _ => None,
+            };
+            Ok(SensitivityRow {
+                variant: name.clone(),
+                change: change.clone(),
+                rule,
+                rule_feasible,
+                max_freq_best: mf,
+                j_vib_best: jv,
+                j_vib_at_max_freq_best,
+                j_vib_at_rule,
+                j_vib_best_shift_m: 0.0,
+                max_freq_best_shift_m: 0.0,
+            })
+        })
+        .collect::<Result<_>>()?;
+    let (j0, m0) = (
+        rows[0].j_vib_best.placement.clone(),
+        rows[0].max_freq_best.placement.clone(),
+    );
+    Ok(rows
+        .into_iter()
+        .map(|mut r| {
+            r.j_vib_best_shift_m = distance(&r.j_vib_best.placement, &j0);
+            r.max_freq_best_shift_m = distance(&r.max_freq_best.placement, &m0);
+            r
+        })
+        .collect())
+}
+
+/// Writes `sensitivity.csv`: one row per variant.
+pub fn write_csv(path: &Path, rows: &[SensitivityRow]) -> Result<()> {
+    let mut t = CsvTable::new([
+        "variant",
+        "change",
+        "rule_a1_m",
+        "rule_a2_m",
+        "rule_feasible",
+        "max_freq_a1_m",
+        "max_freq_a2_m",
+        "max_freq",
+        "j_vib_at_max_freq_best",
+        "j_vib_a1_m",
+        "j_vib_a2_m",
+        "j_vib",
+        "j_vib_at_rule",
+        "j_vib_best_shift_m",
+        "max_freq_best_shift_m",
+    ]);
+    let f = |v: Option<f64>| v.map(format_f64).unwrap_or_default();
+    for r in rows {
+        let rule = r.rule.as_deref().unwrap_or(&[]);
+        t.push_record([
+            r.variant.clone(),
+            r.change.clone(),
+            f(rule.first().copied()),
+            f(rule.get(1).copied()),
+            r.rule_feasible.to_string(),
+            f(r.max_freq_best.placement.first().copied()),
+            f(r.max_freq_best.placement.get(1).copied()),
+            f(Some(r.max_freq_best.value)),
+            f(Some(r.j_vib_at_max_freq_best)),
+            f(r.j_vib_best.placement.first().copied()),
+            f(r.j_vib_best.placement.get(1).copied()),
+            f(Some(r.j_vib_best.value)),
+            f(r.j_vib_at_rule),
+            f(Some(r.j_vib_best_shift_m)),
+            f(Some(r.max_freq_best_shift_m)),
+        ]);
+    }
+    t.write(path)
+}
