@@ -10,29 +10,28 @@ mod modes_report;
 #[cfg(feature = "plot")]
 pub mod optimize_plot;
 mod output;
+#[cfg(feature = "plot")]
+pub mod plot;
 mod report;
 mod report_doc;
 #[cfg(feature = "plot")]
 pub mod report_plot;
 mod report_sensitivity;
 mod report_study;
-#[cfg(feature = "plot")]
-pub mod plot;
 mod study;
 #[cfg(feature = "plot")]
 pub mod sweep_plot;
 
 pub use modes_report::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
+pub use output::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
 pub use report::{base64_encode, Block, Document};
 pub use report_doc::document;
 pub use report_sensitivity::{sensitivity, variants, SensitivityRow};
 pub use report_study::{
     controllability_zeta, run_study, spearman, ClosedLoopRun, FrontPoint, ModesSummary, NoProgress,
     OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,
-    StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary, CONTROLLABILITY_ZETA,
-    STAGES,
+    StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary, CONTROLLABILITY_ZETA, STAGES,
 };
-pub use output::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
 pub use study::{
     load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile, DampingFile,
     HubFile, KappaFile, LqrFile, MeshFile, ModesFile, Overrides, PlacementFile, PztFile,

@@ -98,13 +98,17 @@ impl Document {
         rows: Vec<Vec<String>>,
     ) -> &mut Self {
         for r in &rows {
-            assert_eq!(r.len(), header.len(), "table row length differs from header");
+            assert_eq!(
+                r.len(),
+                header.len(),
+                "table row length differs from header"
+            );
         }
         self.tables += 1;
         let align_right = (0..header.len())
             .map(|c| {
                 rows.iter().all(|r| {
-                    let t = r[c].trim().trim_end_matches('%');
+                    let t = r[c].trim().trim_end_matches('%').trim();
                     t.is_empty() || t == "–" || t.parse::<f64>().is_ok()
                 })
             })
@@ -164,7 +168,11 @@ impl Document {
                     let _ = writeln!(
                         s,
                         "| {} |",
-                        header.iter().map(|h| cell(h)).collect::<Vec<_>>().join(" | ")
+                        header
+                            .iter()
+                            .map(|h| cell(h))
+                            .collect::<Vec<_>>()
+                            .join(" | ")
                     );
                     let _ = writeln!(
                         s,
@@ -263,9 +271,10 @@ impl Document {
     }
 }
 
-const STYLE: &str = "body { font-family: 'DejaVu Sans', Helvetica, Arial, sans-serif; color: #222; \
+const STYLE: &str =
+    "body { font-family: 'DejaVu Sans', Helvetica, Arial, sans-serif; color: #222; \
 background: #fafafa; line-height: 1.45; margin: 0; }
-main { max-width: 1000px; margin: 0 auto; padding: 1.5em 2em 4em; background: #fff; }
+main { max-width: 1150px; margin: 0 auto; padding: 1.5em 2em 4em; background: #fff; }
 h1 { font-size: 1.9em; border-bottom: 2px solid #444; padding-bottom: .2em; }
 h2 { font-size: 1.45em; margin-top: 1.8em; border-bottom: 1px solid #ccc; }
 h3 { font-size: 1.15em; margin-top: 1.4em; }
@@ -275,6 +284,8 @@ pre { background: #f4f4f4; padding: .7em 1em; overflow-x: auto; }
 .table { overflow-x: auto; margin: .3em 0 1.2em; }
 table { border-collapse: collapse; font-size: .9em; }
 th, td { border: 1px solid #ccc; padding: .25em .6em; }
+td { white-space: nowrap; }
+td:first-child, td:last-child { white-space: normal; }
 th { background: #eee; }
 td.num, th.num { text-align: right; font-variant-numeric: tabular-nums; }
 tbody tr:nth-child(even) { background: #f8f8f8; }
@@ -350,8 +361,7 @@ fn inline_html(t: &str) -> String {
 /// assert_eq!(sfm_place::io::base64_encode(b"foobar"), "Zm9vYmFy");
 /// ```
 pub fn base64_encode(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] =
-        b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
     let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
     for chunk in bytes.chunks(3) {
         let b = [

@@ -4,7 +4,7 @@
 //! sensitivity of the choice, and how the folder was made.
 
 use super::report::Document;
-use super::report_study::{StudySummary, Tradeoff};
+use super::report_study::{ClosedLoopRun, StudySummary, Tradeoff};
 
 /// `(a1, a2) m` with millimetre resolution.
 fn layout(p: &[f64]) -> String {
@@ -25,8 +25,13 @@ fn sci(v: f64) -> String {
     }
 }
 
-fn opt_sci(v: Option<f64>) -> String {
-    v.map_or("–".into(), sci)
+/// A criterion's value: `max_freq` in fixed point, the others in exponent notation.
+fn crit_value(criterion: &str, v: f64) -> String {
+    if criterion == "max-freq" {
+        format!("{v:.5}")
+    } else {
+        sci(v)
+    }
 }
 
 fn pct(v: f64) -> String {
@@ -80,6 +85,50 @@ fn verdict(t: &Tradeoff) -> String {
         ));
     }
     s
+}
+
+/// Composite against SMC over the chosen layouts, in words.
+fn controller_verdict(s: &StudySummary) -> Option<String> {
+    let pairs: Vec<(&ClosedLoopRun, &ClosedLoopRun)> = s
+        .closed_loop
+        .iter()
+        .filter(|r| r.controller == "composite")
+        .filter_map(|c| {
+            s.closed_loop
+                .iter()
+                .find(|r| r.controller == "smc" && r.layout == c.layout)
+                .map(|m| (c, m))
+        })
+        .collect();
+    if pairs.is_empty() {
+        return None;
+    }
+    let better = pairs
+        .iter()
+        .filter(|(c, m)| c.metrics.j_vib < m.metrics.j_vib)
+        .count();
+    let peak_u = pairs
+        .iter()
+        .map(|(c, _)| c.metrics.peak_voltage_v)
+        .fold(0.0, f64::max);
+    let limit = s.parameters.max_voltage_v;
+    let mut t = format!(
+        "The composite controller gives a lower J_vib than sliding mode alone at {better} of the {} chosen layouts.",
+        pairs.len()
+    );
+    if peak_u < 0.01 * limit {
+        t.push_str(&format!(
+            " Its PZT voltages peak at {peak_u:.2e} V, {:.1e} of the {limit} V limit: with this \
+             study's controller settings (`control.lqr`) the pairs hardly act, and the difference \
+             between the two controllers comes from the hub torque.",
+            peak_u / limit
+        ));
+    } else {
+        t.push_str(&format!(
+            " Its PZT voltages peak at {peak_u:.1} V (limit {limit} V)."
+        ));
+    }
+    Some(t)
 }
 
 /// The report of a study run.
@@ -145,7 +194,7 @@ pub fn document(s: &StudySummary) -> Document {
             if s.pareto.get(1).map_or(0, |f| f.layouts.len()) == 1 { "" } else { "s" },
         ));
     }
-    if let Some(rho) = s.two_pair.rank_correlation.get("max_freq/j_vib") {
+    if let Some(rho) = s.two_pair.rank_correlation.get("max_freq/j_vib").copied() {
         items.push(format!(
             "Over the grid, `max_freq` and J_vib have Spearman rank correlation {rho:.3}{}{}.",
             s.two_pair
@@ -159,7 +208,8 @@ pub fn document(s: &StudySummary) -> Document {
         ));
     }
     let comp = s.closed_loop.iter().find(|r| {
-        r.layout.contains("vibration-energy optimum") && r.controller == "composite"
+        (r.layout.contains("vibration-energy") || r.layout.contains("every criterion"))
+            && r.controller == "composite"
     });
     let smc = comp.and_then(|c| {
         s.closed_loop
@@ -177,6 +227,9 @@ pub fn document(s: &StudySummary) -> Document {
             pct(100.0 * (c.metrics.j_vib / m.metrics.j_vib - 1.0)),
         ));
     }
+    if let Some(v) = controller_verdict(s) {
+        items.push(v);
+    }
     if s.sensitivity.len() > 1 {
         let worst_j = s
             .sensitivity
@@ -188,13 +241,39 @@ pub fn document(s: &StudySummary) -> Document {
             .iter()
             .max_by(|a, b| a.max_freq_best_shift_m.total_cmp(&b.max_freq_best_shift_m))
             .expect("rows");
+        let moved = |v: f64, who: &str| {
+            if v < 5e-4 {
+                "stays within 0.5 mm".to_string()
+            } else {
+                format!("moves by up to {} mm ({who})", mm(v))
+            }
+        };
+        let rule_moves: Vec<String> = s
+            .sensitivity
+            .iter()
+            .skip(1)
+            .filter(|r| match (&r.rule, &s.sensitivity[0].rule) {
+                (Some(a), Some(b)) => super::report_study::distance(a, b) >= 5e-4,
+                (a, b) => a.is_some() != b.is_some(),
+            })
+            .map(|r| {
+                format!(
+                    "{}: {}",
+                    r.variant,
+                    r.rule.as_deref().map_or("none".into(), layout)
+                )
+            })
+            .collect();
         items.push(format!(
-            "Sensitivity ({} variants): the J_vib optimum moves by at most {} mm ({}), the `max_freq` optimum by at most {} mm ({}).",
+            "Sensitivity ({} variants of d31, tip mass, damping, boundary): the J_vib optimum {}, the `max_freq` optimum {}; the placement rule's layout {}.",
             s.sensitivity.len() - 1,
-            mm(worst_j.j_vib_best_shift_m),
-            worst_j.variant,
-            mm(worst_f.max_freq_best_shift_m),
-            worst_f.variant
+            moved(worst_j.j_vib_best_shift_m, &worst_j.variant),
+            moved(worst_f.max_freq_best_shift_m, &worst_f.variant),
+            if rule_moves.is_empty() {
+                "does not move".to_string()
+            } else {
+                format!("moves with {}", rule_moves.join("; "))
+            }
         ));
     }
     d.list(items);
@@ -206,15 +285,45 @@ pub fn document(s: &StudySummary) -> Document {
     };
     d.table(
         "Inputs of this run (the full study is in `study.resolved.toml`).",
-        vec!["quantity".into(), "value".into(), "unit".into(), "note".into()],
+        vec![
+            "quantity".into(),
+            "value".into(),
+            "unit".into(),
+            "note".into(),
+        ],
         vec![
             row("beam length L", format!("{}", p.beam_length_m), "m", ""),
-            row("patch length L_p", format!("{}", p.patch_length_m), "m", "one pair = two collocated patches"),
-            row("d31", format!("{:.3e}", p.d31_m_per_v), "m/V", "sets the PZT moment per volt κ"),
-            row("voltage limit", format!("{}", p.max_voltage_v), "V", "PZT voltages saturate here"),
-            row("torque limit", format!("{}", p.max_torque_nm), "N m", "hub motor"),
+            row(
+                "patch length L_p",
+                format!("{}", p.patch_length_m),
+                "m",
+                "one pair = two collocated patches",
+            ),
+            row(
+                "d31",
+                format!("{:.3e}", p.d31_m_per_v),
+                "m/V",
+                "sets the PZT moment per volt κ",
+            ),
+            row(
+                "voltage limit",
+                format!("{}", p.max_voltage_v),
+                "V",
+                "PZT voltages saturate here",
+            ),
+            row(
+                "torque limit",
+                format!("{}", p.max_torque_nm),
+                "N m",
+                "hub motor",
+            ),
             row("tip mass", format!("{}", p.tip_mass_kg), "kg", ""),
-            row("modal damping ζ", format!("{}", p.damping_ratio), "–", "every mode, closed-loop runs"),
+            row(
+                "modal damping ζ",
+                format!("{}", p.damping_ratio),
+                "–",
+                "every mode, closed-loop runs",
+            ),
             row(
                 "ζ of the controllability index",
                 format!("{}", p.controllability_zeta),
@@ -225,20 +334,60 @@ pub fn document(s: &StudySummary) -> Document {
                     "the study's"
                 },
             ),
-            row("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped modes (SPEC §4)"),
-            row("FE mesh", format!("{}", p.elements), "elements", "target count"),
-            row("modes (controller, criteria)", format!("{}", p.modes), "–", ""),
-            row("modes (simulated plant)", format!("{}", p.plant_modes), "–", ""),
+            row(
+                "root boundary (frequencies)",
+                p.boundary.clone(),
+                "–",
+                "closed-loop model: clamped modes (SPEC §4)",
+            ),
+            row(
+                "FE mesh",
+                format!("{}", p.elements),
+                "elements",
+                "target count",
+            ),
+            row(
+                "modes (controller, criteria)",
+                format!("{}", p.modes),
+                "–",
+                "",
+            ),
+            row(
+                "modes (simulated plant)",
+                format!("{}", p.plant_modes),
+                "–",
+                "",
+            ),
             row(
                 "trajectory",
                 format!("{} → {}", p.theta0_rad, p.theta_end_rad),
                 "rad",
                 &format!("quintic rest-to-rest move in t_e = {} s", p.t_end_s),
             ),
-            row("simulated time", format!("{}", p.duration_s), "s", &format!("RK4 step {} s", p.step_s)),
-            row("control rate", format!("{}", p.control_rate_hz), "Hz", "zero-order hold"),
-            row("least gap between pairs", format!("{}", p.min_gap_m), "m", ""),
-            row("the study's layout", layout_bare(&p.reference_placement), "m", "pair starts"),
+            row(
+                "simulated time",
+                format!("{}", p.duration_s),
+                "s",
+                &format!("RK4 step {} s", p.step_s),
+            ),
+            row(
+                "control rate",
+                format!("{}", p.control_rate_hz),
+                "Hz",
+                "zero-order hold",
+            ),
+            row(
+                "least gap between pairs",
+                format!("{}", p.min_gap_m),
+                "m",
+                "",
+            ),
+            row(
+                "the study's layout",
+                layout_bare(&p.reference_placement),
+                "m",
+                "pair starts",
+            ),
         ],
     );
     d.paragraph(
@@ -331,7 +480,14 @@ pub fn document(s: &StudySummary) -> Document {
         s.two_pair.rows,
         s.two_pair.wall_s
     ));
-    let order = ["f1_hz", "f2_hz", "max_freq", "controllability", "j_vib", "j_res"];
+    let order = [
+        "f1_hz",
+        "f2_hz",
+        "max_freq",
+        "controllability",
+        "j_vib",
+        "j_res",
+    ];
     let brows: Vec<Vec<String>> = order
         .iter()
         .filter_map(|c| s.two_pair.best.get(*c).map(|b| (c, b)))
@@ -368,7 +524,11 @@ pub fn document(s: &StudySummary) -> Document {
             .map(|(n, v)| {
                 let g = |c: &str| v.get(c).copied().unwrap_or(f64::NAN);
                 vec![
-                    if n == "reference" { "study's layout".into() } else { "placement rule".into() },
+                    if n == "reference" {
+                        "study's layout".into()
+                    } else {
+                        "placement rule".into()
+                    },
                     format!("{:.4}", g("f1_hz")),
                     format!("{:.4}", g("f2_hz")),
                     format!("{:.5}", g("max_freq")),
@@ -402,8 +562,30 @@ pub fn document(s: &StudySummary) -> Document {
     }
 
     // --- Trade-off. ---
-    d.heading(2, "Trade-off: frequency against closed-loop vibration energy");
+    d.heading(
+        2,
+        "Trade-off: frequency against closed-loop vibration energy",
+    );
     d.paragraph(verdict(t));
+    let rc = &s.two_pair.rank_correlation;
+    if let (Some(r1), Some(r2)) = (rc.get("f1_hz/j_vib"), rc.get("f2_hz/j_vib")) {
+        let (closer, c, other, o) = if r1.abs() >= r2.abs() {
+            ("f1", r1, "f2", r2)
+        } else {
+            ("f2", r2, "f1", r1)
+        };
+        d.paragraph(format!(
+            "Why: over the grid, J_vib follows {closer} (Spearman ρ = {c:.3}) much more \
+             closely than {other} (ρ = {o:.3}). A layout that stiffens the {closer} mode \
+             lowers the vibration energy of the move.{}",
+            if closer == "f1" {
+                " The placement rule puts the second pair at the interior maximum of f2, \
+                 which costs f1 and therefore J_vib."
+            } else {
+                ""
+            }
+        ));
+    }
     d.figure(
         "pareto.png",
         "Every two-pair layout of the grid: `max_freq` against J_vib, coloured by the controllability index; the Pareto set ringed.",
@@ -463,11 +645,12 @@ pub fn document(s: &StudySummary) -> Document {
     // --- Optimisers. ---
     d.heading(2, "Optimisers under each criterion");
     d.paragraph(format!(
-        "Nelder–Mead on the feasible reparametrisation of two pairs (SPEC §7), {} random starts, \
-         {} evaluations per start, placement resolution 0.1 mm, against the best of the {} mm \
-         grid above.",
-        s.plan.optimise_starts,
-        s.plan.optimise_budget_per_start_pair * 2,
+        "Each criterion is searched again by the optimiser of `sfm-place optimize --method grid`: \
+         a coarse {} mm grid, then Nelder–Mead from its best layout on the feasible \
+         reparametrisation of two pairs (SPEC §7; placement resolution 0.1 mm, so the refined \
+         layout may lie between grid points). Its result is compared with the best of the {} mm \
+         sweep above.",
+        mm(s.plan.optimise_grid_step_m),
         mm(s.two_pair.step_m)
     ));
     let orows: Vec<Vec<String>> = s
@@ -478,11 +661,13 @@ pub fn document(s: &StudySummary) -> Document {
                 format!("`{}`", o.criterion),
                 o.sense.clone(),
                 layout_bare(&o.best.placement),
-                sci(o.best.value),
+                crit_value(&o.criterion, o.best.value),
                 o.grid_best
                     .as_ref()
                     .map_or("–".into(), |g| layout_bare(&g.placement)),
-                opt_sci(o.grid_best.as_ref().map(|g| g.value)),
+                o.grid_best
+                    .as_ref()
+                    .map_or("–".into(), |g| crit_value(&o.criterion, g.value)),
                 format!("{}", o.evaluations),
                 format!("{:.1}", o.wall_s),
             ]
@@ -526,7 +711,11 @@ pub fn document(s: &StudySummary) -> Document {
                 format!("{:.3}", 1e3 * m.residual_tip_m),
                 format!("{:.3}", m.settling_time_s),
                 format!("{:.2}", m.peak_torque_nm),
-                format!("{:.1}", m.peak_voltage_v),
+                if m.peak_voltage_v.abs() < f64::MIN_POSITIVE {
+                    "0".into()
+                } else {
+                    format!("{:.2e}", m.peak_voltage_v)
+                },
             ]
         })
         .collect();
@@ -546,6 +735,9 @@ pub fn document(s: &StudySummary) -> Document {
         ],
         lrows,
     );
+    if let Some(v) = controller_verdict(s) {
+        d.paragraph(v);
+    }
     d.figure(
         "closed_loop.png",
         "Time histories of the move: composite against SMC at the J_vib optimum, and the composite controller at another chosen layout (dashed); the end of the move t_e dotted.",
@@ -558,8 +750,7 @@ pub fn document(s: &StudySummary) -> Document {
          one-pair scan ({} mm), the `max_freq` optimum is a grid search on {} mm refined by \
          Nelder–Mead, the J_vib optimum a grid search on {} mm refined by Nelder–Mead. The \
          closed-loop model uses clamped modes whatever the boundary of the frequency model, so \
-         the boundary variant moves the frequency-based choices only. Shifts are the largest \
-         change of a pair start against the first row.",
+         the boundary variant moves the frequency-based choices only.",
         mm(s.plan.one_pair_step_m),
         mm(s.plan.two_pair_step_m),
         mm(s.plan.sensitivity_step_m)
@@ -571,7 +762,11 @@ pub fn document(s: &StudySummary) -> Document {
             vec![
                 r.variant.clone(),
                 r.rule.as_deref().map_or("–".into(), |p| {
-                    format!("{}{}", layout_bare(p), if r.rule_feasible { "" } else { " (overlap)" })
+                    format!(
+                        "{}{}",
+                        layout_bare(p),
+                        if r.rule_feasible { "" } else { " (overlap)" }
+                    )
                 }),
                 layout_bare(&r.max_freq_best.placement),
                 format!("{:.5}", r.max_freq_best.value),
@@ -580,24 +775,26 @@ pub fn document(s: &StudySummary) -> Document {
                 pct(100.0 * (r.j_vib_at_max_freq_best / r.j_vib_best.value - 1.0)),
                 r.j_vib_at_rule
                     .map_or("–".into(), |j| pct(100.0 * (j / r.j_vib_best.value - 1.0))),
-                mm(r.max_freq_best_shift_m),
-                mm(r.j_vib_best_shift_m),
+                format!(
+                    "{} / {}",
+                    mm(r.max_freq_best_shift_m),
+                    mm(r.j_vib_best_shift_m)
+                ),
             ]
         })
         .collect();
     d.table(
-        "Chosen layouts per variant (`sensitivity.csv`); the J_vib columns give the extra vibration energy of the `max_freq` optimum and of the rule's layout over the J_vib optimum.",
+        "Chosen layouts per variant (`sensitivity.csv`). ΔJ_vib: extra vibration energy of the `max_freq` optimum and of the rule's layout over the J_vib optimum; shift: largest change of a pair start of the `max_freq` / J_vib optimum against the first row.",
         vec![
             "variant".into(),
-            "rule a1, a2 (m)".into(),
-            "max_freq a1, a2 (m)".into(),
+            "rule a (m)".into(),
+            "max_freq opt. a (m)".into(),
             "max_freq".into(),
-            "J_vib a1, a2 (m)".into(),
+            "J_vib opt. a (m)".into(),
             "J_vib (J s)".into(),
-            "J_vib of max_freq opt.".into(),
-            "J_vib of rule".into(),
-            "max_freq shift (mm)".into(),
-            "J_vib shift (mm)".into(),
+            "ΔJ_vib max_freq opt.".into(),
+            "ΔJ_vib rule".into(),
+            "shift (mm)".into(),
         ],
         srows,
     );

@@ -141,7 +141,10 @@ pub fn plot_pareto(
                     .map(|&r| Circle::new((x(r), y(r)), 3, colour(z(r)).filled())),
             )
             .map_err(err)?
-            .label(format!("{} grid layouts (colour: controllability)", ok.len()))
+            .label(format!(
+                "{} grid layouts (colour: controllability)",
+                ok.len()
+            ))
             .legend(|(a, b)| Circle::new((a + 10, b), 4, ViridisRGB::get_color(0.5).filled()));
         let fp: Vec<(f64, f64)> = front
             .layouts
@@ -152,10 +155,7 @@ pub fn plot_pareto(
             .draw_series(LineSeries::new(fp.clone(), RED.stroke_width(2)))
             .map_err(err)?;
         chart
-            .draw_series(
-                fp.iter()
-                    .map(|&p| Circle::new(p, 9, RED.stroke_width(3))),
-            )
+            .draw_series(fp.iter().map(|&p| Circle::new(p, 9, RED.stroke_width(3))))
             .map_err(err)?
             .label(format!(
                 "Pareto set (max max_freq, min J_vib): {} layout{}",
@@ -198,9 +198,7 @@ pub fn plot_pareto(
                     )])
                     .map_err(err)?
                     .label(label)
-                    .legend(move |(a, b)| {
-                        Rectangle::new([(a + 5, b - 5), (a + 15, b + 5)], style)
-                    });
+                    .legend(move |(a, b)| Rectangle::new([(a + 5, b - 5), (a + 15, b + 5)], style));
             } else {
                 chart
                     .draw_series([TriangleMarker::new(p, 9, BLACK.filled())])
@@ -247,6 +245,20 @@ pub fn plot_pareto(
     })
 }
 
+/// Tick label of `v` on an axis from `lo` to `hi`: enough decimals to tell about five
+/// ticks apart, exponent notation for spans below 1e-3 or above 1e5, exactly `0` at zero.
+fn tick(v: f64, lo: f64, hi: f64) -> String {
+    let span = (hi - lo).abs();
+    if v.abs() < 1e-9 * span.max(f64::MIN_POSITIVE) {
+        return "0".into();
+    }
+    if !(1e-3..=1e5).contains(&span) {
+        return format!("{v:.1e}");
+    }
+    let digits = (-(span / 5.0).log10()).ceil().max(0.0) as usize;
+    format!("{v:.digits$}")
+}
+
 /// One run of [`plot_closed_loop`].
 pub struct HistoryLine<'a> {
     /// Legend label.
@@ -258,7 +270,12 @@ pub struct HistoryLine<'a> {
 }
 
 /// Draws `closed_loop.png` (see the module docs); `t_end` is the end of the move (s).
-pub fn plot_closed_loop(path: &Path, title: &str, t_end: f64, runs: &[HistoryLine<'_>]) -> Result<()> {
+pub fn plot_closed_loop(
+    path: &Path,
+    title: &str,
+    t_end: f64,
+    runs: &[HistoryLine<'_>],
+) -> Result<()> {
     // (column, scale, panel title)
     let panels: [(&str, f64, &str); 4] = [
         ("w_tip_m", 1e3, "tip deflection w_L (mm)"),
@@ -308,16 +325,7 @@ pub fn plot_closed_loop(path: &Path, title: &str, t_end: f64, runs: &[HistoryLin
                 .axis_desc_style((FONT, 15))
                 .light_line_style(RGBColor(235, 235, 235))
                 .x_label_formatter(&|v| format!("{v:.1}"))
-                .y_label_formatter(&|v| {
-                    let m = lo.abs().max(hi.abs());
-                    if m >= 10.0 {
-                        format!("{v:.0}")
-                    } else if m >= 1.0 {
-                        format!("{v:.1}")
-                    } else {
-                        format!("{v:.2}")
-                    }
-                })
+                .y_label_formatter(&|v| tick(*v, lo, hi))
                 .draw()
                 .map_err(err)?;
             chart

@@ -27,8 +27,8 @@ use super::report_study::{distance, signed, Point, StudyPlan, StudyProgress, STA
 use crate::error::Result;
 use crate::model::{Boundary, ControllerKind, Layout, Study};
 use crate::placement::{
-    optimise, CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo,
-    Method, OptimiseParams, PlacementSpace, ReportContext, SweepReport, SweepTable,
+    optimise, CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo, Method,
+    OptimiseParams, PlacementSpace, ReportContext, SweepReport, SweepTable,
 };
 
 /// One variant of the study and its chosen layouts.
@@ -63,7 +63,11 @@ pub fn variants(study: &Study) -> Vec<(String, String, Study)> {
     for (name, f) in [("d31 −20 %", 0.8), ("d31 +20 %", 1.2)] {
         let mut s = study.clone();
         s.arm.actuator.d31 = d31 * f;
-        v.push((name.into(), format!("actuator.d31 = {:.4e} m/V", d31 * f), s));
+        v.push((
+            name.into(),
+            format!("actuator.d31 = {:.4e} m/V", d31 * f),
+            s,
+        ));
     }
     for m in [0.0, 0.06] {
         if (study.arm.tip.mass - m).abs() > 1e-12 {
@@ -161,8 +165,12 @@ fn grid_optimum(
     refine: usize,
     progress: &dyn StudyProgress,
 ) -> Result<Point> {
-    let evaluator =
-        CriteriaEvaluator::new(study, study.modes.count, &[criterion], ControllerKind::Composite)?;
+    let evaluator = CriteriaEvaluator::new(
+        study,
+        study.modes.count,
+        &[criterion],
+        ControllerKind::Composite,
+    )?;
     let space = PlacementSpace::from_arm(&study.arm, 2, study.min_gap)?.with_resolution(1e-4)?;
     let line = Grid::new(&study.arm, step, 1, study.min_gap)?;
     let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
@@ -186,9 +194,7 @@ fn grid_optimum(
 
 /// Work units of [`sensitivity`] for a progress bar (an upper bound).
 pub fn sensitivity_work(study: &Study, plan: &StudyPlan) -> u64 {
-    let count = |step: f64| {
-        Grid::new(&study.arm, step, 2, study.min_gap).map_or(0, |g| g.count())
-    };
+    let count = |step: f64| Grid::new(&study.arm, step, 2, study.min_gap).map_or(0, |g| g.count());
     let per = count(plan.two_pair_step_m)
         + count(plan.sensitivity_step_m)
         + 2 * 2 * plan.refine_budget_per_pair as u64;
@@ -208,7 +214,13 @@ pub fn sensitivity(
         .par_iter()
         .map(|(name, change, s)| -> Result<SensitivityRow> {
             let (rule, rule_feasible) = rule_of(s, plan.one_pair_step_m)?;
-            let mf = grid_optimum(s, Criterion::MaxFreq, plan.two_pair_step_m, refine, progress)?;
+            let mf = grid_optimum(
+                s,
+                Criterion::MaxFreq,
+                plan.two_pair_step_m,
+                refine,
+                progress,
+            )?;
             let jv = grid_optimum(
                 s,
                 Criterion::VibrationEnergy,
@@ -297,4 +309,37 @@ pub fn write_csv(path: &Path, rows: &[SensitivityRow]) -> Result<()> {
         ]);
     }
     t.write(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variants_work() {
+        let study = Study::default();
+        let v = variants(&study);
+        let names: Vec<&str> = v.iter().map(|(n, _, _)| n.as_str()).collect();
+        // ζ = 0 and the clamped boundary are the study's own: not repeated.
+        assert_eq!(
+            names,
+            [
+                "as given",
+                "d31 −20 %",
+                "d31 +20 %",
+                "tip mass 0 kg",
+                "tip mass 0.06 kg",
+                "damping 1 %",
+                "damping 2 %",
+                "hub boundary"
+            ]
+        );
+        assert!((v[1].2.arm.actuator.d31 / study.arm.actuator.d31 - 0.8).abs() < 1e-12);
+        assert!((v[2].2.arm.actuator.d31 / study.arm.actuator.d31 - 1.2).abs() < 1e-12);
+        assert_eq!(v[7].2.mesh.boundary, Boundary::Hub);
+        // Every variant changes exactly one thing.
+        for (_, _, s) in &v[1..] {
+            assert_ne!(s, &study);
+        }
+    }
 }

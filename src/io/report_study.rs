@@ -40,9 +40,9 @@ use super::study::study_to_toml;
 use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
 use crate::placement::{
-    optimise, pareto_front, run_sweep, CriteriaEvaluator, CriteriaWorkspace, Criterion,
-    Evaluator, Method, OptimiseParams, PlacementRule, PlacementSpace, Sense, SweepOptions,
-    SweepSpec, SweepSummary, SweepTable,
+    optimise, pareto_front, run_sweep, CriteriaEvaluator, CriteriaWorkspace, Criterion, Evaluator,
+    Grid, Method, OptimiseParams, PlacementRule, PlacementSpace, Sense, SweepOptions, SweepSpec,
+    SweepSummary, SweepTable,
 };
 use crate::sim::{plant_model, simulate_model, EvalWorkspace, Metrics, Simulator, TimeHistory};
 
@@ -65,10 +65,9 @@ pub struct StudyPlan {
     /// Grid step of the closed-loop searches of the sensitivity study (m), each refined by
     /// Nelder–Mead from its best grid point.
     pub sensitivity_step_m: f64,
-    /// Independent Nelder–Mead starts of each optimiser run.
-    pub optimise_starts: usize,
-    /// Evaluations per start and per pair of each optimiser run.
-    pub optimise_budget_per_start_pair: usize,
+    /// Grid step of the optimisers' coarse grid search (m), before their Nelder–Mead
+    /// refinement.
+    pub optimise_grid_step_m: f64,
     /// Evaluations per pair of the Nelder–Mead refinement after a grid search.
     pub refine_budget_per_pair: usize,
     /// Damping ratio of the controllability column.
@@ -78,31 +77,30 @@ pub struct StudyPlan {
 }
 
 impl StudyPlan {
-    /// The reference plan: one pair on 1 mm, two pairs on 5 mm, sensitivity on 10 mm, four
-    /// starts of 60 evaluations per pair.
+    /// The reference plan: one pair on 1 mm, two pairs on 5 mm, sensitivity on 10 mm,
+    /// optimisers from a 20 mm grid.
     pub fn full(study: &Study) -> Self {
         StudyPlan {
             quick: false,
             one_pair_step_m: 0.001,
             two_pair_step_m: 0.005,
             sensitivity_step_m: 0.01,
-            optimise_starts: 4,
-            optimise_budget_per_start_pair: 60,
+            optimise_grid_step_m: 0.02,
             refine_budget_per_pair: 100,
             controllability_zeta: controllability_zeta(study),
             history_every: 4,
         }
     }
 
-    /// The quick plan: one pair on 5 mm, two pairs and sensitivity on 20 mm, two starts.
+    /// The quick plan: one pair on 5 mm, two pairs and sensitivity on 20 mm, optimisers from
+    /// a 40 mm grid.
     pub fn quick(study: &Study) -> Self {
         StudyPlan {
             quick: true,
             one_pair_step_m: 0.005,
             two_pair_step_m: 0.02,
             sensitivity_step_m: 0.02,
-            optimise_starts: 2,
-            optimise_budget_per_start_pair: 40,
+            optimise_grid_step_m: 0.04,
             refine_budget_per_pair: 60,
             ..StudyPlan::full(study)
         }
@@ -326,10 +324,10 @@ pub struct OptimiseSummary {
     pub criterion: String,
     /// `max` or `min`.
     pub sense: String,
-    /// Method (`nelder-mead`).
+    /// Method (`grid 20 mm + nelder-mead`).
     pub method: String,
-    /// Starts.
-    pub starts: usize,
+    /// Layouts of the coarse grid.
+    pub grid_layouts: usize,
     /// Budget.
     pub budget: usize,
     /// Evaluations made.
@@ -370,8 +368,8 @@ pub struct StudySummary {
     pub parameters: Parameters,
     /// Wall time of the whole run (s).
     pub wall_s: f64,
-    /// Wall time of each stage (s).
-    pub stage_seconds: BTreeMap<String, f64>,
+    /// Wall time of each stage (s), in order.
+    pub stage_seconds: Vec<(String, f64)>,
     /// Rayon threads.
     pub threads: usize,
     /// Modes.
@@ -649,16 +647,14 @@ fn run_optimise(
         study.clone()
     };
     let pairs = 2;
-    let evaluator = CriteriaEvaluator::new(
-        &s,
-        s.modes.count,
-        &[criterion],
-        ControllerKind::Composite,
-    )?;
+    let evaluator =
+        CriteriaEvaluator::new(&s, s.modes.count, &[criterion], ControllerKind::Composite)?;
     let space = PlacementSpace::from_arm(&s.arm, pairs, s.min_gap)?.with_resolution(1e-4)?;
-    let budget = plan.optimise_starts * plan.optimise_budget_per_start_pair * pairs;
-    let params = OptimiseParams::new(Method::NelderMead)
-        .with_starts(plan.optimise_starts)?
+    let line = Grid::new(&s.arm, plan.optimise_grid_step_m, 1, s.min_gap)?;
+    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
+    let count = Grid::new(&s.arm, plan.optimise_grid_step_m, pairs, s.min_gap)?.count() as usize;
+    let budget = count + plan.refine_budget_per_pair * pairs;
+    let params = OptimiseParams::new(Method::Grid(values))
         .with_budget(budget)?
         .with_tolerance(1e-10)?;
     let sign = signed(criterion);
@@ -682,8 +678,8 @@ fn run_optimise(
                 Sense::Max => "max".into(),
                 Sense::Min => "min".into(),
             },
-            method: "nelder-mead".into(),
-            starts: plan.optimise_starts,
+            method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
+            grid_layouts: count,
             budget,
             evaluations: res.evaluations(),
             failed,
@@ -696,6 +692,27 @@ fn run_optimise(
         },
         evaluated,
     ))
+}
+
+/// The name of a chosen layout from the names of the choices that gave it: `study layout`,
+/// `placement rule`, and criterion names (`optimum of max-freq, vibration-energy`).
+fn layout_name(names: &[String]) -> String {
+    let (fixed, crit): (Vec<&String>, Vec<&String>) = names
+        .iter()
+        .partition(|n| n.as_str() == "study layout" || n.as_str() == "placement rule");
+    let mut parts: Vec<String> = fixed.into_iter().cloned().collect();
+    if crit.len() == Criterion::ALL.len() {
+        parts.push("optimum of every criterion".into());
+    } else if !crit.is_empty() {
+        parts.push(format!(
+            "optimum of {}",
+            crit.iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    parts.join(" = ")
 }
 
 /// A named closed-loop run with its recorded history.
@@ -761,10 +778,10 @@ pub fn run_study(
     let clock = Instant::now();
     let plan = &opts.plan;
     let out = &opts.out_dir;
-    let mut stage_seconds = BTreeMap::new();
+    let mut stage_seconds = Vec::new();
     let mut stage_clock = Instant::now();
-    let mut lap = |name: &str, map: &mut BTreeMap<String, f64>| {
-        map.insert(name.to_string(), stage_clock.elapsed().as_secs_f64());
+    let mut lap = |name: &str, list: &mut Vec<(String, f64)>| {
+        list.push((name.to_string(), stage_clock.elapsed().as_secs_f64()));
         stage_clock = Instant::now();
     };
     // Check the evaluators before writing anything.
@@ -927,8 +944,9 @@ pub fn run_study(
     lap("two-pair sweep", &mut stage_seconds);
 
     // 4. The optimisers under every criterion.
-    let per = plan.optimise_starts * plan.optimise_budget_per_start_pair * 2;
-    progress.stage(4, STAGES, "optimisers", per as u64 * Criterion::ALL.len() as u64);
+    let per = Grid::new(&study.arm, plan.optimise_grid_step_m, 2, study.min_gap)?.count()
+        + 2 * plan.refine_budget_per_pair as u64;
+    progress.stage(4, STAGES, "optimisers", per * Criterion::ALL.len() as u64);
     let mut optimised = Vec::new();
     for c in Criterion::ALL {
         let (mut s, _) = run_optimise(study, plan, c, progress)?;
@@ -945,22 +963,23 @@ pub fn run_study(
         chosen.push(("placement rule".into(), r.clone()));
     }
     for o in &optimised {
-        chosen.push((format!("{} optimum", o.criterion), o.best.placement.clone()));
+        chosen.push((o.criterion.clone(), o.best.placement.clone()));
     }
-    // Layouts closer than 0.5 mm are the same layout (first name kept).
-    let mut distinct: Vec<(String, Vec<f64>)> = Vec::new();
+    // Layouts closer than 0.5 mm are the same layout: one run under all its names.
+    let mut groups: Vec<(Vec<String>, Vec<f64>)> = Vec::new();
     for (name, p) in chosen {
-        match distinct
+        match groups
             .iter_mut()
             .find(|(_, q)| q.len() == p.len() && distance(q, &p) < 5e-4)
         {
-            Some((n, _)) => {
-                n.push_str(" = ");
-                n.push_str(&name);
-            }
-            None => distinct.push((name, p)),
+            Some((names, _)) => names.push(name),
+            None => groups.push((vec![name], p)),
         }
     }
+    let distinct: Vec<(String, Vec<f64>)> = groups
+        .into_iter()
+        .map(|(names, p)| (layout_name(&names), p))
+        .collect();
     let jobs: Vec<(String, Vec<f64>, ControllerKind)> = distinct
         .iter()
         .flat_map(|(n, p)| {
@@ -985,7 +1004,7 @@ pub fn run_study(
         // placement rule's layout (or the study's layout).
         let best_name = &distinct
             .iter()
-            .find(|(n, _)| n.contains("vibration-energy optimum"))
+            .find(|(n, _)| n.contains("vibration-energy") || n.contains("every criterion"))
             .unwrap_or(&distinct[0])
             .0;
         let other_name = &distinct
@@ -998,10 +1017,25 @@ pub fn run_study(
                 .iter()
                 .find(|r| r.run.layout == n && r.run.controller == c.to_string())
         };
-        let short = |n: &str| n.split(" = ").next().unwrap_or(n).to_string();
-        let ab = |p: &[f64]| format!("({:.3}, {:.3}) m", p[0], p.get(1).copied().unwrap_or(f64::NAN));
+        let short = |n: &str| {
+            if n.contains("vibration-energy") || n.contains("every criterion") {
+                "the J_vib optimum".to_string()
+            } else {
+                format!("the {}", n.split(" = ").next().unwrap_or(n))
+            }
+        };
+        let ab = |p: &[f64]| {
+            format!(
+                "({:.3}, {:.3}) m",
+                p[0],
+                p.get(1).copied().unwrap_or(f64::NAN)
+            )
+        };
         let mut lines = Vec::new();
-        for (c, dashed) in [(ControllerKind::Composite, false), (ControllerKind::Smc, false)] {
+        for (c, dashed) in [
+            (ControllerKind::Composite, false),
+            (ControllerKind::Smc, false),
+        ] {
             if let Some(r) = pick(best_name, c) {
                 lines.push(super::report_plot::HistoryLine {
                     label: format!("{c} at {} {}", short(best_name), ab(&r.run.placement)),
@@ -1015,7 +1049,11 @@ pub fn run_study(
             .and_then(|n| pick(n, ControllerKind::Composite))
         {
             lines.push(super::report_plot::HistoryLine {
-                label: format!("composite at {} {}", short(&r.run.layout), ab(&r.run.placement)),
+                label: format!(
+                    "composite at {} {}",
+                    short(&r.run.layout),
+                    ab(&r.run.placement)
+                ),
                 history: &r.history,
                 dashed: true,
             });
@@ -1024,7 +1062,10 @@ pub fn run_study(
             &out.join("closed_loop.png"),
             &format!(
                 "{}: closed-loop move {:.2} → {:.2} rad in {} s",
-                study.name, study.trajectory.theta0, study.trajectory.theta_end, study.trajectory.t_end
+                study.name,
+                study.trajectory.theta0,
+                study.trajectory.theta_end,
+                study.trajectory.t_end
             ),
             study.trajectory.t_end,
             &lines,
@@ -1196,4 +1237,49 @@ fn write_closed_loop_csv(path: &Path, runs: &[RecordedRun]) -> Result<()> {
         ]);
     }
     t.write(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spearman_works() {
+        // Hand-computed with ties: ranks x = (0, 1.5, 1.5, 3), y = (0, 2, 1, 3);
+        // ρ = 4.5 / √(4.5 · 5) = 3/√10.
+        let r = spearman(&[1.0, 2.0, 2.0, 3.0], &[1.0, 3.0, 2.0, 4.0]);
+        assert!((r - 3.0 / 10f64.sqrt()).abs() < 1e-12, "{r}");
+        // Monotone transforms do not change it.
+        let x = [0.3, 0.1, 0.7, 0.5, 0.9];
+        let y: Vec<f64> = x.iter().map(|v: &f64| v.exp()).collect();
+        assert!((spearman(&x, &y) - 1.0).abs() < 1e-12);
+        assert!(spearman(&[1.0, 1.0], &[1.0, 2.0]).is_nan());
+    }
+
+    #[test]
+    fn layout_name_works() {
+        let n = |v: &[&str]| layout_name(&v.iter().map(|s| s.to_string()).collect::<Vec<_>>());
+        assert_eq!(n(&["study layout"]), "study layout");
+        assert_eq!(
+            n(&["placement rule", "max-freq", "vibration-energy"]),
+            "placement rule = optimum of max-freq, vibration-energy"
+        );
+        let all: Vec<&str> = Criterion::ALL.iter().map(|c| c.name()).collect();
+        assert_eq!(n(&all), "optimum of every criterion");
+    }
+
+    #[test]
+    fn plans_work() {
+        let study = Study::default();
+        let (full, quick) = (StudyPlan::full(&study), StudyPlan::quick(&study));
+        assert!(!full.quick && quick.quick);
+        // Quick grids are coarser, and the quick two-pair grid is a subset of the full one
+        // (the regression test relies on it).
+        let ratio = quick.two_pair_step_m / full.two_pair_step_m;
+        assert!((ratio - ratio.round()).abs() < 1e-9 && ratio > 1.0);
+        // The reference study is undamped: the controllability column uses ζ_c.
+        assert!((full.controllability_zeta - CONTROLLABILITY_ZETA).abs() < 1e-15);
+        let damped = damped(&study, 0.02);
+        assert!((controllability_zeta(&damped) - 0.02).abs() < 1e-15);
+    }
 }

@@ -20,11 +20,11 @@ pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
 pub use grid::Grid;
 pub use merge::merge_shards;
-pub use pareto::{dominates, pareto_front};
 pub use optimise::{
     optimise, optimise_observed, Evaluation, Journal, Method, NoObserver, OptimiseParams,
     OptimiseResult, PlacementSpace, SearchObserver,
 };
+pub use pareto::{dominates, pareto_front};
 pub use report::{
     local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
     MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport, SweepTable,

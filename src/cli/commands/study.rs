@@ -12,8 +12,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use sfm_place::io::{run_study, StudyOptions, StudyPlan, StudyProgress};
 use sfm_place::io::Overrides;
+use sfm_place::io::{run_study, StudyOptions, StudyPlan, StudyProgress};
 
 use crate::cli::args::GlobalArgs;
 use crate::cli::Context;
@@ -62,7 +62,11 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
         if args.quick { " (quick)" } else { "" },
         ctx.out.display(),
         rayon::current_num_threads(),
-        if rayon::current_num_threads() == 1 { "" } else { "s" }
+        if rayon::current_num_threads() == 1 {
+            ""
+        } else {
+            "s"
+        }
     ));
     let bar = if !ctx.quiet && std::io::stderr().is_terminal() {
         let b = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
@@ -95,7 +99,10 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
                 .join(", ")
         };
         if let Some(r) = &summary.one_pair.rule {
-            println!("placement rule (one-pair sweep): a = ({}) m", ab(&r.placement));
+            println!(
+                "placement rule (one-pair sweep): a = ({}) m",
+                ab(&r.placement)
+            );
         }
         println!(
             "two pairs: best max_freq {:.5} at a = ({}) m; lowest J_vib {:.4e} J s at a = ({}) m; J_vib of the max_freq optimum {:+.1} %",
