@@ -639,7 +639,7 @@ fn run_optimise(
     plan: &StudyPlan,
     criterion: Criterion,
     progress: &dyn StudyProgress,
-) -> Result<(OptimiseSummary, Vec<(Vec<f64>, f64)>)> {
+) -> Result<OptimiseSummary> {
     let t0 = Instant::now();
     let s = if criterion == Criterion::Controllability {
         damped(study, plan.controllability_zeta)
@@ -665,33 +665,24 @@ fn run_optimise(
     };
     let res = optimise(&space, &objective, &params)?;
     let failed = res.history.iter().filter(|e| e.error.is_some()).count();
-    let evaluated = res
-        .history
-        .iter()
-        .filter(|e| e.value.is_finite())
-        .map(|e| (e.layout.starts().to_vec(), sign * e.value))
-        .collect();
-    Ok((
-        OptimiseSummary {
-            criterion: criterion.name().to_string(),
-            sense: match criterion.sense() {
-                Sense::Max => "max".into(),
-                Sense::Min => "min".into(),
-            },
-            method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
-            grid_layouts: count,
-            budget,
-            evaluations: res.evaluations(),
-            failed,
-            best: Point {
-                placement: res.best.starts().to_vec(),
-                value: sign * res.best_value,
-            },
-            grid_best: None,
-            wall_s: t0.elapsed().as_secs_f64(),
+    Ok(OptimiseSummary {
+        criterion: criterion.name().to_string(),
+        sense: match criterion.sense() {
+            Sense::Max => "max".into(),
+            Sense::Min => "min".into(),
         },
-        evaluated,
-    ))
+        method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
+        grid_layouts: count,
+        budget,
+        evaluations: res.evaluations(),
+        failed,
+        best: Point {
+            placement: res.best.starts().to_vec(),
+            value: sign * res.best_value,
+        },
+        grid_best: None,
+        wall_s: t0.elapsed().as_secs_f64(),
+    })
 }
 
 /// The name of a chosen layout from the names of the choices that gave it: `study layout`,
@@ -949,7 +940,7 @@ pub fn run_study(
     progress.stage(4, STAGES, "optimisers", per * Criterion::ALL.len() as u64);
     let mut optimised = Vec::new();
     for c in Criterion::ALL {
-        let (mut s, _) = run_optimise(study, plan, c, progress)?;
+        let mut s = run_optimise(study, plan, c, progress)?;
         s.grid_best = two_pair.best.get(c.column()).cloned();
         optimised.push(s);
     }
