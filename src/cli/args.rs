@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use sfm_place::io::Overrides;
-use sfm_place::model::Boundary;
+use sfm_place::model::{Boundary, ControllerKind};
 
 use super::commands;
 
@@ -60,6 +60,7 @@ pub enum Command {
     Merge(commands::merge::MergeArgs),
     /// Search the pair layout that optimises one criterion (optimize.json, optimize.png,
     /// optimize_map.png, optimize.journal.csv for --resume).
+    #[command(after_help = OPTIMIZE_EXAMPLES)]
     Optimize(commands::optimize::OptimizeArgs),
     /// The whole method on one study into one folder: modes, sweeps, Pareto set,
     /// optimisers, closed-loop runs, sensitivity, report.md and report.html (default
@@ -77,6 +78,43 @@ Examples:
   sfm-place --out r merge r/sweep.shard-*-of-8.csv
 
 Ctrl-C stops a sweep with the finished rows saved (exit status 130); --resume continues.";
+
+const OPTIMIZE_EXAMPLES: &str = "\
+Examples:
+  sfm-place optimize --criterion max-freq                       two pairs, Nelder–Mead, 4 starts
+  sfm-place optimize --criterion max-freq --pairs 3 --method pso --seed 7
+  sfm-place optimize --criterion residual-vibration --pairs 1 --controller smc
+  sfm-place optimize --criterion controllability --study studies/paper-damped.toml
+  sfm-place optimize --criterion max-freq --method grid --step 1mm
+  sfm-place optimize --criterion vibration-energy --resume      continue an interrupted search
+
+Ctrl-C stops a search with the finished evaluations in optimize.journal.csv; --resume
+continues it.";
+
+/// Controller of a closed-loop run or criterion (`--controller`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// Fuzzy sliding-mode hub torque plus LQR on the modes (torque and PZT voltages).
+    Composite,
+    /// The sliding-mode hub torque alone.
+    Smc,
+    /// Sliding-mode torque plus collocated PZT rate feedback.
+    #[value(name = "smc-pzt")]
+    SmcPzt,
+    /// No control (τ = U = 0).
+    None,
+}
+
+impl From<ControllerArg> for ControllerKind {
+    fn from(c: ControllerArg) -> Self {
+        match c {
+            ControllerArg::Composite => ControllerKind::Composite,
+            ControllerArg::Smc => ControllerKind::Smc,
+            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
+            ControllerArg::None => ControllerKind::None,
+        }
+    }
+}
 
 /// Root boundary condition (`--boundary`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
