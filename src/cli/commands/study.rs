@@ -32,11 +32,11 @@ struct Bar(ProgressBar);
 
 impl StudyProgress for Bar {
     fn stage(&self, index: usize, count: usize, name: &str, work: u64) {
-        self.0.set_prefix(format!("{index}/{count}"));
-        self.0.set_message(name.to_string());
-        self.0.set_length(work);
         self.0.set_position(0);
+        self.0.set_length(work);
         self.0.reset_elapsed();
+        self.0.set_message(name.to_string());
+        self.0.set_prefix(format!("{index}/{count}"));
     }
 
     fn advance(&self, n: u64) {
@@ -71,7 +71,7 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
     let bar = if !ctx.quiet && std::io::stderr().is_terminal() {
         let b = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::stderr());
         if let Ok(style) = ProgressStyle::with_template(
-            "stage {prefix} {msg:<18} {bar:36} {pos}/{len} [{elapsed_precise}]",
+            "stage {prefix} {msg:<16} {wide_bar} {pos}/{len} {elapsed}",
         ) {
             b.set_style(style);
         }
