@@ -62,6 +62,10 @@ pub enum Command {
     /// optimize_map.png, optimize.journal.csv for --resume).
     #[command(after_help = OPTIMIZE_EXAMPLES)]
     Optimize(commands::optimize::OptimizeArgs),
+    /// Closed-loop run of a controller on the arm (simulation.csv, simulation.json,
+    /// simulation.png; --compare overlays a second controller).
+    #[command(after_help = commands::simulate::EXAMPLES)]
+    Simulate(commands::simulate::SimulateArgs),
     /// The whole method on one study into one folder: modes, sweeps, Pareto set,
     /// optimisers, closed-loop runs, sensitivity, report.md and report.html (default
     /// folder results/<study name>/study/).

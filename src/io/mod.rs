@@ -4,7 +4,8 @@
 //!   embedded reference study, `study.resolved.toml`;
 //! - [`write_atomic`], [`CsvTable`]: result files (temporary file, fsync, rename);
 //! - [`ModesReport`]: the `modes` command's table, CSV files and plot;
-//! - [`run_study`]: the whole chain on one study with its report ([`Document`]).
+//! - [`run_study`]: the whole chain on one study with its report ([`Document`]);
+//! - [`SimulationReport`]: the `simulate` command's runs, files, table and plot.
 
 mod modes_report;
 #[cfg(feature = "plot")]
@@ -18,6 +19,9 @@ mod report_doc;
 pub mod report_plot;
 mod report_sensitivity;
 mod report_study;
+#[cfg(feature = "plot")]
+pub mod sim_plot;
+mod sim_report;
 mod study;
 #[cfg(feature = "plot")]
 pub mod sweep_plot;
@@ -32,6 +36,7 @@ pub use report_study::{
     OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,
     StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary, CONTROLLABILITY_ZETA, STAGES,
 };
+pub use sim_report::{SimRun, SimulationReport, MAX_ROWS, STRAIN_POINTS};
 pub use study::{
     load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile, DampingFile,
     HubFile, KappaFile, LqrFile, MeshFile, ModesFile, Overrides, PlacementFile, PztFile,
