@@ -738,10 +738,15 @@ pub fn document(s: &StudySummary) -> Document {
     if let Some(v) = controller_verdict(s) {
         d.paragraph(v);
     }
-    d.figure(
-        "closed_loop.png",
-        "Time histories of the move: composite against SMC at the J_vib optimum, and the composite controller at another chosen layout (dashed); the end of the move t_e dotted.",
-    );
+    if let Some(c) = comp {
+        d.figure(
+            "simulation.png",
+            format!(
+                "The move at the J_vib optimum a = {} (as `sfm-place simulate --compare smc` draws it): composite controller solid, SMC alone dashed — switching gain, torques, PZT voltages, hub and tip angles, tracking error, modal coordinates, tip deflection, mechanical energy, and the surface strain along the beam over time.",
+                layout(&c.placement)
+            ),
+        );
+    }
 
     // --- Sensitivity. ---
     d.heading(2, "Sensitivity of the chosen layout");
@@ -827,7 +832,7 @@ pub fn document(s: &StudySummary) -> Document {
         "`modes/`: `modes.csv`, `mode_shapes.csv`, `modes.png` of the study's layout.",
         "`sweep-1pair/`, `sweep-2pair/`: `sweep.csv` (every layout), `sweep.json` (best, local maxima, rule, mode identity), maps; each as `sfm-place sweep` writes them.",
         "`pareto.csv`: the Pareto set of (`max_freq`, J_vib, controllability); `pareto.png`.",
-        "`optimize.csv`, `closed_loop.csv`, `closed_loop.png`, `sensitivity.csv`.",
+        "`optimize.csv`, `closed_loop.csv`, `sensitivity.csv`; `simulation.png` (the `simulate` figure at the J_vib optimum).",
         "`summary.json`: every number of this report; `study.resolved.toml`: the study used.",
     ]);
     d

@@ -1,11 +1,8 @@
-//! Figures of the study report (`sfm-place study`) that no single command draws.
+//! The figure of the study report (`sfm-place study`) that no single command draws.
 //!
 //! - [`plot_pareto`]: `pareto.png`, every two-pair layout as a point of `max_freq` (x)
 //!   against `J_vib` (y), coloured by the controllability index, the Pareto set of
 //!   (max `max_freq`, min `J_vib`) ringed and joined, named layouts marked.
-//! - [`plot_closed_loop`]: `closed_loop.png`, four panels over time (tip deflection,
-//!   tracking error, hub torque, voltage of pair 1) for a few recorded runs, the end of
-//!   the move t_e dotted.
 //!
 //! Files are written atomically (temporary file beside the target, then rename).
 
@@ -19,20 +16,12 @@ use super::plot::{init_fonts, FONT};
 use super::report_study::ParetoFront;
 use crate::error::{Error, Result};
 use crate::placement::SweepTable;
-use crate::sim::TimeHistory;
 
 type DrawResult = std::result::Result<(), String>;
 
 fn err<E: std::fmt::Display>(e: E) -> String {
     e.to_string()
 }
-
-const COLOURS: [RGBColor; 4] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-];
 
 fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<()>
 where
@@ -241,127 +230,6 @@ pub fn plot_pareto(
             Rectangle::new([(0.0, a), (1.0, b)], colour(0.5 * (a + b)).filled())
         }))
         .map_err(err)?;
-        root.present().map_err(err)
-    })
-}
-
-/// Tick label of `v` on an axis from `lo` to `hi`: enough decimals to tell about five
-/// ticks apart, exponent notation for spans below 1e-3 or above 1e5, exactly `0` at zero.
-fn tick(v: f64, lo: f64, hi: f64) -> String {
-    let span = (hi - lo).abs();
-    if v.abs() < 1e-9 * span.max(f64::MIN_POSITIVE) {
-        return "0".into();
-    }
-    if !(1e-3..=1e5).contains(&span) {
-        return format!("{v:.1e}");
-    }
-    let digits = (-(span / 5.0).log10()).ceil().max(0.0) as usize;
-    format!("{v:.digits$}")
-}
-
-/// One run of [`plot_closed_loop`].
-pub struct HistoryLine<'a> {
-    /// Legend label.
-    pub label: String,
-    /// The recorded history.
-    pub history: &'a TimeHistory,
-    /// Dashed line.
-    pub dashed: bool,
-}
-
-/// Draws `closed_loop.png` (see the module docs); `t_end` is the end of the move (s).
-pub fn plot_closed_loop(
-    path: &Path,
-    title: &str,
-    t_end: f64,
-    runs: &[HistoryLine<'_>],
-) -> Result<()> {
-    // (column, scale, panel title)
-    let panels: [(&str, f64, &str); 4] = [
-        ("w_tip_m", 1e3, "tip deflection w_L (mm)"),
-        ("error_rad", 1e3, "tracking error θ_d − θ (mrad)"),
-        ("tau_nm", 1.0, "hub torque τ (N m)"),
-        ("u1_v", 1.0, "voltage of pair 1, U_1 (V)"),
-    ];
-    render(path, (1200, 860), |root| {
-        root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(title, (FONT, 21).into_font()).map_err(err)?;
-        let areas = root.split_evenly((2, 2));
-        for (k, (area, (name, scale, desc))) in areas.iter().zip(panels).enumerate() {
-            let series: Vec<Vec<(f64, f64)>> = runs
-                .iter()
-                .map(|run| {
-                    let cols = run.history.columns();
-                    let t = cols.iter().position(|c| c == "t_s");
-                    let c = cols.iter().position(|c| c == name);
-                    match (t, c) {
-                        (Some(t), Some(c)) => run
-                            .history
-                            .rows()
-                            .map(|row| (row[t], scale * row[c]))
-                            .collect(),
-                        _ => Vec::new(),
-                    }
-                })
-                .collect();
-            let t_max = series
-                .iter()
-                .flatten()
-                .map(|p| p.0)
-                .fold(0.0f64, f64::max)
-                .max(1e-9);
-            let (lo, hi) = padded(series.iter().flatten().map(|p| p.1));
-            let mut chart = ChartBuilder::on(area)
-                .margin(12)
-                .caption(desc, (FONT, 17))
-                .x_label_area_size(40)
-                .y_label_area_size(70)
-                .build_cartesian_2d(0.0..t_max, lo..hi)
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc("time t (s)")
-                .label_style((FONT, 14))
-                .axis_desc_style((FONT, 15))
-                .light_line_style(RGBColor(235, 235, 235))
-                .x_label_formatter(&|v| format!("{v:.1}"))
-                .y_label_formatter(&|v| tick(*v, lo, hi))
-                .draw()
-                .map_err(err)?;
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(t_end, lo), (t_end, hi)],
-                    4,
-                    4,
-                    RGBColor(120, 120, 120).stroke_width(1),
-                ))
-                .map_err(err)?;
-            for (i, (run, pts)) in runs.iter().zip(series).enumerate() {
-                let c = COLOURS[i % COLOURS.len()];
-                let style = c.stroke_width(2);
-                let drawn = if run.dashed {
-                    chart.draw_series(DashedLineSeries::new(pts, 7, 4, style))
-                } else {
-                    chart.draw_series(LineSeries::new(pts, style))
-                }
-                .map_err(err)?;
-                if k == 0 {
-                    drawn.label(run.label.clone()).legend(move |(a, b)| {
-                        PathElement::new(vec![(a, b), (a + 22, b)], c.stroke_width(2))
-                    });
-                }
-            }
-            if k == 0 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.9))
-                    .border_style(BLACK)
-                    .label_font((FONT, 14))
-                    .draw()
-                    .map_err(err)?;
-            }
-        }
         root.present().map_err(err)
     })
 }

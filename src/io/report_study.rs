@@ -4,8 +4,8 @@
 //! of the chosen layout to the uncertain inputs, and a report (`report.md`, `report.html`).
 //!
 //! Everything is computed by the library's own parts: [`ModesReport`], [`run_sweep`] with
-//! [`CriteriaEvaluator`], [`pareto_front`], [`optimise`], [`plant_model`] +
-//! [`simulate_model`]; this module only chains them and collects a [`StudySummary`]
+//! [`CriteriaEvaluator`], [`pareto_front`], [`optimise`], [`evaluate`],
+//! [`SimulationReport`]; this module only chains them and collects a [`StudySummary`]
 //! (`summary.json`), from which the report is written ([`super::report_doc`]).
 //!
 //! Folder layout (`out_dir`):
@@ -17,7 +17,8 @@
 //! | `sweep-2pair/` | two pairs: frequencies, `max_freq`, `j_vib`, `j_res`, `controllability`, maps |
 //! | `pareto.csv`, `pareto.png` | the non-dominated layouts of the two-pair grid |
 //! | `optimize.csv` | the optimisers' best layout per criterion |
-//! | `closed_loop.csv`, `closed_loop.png` | composite against SMC at the chosen layouts |
+//! | `closed_loop.csv` | composite against SMC at the chosen layouts |
+//! | `simulation.png` | the `simulate` figure at the J_vib optimum, composite against SMC |
 //! | `sensitivity.csv` | the chosen layouts under changed inputs |
 //! | `summary.json`, `report.md`, `report.html`, `study.resolved.toml` | |
 //!
@@ -36,6 +37,7 @@ use serde::Serialize;
 use super::modes_report::{FrequencyMethod, ModesReport};
 use super::output::{create_output_dir, write_atomic, CsvTable};
 use super::report_sensitivity::{sensitivity, SensitivityRow};
+use super::sim_report::{SimulationReport, MAX_ROWS};
 use super::study::study_to_toml;
 use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
@@ -44,7 +46,7 @@ use crate::placement::{
     Grid, Method, OptimiseParams, PlacementRule, PlacementSpace, Sense, SweepOptions, SweepSpec,
     SweepSummary, SweepTable,
 };
-use crate::sim::{plant_model, simulate_model, EvalWorkspace, Metrics, Simulator, TimeHistory};
+use crate::sim::{evaluate, EvalWorkspace, Metrics};
 
 /// Damping ratio of the controllability column when the study itself is undamped.
 pub const CONTROLLABILITY_ZETA: f64 = 0.01;
@@ -72,8 +74,6 @@ pub struct StudyPlan {
     pub refine_budget_per_pair: usize,
     /// Damping ratio of the controllability column.
     pub controllability_zeta: f64,
-    /// Record every n-th control sample of the closed-loop time histories.
-    pub history_every: usize,
 }
 
 impl StudyPlan {
@@ -88,7 +88,6 @@ impl StudyPlan {
             optimise_grid_step_m: 0.02,
             refine_budget_per_pair: 100,
             controllability_zeta: controllability_zeta(study),
-            history_every: 4,
         }
     }
 
@@ -706,34 +705,19 @@ fn layout_name(names: &[String]) -> String {
     parts.join(" = ")
 }
 
-/// A named closed-loop run with its recorded history.
-pub(crate) struct RecordedRun {
-    pub(crate) run: ClosedLoopRun,
-    pub(crate) history: TimeHistory,
-}
-
-/// Runs `controller` at `layout` with the study's settings, recording every `every`-th
-/// control sample.
+/// The metrics of `controller` at `layout` with the study's settings.
 fn closed_loop(
     study: &Study,
     label: &str,
     layout: &Layout,
     controller: ControllerKind,
-    every: usize,
-) -> Result<RecordedRun> {
-    let mut ws = EvalWorkspace::new();
-    let plant = plant_model(study, layout, &mut ws.solver)?;
-    let mut history = TimeHistory::new(every);
-    let mut sim = Simulator::new();
-    let metrics = simulate_model(study, &plant, controller, &mut sim, Some(&mut history))?;
-    Ok(RecordedRun {
-        run: ClosedLoopRun {
-            layout: label.to_string(),
-            placement: layout.starts().to_vec(),
-            controller: controller.to_string(),
-            metrics,
-        },
-        history,
+) -> Result<ClosedLoopRun> {
+    let metrics = evaluate(study, layout, controller, &mut EvalWorkspace::new())?;
+    Ok(ClosedLoopRun {
+        layout: label.to_string(),
+        placement: layout.starts().to_vec(),
+        controller: controller.to_string(),
+        metrics,
     })
 }
 
@@ -980,89 +964,35 @@ pub fn run_study(
         })
         .collect();
     progress.stage(5, STAGES, "closed-loop runs", jobs.len() as u64);
-    let recorded: Vec<RecordedRun> = jobs
+    let closed_loop: Vec<ClosedLoopRun> = jobs
         .par_iter()
         .map(|(n, p, c)| {
-            let r = closed_loop(study, n, &Layout::new(p.clone()), *c, plan.history_every);
+            let r = closed_loop(study, n, &Layout::new(p.clone()), *c);
             progress.advance(1);
             r
         })
         .collect::<Result<_>>()?;
-    write_closed_loop_csv(&out.join("closed_loop.csv"), &recorded)?;
+    write_closed_loop_csv(&out.join("closed_loop.csv"), &closed_loop)?;
+    // The time history at the vibration-energy optimum, composite against SMC, drawn by
+    // the `simulate` command's figure.
+    let optimum = distinct
+        .iter()
+        .find(|(n, _)| n.contains("vibration-energy") || n.contains("every criterion"))
+        .unwrap_or(&distinct[0]);
+    let at_optimum = Study {
+        layout: Layout::new(optimum.1.clone()),
+        ..study.clone()
+    };
+    let sim = SimulationReport::run(
+        &at_optimum,
+        ControllerKind::Composite,
+        Some(ControllerKind::Smc),
+        MAX_ROWS,
+    )?;
     #[cfg(feature = "plot")]
-    {
-        // Composite against SMC at the vibration-energy optimum, composite dashed at the
-        // placement rule's layout (or the study's layout).
-        let best_name = &distinct
-            .iter()
-            .find(|(n, _)| n.contains("vibration-energy") || n.contains("every criterion"))
-            .unwrap_or(&distinct[0])
-            .0;
-        let other_name = &distinct
-            .iter()
-            .find(|(n, _)| n.contains("placement rule") && n != best_name)
-            .or_else(|| distinct.iter().find(|(n, _)| n != best_name))
-            .map(|(n, _)| n.clone());
-        let pick = |n: &str, c: ControllerKind| {
-            recorded
-                .iter()
-                .find(|r| r.run.layout == n && r.run.controller == c.to_string())
-        };
-        let short = |n: &str| {
-            if n.contains("vibration-energy") || n.contains("every criterion") {
-                "the J_vib optimum".to_string()
-            } else {
-                format!("the {}", n.split(" = ").next().unwrap_or(n))
-            }
-        };
-        let ab = |p: &[f64]| {
-            format!(
-                "({:.3}, {:.3}) m",
-                p[0],
-                p.get(1).copied().unwrap_or(f64::NAN)
-            )
-        };
-        let mut lines = Vec::new();
-        for (c, dashed) in [
-            (ControllerKind::Composite, false),
-            (ControllerKind::Smc, false),
-        ] {
-            if let Some(r) = pick(best_name, c) {
-                lines.push(super::report_plot::HistoryLine {
-                    label: format!("{c} at {} {}", short(best_name), ab(&r.run.placement)),
-                    history: &r.history,
-                    dashed,
-                });
-            }
-        }
-        if let Some(r) = other_name
-            .as_deref()
-            .and_then(|n| pick(n, ControllerKind::Composite))
-        {
-            lines.push(super::report_plot::HistoryLine {
-                label: format!(
-                    "composite at {} {}",
-                    short(&r.run.layout),
-                    ab(&r.run.placement)
-                ),
-                history: &r.history,
-                dashed: true,
-            });
-        }
-        super::report_plot::plot_closed_loop(
-            &out.join("closed_loop.png"),
-            &format!(
-                "{}: closed-loop move {:.2} → {:.2} rad in {} s",
-                study.name,
-                study.trajectory.theta0,
-                study.trajectory.theta_end,
-                study.trajectory.t_end
-            ),
-            study.trajectory.t_end,
-            &lines,
-        )?;
-    }
-    let closed_loop: Vec<ClosedLoopRun> = recorded.into_iter().map(|r| r.run).collect();
+    super::sim_plot::plot(&sim, &out.join("simulation.png"))?;
+    #[cfg(not(feature = "plot"))]
+    let _ = sim;
     lap("closed-loop runs", &mut stage_seconds);
 
     // 6. Sensitivity of the chosen layouts.
@@ -1185,7 +1115,7 @@ fn write_optimise_csv(path: &Path, runs: &[OptimiseSummary]) -> Result<()> {
     t.write(path)
 }
 
-fn write_closed_loop_csv(path: &Path, runs: &[RecordedRun]) -> Result<()> {
+fn write_closed_loop_csv(path: &Path, runs: &[ClosedLoopRun]) -> Result<()> {
     let mut t = CsvTable::new([
         "layout",
         "a1_m",
@@ -1205,14 +1135,14 @@ fn write_closed_loop_csv(path: &Path, runs: &[RecordedRun]) -> Result<()> {
         "loop_spectral_radius",
     ]);
     for r in runs {
-        let m = &r.run.metrics;
+        let m = &r.metrics;
         let f = super::output::format_f64;
-        let p = &r.run.placement;
+        let p = &r.placement;
         t.push_record([
-            r.run.layout.clone(),
+            r.layout.clone(),
             p.first().map_or(String::new(), |v| f(*v)),
             p.get(1).map_or(String::new(), |v| f(*v)),
-            r.run.controller.clone(),
+            r.controller.clone(),
             f(m.j_vib),
             f(m.j_res),
             f(m.rms_error_rad),
