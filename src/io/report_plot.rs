@@ -12,16 +12,12 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::output::write_atomic_with;
-use super::plot::{init_fonts, FONT};
+use super::plot::{draw_err, init_fonts, tick_text, FONT};
 use super::report_study::ParetoFront;
 use crate::error::{Error, Result};
 use crate::placement::SweepTable;
 
 type DrawResult = std::result::Result<(), String>;
-
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
 
 fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<()>
 where
@@ -73,13 +69,13 @@ pub fn plot_pareto(
     let y = |r: usize| 1e3 * table.value(r, cj);
     let z = |r: usize| cc.map_or(f64::NAN, |c| table.value(r, c));
     render(path, (1000, 720), |root| {
-        root.fill(&WHITE).map_err(err)?;
+        root.fill(&WHITE).map_err(draw_err)?;
         let root = root
             .titled(
                 "Two pairs: frequency criterion against closed-loop vibration energy",
                 (FONT, 21).into_font(),
             )
-            .map_err(err)?;
+            .map_err(draw_err)?;
         let (main, bar) = root.split_horizontally(850);
         let (x0, x1) = padded(ok.iter().map(|&r| x(r)));
         let (y0, y1) = padded(ok.iter().map(|&r| y(r)));
@@ -112,7 +108,7 @@ pub fn plot_pareto(
             .x_label_area_size(50)
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
+            .map_err(draw_err)?;
         chart
             .configure_mesh()
             .x_desc("max_freq = mean of f_k / f_k⁰ (1, larger is better)")
@@ -123,13 +119,13 @@ pub fn plot_pareto(
             .x_label_formatter(&|v| format!("{v:.2}"))
             .y_label_formatter(&|v| format!("{v:.2}"))
             .draw()
-            .map_err(err)?;
+            .map_err(draw_err)?;
         chart
             .draw_series(
                 ok.iter()
                     .map(|&r| Circle::new((x(r), y(r)), 3, colour(z(r)).filled())),
             )
-            .map_err(err)?
+            .map_err(draw_err)?
             .label(format!(
                 "{} grid layouts (colour: controllability)",
                 ok.len()
@@ -142,10 +138,10 @@ pub fn plot_pareto(
             .collect();
         chart
             .draw_series(LineSeries::new(fp.clone(), RED.stroke_width(2)))
-            .map_err(err)?;
+            .map_err(draw_err)?;
         chart
             .draw_series(fp.iter().map(|&p| Circle::new(p, 9, RED.stroke_width(3))))
-            .map_err(err)?
+            .map_err(draw_err)?
             .label(format!(
                 "Pareto set (max max_freq, min J_vib): {} layout{}",
                 fp.len(),
@@ -163,7 +159,7 @@ pub fn plot_pareto(
                     (q.0 - 0.3 * (x1 - x0), q.1 + 0.02 * (y1 - y0)),
                     (FONT, 15).into_font().color(&RED),
                 )])
-                .map_err(err)?;
+                .map_err(draw_err)?;
         }
         for (i, (name, layout)) in marks.iter().enumerate() {
             let Some(r) = super::report_study::find_row(table, layout) else {
@@ -185,13 +181,13 @@ pub fn plot_pareto(
                         ],
                         style,
                     )])
-                    .map_err(err)?
+                    .map_err(draw_err)?
                     .label(label)
                     .legend(move |(a, b)| Rectangle::new([(a + 5, b - 5), (a + 15, b + 5)], style));
             } else {
                 chart
                     .draw_series([TriangleMarker::new(p, 9, BLACK.filled())])
-                    .map_err(err)?
+                    .map_err(draw_err)?
                     .label(label)
                     .legend(|(a, b)| TriangleMarker::new((a + 10, b), 6, BLACK.filled()));
             }
@@ -203,7 +199,7 @@ pub fn plot_pareto(
             .border_style(BLACK)
             .label_font((FONT, 15))
             .draw()
-            .map_err(err)?;
+            .map_err(draw_err)?;
 
         // Colour bar of the controllability index.
         let mut cb = ChartBuilder::on(&bar)
@@ -213,23 +209,23 @@ pub fn plot_pareto(
             .y_label_area_size(0)
             .right_y_label_area_size(95)
             .build_cartesian_2d(0.0..1.0, z0..z1)
-            .map_err(err)?;
+            .map_err(draw_err)?;
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
             .y_desc("controllability index")
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 15))
-            .y_label_formatter(&|v| format!("{v:.1e}"))
+            .y_label_formatter(&|v| tick_text(*v, z0, z1))
             .draw()
-            .map_err(err)?;
+            .map_err(draw_err)?;
         let n = 200;
         cb.draw_series((0..n).map(|i| {
             let a = z0 + (z1 - z0) * i as f64 / n as f64;
             let b = z0 + (z1 - z0) * (i + 1) as f64 / n as f64;
             Rectangle::new([(0.0, a), (1.0, b)], colour(0.5 * (a + b)).filled())
         }))
-        .map_err(err)?;
-        root.present().map_err(err)
+        .map_err(draw_err)?;
+        root.present().map_err(draw_err)
     })
 }
