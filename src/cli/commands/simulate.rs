@@ -14,7 +14,7 @@ use sfm_place::io::{
 use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
 use sfm_place::Error;
 
-use crate::cli::args::{GlobalArgs, StudyOverrideArgs};
+use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
 
 /// `simulate --help` examples.
@@ -68,30 +68,6 @@ pub struct SimulateArgs {
     /// PZT rate-feedback gain k_r in V s/rad (overrides control.pzt.rate_gain).
     #[arg(long, value_name = "K", allow_hyphen_values = true)]
     pub rate_gain: Option<f64>,
-}
-
-/// `--controller`, `--compare`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ControllerArg {
-    /// Fuzzy sliding-mode torque plus the fast LQR (torque and pairs).
-    Composite,
-    /// Fuzzy sliding-mode torque only.
-    Smc,
-    /// Sliding-mode torque plus collocated PZT rate feedback.
-    SmcPzt,
-    /// No control (τ = U = 0).
-    None,
-}
-
-impl From<ControllerArg> for ControllerKind {
-    fn from(c: ControllerArg) -> Self {
-        match c {
-            ControllerArg::Composite => ControllerKind::Composite,
-            ControllerArg::Smc => ControllerKind::Smc,
-            ControllerArg::SmcPzt => ControllerKind::SmcPzt,
-            ControllerArg::None => ControllerKind::None,
-        }
-    }
 }
 
 /// `--preset`.
