@@ -66,6 +66,10 @@ pub enum Command {
     /// simulation.png; --compare overlays a second controller).
     #[command(after_help = commands::simulate::EXAMPLES)]
     Simulate(commands::simulate::SimulateArgs),
+    /// The whole method on one study into one folder: modes, sweeps, Pareto set,
+    /// optimisers, closed-loop runs, sensitivity, report.md and report.html (default
+    /// folder results/<study name>/study/).
+    Study(commands::study::StudyArgs),
 }
 
 const SWEEP_EXAMPLES: &str = "\

@@ -4,6 +4,7 @@ pub mod merge;
 pub mod modes;
 pub mod optimize;
 pub mod simulate;
+pub mod study;
 pub mod sweep;
 
 use super::args::{Cli, Command};
@@ -16,5 +17,6 @@ pub fn dispatch(cli: &Cli) -> anyhow::Result<()> {
         Command::Merge(args) => merge::run(&cli.global, args),
         Command::Optimize(args) => optimize::run(&cli.global, args),
         Command::Simulate(args) => simulate::run(&cli.global, args),
+        Command::Study(args) => study::run(&cli.global, args),
     }
 }
