@@ -25,7 +25,9 @@ pub struct Assembled {
     pub(crate) hub: bool,
     pub(crate) kb: Vec<f64>,
     pub(crate) mb: Vec<f64>,
+    /// `M_θθ` (hub boundary only, else 0).
     pub(crate) m_tt: f64,
+    /// `M_θw` over the banded DOFs (hub boundary only, else empty).
     pub(crate) m_tw: Vec<f64>,
 }
 
@@ -53,7 +55,9 @@ impl Assembled {
         self.mb.clear();
         self.mb.resize(4 * nb, 0.0);
         self.m_tw.clear();
-        self.m_tw.resize(nb, 0.0);
+        if self.hub {
+            self.m_tw.resize(nb, 0.0);
+        }
         let r = arm.hub.radius;
         let mut m_tt = arm.hub.inertia;
         for e in 0..n {
@@ -62,28 +66,35 @@ impl Assembled {
             let s = mesh.sections[e];
             let ke = element::stiffness(s, l);
             let me = element::mass(s, l);
-            let (ce, jj) = element::hub_coupling(s, l, r + xa);
-            m_tt += jj;
-            // Global index of local DOF a (None when clamped at node 0).
-            let g = |a: usize| -> Option<usize> { (2 * e + a).checked_sub(2) };
-            for a in 0..4 {
-                let Some(ga) = g(a) else { continue };
-                self.m_tw[ga] += ce[a];
-                for b in 0..4 {
-                    let Some(gb) = g(b) else { continue };
-                    if gb <= ga && ga - gb <= BAND {
-                        self.kb[4 * ga + (ga - gb)] += ke[a][b];
-                        self.mb[4 * ga + (ga - gb)] += me[a][b];
-                    }
+            // Local DOF a of element e is global 2e + a − 2 (DOFs 0, 1 of element 0 are
+            // clamped); every pair of an element's DOFs lies within the band (|a − b| ≤ 3).
+            let first = if e == 0 { 2 } else { 0 };
+            let g0 = 2 * e;
+            for a in first..4 {
+                let ga = g0 + a - 2;
+                for b in first..=a {
+                    self.kb[4 * ga + (a - b)] += ke[a][b];
+                    self.mb[4 * ga + (a - b)] += me[a][b];
+                }
+            }
+            if self.hub {
+                let (ce, jj) = element::hub_coupling(s, l, r + xa);
+                m_tt += jj;
+                for (a, c) in ce.iter().enumerate().skip(first) {
+                    self.m_tw[g0 + a - 2] += c;
                 }
             }
         }
         let (ml, jl, l) = (arm.tip.mass, arm.tip.rotary_inertia, arm.beam.length);
         self.mb[4 * (nb - 2)] += ml;
         self.mb[4 * (nb - 1)] += jl;
-        self.m_tw[nb - 2] += ml * (r + l);
-        self.m_tw[nb - 1] += jl;
-        self.m_tt = m_tt + ml * (r + l) * (r + l) + jl;
+        if self.hub {
+            self.m_tw[nb - 2] += ml * (r + l);
+            self.m_tw[nb - 1] += jl;
+            self.m_tt = m_tt + ml * (r + l) * (r + l) + jl;
+        } else {
+            self.m_tt = 0.0;
+        }
     }
 
     /// `y = K x` (full DOF vector, θ first for the hub boundary).
@@ -171,23 +182,48 @@ impl Assembled {
     }
 }
 
-/// `y = A x` for symmetric banded `A` (lower storage, half-bandwidth 3).
+/// `y = A x` for symmetric banded `A` (lower storage, half-bandwidth 3):
+/// `y_i = Σ_{|i−j| ≤ 3} A_ij x_j`. The interior rows run without branches.
+#[allow(clippy::needless_range_loop)] // row-indexed banded kernel
 pub(crate) fn band_mul(a: &[f64], x: &[f64], y: &mut [f64]) {
     let n = x.len();
     assert!(
         a.len() == 4 * n && y.len() == n,
         "band_mul dimension mismatch"
     );
-    for i in 0..n {
-        let mut s = a[4 * i] * x[i];
-        for d in 1..=BAND.min(i) {
-            s += a[4 * i + d] * x[i - d];
+    if n < 2 * BAND + 1 {
+        for i in 0..n {
+            y[i] = band_row(a, x, i);
         }
-        for d in 1..=BAND {
-            if i + d < n {
-                s += a[4 * (i + d) + d] * x[i + d];
-            }
-        }
-        y[i] = s;
+        return;
     }
+    for i in 0..BAND {
+        y[i] = band_row(a, x, i);
+    }
+    for i in BAND..n - BAND {
+        // Row i's lower entries a[4i..4i+4], the upper ones a[4(i+d) + d].
+        let r = &a[4 * i..4 * i + 16];
+        let xs = &x[i - BAND..i + BAND + 1];
+        let lo = r[3] * xs[0] + r[2] * xs[1] + r[1] * xs[2];
+        let hi = r[5] * xs[4] + r[10] * xs[5] + r[15] * xs[6];
+        y[i] = r[0] * xs[3] + lo + hi;
+    }
+    for i in n - BAND..n {
+        y[i] = band_row(a, x, i);
+    }
+}
+
+/// Row i of the banded product (general case, boundary rows).
+fn band_row(a: &[f64], x: &[f64], i: usize) -> f64 {
+    let n = x.len();
+    let mut s = a[4 * i] * x[i];
+    for d in 1..=BAND.min(i) {
+        s += a[4 * i + d] * x[i - d];
+    }
+    for d in 1..=BAND {
+        if i + d < n {
+            s += a[4 * (i + d) + d] * x[i + d];
+        }
+    }
+    s
 }

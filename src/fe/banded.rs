@@ -14,6 +14,8 @@ pub(crate) struct BandedLdlt {
     n: usize,
     /// `f[4i] = D_i`, `f[4i + d] = L[i][i−d]` (d = 1…3).
     f: Vec<f64>,
+    /// `1 / D_i`.
+    dinv: Vec<f64>,
     bordered: bool,
     z: Vec<f64>,
     c: Vec<f64>,
@@ -55,6 +57,8 @@ impl BandedLdlt {
             }
             f[4 * i] = di;
         }
+        self.dinv.clear();
+        self.dinv.extend((0..n).map(|i| 1.0 / self.f[4 * i]));
         Ok(())
     }
 
@@ -82,29 +86,41 @@ impl BandedLdlt {
         Ok(())
     }
 
-    /// Solves `B x = g` in place (banded part only).
+    /// Solves `B x = g` in place (banded part only): `L y = g`, then `Lᵀ x = D⁻¹ y`
+    /// (`D⁻¹` stored). The interior rows run without branches.
     fn solve_band(&self, x: &mut [f64]) {
         let n = self.n;
-        assert!(x.len() == n);
+        assert!(x.len() == n && self.f.len() == 4 * n && self.dinv.len() == n);
         let f = &self.f;
-        for i in 0..n {
+        let dinv = &self.dinv;
+        let head = BAND.min(n);
+        for i in 0..head {
             let mut v = x[i];
-            for d in 1..=BAND.min(i) {
+            for d in 1..=i {
                 v -= f[4 * i + d] * x[i - d];
             }
             x[i] = v;
         }
-        for i in 0..n {
-            x[i] /= f[4 * i];
+        for i in head..n {
+            let r = &f[4 * i..4 * i + 4];
+            let xs = &x[i - BAND..i];
+            let s = r[3] * xs[0] + r[2] * xs[1] + r[1] * xs[2];
+            x[i] -= s;
         }
-        for i in (0..n).rev() {
-            let mut v = x[i];
-            for d in 1..=BAND {
-                if i + d < n {
-                    v -= f[4 * (i + d) + d] * x[i + d];
-                }
+        // Backward: x_i = y_i / D_i − Σ_d L[i+d][i] x_{i+d}.
+        let tail = n.saturating_sub(BAND);
+        for i in (tail..n).rev() {
+            let mut v = x[i] * dinv[i];
+            for d in 1..n - i {
+                v -= f[4 * (i + d) + d] * x[i + d];
             }
             x[i] = v;
+        }
+        for i in (0..tail).rev() {
+            let r = &f[4 * i..4 * i + 16];
+            let xs = &x[i + 1..i + 1 + BAND];
+            let s = r[5] * xs[0] + r[10] * xs[1] + r[15] * xs[2];
+            x[i] = x[i] * dinv[i] - s;
         }
     }
 

@@ -3,10 +3,14 @@
 //!
 //! The operator `Op = (K − σM)⁻¹ M` is self-adjoint in the M-inner product and has the
 //! eigenvalues `θ = 1/(λ − σ)`, largest for the λ nearest above σ. Lanczos builds an
-//! M-orthonormal basis `Q` (each new vector is Gram–Schmidt'ed twice against all previous
-//! ones, "twice is enough") and the tridiagonal `T = Qᵀ M Op Q`; the Ritz pair `(θ_i, Q s_i)`
-//! has the residual `‖Op y − θ y‖_M = |β_m s_{m,i}|`, which is the convergence test
-//! (relative to θ_i). Each step costs one banded solve and one banded product: O(N).
+//! M-orthonormal basis `Q` and the tridiagonal `T = Qᵀ M Op Q`: each new vector gets the
+//! three-term recurrence and then one classical Gram–Schmidt pass against all previous
+//! ones, repeated only when that pass cancels more than half of the squared M-norm
+//! (Kahan–Parlett, "twice is enough"). The Ritz pair `(θ_i, Q s_i)` has the residual
+//! `‖Op y − θ y‖_M = |β_m s_{m,i}|`, which is the convergence test (relative to θ_i),
+//! made every step or less often when the observed convergence rate says it cannot yet
+//! pass. Each step costs one banded solve, one banded product and O(m N) for the
+//! reorthogonalisation: O(N) for a few modes.
 //!
 //! # References
 //! - B. N. Parlett, *The Symmetric Eigenvalue Problem*, SIAM 1998, ch. 13 (Lanczos).
@@ -29,6 +33,14 @@ pub(crate) struct Lanczos {
     e: Vec<f64>,
     z: Vec<f64>,
     order: Vec<usize>,
+    /// Gram–Schmidt coefficients of the current step.
+    coef: Vec<f64>,
+    /// Start vector (kept while the dimension is unchanged).
+    start: Vec<f64>,
+    /// Extra (repeated) Gram–Schmidt passes in the last run.
+    pub(crate) second_passes: usize,
+    /// Convergence tests (tridiagonal eigensolves) in the last run.
+    pub(crate) checks: usize,
     /// Wanted Ritz values θ, descending.
     pub(crate) theta: Vec<f64>,
     /// Lanczos steps taken in the last run.
@@ -39,6 +51,11 @@ pub(crate) struct Lanczos {
 impl Lanczos {
     /// Runs Lanczos until the `want` largest Ritz values of `Op` have relative residual
     /// `≤ tol`. `solve(x)` overwrites `x` by `(K − σM)⁻¹ x`; `mass(x, y)` sets `y = M x`.
+    ///
+    /// Reorthogonalisation: after the three-term recurrence, one classical Gram–Schmidt
+    /// pass against all previous vectors, and another one only when a pass cancelled more
+    /// than half of the squared M-norm (`‖w'‖² < ‖w‖²/2`, Kahan–Parlett "twice is
+    /// enough"; `‖w‖² = ‖w'‖² + Σ c_i²` by Pythagoras, so the test costs nothing).
     pub(crate) fn run(
         &mut self,
         dim: usize,
@@ -57,16 +74,23 @@ impl Lanczos {
         self.p.resize(max_steps * dim, 0.0);
         self.w.resize(dim, 0.0);
         self.u.resize(dim, 0.0);
+        self.coef.resize(max_steps, 0.0);
         self.alpha.clear();
         self.beta.clear();
-        // Deterministic pseudo-random start vector (LCG), so that no mode is missed.
-        let mut seed = 0x853c_49e6_748f_ea9bu64;
-        for wi in self.w.iter_mut() {
-            seed = seed
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            *wi = ((seed >> 11) as f64 / (1u64 << 53) as f64) + 0.5;
+        self.second_passes = 0;
+        self.checks = 0;
+        if self.start.len() != dim {
+            // Deterministic pseudo-random start vector (LCG), so that no mode is missed.
+            self.start.clear();
+            let mut seed = 0x853c_49e6_748f_ea9bu64;
+            self.start.extend((0..dim).map(|_| {
+                seed = seed
+                    .wrapping_mul(6_364_136_223_846_793_005)
+                    .wrapping_add(1_442_695_040_888_963_407);
+                ((seed >> 11) as f64 / (1u64 << 53) as f64) + 0.5
+            }));
         }
+        self.w.copy_from_slice(&self.start);
         mass(&self.w, &mut self.u);
         let nrm = dot(&self.w, &self.u).sqrt();
         for k in 0..dim {
@@ -74,31 +98,52 @@ impl Lanczos {
             self.p[k] = self.u[k] / nrm;
         }
         let mut worst = f64::INFINITY;
+        // Convergence is tested at `next_check` (see `steps_to_next_check`).
+        let mut next_check = want;
+        let mut last_check: Option<(usize, f64)> = None;
         let mut j = 0;
         loop {
             // w = Op q_j = (K − σM)⁻¹ M q_j, with M q_j = p_j stored.
             self.w.copy_from_slice(&self.p[j * dim..(j + 1) * dim]);
             solve(&mut self.w);
+            // Three-term recurrence w −= α q_j + β_{j−1} q_{j−1}, α = q_jᵀ M w = p_jᵀ w,
+            // which removes most of w ...
             let a = dot(&self.p[j * dim..(j + 1) * dim], &self.w);
             self.alpha.push(a);
-            // Full reorthogonalisation (classical Gram–Schmidt, twice), which also
-            // removes the α q_j and β q_{j−1} terms of the three-term recurrence.
-            for _pass in 0..2 {
-                for i in 0..=j {
-                    let c = dot(&self.p[i * dim..(i + 1) * dim], &self.w);
-                    axpy(-c, &self.q[i * dim..(i + 1) * dim], &mut self.w);
-                }
+            axpy(-a, &self.q[j * dim..(j + 1) * dim], &mut self.w);
+            if j > 0 {
+                let bp = self.beta[j - 1];
+                axpy(-bp, &self.q[(j - 1) * dim..j * dim], &mut self.w);
             }
+            // ... then full reorthogonalisation against all of Q (classical Gram–Schmidt),
+            // repeated only if it cancels more than half of ‖w‖²_M (Kahan–Parlett).
+            let mut c2 = self.gram_schmidt(j);
             mass(&self.w, &mut self.u);
-            let b = dot(&self.w, &self.u).max(0.0).sqrt();
+            let mut b2 = dot(&self.w, &self.u);
+            let mut passes = 1;
+            while b2 < c2 {
+                if passes == 3 {
+                    // Still cancelling: w lies in the span of Q (numerically invariant).
+                    b2 = 0.0;
+                    break;
+                }
+                self.second_passes += 1;
+                passes += 1;
+                c2 = self.gram_schmidt(j);
+                mass(&self.w, &mut self.u);
+                b2 = dot(&self.w, &self.u);
+            }
+            let b = b2.max(0.0).sqrt();
             self.beta.push(b);
             let m = j + 1;
             let exhausted = m == max_steps || b <= 1e-14 * a.abs();
-            if m >= want {
+            if m >= next_check || exhausted {
                 worst = self.check(m, want, b)?;
                 if worst <= tol || (m == dim && b <= 1e-14 * a.abs()) {
                     break;
                 }
+                next_check = m + steps_to_next_check(last_check, m, worst, tol);
+                last_check = Some((m, worst));
             }
             if exhausted {
                 return Err(Error::EigenNoConvergence {
@@ -108,13 +153,14 @@ impl Lanczos {
                     residual: worst,
                 });
             }
+            let inv = 1.0 / b;
             let (qn, pn) = (
                 &mut self.q[m * dim..(m + 1) * dim],
                 &mut self.p[m * dim..(m + 1) * dim],
             );
-            for k in 0..dim {
-                qn[k] = self.w[k] / b;
-                pn[k] = self.u[k] / b;
+            for ((qk, pk), (wk, uk)) in qn.iter_mut().zip(pn).zip(self.w.iter().zip(&self.u)) {
+                *qk = wk * inv;
+                *pk = uk * inv;
             }
             j += 1;
         }
@@ -122,9 +168,26 @@ impl Lanczos {
         self.finish(self.steps, want)
     }
 
+    /// One classical Gram–Schmidt pass of `w` against `q_0 … q_j` in the M-inner product
+    /// (`c_i = p_iᵀ w`, `w −= Σ c_i q_i`); leaves `c` in `coef` and returns `Σ c_i²`.
+    fn gram_schmidt(&mut self, j: usize) -> f64 {
+        let dim = self.dim;
+        let mut c2 = 0.0;
+        for i in 0..=j {
+            let c = dot(&self.p[i * dim..(i + 1) * dim], &self.w);
+            self.coef[i] = c;
+            c2 += c * c;
+        }
+        for i in 0..=j {
+            axpy(-self.coef[i], &self.q[i * dim..(i + 1) * dim], &mut self.w);
+        }
+        c2
+    }
+
     /// Eigenvalues of `T_m` and the last components of its eigenvectors; returns the worst
     /// relative residual `|β s_{m,i}|/θ_i` over the `want` largest θ.
     fn check(&mut self, m: usize, want: usize, b: f64) -> Result<f64> {
+        self.checks += 1;
         self.tridiag(m, false)?;
         let mut worst: f64 = 0.0;
         for &i in self.order.iter().take(want) {
@@ -145,10 +208,22 @@ impl Lanczos {
     /// matrix if `!full`, the whole m×m row-major matrix if `full`); `order` sorts `d`
     /// descending. Errors when QL does not converge (only with non-finite entries).
     fn tridiag(&mut self, m: usize, full: bool) -> Result<()> {
+        // Scaled by a power of two (exact) to ‖T‖_max ≈ 1, so that the rotations may use
+        // plain √(a² + b²) without overflow or underflow.
+        let big = self.alpha[..m]
+            .iter()
+            .chain(&self.beta[..m - 1])
+            .fold(0.0f64, |acc, v| acc.max(v.abs()));
+        let unscale = if big > 0.0 && big.is_finite() {
+            2f64.powi(big.log2().round() as i32)
+        } else {
+            1.0
+        };
+        let scale = 1.0 / unscale;
         self.d.clear();
-        self.d.extend_from_slice(&self.alpha[..m]);
+        self.d.extend(self.alpha[..m].iter().map(|a| a * scale));
         self.e.clear();
-        self.e.extend_from_slice(&self.beta[..m]);
+        self.e.extend(self.beta[..m].iter().map(|b| b * scale));
         self.e[m - 1] = 0.0;
         let rows = if full { m } else { 1 };
         self.z.clear();
@@ -168,6 +243,7 @@ impl Lanczos {
                 residual: f64::NAN,
             });
         }
+        self.d.iter_mut().for_each(|v| *v *= unscale);
         self.order.clear();
         self.order.extend(0..m);
         let d = &self.d;
@@ -196,9 +272,49 @@ impl Lanczos {
     }
 }
 
-/// Dot product.
+/// Steps until the next convergence test after one at step `m` with worst relative
+/// residual `worst` (the previous test, if any, in `last`): with the observed rate
+/// `ρ = (worst/r₀)^{1/(m−m₀)}` per step, about `s = ln(tol/worst)/ln ρ` more steps are
+/// needed; test again after `⌈s/2⌉` of them (at least 1). Lanczos converges faster than
+/// geometrically, so the estimate is pessimistic and halving it avoids most of the
+/// O(m²) tridiagonal eigensolves at the price of rarely one step more than needed.
+fn steps_to_next_check(last: Option<(usize, f64)>, m: usize, worst: f64, tol: f64) -> usize {
+    let Some((m0, r0)) = last else { return 1 };
+    let rate = (worst / r0).powf(1.0 / (m - m0) as f64);
+    if !(rate > 0.0 && rate < 1.0 && worst > tol) {
+        return 1;
+    }
+    let s = (tol / worst).ln() / rate.ln();
+    if s.is_finite() {
+        ((0.5 * s).ceil() as usize).clamp(1, 64)
+    } else {
+        1
+    }
+}
+
+/// Dot product (four interleaved partial sums, so the adds pipeline; the summation order
+/// is fixed, hence the result deterministic).
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    assert!(
+        a.len() == b.len(),
+        "dot of lengths {} and {}",
+        a.len(),
+        b.len()
+    );
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
 }
 
 /// `y += a x`.
@@ -237,7 +353,7 @@ fn tql(d: &mut [f64], e: &mut [f64], z: &mut [f64], rows: usize) -> bool {
                 return false;
             }
             let mut g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            let mut r = g.hypot(1.0);
+            let mut r = (g * g + 1.0).sqrt();
             g = d[m] - d[l] + e[l] / (g + r.copysign(g));
             let (mut s, mut c, mut p) = (1.0, 1.0, 0.0);
             let mut underflow = false;
@@ -246,7 +362,7 @@ fn tql(d: &mut [f64], e: &mut [f64], z: &mut [f64], rows: usize) -> bool {
                 i -= 1;
                 let f = s * e[i];
                 let b = c * e[i];
-                r = f.hypot(g);
+                r = (f * f + g * g).sqrt();
                 e[i + 1] = r;
                 if r.abs() < f64::MIN_POSITIVE {
                     d[i + 1] -= p;

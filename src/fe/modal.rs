@@ -154,6 +154,8 @@ pub struct ModalSolver {
     lambda: Vec<f64>,
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
+    /// Shift σ of the last solve (rad²/s²).
+    sigma: f64,
     /// Lanczos steps of the last solve.
     last_steps: usize,
 }
@@ -183,7 +185,7 @@ impl ModalSolver {
         elements: usize,
         n_modes: usize,
     ) -> Result<Modes> {
-        self.run(arm, layout, boundary, elements, n_modes)?;
+        self.run(arm, layout, boundary, elements, n_modes, true)?;
         let dim = self.sys.dim();
         let o = usize::from(self.sys.hub);
         let nodes = self.mesh.nodes.len();
@@ -207,7 +209,15 @@ impl ModalSolver {
     }
 
     /// Fast path for sweeps: the `out.len()` lowest frequencies (Hz) into `out`. No heap
-    /// allocation once warm for the same sizes. Same checks as [`ModalSolver::solve`].
+    /// allocation once warm for the same sizes.
+    ///
+    /// Checks (all free by-products of the solve): the Lanczos Ritz residual
+    /// `‖Op y − θ y‖_M / θ ≤ 1e-12` from the recurrence (`|β_m s_{m,i}|`), the M-norm of
+    /// each Ritz vector `y = Q s` (`|yᵀ M y − 1| ≤ 1e-10`, which catches a basis that lost
+    /// M-orthonormality), and the agreement of the Rayleigh quotient with the Ritz value.
+    /// [`ModalSolver::solve`] also checks the backward error `‖Kφ − λMφ‖` and the
+    /// M-orthonormality of the modes explicitly. The frequencies are identical to
+    /// those of [`ModalSolver::solve`].
     pub fn frequencies(
         &mut self,
         arm: &Arm,
@@ -216,15 +226,65 @@ impl ModalSolver {
         elements: usize,
         out: &mut [f64],
     ) -> Result<()> {
-        self.run(arm, layout, boundary, elements, out.len())?;
+        self.run(arm, layout, boundary, elements, out.len(), false)?;
         for (o, l) in out.iter_mut().zip(&self.lambda) {
             *o = l.sqrt() / (2.0 * std::f64::consts::PI);
         }
         Ok(())
     }
 
+    /// [`ModalSolver::frequencies`] plus the deflections of the mass-normalised mode shapes
+    /// (tip deflection positive) at the points `xs` (m): `out_shapes[k·xs.len() + j] =
+    /// φ_k(xs[j])` (m per unit modal coordinate), k = 0 … `out_hz.len()` − 1. No heap
+    /// allocation once warm for the same sizes.
+    ///
+    /// Panics if `out_shapes.len() != out_hz.len() · xs.len()`.
+    #[track_caller]
+    #[allow(clippy::too_many_arguments)]
+    pub fn frequencies_and_shapes(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        elements: usize,
+        xs: &[f64],
+        out_hz: &mut [f64],
+        out_shapes: &mut [f64],
+    ) -> Result<()> {
+        assert!(
+            out_shapes.len() == out_hz.len() * xs.len(),
+            "shape buffer of {} for {} modes at {} points",
+            out_shapes.len(),
+            out_hz.len(),
+            xs.len()
+        );
+        self.frequencies(arm, layout, boundary, elements, out_hz)?;
+        let dim = self.sys.dim();
+        let o = usize::from(self.sys.hub);
+        let n_modes = out_hz.len();
+        for (j, &x) in xs.iter().enumerate() {
+            let e = self.mesh.element_at(x);
+            let (xa, xb) = (self.mesh.nodes[e], self.mesh.nodes[e + 1]);
+            let l = xb - xa;
+            let xi = ((x - xa) / l).clamp(0.0, 1.0);
+            let (n, _, _) = element::shape(l, xi);
+            for k in 0..n_modes {
+                let v = &self.vecs[k * dim + o..(k + 1) * dim];
+                // Element e's DOFs are banded 2e − 2 … 2e + 1 (node 0 clamped).
+                let w = if e == 0 {
+                    n[2] * v[0] + n[3] * v[1]
+                } else {
+                    dot(&n, &v[2 * e - 2..2 * e + 2])
+                };
+                out_shapes[k * xs.len() + j] = w;
+            }
+        }
+        Ok(())
+    }
+
     /// Mesh, assemble, factor, Lanczos, Ritz vectors, checks; leaves λ (ascending) and the
-    /// mass-normalised vectors in `self.lambda`, `self.vecs`.
+    /// mass-normalised vectors in `self.lambda`, `self.vecs`. `full_checks` adds the
+    /// explicit backward error and M-orthonormality (see [`ModalSolver::frequencies`]).
     fn run(
         &mut self,
         arm: &Arm,
@@ -232,6 +292,7 @@ impl ModalSolver {
         boundary: Boundary,
         elements: usize,
         n_modes: usize,
+        full_checks: bool,
     ) -> Result<()> {
         if n_modes == 0 {
             return Err(Error::invalid("modes.count", "at least one mode is needed"));
@@ -256,29 +317,31 @@ impl ModalSolver {
                 ),
             ));
         }
-        let sigma = if hub {
+        if hub {
             let bare = arm.bare_section();
             let l = arm.beam.length;
-            -bare.ei / ((bare.m * l + arm.tip.mass) * l.powi(3))
-        } else {
-            0.0
-        };
-        // A = K − σM (banded part), border [−σ M_θθ, −σ M_θw].
-        self.shifted.clear();
-        self.shifted.extend(
-            self.sys
-                .kb
-                .iter()
-                .zip(&self.sys.mb)
-                .map(|(k, m)| k - sigma * m),
-        );
-        self.ldlt.factor(&self.shifted, "K − σM")?;
-        if hub {
+            let sigma = -bare.ei / ((bare.m * l + arm.tip.mass) * l.powi(3));
+            // A = K − σM (banded part), border [−σ M_θθ, −σ M_θw].
+            self.shifted.clear();
+            self.shifted.extend(
+                self.sys
+                    .kb
+                    .iter()
+                    .zip(&self.sys.mb)
+                    .map(|(k, m)| k - sigma * m),
+            );
+            self.ldlt.factor(&self.shifted, "K − σM")?;
             self.border.clear();
             self.border.extend(self.sys.m_tw.iter().map(|c| -sigma * c));
             self.ldlt
                 .set_border(-sigma * self.sys.m_tt, &self.border, "K − σM (hub border)")?;
+            self.sigma = sigma;
+        } else {
+            // σ = 0: A = K.
+            self.ldlt.factor(&self.sys.kb, "K − σM")?;
+            self.sigma = 0.0;
         }
+        let sigma = self.sigma;
         let (sys, ldlt) = (&self.sys, &self.ldlt);
         self.lanczos.run(
             dim,
@@ -300,20 +363,28 @@ impl ModalSolver {
             }
         }
         self.lambda.clear();
-        self.vecs.clear();
         self.vecs.resize(n_modes * dim, 0.0);
         self.tmp.resize(dim, 0.0);
         self.tmp2.resize(dim, 0.0);
-        let (nk, nm) = self.sys.norms();
         let tip_w = dim - 2;
         let o = usize::from(hub);
-        let mut worst_res: f64 = 0.0;
         for k in 0..n_modes {
             let theta = self.lanczos.theta[k + skip];
             let v = &mut self.vecs[k * dim..(k + 1) * dim];
             self.lanczos.ritz_vector(k + skip, v);
             self.sys.mul_m(v, &mut self.tmp);
             let vmv = dot(v, &self.tmp);
+            // y = Q s with ‖s‖ = 1: yᵀ M y = 1 unless Q lost M-orthonormality.
+            let lam_ritz = sigma + 1.0 / theta;
+            let defect = (vmv - 1.0).abs();
+            if defect.is_nan() || defect > ACCEPT {
+                return Err(Error::EigenNoConvergence {
+                    converged: k,
+                    wanted: n_modes,
+                    iterations: self.lanczos.steps,
+                    residual: defect,
+                });
+            }
             let mut s = 1.0 / vmv.sqrt();
             if v[tip_w] < 0.0 {
                 s = -s;
@@ -323,20 +394,34 @@ impl ModalSolver {
             // (error quadratic in the vector's, no rigid-body cancellation); the Ritz value
             // σ + 1/θ carries the rounding of the assembled K (≈ ε/(βh)⁴ relative).
             let lam = strain_energy(&self.mesh, &v[o..]);
-            let ritz = sigma + 1.0 / theta;
             // Gross consistency check only: the Ritz value's rounding error grows like
             // N⁴ (measured 2.5e-8 at 160 clamped elements, 1.7e-6 at 400 hub elements).
-            let dev = (lam - ritz).abs();
-            if dev.is_nan() || dev > 1e-3 * ritz.abs() {
+            let dev = (lam - lam_ritz).abs();
+            if dev.is_nan() || dev > 1e-3 * lam_ritz.abs() {
                 return Err(Error::EigenNoConvergence {
                     converged: k,
                     wanted: n_modes,
                     iterations: self.lanczos.steps,
-                    residual: (lam - ritz).abs() / ritz.abs(),
+                    residual: dev / lam_ritz.abs(),
                 });
             }
             self.lambda.push(lam);
-            // Backward error of (λ, φ).
+        }
+        if full_checks {
+            self.full_checks(n_modes)?;
+        }
+        Ok(())
+    }
+
+    /// Backward error `‖Kφ − λMφ‖ / ((‖K‖ + |λ| ‖M‖) ‖φ‖)` and M-orthonormality of the
+    /// modes in `self.vecs`, both to [`ACCEPT`].
+    fn full_checks(&mut self, n_modes: usize) -> Result<()> {
+        let dim = self.sys.dim();
+        let (nk, nm) = self.sys.norms();
+        let mut worst_res: f64 = 0.0;
+        for k in 0..n_modes {
+            let lam = self.lambda[k];
+            let v = &self.vecs[k * dim..(k + 1) * dim];
             self.sys.mul_k(v, &mut self.tmp);
             self.sys.mul_m(v, &mut self.tmp2);
             let res = self
@@ -349,7 +434,6 @@ impl ModalSolver {
             let vn = dot(v, v).sqrt();
             worst_res = worst_res.max(res / ((nk + lam.abs() * nm) * vn));
         }
-        // M-orthonormality.
         let mut worst_orth: f64 = 0.0;
         for i in 0..n_modes {
             self.sys
@@ -366,7 +450,7 @@ impl ModalSolver {
                 converged: 0,
                 wanted: n_modes,
                 iterations: self.lanczos.steps,
-                residual: worst_res.max(worst_orth),
+                residual: worst,
             });
         }
         Ok(())

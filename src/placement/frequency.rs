@@ -143,16 +143,15 @@ impl Evaluator for FrequencyEvaluator {
         if shapes.is_empty() {
             solver.frequencies(&self.arm, layout, self.boundary, self.elements, f)?;
         } else {
-            // The shapes need the full solution (this path allocates the `Modes`).
-            let modes = solver.solve(&self.arm, layout, self.boundary, self.elements, m)?;
-            let n_s = self.shape_x.len();
-            let hz = modes.frequencies_hz();
-            for (k, (fk, s)) in f.iter_mut().zip(shapes.chunks_exact_mut(n_s)).enumerate() {
-                *fk = hz[k];
-                for (v, &x) in s.iter_mut().zip(&self.shape_x) {
-                    *v = modes.shape_at(k, x).w;
-                }
-            }
+            solver.frequencies_and_shapes(
+                &self.arm,
+                layout,
+                self.boundary,
+                self.elements,
+                &self.shape_x,
+                f,
+                shapes,
+            )?;
         }
         if let Some(w) = &self.weights {
             rest[0] = f
