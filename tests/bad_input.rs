@@ -287,7 +287,7 @@ fn bad_flags_captures_errors() {
     bad_flags(&["--placement", "0.39"], "`--placement`");
     bad_flags(&["--placement"], "--placement");
     bad_flags(&["--elements", "-3"], "--elements");
-    bad_flags(&["--elements", "1001"], "`--elements`");
+    bad_flags(&["--elements", "10001"], "`--elements`");
     bad_flags(&["--elements", "1e3"], "--elements");
     bad_flags(&["--modes", "0"], "`--modes`");
     bad_flags(&["--modes", "31"], "`--modes`");

@@ -12,13 +12,14 @@
 //! Strang & Fix, *An Analysis of the Finite Element Method*, §6.3; checked here on the
 //! uniform beam, where 10 elements give 2.5e-8 on f₁ and 2.2e-6 on f₂). The bound used
 //! is `(β_k h)⁴ / 100`, an order above that estimate for the steps in EI and m, plus a
-//! rounding floor of 1e-9. At the finest accepted mesh (`MAX_ELEMENTS` = 1000) the
-//! discretisation error is below 1e-13 and rounding rules: K's condition number grows
-//! like N⁴ (measured on f₁ at 1000 elements: 8e-13 clamped and 1.3e-12 hub with the
-//! reference pairs, 4.5e-10 for the bare beam on the hub; at 2000 elements 4.4e-10 and
-//! 3.2e-8 with pairs, and the bare hub beam fails the solver's consistency check, hence
-//! the cap); the bound there is 1e-8.
-//! 2000 elements, asked for by the reliability brief, is therefore bad input (exit 2).
+//! rounding floor of 1e-9. On fine meshes the discretisation error vanishes (below 1e-13
+//! at 1000 elements) and rounding rules. The solver applies `K⁻¹` by flexibility sweeps
+//! (no assembled K, whose condition number grows like N⁴), so rounding stays small up to
+//! the finest accepted mesh (`MAX_ELEMENTS` = 10000; measured on the first four modes
+//! with the reference pairs: ≤ 3e-12 at 2000 elements, ≤ 1.2e-11 at 5000, ≤ 2.6e-11 at
+//! 10000, clamped and hub); the bound there is 1e-9, and 2e-10 at 2000 elements (the
+//! issue-6 mesh, where the former banded LDLᵀ of K − σM was off by 3e-8 on the hub and
+//! failed its own consistency check for the bare hub beam).
 //! The exact solver itself is good to ~1e-10 on the first four modes of these arms (its
 //! determinant cancels like cosh βL), so four modes are compared.
 
@@ -158,22 +159,38 @@ fn uniform_beam_h4_constant_works() {
 }
 
 #[test]
+fn two_thousand_elements_work() {
+    // Issue 6: 2000 elements, clamped and hub, with the reference pairs and bare.
+    let arm = Arm::reference();
+    for l in [Layout::new(vec![0.0, 0.255]), Layout::bare()] {
+        for boundary in [Boundary::Clamped, Boundary::Hub] {
+            let (fe, ex, _) = fe_and_exact(&arm, &l, boundary, 2000);
+            // Rounding-dominated (see module docs): 2e-10, about 60× the largest error
+            // measured (3e-12) and twice the exact solver's own accuracy (~1e-10), the
+            // tightest that reference supports.
+            assert_close(&fe, &ex, |_| 2e-10, &format!("2000 el, {boundary}"));
+        }
+    }
+}
+
+#[test]
 fn finest_mesh_works() {
     let arm = Arm::reference();
     let layout = Layout::new(vec![0.0, 0.255]);
-    assert_eq!(MAX_ELEMENTS, 1000);
+    assert_eq!(MAX_ELEMENTS, 10_000);
     for l in [layout, Layout::bare()] {
         for boundary in [Boundary::Clamped, Boundary::Hub] {
             let (fe, ex, _) = fe_and_exact(&arm, &l, boundary, MAX_ELEMENTS);
-            // Rounding-dominated (see module docs): 1e-8.
-            assert_close(&fe, &ex, |_| 1e-8, &format!("1000 el, {boundary}"));
+            // Rounding-dominated (see module docs): 1e-9.
+            assert_close(&fe, &ex, |_| 1e-9, &format!("10000 el, {boundary}"));
         }
     }
-    // One more is refused, not solved inaccurately.
+    // One more is refused with a message naming the key, not solved.
     let e = ModalSolver::new()
-        .solve(&arm, &Layout::bare(), Boundary::Hub, 2000, 2)
+        .solve(&arm, &Layout::bare(), Boundary::Hub, MAX_ELEMENTS + 1, 2)
         .unwrap_err();
     assert!(e.to_string().contains("mesh.elements"), "{e}");
+    assert!(e.to_string().contains("10000"), "{e}");
 }
 
 #[test]
@@ -326,7 +343,7 @@ fn cli_full_length_pair_and_heavy_tip_works() {
 #[test]
 fn cli_finest_mesh_works() {
     let f = cli_frequencies(
-        "[mesh]\nelements = 1000\nboundary = \"hub\"\n",
+        "[mesh]\nelements = 2000\nboundary = \"hub\"\n",
         &["--modes", "4"],
     );
     let ex = exact::frequencies(
@@ -337,10 +354,10 @@ fn cli_finest_mesh_works() {
     )
     .unwrap();
     assert_sane(&f, "CLI");
-    assert_close(&f, &ex, |_| 1e-8, "CLI 1000 el, hub");
-    // 2000 elements: bad input naming the key, nothing written.
+    assert_close(&f, &ex, |_| 2e-10, "CLI 2000 el, hub");
+    // Above the cap: bad input naming the key, nothing written.
     let dir = scratch();
-    let p = study_file(dir.path(), "s.toml", "[mesh]\nelements = 2000\n");
+    let p = study_file(dir.path(), "s.toml", "[mesh]\nelements = 10001\n");
     sfm(dir.path())
         .args(["--study", p.to_str().unwrap(), "--out", "out", "modes"])
         .assert()

@@ -122,6 +122,26 @@ impl Assembled {
         }
     }
 
+    /// `y = M̃ x` on the banded DOFs: `M̃ = M_ww − M_wθ M_θw / M_θθ` for the hub boundary
+    /// (the mass with θ condensed out: for λ ≠ 0 the θ row of `K φ = λ M φ` gives
+    /// `θ = −M_θw w / M_θθ`, so `K_ww w = λ M̃ w`), `M_ww` for clamped.
+    pub(crate) fn mul_m_condensed(&self, x: &[f64], y: &mut [f64]) {
+        band_mul(&self.mb, x, y);
+        if self.hub {
+            let t = super::eigen::dot(&self.m_tw, x) / self.m_tt;
+            super::eigen::axpy(-t, &self.m_tw, y);
+        }
+    }
+
+    /// `θ = −M_θw w / M_θθ` of the hub boundary for the banded DOFs `w` (0 for clamped).
+    pub(crate) fn condensed_theta(&self, w: &[f64]) -> f64 {
+        if self.hub {
+            -super::eigen::dot(&self.m_tw, w) / self.m_tt
+        } else {
+            0.0
+        }
+    }
+
     /// Row sums of |K| and |M| maxima (∞-norms), for relative residuals.
     pub(crate) fn norms(&self) -> (f64, f64) {
         let row_norm = |b: &[f64], i: usize| -> f64 {

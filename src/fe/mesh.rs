@@ -5,16 +5,16 @@ use crate::model::{Arm, Layout, Section};
 
 /// Largest accepted target element count.
 ///
-/// Above it the banded solver loses the lowest modes: K's condition number grows like
-/// N⁴. With the reference arm the first frequency's error against the exact stepped-beam
-/// solution was measured at 4e-13 (clamped) and 1.5e-12 (hub) at 1000 elements, 4e-10 and
-/// 3e-8 at 2000, 2.6e-9 and 1.5e-7 at 3000, 1.6e-5 and 6e-4 at 5000, 15 % and 63 % at
-/// 20000. The solver's consistency check (Ritz value against Rayleigh quotient, 1e-3)
-/// rejects those inaccurate results, but it already trips at 2000 elements for the bare
-/// beam with the hub boundary (1.2e-3); at 1000 elements it has a margin of about 16×.
-/// The discretisation error at 1000 elements (≈ 1e-15 on f₁) is far below rounding, so
-/// finer meshes buy nothing.
-pub const MAX_ELEMENTS: usize = 1_000;
+/// The modal solver applies `K⁻¹` by the flexibility sweeps (no assembled or factored K),
+/// so its lowest eigenvalues do not degrade like `ε κ(K) ∝ ε N⁴` as the mesh is refined.
+/// With the reference arm, pairs at 0 and 0.255 m, the four lowest frequencies agreed with
+/// the exact stepped-beam solution to 3e-12 (clamped and hub) at 2000 elements, 1.2e-11
+/// at 5000 and 2.6e-11 (hub) at 10000; the bare clamped beam to 6.5e-10 at 20000. (The
+/// earlier banded LDLᵀ of K − σM had 3e-8 at 2000 hub elements and 63 % at 20000.) The cap
+/// bounds memory and time (about 2 µs per element and candidate) of a valid but extreme
+/// input; the discretisation error at 1000 elements (≈ 1e-15 on f₁) is already far below
+/// rounding.
+pub const MAX_ELEMENTS: usize = 10_000;
 
 /// A 1-D mesh of `[0, L]`: `nodes.len() = elements + 1` positions (m), ascending, and per
 /// element its [`Section`] and whether it lies under a PZT pair.

@@ -13,9 +13,10 @@
 //! (λ = 0) is dropped.
 //!
 //! # Solvers
-//! - [`ModalSolver`]: shift-invert Lanczos on a banded LDLᵀ of `K − σM` (bordered solve
-//!   for θ), O(N) per candidate, lowest eigenvalues to rounding level; residual and
-//!   M-orthonormality checked.
+//! - [`ModalSolver`]: shift-invert Lanczos (σ = 0) on `K⁻¹ M`, with `K⁻¹` applied by the
+//!   flexibility sweeps of the clamped beam (`K = Bᵀ D B`, no assembled or factored K) and
+//!   θ condensed out of M for the hub; O(N) per candidate, lowest eigenvalues to rounding
+//!   level up to the finest meshes; residual and M-orthonormality checked.
 //! - [`exact::frequencies`]: transfer-matrix solution of the stepped beam, the FE's
 //!   independent reference.
 //! - [`crate::linalg::dense_generalized_eigen`]: dense faer solve, a loose cross-check.
@@ -23,10 +24,10 @@
 //! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`], [`HubCoupling`].
 
 mod assembly;
-mod banded;
 mod eigen;
 mod element;
 pub mod exact;
+mod flexibility;
 mod mesh;
 mod modal;
 

@@ -1,9 +1,9 @@
 //! Modal solution: natural frequencies and mass-normalised mode shapes (SPEC §2).
 
 use super::assembly::Assembled;
-use super::banded::BandedLdlt;
 use super::eigen::{dot, Lanczos};
 use super::element;
+use super::flexibility::Flexibility;
 use super::mesh::Mesh;
 use crate::error::{Error, Result};
 use crate::model::{Arm, Boundary, Layout};
@@ -15,6 +15,9 @@ const LANCZOS_TOL: f64 = 1e-12;
 /// Accepted backward error `‖Kφ − λMφ‖ / ((‖K‖ + |λ| ‖M‖) ‖φ‖)` and M-orthonormality
 /// defect `max |φ_iᵀ M φ_j − δ_ij|` of the returned modes (machine level is ~1e-16·√N).
 const ACCEPT: f64 = 1e-10;
+/// Accepted relative deviation between the Ritz value `1/θ` and the Rayleigh quotient
+/// `∫ EI φ''² dx` of the mass-normalised Ritz vector.
+const CONSISTENCY: f64 = 1e-8;
 
 /// Largest number of modes [`ModalSolver`] computes in one solve: far more than a
 /// controller or a plant model uses. Bounds memory and time (the Lanczos basis holds about
@@ -134,28 +137,27 @@ pub fn hub_coupling(arm: &Arm, modes: &Modes) -> HubCoupling {
     HubCoupling { j0, m_theta_q }
 }
 
-/// Reusable modal solver: mesh, assembled matrices, the banded factor of `K − σM` and the
-/// Lanczos basis live here, so a sweep re-solves without allocating.
+/// Reusable modal solver: mesh, assembled matrices, the flexibility data and the Lanczos
+/// basis live here, so a sweep re-solves without allocating.
 ///
-/// Method: shift-invert Lanczos ([`crate::fe`] module docs) on the banded LDLᵀ factor of
-/// `K − σM` (bordered by the θ row for the hub boundary). Shift: `σ = 0` for clamped
-/// (K is positive definite); `σ = −EI_b / ((m_b L + m_L) L³)` for the hub boundary (K is
-/// singular there: the rigid mode λ = 0, which is computed and discarded).
+/// Method: shift-invert Lanczos with σ = 0 ([`crate::fe`] module docs) on
+/// `Op = K⁻¹ M̃` over the beam DOFs, `K⁻¹` by the flexibility sweeps (equilibrium from the
+/// tip, compatibility from the root; K is neither formed nor factored, which keeps the
+/// lowest eigenvalues free of the `ε κ(K) ∝ ε N⁴` rounding of an assembled K). Clamped:
+/// `M̃ = M`. Hub: θ is condensed out, `M̃ = M_ww − M_wθ M_θw / M_θθ` (exact for every
+/// λ ≠ 0, so the rigid mode never appears), and `θ = −M_θw w / M_θθ` restores the full
+/// mode.
 #[derive(Debug, Clone, Default)]
 pub struct ModalSolver {
     mesh: Mesh,
     breaks: Vec<f64>,
     sys: Assembled,
-    shifted: Vec<f64>,
-    border: Vec<f64>,
-    ldlt: BandedLdlt,
+    flex: Flexibility,
     lanczos: Lanczos,
     vecs: Vec<f64>,
     lambda: Vec<f64>,
     tmp: Vec<f64>,
     tmp2: Vec<f64>,
-    /// Shift σ of the last solve (rad²/s²).
-    sigma: f64,
     /// Lanczos steps of the last solve.
     last_steps: usize,
 }
@@ -307,61 +309,25 @@ impl ModalSolver {
         self.sys.assemble(arm, &self.mesh, boundary);
         let hub = boundary == Boundary::Hub;
         let dim = self.sys.dim();
-        let want = n_modes + usize::from(hub);
-        if n_modes > self.sys.nb {
+        let nb = self.sys.nb;
+        if n_modes > nb {
             return Err(Error::invalid(
                 "modes.count",
-                format!(
-                    "{n_modes} modes asked of a mesh with {} free DOFs",
-                    self.sys.nb
-                ),
+                format!("{n_modes} modes asked of a mesh with {nb} free DOFs"),
             ));
         }
-        if hub {
-            let bare = arm.bare_section();
-            let l = arm.beam.length;
-            let sigma = -bare.ei / ((bare.m * l + arm.tip.mass) * l.powi(3));
-            // A = K − σM (banded part), border [−σ M_θθ, −σ M_θw].
-            self.shifted.clear();
-            self.shifted.extend(
-                self.sys
-                    .kb
-                    .iter()
-                    .zip(&self.sys.mb)
-                    .map(|(k, m)| k - sigma * m),
-            );
-            self.ldlt.factor(&self.shifted, "K − σM")?;
-            self.border.clear();
-            self.border.extend(self.sys.m_tw.iter().map(|c| -sigma * c));
-            self.ldlt
-                .set_border(-sigma * self.sys.m_tt, &self.border, "K − σM (hub border)")?;
-            self.sigma = sigma;
-        } else {
-            // σ = 0: A = K.
-            self.ldlt.factor(&self.sys.kb, "K − σM")?;
-            self.sigma = 0.0;
-        }
-        let sigma = self.sigma;
-        let (sys, ldlt) = (&self.sys, &self.ldlt);
+        // Op = K⁻¹ M̃ on the banded DOFs (θ condensed out for the hub boundary, which
+        // leaves exactly the nonzero eigenvalues), K⁻¹ by the flexibility sweeps.
+        self.flex.setup(&self.mesh);
+        let (sys, flex) = (&self.sys, &self.flex);
         self.lanczos.run(
-            dim,
-            want,
+            nb,
+            n_modes,
             LANCZOS_TOL,
-            |x| ldlt.solve(x),
-            |x, y| sys.mul_m(x, y),
+            |x| flex.solve(x),
+            |x, y| sys.mul_m_condensed(x, y),
         )?;
         self.last_steps = self.lanczos.steps;
-        // λ = σ + 1/θ, ascending since θ is descending.
-        let skip = usize::from(hub);
-        if hub {
-            let l0 = sigma + 1.0 / self.lanczos.theta[0];
-            let l1 = sigma + 1.0 / self.lanczos.theta[1];
-            if l0.abs() > 1e-6 * l1 {
-                return Err(Error::Numerical(format!(
-                    "hub boundary: lowest eigenvalue {l0:e} is not the rigid mode (next {l1:e})"
-                )));
-            }
-        }
         self.lambda.clear();
         self.vecs.resize(n_modes * dim, 0.0);
         self.tmp.resize(dim, 0.0);
@@ -369,13 +335,16 @@ impl ModalSolver {
         let tip_w = dim - 2;
         let o = usize::from(hub);
         for k in 0..n_modes {
-            let theta = self.lanczos.theta[k + skip];
+            // λ = 1/θ, ascending since θ is descending.
+            let lam_ritz = 1.0 / self.lanczos.theta[k];
             let v = &mut self.vecs[k * dim..(k + 1) * dim];
-            self.lanczos.ritz_vector(k + skip, v);
+            self.lanczos.ritz_vector(k, &mut v[o..]);
+            if hub {
+                v[0] = self.sys.condensed_theta(&v[1..]);
+            }
             self.sys.mul_m(v, &mut self.tmp);
             let vmv = dot(v, &self.tmp);
-            // y = Q s with ‖s‖ = 1: yᵀ M y = 1 unless Q lost M-orthonormality.
-            let lam_ritz = sigma + 1.0 / theta;
+            // y = Q s with ‖s‖ = 1: yᵀ M y = yᵀ M̃ y = 1 unless Q lost M-orthonormality.
             let defect = (vmv - 1.0).abs();
             if defect.is_nan() || defect > ACCEPT {
                 return Err(Error::EigenNoConvergence {
@@ -391,13 +360,12 @@ impl ModalSolver {
             }
             v.iter_mut().for_each(|x| *x *= s);
             // λ from the Rayleigh quotient with the curvature form of the strain energy
-            // (error quadratic in the vector's, no rigid-body cancellation); the Ritz value
-            // σ + 1/θ carries the rounding of the assembled K (≈ ε/(βh)⁴ relative).
+            // (error quadratic in the vector's, and free of the cancellation in K x).
             let lam = strain_energy(&self.mesh, &v[o..]);
-            // Gross consistency check only: the Ritz value's rounding error grows like
-            // N⁴ (measured 2.5e-8 at 160 clamped elements, 1.7e-6 at 400 hub elements).
+            // Both λ are accurate (rounding ~ ε N² for the curvatures), so they agree far
+            // better than this; a larger deviation means a wrong Ritz pair.
             let dev = (lam - lam_ritz).abs();
-            if dev.is_nan() || dev > 1e-3 * lam_ritz.abs() {
+            if dev.is_nan() || dev > CONSISTENCY * lam_ritz.abs() {
                 return Err(Error::EigenNoConvergence {
                     converged: k,
                     wanted: n_modes,
