@@ -33,6 +33,10 @@ pub(crate) struct Lanczos {
     e: Vec<f64>,
     z: Vec<f64>,
     order: Vec<usize>,
+    /// Wanted eigenvectors of `T_m`, row k for the k-th wanted θ.
+    s: Vec<f64>,
+    /// Workspace of the inverse iteration.
+    lu: Vec<f64>,
     /// Gram–Schmidt coefficients of the current step.
     coef: Vec<f64>,
     /// Start vector (kept while the dimension is unchanged).
@@ -188,7 +192,7 @@ impl Lanczos {
     /// relative residual `|β s_{m,i}|/θ_i` over the `want` largest θ.
     fn check(&mut self, m: usize, want: usize, b: f64) -> Result<f64> {
         self.checks += 1;
-        self.tridiag(m, false)?;
+        self.tridiag(m)?;
         let mut worst: f64 = 0.0;
         for &i in self.order.iter().take(want) {
             worst = worst.max((b * self.z[i]).abs() / self.d[i].abs());
@@ -205,9 +209,9 @@ impl Lanczos {
     }
 
     /// Diagonalises `T_m` into `d` (eigenvalues) and `z` (last row of the eigenvector
-    /// matrix if `!full`, the whole m×m row-major matrix if `full`); `order` sorts `d`
-    /// descending. Errors when QL does not converge (only with non-finite entries).
-    fn tridiag(&mut self, m: usize, full: bool) -> Result<()> {
+    /// matrix); `order` sorts `d` descending. Errors when QL does not converge (only with
+    /// non-finite entries).
+    fn tridiag(&mut self, m: usize) -> Result<()> {
         // Scaled by a power of two (exact) to ‖T‖_max ≈ 1, so that the rotations may use
         // plain √(a² + b²) without overflow or underflow.
         let big = self.alpha[..m]
@@ -225,17 +229,10 @@ impl Lanczos {
         self.e.clear();
         self.e.extend(self.beta[..m].iter().map(|b| b * scale));
         self.e[m - 1] = 0.0;
-        let rows = if full { m } else { 1 };
         self.z.clear();
-        self.z.resize(rows * m, 0.0);
-        if full {
-            for i in 0..m {
-                self.z[i * m + i] = 1.0;
-            }
-        } else {
-            self.z[m - 1] = 1.0;
-        }
-        if !tql(&mut self.d, &mut self.e, &mut self.z, rows) {
+        self.z.resize(m, 0.0);
+        self.z[m - 1] = 1.0;
+        if !tql(&mut self.d, &mut self.e, &mut self.z, 1) {
             return Err(Error::EigenNoConvergence {
                 converged: 0,
                 wanted: m,
@@ -251,11 +248,34 @@ impl Lanczos {
         Ok(())
     }
 
+    /// Wanted Ritz values and their eigenvectors of `T_m`. The eigenvalues are those of
+    /// the convergence test just made at step m (`d`, `order`); each wanted eigenvector
+    /// comes from inverse iteration on `T_m − θ I` (O(m) per vector instead of the O(m³)
+    /// of accumulating all QL rotations). The Lanczos θ of a beam are simple and far apart
+    /// (θ_k ∝ k⁻⁴), so two iterations reach rounding level; the caller's Rayleigh-quotient
+    /// consistency and M-orthonormality checks would catch a bad vector.
     fn finish(&mut self, m: usize, want: usize) -> Result<()> {
-        self.tridiag(m, true)?;
+        debug_assert!(self.d.len() == m && self.order.len() == m);
         self.theta.clear();
         for &i in self.order.iter().take(want) {
             self.theta.push(self.d[i]);
+        }
+        self.s.clear();
+        self.s.resize(want * m, 0.0);
+        let norm = self.alpha[..m]
+            .iter()
+            .zip(&self.beta[..m])
+            .fold(0.0f64, |acc, (a, b)| acc.max(a.abs() + 2.0 * b.abs()));
+        for k in 0..want {
+            let out = &mut self.s[k * m..(k + 1) * m];
+            inverse_iteration(
+                &self.alpha[..m],
+                &self.beta[..m],
+                self.theta[k],
+                norm,
+                &mut self.lu,
+                out,
+            );
         }
         Ok(())
     }
@@ -264,11 +284,98 @@ impl Lanczos {
     pub(crate) fn ritz_vector(&self, i: usize, out: &mut [f64]) {
         let (m, dim) = (self.steps, self.dim);
         assert!(out.len() == dim);
-        let col = self.order[i];
+        let s = &self.s[i * m..(i + 1) * m];
         out.fill(0.0);
-        for r in 0..m {
-            axpy(self.z[r * m + col], &self.q[r * dim..(r + 1) * dim], out);
+        for (r, &c) in s.iter().enumerate() {
+            axpy(c, &self.q[r * dim..(r + 1) * dim], out);
         }
+    }
+}
+
+/// Unit eigenvector of the symmetric tridiagonal `T` (diagonal `alpha`, off-diagonal
+/// `beta[i]` between i and i + 1; `beta[m−1]` unused) for its eigenvalue `theta`, by two
+/// steps of inverse iteration with `T − θ I` factored by Gaussian elimination with partial
+/// pivoting (LAPACK `dgttrf`/`dgtts2`); a zero pivot is replaced by `ε ‖T‖` (`norm`).
+/// `lu` is workspace.
+fn inverse_iteration(
+    alpha: &[f64],
+    beta: &[f64],
+    theta: f64,
+    norm: f64,
+    lu: &mut Vec<f64>,
+    out: &mut [f64],
+) {
+    let m = alpha.len();
+    if m == 1 {
+        out[0] = 1.0;
+        return;
+    }
+    lu.clear();
+    lu.resize(5 * m, 0.0);
+    let (dl, rest) = lu.split_at_mut(m);
+    let (d, rest) = rest.split_at_mut(m);
+    let (du, rest) = rest.split_at_mut(m);
+    // `swap[i] = 1` where rows i and i + 1 were interchanged.
+    let (du2, swap) = rest.split_at_mut(m);
+    for i in 0..m {
+        d[i] = alpha[i] - theta;
+        dl[i] = beta[i];
+        du[i] = beta[i];
+    }
+    let tiny = f64::EPSILON * norm.max(f64::MIN_POSITIVE);
+    for i in 0..m - 1 {
+        if d[i].abs() >= dl[i].abs() {
+            if d[i] == 0.0 {
+                d[i] = tiny;
+            }
+            let fact = dl[i] / d[i];
+            dl[i] = fact;
+            d[i + 1] -= fact * du[i];
+        } else {
+            let fact = d[i] / dl[i];
+            d[i] = dl[i];
+            dl[i] = fact;
+            let temp = du[i];
+            du[i] = d[i + 1];
+            d[i + 1] = temp - fact * d[i + 1];
+            if i + 2 < m {
+                du2[i] = du[i + 1];
+                du[i + 1] = -fact * du[i + 1];
+            }
+            swap[i] = 1.0;
+        }
+    }
+    if d[m - 1] == 0.0 {
+        d[m - 1] = tiny;
+    }
+    // Pseudo-random start (LCG, in [0.5, 1.5)): a constant vector would be orthogonal to
+    // the antisymmetric eigenvectors of a persymmetric T.
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    for v in out.iter_mut() {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        *v = ((seed >> 11) as f64 / (1u64 << 53) as f64) + 0.5;
+    }
+    for _ in 0..2 {
+        // L: forward, with the interchanges.
+        for i in 0..m - 1 {
+            if swap[i] != 0.0 {
+                let t = out[i];
+                out[i] = out[i + 1];
+                out[i + 1] = t - dl[i] * out[i];
+            } else {
+                out[i + 1] -= dl[i] * out[i];
+            }
+        }
+        // U: backward (two superdiagonals).
+        out[m - 1] /= d[m - 1];
+        out[m - 2] = (out[m - 2] - du[m - 2] * out[m - 1]) / d[m - 2];
+        for i in (0..m.saturating_sub(2)).rev() {
+            out[i] = (out[i] - du[i] * out[i + 1] - du2[i] * out[i + 2]) / d[i];
+        }
+        let nrm = dot(out, out).sqrt();
+        out.iter_mut().for_each(|v| *v /= nrm);
     }
 }
 
@@ -427,6 +534,32 @@ mod tests {
                     t -= z[(i + 1) * n + j];
                 }
                 assert!((t - d[j] * z[i * n + j]).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_iteration_works() {
+        // tridiag(−1, 2, −1), n = 9: eigenvector k is sin(i k π/10), eigenvalue
+        // 2 − 2 cos(kπ/10); also with a pivot that needs the row interchange (k = 5 has
+        // d₀ − θ = 0 on the first row).
+        let n = 9;
+        let alpha = vec![2.0; n];
+        let beta = vec![-1.0; n];
+        let mut lu = Vec::new();
+        let mut v = vec![0.0; n];
+        for k in 1..=n {
+            let t = k as f64 * std::f64::consts::PI / 10.0;
+            inverse_iteration(&alpha, &beta, 2.0 - 2.0 * t.cos(), 4.0, &mut lu, &mut v);
+            let want: Vec<f64> = (1..=n).map(|i| (i as f64 * t).sin()).collect();
+            let nrm = dot(&want, &want).sqrt();
+            let sign = if dot(&want, &v) < 0.0 { -1.0 } else { 1.0 };
+            for (a, b) in v.iter().zip(&want) {
+                assert!(
+                    (sign * a - b / nrm).abs() < 1e-13,
+                    "k {k}: {a} vs {}",
+                    b / nrm
+                );
             }
         }
     }
