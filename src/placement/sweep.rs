@@ -1,10 +1,12 @@
 //! The exhaustive placement sweep driver (SPEC §7, §8).
 //!
 //! Candidates are the layouts of a [`Grid`] in lexicographic order. They are evaluated in
-//! chunks; inside a chunk, rayon workers take contiguous blocks, each worker with its own
-//! [`Evaluator::Workspace`] (no allocation per candidate). Results are collected by index
-//! and each chunk is written in candidate order and flushed, so the CSV is byte-identical
-//! for any thread count, and a run stopped (cancel flag, crash) keeps every finished row.
+//! chunks; inside a chunk, rayon workers take contiguous blocks (sized so that every thread
+//! has several per chunk), each worker with its own [`Evaluator::Workspace`] (no
+//! allocation per candidate), and format the blocks' CSV rows themselves; the main thread
+//! only writes the chunk's blocks in candidate order and flushes, so the CSV is
+//! byte-identical for any thread count, and a run stopped (cancel flag, crash) keeps every
+//! finished row.
 //!
 //! Files (in `out_dir`):
 //! - `sweep.csv`: `a1_m … aP_m, <evaluator columns>, [mac_f1 … mac_fm,] status`. Numbers
@@ -39,9 +41,13 @@ use super::report::{GridInfo, ReportContext, ShardInfo, SweepReport, SweepTable,
 use crate::error::{Error, Result};
 use crate::model::{Layout, Study};
 
-/// Candidates evaluated by one worker in a row (the MAC of the first one costs one extra
-/// evaluation of its predecessor).
+/// Most candidates evaluated by one worker in a row (the MAC of the first one costs one
+/// extra evaluation of its predecessor).
 const BLOCK: usize = 128;
+/// Fewest candidates per block: the block size is `chunk / (8 · threads)` within
+/// `MIN_BLOCK ..= BLOCK`, so that a chunk splits into enough blocks to keep every thread
+/// busy to its end (small sweeps included) while the MAC overhead stays ≤ 1/16.
+const MIN_BLOCK: usize = 16;
 
 /// What to sweep.
 #[derive(Debug, Clone, PartialEq)]
@@ -227,14 +233,15 @@ pub fn run_sweep<E: Evaluator>(
             ))
         })
         .collect();
+    let block = (chunk / (8 * threads)).clamp(MIN_BLOCK, BLOCK);
     let mut values = vec![0.0; chunk * n_cols];
     let mut status: Vec<Option<String>> = vec![None; chunk];
-    let mut text = String::new();
+    // CSV text of each block, formatted by the worker that evaluated it.
+    let mut texts = vec![String::new(); chunk.div_ceil(block)];
 
     let bar = progress_bar(opts.progress, total, done);
     let t0 = Instant::now();
     let mut next = start + done;
-    let mut idx = vec![0usize; grid.pairs()];
     while next < end {
         if opts.cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
             file.sync_data().map_err(|e| Error::io(&csv_path, e))?;
@@ -246,31 +253,24 @@ pub fn run_sweep<E: Evaluator>(
         let len = (end - next).min(chunk as u64) as usize;
         let vals = &mut values[..len * n_cols];
         let stat = &mut status[..len];
-        vals.par_chunks_mut(BLOCK * n_cols)
-            .zip(stat.par_chunks_mut(BLOCK))
+        let n_blocks = len.div_ceil(block);
+        vals.par_chunks_mut(block * n_cols)
+            .zip(stat.par_chunks_mut(block))
+            .zip(texts[..n_blocks].par_iter_mut())
             .enumerate()
-            .for_each(|(b, (v, s))| {
+            .for_each(|(b, ((v, s), text))| {
                 let w = rayon::current_thread_index().unwrap_or(0) % workers.len();
                 let mut worker = workers[w].lock().unwrap_or_else(|p| p.into_inner());
-                let first = next + (b * BLOCK) as u64;
+                let first = next + (b * block) as u64;
                 worker.run_block(evaluator, &grid, first, n_eval, shape_points, v, s);
+                text.clear();
+                worker.format_block(&grid, first, &point_text, v, s, text);
             });
-
-        text.clear();
-        grid.unrank(next, &mut idx);
-        for r in 0..len {
-            format_row(
-                &mut text,
-                &idx,
-                &point_text,
-                &vals[r * n_cols..(r + 1) * n_cols],
-                &stat[r],
-            );
-            grid.advance(&mut idx);
+        for text in &texts[..n_blocks] {
+            file.write_all(text.as_bytes())
+                .map_err(|e| Error::io(&csv_path, e))?;
         }
-        file.write_all(text.as_bytes())
-            .and_then(|()| file.flush())
-            .map_err(|e| Error::io(&csv_path, e))?;
+        file.flush().map_err(|e| Error::io(&csv_path, e))?;
         next += len as u64;
         if let Some(b) = &bar {
             b.inc(len as u64);
@@ -339,6 +339,33 @@ impl<W> Worker<W> {
             scratch: vec![0.0; e.columns().len()],
             prev_shape: vec![0.0; shape_len],
             shape: vec![0.0; shape_len],
+        }
+    }
+
+    /// The CSV rows of the candidates of ranks `first ..` (values and status as left by
+    /// [`Worker::run_block`]) appended to `text`.
+    fn format_block(
+        &mut self,
+        grid: &Grid,
+        first: u64,
+        point_text: &[String],
+        values: &[f64],
+        status: &[Option<String>],
+        text: &mut String,
+    ) {
+        let n_cols = values.len() / status.len();
+        grid.unrank(first, &mut self.idx);
+        for (r, st) in status.iter().enumerate() {
+            if r > 0 {
+                grid.advance(&mut self.idx);
+            }
+            format_row(
+                text,
+                &self.idx,
+                point_text,
+                &values[r * n_cols..(r + 1) * n_cols],
+                st,
+            );
         }
     }
 
