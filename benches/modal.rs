@@ -1,5 +1,8 @@
-//! One placement candidate's 4 lowest modes: banded shift-invert Lanczos against the dense
-//! faer solve, over the element count (reference arm, pairs at 0 and 0.255 m, clamped).
+//! One placement candidate's 4 lowest frequencies (`ModalSolver::frequencies`, the sweep's
+//! path: mesh, banded M, Lanczos on `K⁻¹ M` with the flexibility solve) against the dense
+//! faer solve, over the element count (reference arm, pairs at 0 and 0.255 m; clamped and
+//! hub). The `banded_*` ids are the O(N) solver (M banded, K never formed); 2000 elements
+//! (issue 6) only for it, the dense solve being O(N³).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::fe::{Assembled, Mesh, ModalSolver};
@@ -11,7 +14,7 @@ fn modal(c: &mut Criterion) {
     let arm = Arm::reference();
     let layout = Layout::new(vec![0.0, 0.255]);
     let mut group = c.benchmark_group("modal_4_modes");
-    for n in [100usize, 400] {
+    for n in [100usize, 400, 2000] {
         for boundary in [Boundary::Clamped, Boundary::Hub] {
             let mut solver = ModalSolver::new();
             let mut out = [0.0; 4];
@@ -27,6 +30,9 @@ fn modal(c: &mut Criterion) {
                     })
                 },
             );
+        }
+        if n > 400 {
+            continue;
         }
         group.bench_with_input(BenchmarkId::new("dense_clamped", n), &n, |b, &n| {
             b.iter(|| {

@@ -35,7 +35,7 @@ impl Assembled {
     /// Assembles K, M for `mesh` (allocating).
     pub fn new(arm: &Arm, mesh: &Mesh, boundary: Boundary) -> Self {
         let mut a = Assembled::default();
-        a.assemble(arm, mesh, boundary);
+        a.assemble(arm, mesh, boundary, true);
         a
     }
 
@@ -45,13 +45,18 @@ impl Assembled {
     }
 
     /// Re-assembles in place, reusing capacity.
-    pub(crate) fn assemble(&mut self, arm: &Arm, mesh: &Mesh, boundary: Boundary) {
+    /// Without `stiffness` only M (and the hub coupling) is assembled and K is left empty
+    /// (the modal solver applies `K⁻¹` from the mesh and needs K only for its explicit
+    /// residual check); [`Assembled::mul_k`] then panics.
+    pub(crate) fn assemble(&mut self, arm: &Arm, mesh: &Mesh, boundary: Boundary, stiffness: bool) {
         let n = mesh.elements();
         let nb = 2 * n;
         self.nb = nb;
         self.hub = boundary == Boundary::Hub;
         self.kb.clear();
-        self.kb.resize(4 * nb, 0.0);
+        if stiffness {
+            self.kb.resize(4 * nb, 0.0);
+        }
         self.mb.clear();
         self.mb.resize(4 * nb, 0.0);
         self.m_tw.clear();
@@ -64,7 +69,6 @@ impl Assembled {
             let (xa, xb) = (mesh.nodes[e], mesh.nodes[e + 1]);
             let l = xb - xa;
             let s = mesh.sections[e];
-            let ke = element::stiffness(s, l);
             let me = element::mass(s, l);
             // Local DOF a of element e is global 2e + a − 2 (DOFs 0, 1 of element 0 are
             // clamped); every pair of an element's DOFs lies within the band (|a − b| ≤ 3).
@@ -73,8 +77,16 @@ impl Assembled {
             for a in first..4 {
                 let ga = g0 + a - 2;
                 for b in first..=a {
-                    self.kb[4 * ga + (a - b)] += ke[a][b];
                     self.mb[4 * ga + (a - b)] += me[a][b];
+                }
+            }
+            if stiffness {
+                let ke = element::stiffness(s, l);
+                for a in first..4 {
+                    let ga = g0 + a - 2;
+                    for b in first..=a {
+                        self.kb[4 * ga + (a - b)] += ke[a][b];
+                    }
                 }
             }
             if self.hub {

@@ -306,7 +306,7 @@ impl ModalSolver {
             ));
         }
         self.mesh.rebuild(arm, layout, elements, &mut self.breaks)?;
-        self.sys.assemble(arm, &self.mesh, boundary);
+        self.sys.assemble(arm, &self.mesh, boundary, full_checks);
         let hub = boundary == Boundary::Hub;
         let dim = self.sys.dim();
         let nb = self.sys.nb;
