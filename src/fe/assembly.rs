@@ -48,6 +48,7 @@ impl Assembled {
     /// Without `stiffness` only M (and the hub coupling) is assembled and K is left empty
     /// (the modal solver applies `K⁻¹` from the mesh and needs K only for its explicit
     /// residual check); [`Assembled::mul_k`] then panics.
+    #[allow(clippy::needless_range_loop)] // element-matrix indices map to global DOFs
     pub(crate) fn assemble(&mut self, arm: &Arm, mesh: &Mesh, boundary: Boundary, stiffness: bool) {
         let n = mesh.elements();
         let nb = 2 * n;

@@ -340,7 +340,7 @@ fn inverse_iteration(
             d[i + 1] = temp - fact * d[i + 1];
             if i + 2 < m {
                 du2[i] = du[i + 1];
-                du[i + 1] = -fact * du[i + 1];
+                du[i + 1] *= -fact;
             }
             swap[i] = 1.0;
         }
