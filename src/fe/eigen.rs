@@ -143,7 +143,7 @@ impl Lanczos {
             let exhausted = m == max_steps || b <= 1e-14 * a.abs();
             if m >= next_check || exhausted {
                 worst = self.check(m, want, b)?;
-                if worst <= tol || (m == dim && b <= 1e-14 * a.abs()) {
+                if m >= want && (worst <= tol || (m == dim && b <= 1e-14 * a.abs())) {
                     break;
                 }
                 next_check = m + steps_to_next_check(last_check, m, worst, tol);
