@@ -10,7 +10,7 @@
 //! [`Boundary::Hub`](crate::model::Boundary): the hub angle θ is an extra DOF with
 //! `M_θθ = J_h + ∫ m (r+x)² dx + m_L (r+L)² + J_L`,
 //! `M_θw = ∫ m (r+x) N dx + m_L (r+L) N(L) + J_L N'(L)`, no stiffness; the rigid mode
-//! (λ = 0) is dropped.
+//! (λ = 0) is not a vibration mode: θ is condensed out, which leaves exactly the λ ≠ 0.
 //!
 //! # Solvers
 //! - [`ModalSolver`]: shift-invert Lanczos (σ = 0) on `K⁻¹ M`, with `K⁻¹` applied by the

@@ -21,10 +21,13 @@ const CONSISTENCY: f64 = 1e-8;
 
 /// Largest number of modes [`ModalSolver`] computes in one solve: far more than a
 /// controller or a plant model uses. Bounds memory and time (the Lanczos basis holds about
-/// `3 n + 30` vectors), and stays inside the range where the solve meets its own 1e-10
-/// residual and M-orthonormality acceptance at the finest mesh: at 1000 elements 50 modes
-/// failed it (1.9e-10 with a tip rotary inertia of 0.1 kg m²) and 100 modes failed it even
-/// for the reference arm with the hub boundary (1.2e-10); 30 modes passed.
+/// `3 n + 30` vectors). Measured with the flexibility solver and the reference arm (pairs
+/// at 0 and 0.255 m): 30 modes meet the 1e-10 residual and M-orthonormality acceptance at
+/// 1000 and 10000 elements, clamped and hub (backward error ≤ 1.5e-12). With an extreme
+/// tip rotary inertia of 0.1 kg m² (the value that limited the former solver) the hub
+/// boundary passes at 1000 and 2000 elements, but the clamped one misses the acceptance
+/// at 1000 (1.2e-10) and both miss it at 10000; such a solve returns
+/// [`Error::EigenNoConvergence`], never unchecked modes.
 pub const MAX_MODES: usize = 30;
 
 /// Value of a mode shape and its derivatives at a point.
@@ -176,8 +179,8 @@ impl ModalSolver {
     /// The `n_modes` lowest vibration modes of `arm` with `layout`, meshed with
     /// `elements` target elements.
     ///
-    /// Errors: bad layout or element count, too many modes for the mesh or more than [`MAX_MODES`], a shifted matrix
-    /// that is not positive definite, or an eigensolve that misses the accuracy
+    /// Errors: bad layout or element count, too many modes for the mesh or more than
+    /// [`MAX_MODES`], or an eigensolve that misses the accuracy
     /// ([`Error::EigenNoConvergence`]).
     pub fn solve(
         &mut self,
