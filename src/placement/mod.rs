@@ -2,7 +2,8 @@
 //!
 //! The exhaustive sweep: a [`Grid`] of ordered, non-overlapping layouts is evaluated by
 //! an [`Evaluator`] in parallel by [`run_sweep`], written to `sweep.csv`/`sweep.json`
-//! ([`SweepReport`]); shards are joined by [`merge_shards`].
+//! ([`SweepReport`]); shards are joined by [`merge_shards`]. Trade-offs between criteria:
+//! [`pareto_front`].
 
 mod criteria;
 mod evaluator;
@@ -10,6 +11,7 @@ mod frequency;
 mod grid;
 mod merge;
 mod optimise;
+mod pareto;
 mod report;
 mod sweep;
 
@@ -22,6 +24,7 @@ pub use optimise::{
     optimise, optimise_observed, Evaluation, Journal, Method, NoObserver, OptimiseParams,
     OptimiseResult, PlacementSpace, SearchObserver,
 };
+pub use pareto::{dominates, pareto_front};
 pub use report::{
     local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
     MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport, SweepTable,
