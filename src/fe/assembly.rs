@@ -25,7 +25,9 @@ pub struct Assembled {
     pub(crate) hub: bool,
     pub(crate) kb: Vec<f64>,
     pub(crate) mb: Vec<f64>,
+    /// `M_θθ` (hub boundary only, else 0).
     pub(crate) m_tt: f64,
+    /// `M_θw` over the banded DOFs (hub boundary only, else empty).
     pub(crate) m_tw: Vec<f64>,
 }
 
@@ -33,7 +35,7 @@ impl Assembled {
     /// Assembles K, M for `mesh` (allocating).
     pub fn new(arm: &Arm, mesh: &Mesh, boundary: Boundary) -> Self {
         let mut a = Assembled::default();
-        a.assemble(arm, mesh, boundary);
+        a.assemble(arm, mesh, boundary, true);
         a
     }
 
@@ -43,47 +45,69 @@ impl Assembled {
     }
 
     /// Re-assembles in place, reusing capacity.
-    pub(crate) fn assemble(&mut self, arm: &Arm, mesh: &Mesh, boundary: Boundary) {
+    /// Without `stiffness` only M (and the hub coupling) is assembled and K is left empty
+    /// (the modal solver applies `K⁻¹` from the mesh and needs K only for its explicit
+    /// residual check); [`Assembled::mul_k`] then panics.
+    #[allow(clippy::needless_range_loop)] // element-matrix indices map to global DOFs
+    pub(crate) fn assemble(&mut self, arm: &Arm, mesh: &Mesh, boundary: Boundary, stiffness: bool) {
         let n = mesh.elements();
         let nb = 2 * n;
         self.nb = nb;
         self.hub = boundary == Boundary::Hub;
         self.kb.clear();
-        self.kb.resize(4 * nb, 0.0);
+        if stiffness {
+            self.kb.resize(4 * nb, 0.0);
+        }
         self.mb.clear();
         self.mb.resize(4 * nb, 0.0);
         self.m_tw.clear();
-        self.m_tw.resize(nb, 0.0);
+        if self.hub {
+            self.m_tw.resize(nb, 0.0);
+        }
         let r = arm.hub.radius;
         let mut m_tt = arm.hub.inertia;
         for e in 0..n {
             let (xa, xb) = (mesh.nodes[e], mesh.nodes[e + 1]);
             let l = xb - xa;
             let s = mesh.sections[e];
-            let ke = element::stiffness(s, l);
             let me = element::mass(s, l);
-            let (ce, jj) = element::hub_coupling(s, l, r + xa);
-            m_tt += jj;
-            // Global index of local DOF a (None when clamped at node 0).
-            let g = |a: usize| -> Option<usize> { (2 * e + a).checked_sub(2) };
-            for a in 0..4 {
-                let Some(ga) = g(a) else { continue };
-                self.m_tw[ga] += ce[a];
-                for b in 0..4 {
-                    let Some(gb) = g(b) else { continue };
-                    if gb <= ga && ga - gb <= BAND {
-                        self.kb[4 * ga + (ga - gb)] += ke[a][b];
-                        self.mb[4 * ga + (ga - gb)] += me[a][b];
+            // Local DOF a of element e is global 2e + a − 2 (DOFs 0, 1 of element 0 are
+            // clamped); every pair of an element's DOFs lies within the band (|a − b| ≤ 3).
+            let first = if e == 0 { 2 } else { 0 };
+            let g0 = 2 * e;
+            for a in first..4 {
+                let ga = g0 + a - 2;
+                for b in first..=a {
+                    self.mb[4 * ga + (a - b)] += me[a][b];
+                }
+            }
+            if stiffness {
+                let ke = element::stiffness(s, l);
+                for a in first..4 {
+                    let ga = g0 + a - 2;
+                    for b in first..=a {
+                        self.kb[4 * ga + (a - b)] += ke[a][b];
                     }
+                }
+            }
+            if self.hub {
+                let (ce, jj) = element::hub_coupling(s, l, r + xa);
+                m_tt += jj;
+                for (a, c) in ce.iter().enumerate().skip(first) {
+                    self.m_tw[g0 + a - 2] += c;
                 }
             }
         }
         let (ml, jl, l) = (arm.tip.mass, arm.tip.rotary_inertia, arm.beam.length);
         self.mb[4 * (nb - 2)] += ml;
         self.mb[4 * (nb - 1)] += jl;
-        self.m_tw[nb - 2] += ml * (r + l);
-        self.m_tw[nb - 1] += jl;
-        self.m_tt = m_tt + ml * (r + l) * (r + l) + jl;
+        if self.hub {
+            self.m_tw[nb - 2] += ml * (r + l);
+            self.m_tw[nb - 1] += jl;
+            self.m_tt = m_tt + ml * (r + l) * (r + l) + jl;
+        } else {
+            self.m_tt = 0.0;
+        }
     }
 
     /// `y = K x` (full DOF vector, θ first for the hub boundary).
@@ -108,6 +132,26 @@ impl Assembled {
             y[0] = yt;
         } else {
             band_mul(&self.mb, x, y);
+        }
+    }
+
+    /// `y = M̃ x` on the banded DOFs: `M̃ = M_ww − M_wθ M_θw / M_θθ` for the hub boundary
+    /// (the mass with θ condensed out: for λ ≠ 0 the θ row of `K φ = λ M φ` gives
+    /// `θ = −M_θw w / M_θθ`, so `K_ww w = λ M̃ w`), `M_ww` for clamped.
+    pub(crate) fn mul_m_condensed(&self, x: &[f64], y: &mut [f64]) {
+        band_mul(&self.mb, x, y);
+        if self.hub {
+            let t = super::eigen::dot(&self.m_tw, x) / self.m_tt;
+            super::eigen::axpy(-t, &self.m_tw, y);
+        }
+    }
+
+    /// `θ = −M_θw w / M_θθ` of the hub boundary for the banded DOFs `w` (0 for clamped).
+    pub(crate) fn condensed_theta(&self, w: &[f64]) -> f64 {
+        if self.hub {
+            -super::eigen::dot(&self.m_tw, w) / self.m_tt
+        } else {
+            0.0
         }
     }
 
@@ -171,23 +215,48 @@ impl Assembled {
     }
 }
 
-/// `y = A x` for symmetric banded `A` (lower storage, half-bandwidth 3).
+/// `y = A x` for symmetric banded `A` (lower storage, half-bandwidth 3):
+/// `y_i = Σ_{|i−j| ≤ 3} A_ij x_j`. The interior rows run without branches.
+#[allow(clippy::needless_range_loop)] // row-indexed banded kernel
 pub(crate) fn band_mul(a: &[f64], x: &[f64], y: &mut [f64]) {
     let n = x.len();
     assert!(
         a.len() == 4 * n && y.len() == n,
         "band_mul dimension mismatch"
     );
-    for i in 0..n {
-        let mut s = a[4 * i] * x[i];
-        for d in 1..=BAND.min(i) {
-            s += a[4 * i + d] * x[i - d];
+    if n < 2 * BAND + 1 {
+        for i in 0..n {
+            y[i] = band_row(a, x, i);
         }
-        for d in 1..=BAND {
-            if i + d < n {
-                s += a[4 * (i + d) + d] * x[i + d];
-            }
-        }
-        y[i] = s;
+        return;
     }
+    for i in 0..BAND {
+        y[i] = band_row(a, x, i);
+    }
+    for i in BAND..n - BAND {
+        // Row i's lower entries a[4i..4i+4], the upper ones a[4(i+d) + d].
+        let r = &a[4 * i..4 * i + 16];
+        let xs = &x[i - BAND..i + BAND + 1];
+        let lo = r[3] * xs[0] + r[2] * xs[1] + r[1] * xs[2];
+        let hi = r[5] * xs[4] + r[10] * xs[5] + r[15] * xs[6];
+        y[i] = r[0] * xs[3] + lo + hi;
+    }
+    for i in n - BAND..n {
+        y[i] = band_row(a, x, i);
+    }
+}
+
+/// Row i of the banded product (general case, boundary rows).
+fn band_row(a: &[f64], x: &[f64], i: usize) -> f64 {
+    let n = x.len();
+    let mut s = a[4 * i] * x[i];
+    for d in 1..=BAND.min(i) {
+        s += a[4 * i + d] * x[i - d];
+    }
+    for d in 1..=BAND {
+        if i + d < n {
+            s += a[4 * (i + d) + d] * x[i + d];
+        }
+    }
+    s
 }

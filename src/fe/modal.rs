@@ -1,9 +1,9 @@
 //! Modal solution: natural frequencies and mass-normalised mode shapes (SPEC §2).
 
 use super::assembly::Assembled;
-use super::banded::BandedLdlt;
 use super::eigen::{dot, Lanczos};
 use super::element;
+use super::flexibility::Flexibility;
 use super::mesh::Mesh;
 use crate::error::{Error, Result};
 use crate::model::{Arm, Boundary, Layout};
@@ -15,13 +15,19 @@ const LANCZOS_TOL: f64 = 1e-12;
 /// Accepted backward error `‖Kφ − λMφ‖ / ((‖K‖ + |λ| ‖M‖) ‖φ‖)` and M-orthonormality
 /// defect `max |φ_iᵀ M φ_j − δ_ij|` of the returned modes (machine level is ~1e-16·√N).
 const ACCEPT: f64 = 1e-10;
+/// Accepted relative deviation between the Ritz value `1/θ` and the Rayleigh quotient
+/// `∫ EI φ''² dx` of the mass-normalised Ritz vector.
+const CONSISTENCY: f64 = 1e-8;
 
 /// Largest number of modes [`ModalSolver`] computes in one solve: far more than a
 /// controller or a plant model uses. Bounds memory and time (the Lanczos basis holds about
-/// `3 n + 30` vectors), and stays inside the range where the solve meets its own 1e-10
-/// residual and M-orthonormality acceptance at the finest mesh: at 1000 elements 50 modes
-/// failed it (1.9e-10 with a tip rotary inertia of 0.1 kg m²) and 100 modes failed it even
-/// for the reference arm with the hub boundary (1.2e-10); 30 modes passed.
+/// `3 n + 30` vectors). Measured with the flexibility solver and the reference arm (pairs
+/// at 0 and 0.255 m): 30 modes meet the 1e-10 residual and M-orthonormality acceptance at
+/// 1000 and 10000 elements, clamped and hub (backward error ≤ 1.5e-12). With an extreme
+/// tip rotary inertia of 0.1 kg m² (the value that limited the former solver) the hub
+/// boundary passes at 1000 and 2000 elements, but the clamped one misses the acceptance
+/// at 1000 (1.2e-10) and both miss it at 10000; such a solve returns
+/// [`Error::EigenNoConvergence`], never unchecked modes.
 pub const MAX_MODES: usize = 30;
 
 /// Value of a mode shape and its derivatives at a point.
@@ -134,21 +140,22 @@ pub fn hub_coupling(arm: &Arm, modes: &Modes) -> HubCoupling {
     HubCoupling { j0, m_theta_q }
 }
 
-/// Reusable modal solver: mesh, assembled matrices, the banded factor of `K − σM` and the
-/// Lanczos basis live here, so a sweep re-solves without allocating.
+/// Reusable modal solver: mesh, assembled matrices, the flexibility data and the Lanczos
+/// basis live here, so a sweep re-solves without allocating.
 ///
-/// Method: shift-invert Lanczos ([`crate::fe`] module docs) on the banded LDLᵀ factor of
-/// `K − σM` (bordered by the θ row for the hub boundary). Shift: `σ = 0` for clamped
-/// (K is positive definite); `σ = −EI_b / ((m_b L + m_L) L³)` for the hub boundary (K is
-/// singular there: the rigid mode λ = 0, which is computed and discarded).
+/// Method: shift-invert Lanczos with σ = 0 ([`crate::fe`] module docs) on
+/// `Op = K⁻¹ M̃` over the beam DOFs, `K⁻¹` by the flexibility sweeps (equilibrium from the
+/// tip, compatibility from the root; K is neither formed nor factored, which keeps the
+/// lowest eigenvalues free of the `ε κ(K) ∝ ε N⁴` rounding of an assembled K). Clamped:
+/// `M̃ = M`. Hub: θ is condensed out, `M̃ = M_ww − M_wθ M_θw / M_θθ` (exact for every
+/// λ ≠ 0, so the rigid mode never appears), and `θ = −M_θw w / M_θθ` restores the full
+/// mode.
 #[derive(Debug, Clone, Default)]
 pub struct ModalSolver {
     mesh: Mesh,
     breaks: Vec<f64>,
     sys: Assembled,
-    shifted: Vec<f64>,
-    border: Vec<f64>,
-    ldlt: BandedLdlt,
+    flex: Flexibility,
     lanczos: Lanczos,
     vecs: Vec<f64>,
     lambda: Vec<f64>,
@@ -172,8 +179,8 @@ impl ModalSolver {
     /// The `n_modes` lowest vibration modes of `arm` with `layout`, meshed with
     /// `elements` target elements.
     ///
-    /// Errors: bad layout or element count, too many modes for the mesh or more than [`MAX_MODES`], a shifted matrix
-    /// that is not positive definite, or an eigensolve that misses the accuracy
+    /// Errors: bad layout or element count, too many modes for the mesh or more than
+    /// [`MAX_MODES`], or an eigensolve that misses the accuracy
     /// ([`Error::EigenNoConvergence`]).
     pub fn solve(
         &mut self,
@@ -183,7 +190,7 @@ impl ModalSolver {
         elements: usize,
         n_modes: usize,
     ) -> Result<Modes> {
-        self.run(arm, layout, boundary, elements, n_modes)?;
+        self.run(arm, layout, boundary, elements, n_modes, true)?;
         let dim = self.sys.dim();
         let o = usize::from(self.sys.hub);
         let nodes = self.mesh.nodes.len();
@@ -207,7 +214,15 @@ impl ModalSolver {
     }
 
     /// Fast path for sweeps: the `out.len()` lowest frequencies (Hz) into `out`. No heap
-    /// allocation once warm for the same sizes. Same checks as [`ModalSolver::solve`].
+    /// allocation once warm for the same sizes.
+    ///
+    /// Checks (all free by-products of the solve): the Lanczos Ritz residual
+    /// `‖Op y − θ y‖_M / θ ≤ 1e-12` from the recurrence (`|β_m s_{m,i}|`), the M-norm of
+    /// each Ritz vector `y = Q s` (`|yᵀ M y − 1| ≤ 1e-10`, which catches a basis that lost
+    /// M-orthonormality), and the agreement of the Rayleigh quotient with the Ritz value.
+    /// [`ModalSolver::solve`] also checks the backward error `‖Kφ − λMφ‖` and the
+    /// M-orthonormality of the modes explicitly. The frequencies are identical to
+    /// those of [`ModalSolver::solve`].
     pub fn frequencies(
         &mut self,
         arm: &Arm,
@@ -216,15 +231,65 @@ impl ModalSolver {
         elements: usize,
         out: &mut [f64],
     ) -> Result<()> {
-        self.run(arm, layout, boundary, elements, out.len())?;
+        self.run(arm, layout, boundary, elements, out.len(), false)?;
         for (o, l) in out.iter_mut().zip(&self.lambda) {
             *o = l.sqrt() / (2.0 * std::f64::consts::PI);
         }
         Ok(())
     }
 
+    /// [`ModalSolver::frequencies`] plus the deflections of the mass-normalised mode shapes
+    /// (tip deflection positive) at the points `xs` (m): `out_shapes[k·xs.len() + j] =
+    /// φ_k(xs[j])` (m per unit modal coordinate), k = 0 … `out_hz.len()` − 1. No heap
+    /// allocation once warm for the same sizes.
+    ///
+    /// Panics if `out_shapes.len() != out_hz.len() · xs.len()`.
+    #[track_caller]
+    #[allow(clippy::too_many_arguments)]
+    pub fn frequencies_and_shapes(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        elements: usize,
+        xs: &[f64],
+        out_hz: &mut [f64],
+        out_shapes: &mut [f64],
+    ) -> Result<()> {
+        assert!(
+            out_shapes.len() == out_hz.len() * xs.len(),
+            "shape buffer of {} for {} modes at {} points",
+            out_shapes.len(),
+            out_hz.len(),
+            xs.len()
+        );
+        self.frequencies(arm, layout, boundary, elements, out_hz)?;
+        let dim = self.sys.dim();
+        let o = usize::from(self.sys.hub);
+        let n_modes = out_hz.len();
+        for (j, &x) in xs.iter().enumerate() {
+            let e = self.mesh.element_at(x);
+            let (xa, xb) = (self.mesh.nodes[e], self.mesh.nodes[e + 1]);
+            let l = xb - xa;
+            let xi = ((x - xa) / l).clamp(0.0, 1.0);
+            let (n, _, _) = element::shape(l, xi);
+            for k in 0..n_modes {
+                let v = &self.vecs[k * dim + o..(k + 1) * dim];
+                // Element e's DOFs are banded 2e − 2 … 2e + 1 (node 0 clamped).
+                let w = if e == 0 {
+                    n[2] * v[0] + n[3] * v[1]
+                } else {
+                    dot(&n, &v[2 * e - 2..2 * e + 2])
+                };
+                out_shapes[k * xs.len() + j] = w;
+            }
+        }
+        Ok(())
+    }
+
     /// Mesh, assemble, factor, Lanczos, Ritz vectors, checks; leaves λ (ascending) and the
-    /// mass-normalised vectors in `self.lambda`, `self.vecs`.
+    /// mass-normalised vectors in `self.lambda`, `self.vecs`. `full_checks` adds the
+    /// explicit backward error and M-orthonormality (see [`ModalSolver::frequencies`]).
     fn run(
         &mut self,
         arm: &Arm,
@@ -232,6 +297,7 @@ impl ModalSolver {
         boundary: Boundary,
         elements: usize,
         n_modes: usize,
+        full_checks: bool,
     ) -> Result<()> {
         if n_modes == 0 {
             return Err(Error::invalid("modes.count", "at least one mode is needed"));
@@ -243,100 +309,90 @@ impl ModalSolver {
             ));
         }
         self.mesh.rebuild(arm, layout, elements, &mut self.breaks)?;
-        self.sys.assemble(arm, &self.mesh, boundary);
+        self.sys.assemble(arm, &self.mesh, boundary, full_checks);
         let hub = boundary == Boundary::Hub;
         let dim = self.sys.dim();
-        let want = n_modes + usize::from(hub);
-        if n_modes > self.sys.nb {
+        let nb = self.sys.nb;
+        if n_modes > nb {
             return Err(Error::invalid(
                 "modes.count",
-                format!(
-                    "{n_modes} modes asked of a mesh with {} free DOFs",
-                    self.sys.nb
-                ),
+                format!("{n_modes} modes asked of a mesh with {nb} free DOFs"),
             ));
         }
-        let sigma = if hub {
-            let bare = arm.bare_section();
-            let l = arm.beam.length;
-            -bare.ei / ((bare.m * l + arm.tip.mass) * l.powi(3))
-        } else {
-            0.0
-        };
-        // A = K − σM (banded part), border [−σ M_θθ, −σ M_θw].
-        self.shifted.clear();
-        self.shifted.extend(
-            self.sys
-                .kb
-                .iter()
-                .zip(&self.sys.mb)
-                .map(|(k, m)| k - sigma * m),
-        );
-        self.ldlt.factor(&self.shifted, "K − σM")?;
-        if hub {
-            self.border.clear();
-            self.border.extend(self.sys.m_tw.iter().map(|c| -sigma * c));
-            self.ldlt
-                .set_border(-sigma * self.sys.m_tt, &self.border, "K − σM (hub border)")?;
-        }
-        let (sys, ldlt) = (&self.sys, &self.ldlt);
+        // Op = K⁻¹ M̃ on the banded DOFs (θ condensed out for the hub boundary, which
+        // leaves exactly the nonzero eigenvalues), K⁻¹ by the flexibility sweeps.
+        self.flex.setup(&self.mesh);
+        let (sys, flex) = (&self.sys, &self.flex);
         self.lanczos.run(
-            dim,
-            want,
+            nb,
+            n_modes,
             LANCZOS_TOL,
-            |x| ldlt.solve(x),
-            |x, y| sys.mul_m(x, y),
+            |x| flex.solve(x),
+            |x, y| sys.mul_m_condensed(x, y),
         )?;
         self.last_steps = self.lanczos.steps;
-        // λ = σ + 1/θ, ascending since θ is descending.
-        let skip = usize::from(hub);
-        if hub {
-            let l0 = sigma + 1.0 / self.lanczos.theta[0];
-            let l1 = sigma + 1.0 / self.lanczos.theta[1];
-            if l0.abs() > 1e-6 * l1 {
-                return Err(Error::Numerical(format!(
-                    "hub boundary: lowest eigenvalue {l0:e} is not the rigid mode (next {l1:e})"
-                )));
-            }
-        }
         self.lambda.clear();
-        self.vecs.clear();
         self.vecs.resize(n_modes * dim, 0.0);
         self.tmp.resize(dim, 0.0);
         self.tmp2.resize(dim, 0.0);
-        let (nk, nm) = self.sys.norms();
         let tip_w = dim - 2;
         let o = usize::from(hub);
-        let mut worst_res: f64 = 0.0;
         for k in 0..n_modes {
-            let theta = self.lanczos.theta[k + skip];
+            // λ = 1/θ, ascending since θ is descending.
+            let lam_ritz = 1.0 / self.lanczos.theta[k];
             let v = &mut self.vecs[k * dim..(k + 1) * dim];
-            self.lanczos.ritz_vector(k + skip, v);
+            self.lanczos.ritz_vector(k, &mut v[o..]);
+            if hub {
+                v[0] = self.sys.condensed_theta(&v[1..]);
+            }
             self.sys.mul_m(v, &mut self.tmp);
             let vmv = dot(v, &self.tmp);
+            // y = Q s with ‖s‖ = 1: yᵀ M y = yᵀ M̃ y = 1 unless Q lost M-orthonormality.
+            let defect = (vmv - 1.0).abs();
+            if defect.is_nan() || defect > ACCEPT {
+                return Err(Error::EigenNoConvergence {
+                    converged: k,
+                    wanted: n_modes,
+                    iterations: self.lanczos.steps,
+                    residual: defect,
+                });
+            }
             let mut s = 1.0 / vmv.sqrt();
             if v[tip_w] < 0.0 {
                 s = -s;
             }
             v.iter_mut().for_each(|x| *x *= s);
             // λ from the Rayleigh quotient with the curvature form of the strain energy
-            // (error quadratic in the vector's, no rigid-body cancellation); the Ritz value
-            // σ + 1/θ carries the rounding of the assembled K (≈ ε/(βh)⁴ relative).
+            // (error quadratic in the vector's, and free of the cancellation in K x).
             let lam = strain_energy(&self.mesh, &v[o..]);
-            let ritz = sigma + 1.0 / theta;
-            // Gross consistency check only: the Ritz value's rounding error grows like
-            // N⁴ (measured 2.5e-8 at 160 clamped elements, 1.7e-6 at 400 hub elements).
-            let dev = (lam - ritz).abs();
-            if dev.is_nan() || dev > 1e-3 * ritz.abs() {
+            // Both λ are accurate (rounding ~ ε N² for the curvatures), so they agree far
+            // better than this; a larger deviation means a wrong Ritz pair.
+            let dev = (lam - lam_ritz).abs();
+            if dev.is_nan() || dev > CONSISTENCY * lam_ritz.abs() {
                 return Err(Error::EigenNoConvergence {
                     converged: k,
                     wanted: n_modes,
                     iterations: self.lanczos.steps,
-                    residual: (lam - ritz).abs() / ritz.abs(),
+                    residual: dev / lam_ritz.abs(),
                 });
             }
             self.lambda.push(lam);
-            // Backward error of (λ, φ).
+        }
+        if full_checks {
+            self.full_checks(n_modes)?;
+        }
+        Ok(())
+    }
+
+    /// Backward error `‖Kφ − λMφ‖ / ((‖K‖ + |λ| ‖M‖) ‖φ‖)` and M-orthonormality of the
+    /// modes in `self.vecs`, both to [`ACCEPT`].
+    fn full_checks(&mut self, n_modes: usize) -> Result<()> {
+        let dim = self.sys.dim();
+        let (nk, nm) = self.sys.norms();
+        let mut worst_res: f64 = 0.0;
+        for k in 0..n_modes {
+            let lam = self.lambda[k];
+            let v = &self.vecs[k * dim..(k + 1) * dim];
             self.sys.mul_k(v, &mut self.tmp);
             self.sys.mul_m(v, &mut self.tmp2);
             let res = self
@@ -349,7 +405,6 @@ impl ModalSolver {
             let vn = dot(v, v).sqrt();
             worst_res = worst_res.max(res / ((nk + lam.abs() * nm) * vn));
         }
-        // M-orthonormality.
         let mut worst_orth: f64 = 0.0;
         for i in 0..n_modes {
             self.sys
@@ -366,7 +421,7 @@ impl ModalSolver {
                 converged: 0,
                 wanted: n_modes,
                 iterations: self.lanczos.steps,
-                residual: worst_res.max(worst_orth),
+                residual: worst,
             });
         }
         Ok(())
