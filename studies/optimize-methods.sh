@@ -9,8 +9,11 @@
 #   SEED=7 STARTS=8 studies/optimize-methods.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
-bin=target/release/sfm-place
+# BIN: a built sfm-place to use instead of building this checkout's.
+if [[ -z ${BIN:-} ]]; then
+    cargo build --release --quiet
+fi
+bin=${BIN:-target/release/sfm-place}
 seed=${SEED:-0}
 starts=${STARTS:-4}
 work=${WORK:-$(mktemp -d)}
