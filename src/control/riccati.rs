@@ -147,32 +147,14 @@ pub fn solve_dare(
         // the stabilising solution of a regularised problem, Q + δI, and run Hewer's Newton
         // iteration on the original one: it keeps the closed loop stable and converges to
         // the stabilising solution when one exists.
-        let delta = regularisation(a, &g, q);
-        let q_reg = q + DMatrix::identity(a.nrows(), a.nrows()) * delta;
+        let q_reg = regularised(a, &g, q);
         let (p0, d0) = sda(a.clone(), g, q_reg)?;
         sol = refine_dare(a, b, q, r, p0, doublings + d0, FALLBACK_NEWTON_STEPS);
     }
-    let RiccatiSolution {
-        p,
-        residual,
-        iterations,
-    } = sol;
-    if residual.is_nan() || residual >= RESIDUAL_TOL {
-        return Err(Error::RiccatiNoConvergence {
-            iterations,
-            residual,
-        });
-    }
-    let k = dare_gain(a, b, r, &p).ok_or(Error::RiccatiNoConvergence {
-        iterations,
-        residual,
-    })?;
+    let sol = converged(sol)?;
+    let k = dare_gain(a, b, r, &sol.p).ok_or_else(|| no_convergence(&sol))?;
     check_closed_loop(&(a - b * k), Domain::Discrete)?;
-    Ok(RiccatiSolution {
-        p,
-        residual,
-        iterations,
-    })
+    Ok(sol)
 }
 
 /// Solves the continuous algebraic Riccati equation `AᵀP + PA − PBR⁻¹BᵀP + Q = 0` for the
@@ -215,39 +197,40 @@ pub fn solve_care(
     let mut sol = refine_care(a, &g, q, p, doublings, REFINE_STEPS);
     if !spectral_abscissa_below_boundary(&(a - &g * &sol.p)) {
         // (Q, A) not detectable: see solve_dare.
-        let delta = regularisation(a, &g, q);
-        let q_reg = q + DMatrix::identity(n, n) * delta;
-        let (p0, d0) = care_sda(a, &g, &q_reg)?;
+        let (p0, d0) = care_sda(a, &g, &regularised(a, &g, q))?;
         sol = refine_care(a, &g, q, p0, doublings + d0, FALLBACK_NEWTON_STEPS);
     }
-    let RiccatiSolution {
-        p,
-        residual,
-        iterations,
-    } = sol;
-    if residual.is_nan() || residual >= RESIDUAL_TOL {
-        return Err(Error::RiccatiNoConvergence {
-            iterations,
-            residual,
-        });
-    }
-    check_closed_loop(&(a - &g * &p), Domain::Continuous)?;
-    Ok(RiccatiSolution {
-        p,
-        residual,
-        iterations,
-    })
+    let sol = converged(sol)?;
+    check_closed_loop(&(a - &g * &sol.p), Domain::Continuous)?;
+    Ok(sol)
 }
 
 /// Maximum number of Newton steps from a regularised start (undetectable `(Q, A)`).
 const FALLBACK_NEWTON_STEPS: usize = 60;
 
-/// δ of the regularised start `Q + δI`: 1e-6 of the natural scale of the quadratic term,
-/// `‖Q‖ + (1 + ‖A‖)² / ‖G‖` (P ~ ‖A‖/‖G‖ makes `PGP ~ ‖A‖²/‖G‖`).
-fn regularisation(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> f64 {
+/// The weight `Q + δI` of the regularised start, δ = 1e-6 of the natural scale of the
+/// quadratic term, `‖Q‖ + (1 + ‖A‖)² / ‖G‖` (P ~ ‖A‖/‖G‖ makes `PGP ~ ‖A‖²/‖G‖`).
+fn regularised(a: &DMatrix<f64>, g: &DMatrix<f64>, q: &DMatrix<f64>) -> DMatrix<f64> {
     let an = a.norm();
     let gn = g.norm().max(f64::MIN_POSITIVE);
-    1e-6 * (q.norm() + (1.0 + an) * (1.0 + an) / gn)
+    let delta = 1e-6 * (q.norm() + (1.0 + an) * (1.0 + an) / gn);
+    q + DMatrix::identity(a.nrows(), a.nrows()) * delta
+}
+
+/// `sol` if its residual is below [`RESIDUAL_TOL`], else [`Error::RiccatiNoConvergence`].
+fn converged(sol: RiccatiSolution) -> Result<RiccatiSolution> {
+    if sol.residual.is_nan() || sol.residual >= RESIDUAL_TOL {
+        return Err(no_convergence(&sol));
+    }
+    Ok(sol)
+}
+
+/// [`Error::RiccatiNoConvergence`] with the iterations and residual of `sol`.
+fn no_convergence(sol: &RiccatiSolution) -> Error {
+    Error::RiccatiNoConvergence {
+        iterations: sol.iterations,
+        residual: sol.residual,
+    }
 }
 
 fn spectral_abscissa_below_boundary(ac: &DMatrix<f64>) -> bool {
@@ -265,19 +248,63 @@ fn dare_closed_loop_stable(
     })
 }
 
-/// Hewer–Newton steps `A_cᵀ Δ A_c − Δ + Res(P) = 0`, `P ← P + Δ`, at most `steps`, stopping at
-/// round-off level or when a step does not reduce the residual.
+/// Hewer–Newton steps `A_cᵀ Δ A_c − Δ + Res(P) = 0`, `P ← P + Δ` (as [`refine`]).
 fn refine_dare(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
     q: &DMatrix<f64>,
     r: &DMatrix<f64>,
     p: DMatrix<f64>,
-    mut iterations: usize,
+    iterations: usize,
     steps: usize,
 ) -> RiccatiSolution {
+    refine(
+        p,
+        iterations,
+        steps,
+        |p| dare_residual_matrix(a, b, q, r, p),
+        |p, res| {
+            let k = dare_gain(a, b, r, p)?;
+            let ac = a - b * &k;
+            solve_stein(&ac.transpose(), res).ok()
+        },
+    )
+}
+
+/// Newton–Kleinman steps `A_cᵀ Δ + Δ A_c + Res(P) = 0`, `P ← P + Δ` (as [`refine`]).
+fn refine_care(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    p: DMatrix<f64>,
+    iterations: usize,
+    steps: usize,
+) -> RiccatiSolution {
+    refine(
+        p,
+        iterations,
+        steps,
+        |p| Some(care_residual_matrix(a, g, q, p)),
+        |p, res| {
+            let ac = a - g * p;
+            solve_sylvester_transposed(&ac.transpose(), res).ok()
+        },
+    )
+}
+
+/// Newton refinement of `P`: at most `steps` steps `P ← sym(P + Δ)`, `Δ = step(P, Res(P))`,
+/// stopping at round-off level ([`REFINE_BELOW`]), when `residual` (`(Res, relative
+/// residual)`) or `step` fails, or when a step does not reduce the relative residual.
+/// `iterations` counts the steps taken on top of the given ones.
+fn refine(
+    p: DMatrix<f64>,
+    mut iterations: usize,
+    steps: usize,
+    residual_of: impl Fn(&DMatrix<f64>) -> Option<(DMatrix<f64>, f64)>,
+    step: impl Fn(&DMatrix<f64>, &DMatrix<f64>) -> Option<DMatrix<f64>>,
+) -> RiccatiSolution {
     let mut p = symmetrised(&p);
-    let mut current = dare_residual_matrix(a, b, q, r, &p);
+    let mut current = residual_of(&p);
     let mut residual = current.as_ref().map_or(f64::INFINITY, |(_, rel)| *rel);
     for _ in 0..steps {
         if residual <= REFINE_BELOW {
@@ -286,57 +313,16 @@ fn refine_dare(
         let Some((res, _)) = current.take() else {
             break;
         };
-        let Some(k) = dare_gain(a, b, r, &p) else {
-            break;
-        };
-        let ac = a - b * &k;
-        let Ok(delta) = solve_stein(&ac.transpose(), &res) else {
+        let Some(delta) = step(&p, &res) else {
             break;
         };
         let candidate = symmetrised(&(&p + delta));
-        let next = dare_residual_matrix(a, b, q, r, &candidate);
+        let next = residual_of(&candidate);
         let cand_res = next.as_ref().map_or(f64::INFINITY, |(_, rel)| *rel);
         if cand_res < residual {
             p = candidate;
             residual = cand_res;
             current = next;
-            iterations += 1;
-        } else {
-            break;
-        }
-    }
-    RiccatiSolution {
-        p,
-        residual,
-        iterations,
-    }
-}
-
-/// Newton–Kleinman steps `A_cᵀ Δ + Δ A_c + Res(P) = 0`, `P ← P + Δ` (as [`refine_dare`]).
-fn refine_care(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    p: DMatrix<f64>,
-    mut iterations: usize,
-    steps: usize,
-) -> RiccatiSolution {
-    let mut p = symmetrised(&p);
-    let (mut res, mut residual) = care_residual_matrix(a, g, q, &p);
-    for _ in 0..steps {
-        if residual <= REFINE_BELOW {
-            break;
-        }
-        let ac = a - g * &p;
-        let Ok(delta) = solve_sylvester_transposed(&ac.transpose(), &res) else {
-            break;
-        };
-        let candidate = symmetrised(&(&p + delta));
-        let (cand_mat, cand_res) = care_residual_matrix(a, g, q, &candidate);
-        if cand_res < residual {
-            p = candidate;
-            residual = cand_res;
-            res = cand_mat;
             iterations += 1;
         } else {
             break;
