@@ -20,6 +20,41 @@ use crate::error::{Error, Result};
 use crate::model::Study;
 use nalgebra::DMatrix;
 
+/// Appends the row of time `t` to `h` (columns as [`TimeHistory::columns`]): desired angle
+/// `angle`, plant state `x`, the controller's command `cmd`, the applied torque `tau` and
+/// the applied voltages `u`.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    h: &mut TimeHistory,
+    plant: &ReducedModel,
+    t: f64,
+    angle: f64,
+    x: &[f64],
+    cmd: &Command,
+    tau: f64,
+    u: &[f64],
+) {
+    let n = plant.modes();
+    let row = [
+        t,
+        angle,
+        x[0],
+        plant.tip_angle(x),
+        angle - x[0],
+        cmd.s,
+        cmd.psi,
+        tau,
+        cmd.tau_s,
+        cmd.tau_f,
+    ];
+    h.push(
+        row.into_iter()
+            .chain(u.iter().copied())
+            .chain(x[1..=n].iter().copied())
+            .chain([plant.tip_deflection(x), plant.energy(x)]),
+    );
+}
+
 /// Settings of one closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSettings {
@@ -339,24 +374,15 @@ impl Simulator {
             if let Some(h) = history.as_deref_mut() {
                 if k % h.every == 0 {
                     let x = &self.x[..ns];
-                    let r = obs.reference;
-                    let row = [
+                    record(
+                        h,
+                        plant,
                         t0,
-                        r.angle,
-                        x[0],
-                        plant.tip_angle(x),
-                        r.angle - x[0],
-                        self.cmd.s,
-                        self.cmd.psi,
+                        obs.reference.angle,
+                        x,
+                        &self.cmd,
                         tau,
-                        self.cmd.tau_s,
-                        self.cmd.tau_f,
-                    ];
-                    h.push(
-                        row.into_iter()
-                            .chain(self.u.iter().copied())
-                            .chain(x[1..=n].iter().copied())
-                            .chain([plant.tip_deflection(x), plant.energy(x)]),
+                        &self.u,
                     );
                 }
             }
@@ -377,26 +403,9 @@ impl Simulator {
         if let Some(h) = history {
             // The final state, with the command held over the last period.
             let x = &self.x[..ns];
-            let r = s.trajectory.at(t_final);
+            let angle = s.trajectory.at(t_final).angle;
             let tau = if braked { 0.0 } else { prev_tau.unwrap_or(0.0) };
-            let row = [
-                t_final,
-                r.angle,
-                x[0],
-                plant.tip_angle(x),
-                r.angle - x[0],
-                self.cmd.s,
-                self.cmd.psi,
-                tau,
-                self.cmd.tau_s,
-                self.cmd.tau_f,
-            ];
-            h.push(
-                row.into_iter()
-                    .chain(self.u.iter().copied())
-                    .chain(x[1..=n].iter().copied())
-                    .chain([plant.tip_deflection(x), plant.energy(x)]),
-            );
+            record(h, plant, t_final, angle, x, &self.cmd, tau, &self.u);
         }
         let band = 0.02 * tr.peak_tip;
         let settling = match self.envelope.iter().rev().find(|(_, w)| *w > band) {
