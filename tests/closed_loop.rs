@@ -1,25 +1,8 @@
 //! Closed-loop sampled-data simulation (SPEC §5, §6).
 
-use nalgebra::{DMatrix, DVector};
 use sfm_place::dynamics::ReducedModel;
 use sfm_place::model::{ControllerKind, Study};
 use sfm_place::sim::{simulate_model, Simulator, TimeHistory};
-
-/// Hand-made plausible reduced model (J_0 ≈ 0.0101 kg m², f_1 ≈ 6.7 Hz, f_2 ≈ 45 Hz).
-fn hand_made() -> ReducedModel {
-    ReducedModel {
-        j0: 0.0101,
-        m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
-        omega: DVector::from_vec(vec![42.0, 280.0]),
-        zeta: DVector::from_vec(vec![0.0, 0.0]),
-        g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
-        g_theta: DVector::from_vec(vec![0.0, 0.0]),
-        kappa: 2.5e-4,
-        phi_tip: DVector::from_vec(vec![3.5, -3.0]),
-        tip_radius: 0.4175,
-        half_thickness: 0.00135,
-    }
-}
 
 /// `none`, ζ = 0, braked stop at t_e = 0.5 s from q(0) = [0.001, 0], θ'(0) = 0.5 rad/s:
 /// the energy is constant before the lock and after it (RK4 at 1e-4 s: drift ≪ 1e-6),
@@ -83,7 +66,7 @@ fn braked_energy_check(plant: &ReducedModel) {
 
 #[test]
 fn braked_stop_energy_hand_made_works() {
-    braked_energy_check(&hand_made());
+    braked_energy_check(&ReducedModel::hand_made());
 }
 
 // ---------------------------------------------------------------------------------------

@@ -6,26 +6,8 @@
 //! the drift is far below the 1e-6 relative tolerance of the SPEC; a wrong Coriolis term
 //! (counted twice) would change E at first order in θ' qᵀq' and fail it.
 
-use nalgebra::{DMatrix, DVector};
 use sfm_place::dynamics::ReducedModel;
 use sfm_place::sim::{PlantRhs, Rk4};
-
-/// Plausible numbers for the reference arm (J_0 ≈ 0.0101 kg m², f_1 ≈ 6.7 Hz,
-/// f_2 ≈ 45 Hz), chosen by hand so that `J_0 − |m_θq|² > 0` is small as in the real arm.
-fn hand_made() -> ReducedModel {
-    ReducedModel {
-        j0: 0.0101,
-        m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
-        omega: DVector::from_vec(vec![42.0, 280.0]),
-        zeta: DVector::from_vec(vec![0.0, 0.0]),
-        g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
-        g_theta: DVector::from_vec(vec![0.0, 0.0]),
-        kappa: 2.5e-4,
-        phi_tip: DVector::from_vec(vec![3.5, -3.0]),
-        tip_radius: 0.4175,
-        half_thickness: 0.00135,
-    }
-}
 
 /// Integrates the free arm and returns (max relative energy drift, final state).
 pub fn drift(model: &ReducedModel, brake_at: Option<usize>) -> (f64, Vec<f64>, f64) {
@@ -68,7 +50,7 @@ pub fn drift(model: &ReducedModel, brake_at: Option<usize>) -> (f64, Vec<f64>, f
 
 #[test]
 fn free_arm_conserves_energy_works() {
-    let (worst, x, _) = drift(&hand_made(), None);
+    let (worst, x, _) = drift(&ReducedModel::hand_made(), None);
     println!("hand-made model: max relative energy drift over 3 s = {worst:.3e}");
     assert!(worst < 1e-6, "drift {worst:e}");
     // The arm did move (the test is not vacuous): θ advanced by roughly θ'(0)·3 s·J-ratio.
@@ -79,7 +61,7 @@ fn free_arm_conserves_energy_works() {
 fn braked_arm_conserves_energy_works() {
     // Lock after 1 s: the energy jump equals the removed kinetic energy; afterwards the
     // flexible energy ½ q'ᵀq' + ½ qᵀKq is constant.
-    let (worst, x, removed) = drift(&hand_made(), Some(10_000));
+    let (worst, x, removed) = drift(&ReducedModel::hand_made(), Some(10_000));
     println!("hand-made model, braked at 1 s: drift {worst:.3e}, removed {removed:.6e} J");
     assert!(worst < 1e-6, "drift {worst:e}");
     assert!(removed > 0.0 && x[3].abs() < 1e-300);

@@ -110,25 +110,10 @@ impl SlowFastSplit {
 mod tests {
     use super::*;
 
-    fn sample() -> ReducedModel {
-        ReducedModel {
-            j0: 0.0101,
-            m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
-            omega: DVector::from_vec(vec![42.0, 280.0]),
-            zeta: DVector::from_vec(vec![0.0, 0.0]),
-            g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
-            g_theta: DVector::from_vec(vec![0.0, 0.0]),
-            kappa: 2.5e-4,
-            phi_tip: DVector::from_vec(vec![3.5, -3.0]),
-            tip_radius: 0.4175,
-            half_thickness: 0.00135,
-        }
-    }
-
     #[test]
     fn quasi_static_deflection_closed_form_works() {
         // SPEC §5: for U_s = 0, g_θ = 0, q̄ = −K⁻¹ m_θqᵀ τ_s / J_0.
-        let m = sample();
+        let m = ReducedModel::hand_made();
         let split = SlowFastSplit::new(&m);
         for k in 0..2 {
             let expected = -m.m_theta_q[k] / (m.j0 * m.omega[k] * m.omega[k]);
@@ -144,7 +129,7 @@ mod tests {
     fn fast_subsystem_physical_and_scaled_are_similar_works() {
         // Both coordinates describe the same system: equal eigenvalues of Â, and the
         // physical Â has an identity upper-right block.
-        let m = sample();
+        let m = ReducedModel::hand_made();
         let split = SlowFastSplit::new(&m);
         let (ap, bp) = split.fast_subsystem(&m, FastState::Physical);
         let (as_, _) = split.fast_subsystem(&m, FastState::Scaled);

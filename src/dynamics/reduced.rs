@@ -83,6 +83,34 @@ impl ReducedModel {
         }
     }
 
+    /// A hand-made two-mode, two-pair model with plausible numbers for the reference arm,
+    /// for tests and examples: J_0 = 0.0101 kg m², m_θq = [0.0975, −0.012],
+    /// ω = [42, 280] rad/s (f_1 ≈ 6.7 Hz, f_2 ≈ 45 Hz), ζ = 0, g_θ = 0, κ = 2.5e-4 N m/V,
+    /// φ(L) = [3.5, −3.0], r + L = 0.4175 m, h_b/2 = 1.35 mm. `J_0 − |m_θq|² > 0` is small,
+    /// as in the real arm. Not derived from a beam ([`crate::sim::plant_model`] builds the model of a study).
+    ///
+    /// # Examples
+    /// ```
+    /// # use sfm_place::dynamics::ReducedModel;
+    /// let m = ReducedModel::hand_made();
+    /// assert_eq!((m.modes(), m.pairs()), (2, 2));
+    /// assert!(m.validate().is_ok());
+    /// ```
+    pub fn hand_made() -> ReducedModel {
+        ReducedModel {
+            j0: 0.0101,
+            m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
+            omega: DVector::from_vec(vec![42.0, 280.0]),
+            zeta: DVector::from_vec(vec![0.0, 0.0]),
+            g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
+            g_theta: DVector::from_vec(vec![0.0, 0.0]),
+            kappa: 2.5e-4,
+            phi_tip: DVector::from_vec(vec![3.5, -3.0]),
+            tip_radius: 0.4175,
+            half_thickness: 0.00135,
+        }
+    }
+
     /// Mass matrix at rest `M(q = 0) = [[J_0, m_θq], [m_θqᵀ, I]]` ((n+1) × (n+1)).
     pub fn mass_at_rest(&self) -> DMatrix<f64> {
         let n = self.modes();

@@ -193,20 +193,13 @@ impl ReducedModel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{DMatrix, DVector};
+    use nalgebra::DVector;
 
+    /// [`ReducedModel::hand_made`] with modal damping ζ = [0.01, 0.02].
     pub(crate) fn sample() -> ReducedModel {
         ReducedModel {
-            j0: 0.0101,
-            m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
-            omega: DVector::from_vec(vec![42.0, 280.0]),
             zeta: DVector::from_vec(vec![0.01, 0.02]),
-            g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
-            g_theta: DVector::from_vec(vec![0.0, 0.0]),
-            kappa: 2.5e-4,
-            phi_tip: DVector::from_vec(vec![3.5, -3.0]),
-            tip_radius: 0.4175,
-            half_thickness: 0.00135,
+            ..ReducedModel::hand_made()
         }
     }
 

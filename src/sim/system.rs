@@ -207,23 +207,16 @@ impl Rhs for LoopRhs<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::{DMatrix, DVector};
+    use nalgebra::DVector;
 
     #[test]
     fn loop_rhs_matches_plant_rhs_works() {
         // The fused kernel evaluates the same equations as ReducedModel::accelerations
         // (independent code path): agreement to round-off.
         let m = ReducedModel {
-            j0: 0.0101,
-            m_theta_q: DVector::from_vec(vec![0.0975, -0.012]),
-            omega: DVector::from_vec(vec![42.0, 280.0]),
             zeta: DVector::from_vec(vec![0.01, 0.02]),
-            g_q: DMatrix::from_row_slice(2, 2, &[2.0e-4, 1.0e-4, -5.0e-4, 3.0e-4]),
             g_theta: DVector::from_vec(vec![2.5e-4, 2.5e-4]),
-            kappa: 2.5e-4,
-            phi_tip: DVector::from_vec(vec![3.5, -3.0]),
-            tip_radius: 0.4175,
-            half_thickness: 0.00135,
+            ..ReducedModel::hand_made()
         };
         let traj = Quintic {
             theta0: 0.0,
