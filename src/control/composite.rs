@@ -29,7 +29,7 @@
 //! `[q; q']` with `q̄ = 0` (rigid columns dropped: the hub is locked).
 
 use super::controller::{Command, Controller, Observation};
-use super::smc::SlidingMode;
+use super::smc::{slow_law_memory, SlidingMode};
 use super::{dlqr, lqr, zoh};
 use crate::dynamics::{ReducedModel, SlowFastSplit};
 use crate::error::{Error, Result};
@@ -286,9 +286,6 @@ impl Controller for CompositeController {
     fn name(&self) -> &'static str {
         "composite"
     }
-    fn reset(&mut self) {
-        self.slow.reset();
-    }
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
         let n = self.design.q_bar_per_torque.len();
@@ -307,9 +304,7 @@ impl Controller for CompositeController {
             }
             return;
         }
-        let o = self
-            .slow
-            .update(&obs.reference, obs.theta(), obs.theta_rate());
+        let o = self.slow.command(obs, out);
         for k in 0..n {
             self.z[k] = q[k] - self.design.q_bar_per_torque[k] * o.tau_s;
             self.z[n + k] = qd[k];
@@ -325,18 +320,7 @@ impl Controller for CompositeController {
         for i in 0..out.u.len() {
             out.u[i] = uf(1 + i);
         }
-        out.tau_s = o.tau_s;
         out.tau = o.tau_s + out.tau_f;
-        out.s = o.s;
-        out.psi = o.psi;
     }
-    fn memory_len(&self) -> usize {
-        1
-    }
-    fn memory(&self, out: &mut [f64]) {
-        out[0] = self.slow.memory();
-    }
-    fn set_memory(&mut self, m: &[f64]) {
-        self.slow.set_memory(m[0]);
-    }
+    slow_law_memory!();
 }

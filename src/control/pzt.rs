@@ -6,7 +6,7 @@
 //! matrix, `U = −(k_r/κ) g_qᵀ q'` only removes energy.
 
 use super::controller::{Command, Controller, Observation};
-use super::smc::SlidingMode;
+use super::smc::{slow_law_memory, SlidingMode};
 use crate::dynamics::ReducedModel;
 use nalgebra::DMatrix;
 
@@ -54,29 +54,12 @@ impl Controller for SmcPztController {
     fn name(&self) -> &'static str {
         "smc-pzt"
     }
-    fn reset(&mut self) {
-        self.slow.reset();
-    }
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
         if !obs.braked {
-            let o = self
-                .slow
-                .update(&obs.reference, obs.theta(), obs.theta_rate());
-            out.tau = o.tau_s;
-            out.tau_s = o.tau_s;
-            out.s = o.s;
-            out.psi = o.psi;
+            self.slow.command(obs, out);
         }
         self.pzt.voltages(obs.q_rate(), &mut out.u);
     }
-    fn memory_len(&self) -> usize {
-        1
-    }
-    fn memory(&self, out: &mut [f64]) {
-        out[0] = self.slow.memory();
-    }
-    fn set_memory(&mut self, m: &[f64]) {
-        self.slow.set_memory(m[0]);
-    }
+    slow_law_memory!();
 }

@@ -14,6 +14,26 @@ use super::fuzzy::fuzzy_gain;
 use crate::model::SmcSettings;
 use crate::sim::Reference;
 
+/// The [`Controller`] methods `reset`, `memory_len`, `memory` and `set_memory` of a
+/// controller whose only memory is the previous s of its [`SlidingMode`] field `slow`.
+macro_rules! slow_law_memory {
+    () => {
+        fn reset(&mut self) {
+            self.slow.reset();
+        }
+        fn memory_len(&self) -> usize {
+            1
+        }
+        fn memory(&self, out: &mut [f64]) {
+            out[0] = self.slow.memory();
+        }
+        fn set_memory(&mut self, m: &[f64]) {
+            self.slow.set_memory(m[0]);
+        }
+    };
+}
+pub(super) use slow_law_memory;
+
 /// Output of the slow controller at one sample.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct SlowOutput {
@@ -65,6 +85,17 @@ impl SlidingMode {
         self.s_prev = Some(s_prev);
     }
 
+    /// One sample of the law on the observation `obs`, written into `out` as the slow
+    /// part of a command (`τ = τ_s`, `s`, `ψ`; the other entries are left as they are).
+    pub fn command(&mut self, obs: &Observation<'_>, out: &mut Command) -> SlowOutput {
+        let o = self.update(&obs.reference, obs.theta(), obs.theta_rate());
+        out.tau = o.tau_s;
+        out.tau_s = o.tau_s;
+        out.s = o.s;
+        out.psi = o.psi;
+        o
+    }
+
     /// One sample: the law for reference `r` and hub angle/rate `theta`, `theta_rate`.
     pub fn update(&mut self, r: &Reference, theta: f64, theta_rate: f64) -> SlowOutput {
         let c = &self.settings;
@@ -102,29 +133,11 @@ impl Controller for SmcController {
     fn name(&self) -> &'static str {
         "smc"
     }
-    fn reset(&mut self) {
-        self.slow.reset();
-    }
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
-        if obs.braked {
-            return;
+        if !obs.braked {
+            self.slow.command(obs, out);
         }
-        let o = self
-            .slow
-            .update(&obs.reference, obs.theta(), obs.theta_rate());
-        out.tau = o.tau_s;
-        out.tau_s = o.tau_s;
-        out.s = o.s;
-        out.psi = o.psi;
     }
-    fn memory_len(&self) -> usize {
-        1
-    }
-    fn memory(&self, out: &mut [f64]) {
-        out[0] = self.slow.memory();
-    }
-    fn set_memory(&mut self, m: &[f64]) {
-        self.slow.set_memory(m[0]);
-    }
+    slow_law_memory!();
 }
