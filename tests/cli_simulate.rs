@@ -29,6 +29,17 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
+/// The files `simulate` writes (SPEC §8, sorted), with `simulation_compare.csv` under
+/// `--compare`.
+fn simulate_files(compare: bool) -> Vec<&'static str> {
+    let mut files = vec!["simulation.csv", "simulation.json", "simulation.png"];
+    if compare {
+        files.push("simulation_compare.csv");
+    }
+    files.push("study.resolved.toml");
+    files
+}
+
 /// SPEC §8 header for p pairs and n modes.
 fn spec_header(p: usize, n: usize) -> Vec<String> {
     let mut h: Vec<String> = [
@@ -85,15 +96,7 @@ fn simulate_files_and_columns_work() {
         .success()
         .stdout(predicate::str::is_empty());
     let out = dir.path().join("r");
-    assert_eq!(
-        tree(&out),
-        [
-            "simulation.csv",
-            "simulation.json",
-            "simulation.png",
-            "study.resolved.toml"
-        ]
-    );
+    assert_eq!(tree(&out), simulate_files(false));
     let (h, rows) = read_csv(&out.join("simulation.csv"));
     assert_eq!(h, spec_header(2, 2));
     // 1 s at 2 kHz: 2000 samples, all recorded, plus the final state at T.
@@ -204,16 +207,7 @@ fn simulate_compare_works() {
         "{header}"
     );
     let out = dir.path().join("r");
-    assert_eq!(
-        tree(&out),
-        [
-            "simulation.csv",
-            "simulation.json",
-            "simulation.png",
-            "simulation_compare.csv",
-            "study.resolved.toml"
-        ]
-    );
+    assert_eq!(tree(&out), simulate_files(true));
     let (h, smc) = read_csv(&out.join("simulation.csv"));
     let (h2, comp) = read_csv(&out.join("simulation_compare.csv"));
     assert_eq!(h, h2);

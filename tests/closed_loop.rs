@@ -97,8 +97,18 @@ fn run(brake: bool, kind: ControllerKind, preset: LqrPreset, design: FastDesign)
     m
 }
 
-fn within(v: f64, reference: f64, rel: f64) -> bool {
-    (v - reference).abs() <= rel * reference
+/// [`run`] with the decoupled fast design.
+fn run_decoupled(brake: bool, kind: ControllerKind, preset: LqrPreset) -> Metrics {
+    run(brake, kind, preset, FastDesign::Decoupled)
+}
+
+/// Asserts `|v − reference| ≤ rel · reference`, naming the quantity `what`.
+#[track_caller]
+fn assert_within(what: &str, v: f64, reference: f64, rel: f64) {
+    assert!(
+        (v - reference).abs() <= rel * reference,
+        "{what} {v} not within {rel} of {reference}"
+    );
 }
 
 #[test]
@@ -110,33 +120,12 @@ fn braked_stop_energy_fe_works() {
 fn reference_arm_smc_matches_independent_figures_works() {
     // SPEC §5 "roughly": J_res ≈ 1.3e-5 J s, residual tip ≈ 1.7 mm, settling ≈ 0.24 s,
     // RMS error ≈ 1.1 mrad, peak τ ≈ 0.3 N m. "Roughly" read as ±20 % (±25 % on J_res).
-    let m = run(
-        false,
-        ControllerKind::Smc,
-        LqrPreset::Paper,
-        FastDesign::Decoupled,
-    );
-    assert!(within(m.j_res, 1.3e-5, 0.25), "j_res {}", m.j_res);
-    assert!(
-        within(m.residual_tip_m, 1.7e-3, 0.2),
-        "tip {}",
-        m.residual_tip_m
-    );
-    assert!(
-        within(m.settling_time_s, 0.24, 0.2),
-        "settling {}",
-        m.settling_time_s
-    );
-    assert!(
-        within(m.rms_error_rad, 1.1e-3, 0.2),
-        "rms {}",
-        m.rms_error_rad
-    );
-    assert!(
-        within(m.peak_torque_nm, 0.3, 0.2),
-        "tau {}",
-        m.peak_torque_nm
-    );
+    let m = run_decoupled(false, ControllerKind::Smc, LqrPreset::Paper);
+    assert_within("m.j_res", m.j_res, 1.3e-5, 0.25);
+    assert_within("m.residual_tip_m", m.residual_tip_m, 1.7e-3, 0.2);
+    assert_within("m.settling_time_s", m.settling_time_s, 0.24, 0.2);
+    assert_within("m.rms_error_rad", m.rms_error_rad, 1.1e-3, 0.2);
+    assert_within("m.peak_torque_nm", m.peak_torque_nm, 0.3, 0.2);
     assert!(m.final_error_rad < 1e-3 && m.chatter_fraction < 0.1);
     assert!(m.saturation_fraction < 1e-12 && m.loop_spectral_radius < 1.0);
 }
@@ -148,18 +137,8 @@ fn reference_arm_all_controllers_track_works() {
     // (measured: final error ≈ 2.6 mrad, chatter ≈ 16 %; its gain's rigid columns undo
     // most of the slow loop's rate feedback). That case is pinned as the finding it is:
     // J_res several times smc's (SPEC §5: ≈ 4×).
-    let smc = run(
-        false,
-        ControllerKind::Smc,
-        LqrPreset::Paper,
-        FastDesign::Decoupled,
-    );
-    let pzt = run(
-        false,
-        ControllerKind::SmcPzt,
-        LqrPreset::Paper,
-        FastDesign::Decoupled,
-    );
+    let smc = run_decoupled(false, ControllerKind::Smc, LqrPreset::Paper);
+    let pzt = run_decoupled(false, ControllerKind::SmcPzt, LqrPreset::Paper);
     let mut all = vec![("smc", smc), ("smc-pzt", pzt)];
     for preset in [LqrPreset::Paper, LqrPreset::Bryson] {
         for design in [FastDesign::Decoupled, FastDesign::Coupled] {
@@ -199,39 +178,20 @@ fn reference_arm_all_controllers_track_works() {
     assert!(paper.j_res > 3.0 * smc.j_res && paper.j_res < 8.0 * smc.j_res);
     assert!(paper.peak_voltage_v < 1.0);
     let bryson = all[3].1;
-    assert!(within(bryson.j_res, smc.j_res, 0.3));
-    assert!(
-        within(bryson.peak_voltage_v, 85.0, 0.25),
-        "{}",
-        bryson.peak_voltage_v
-    );
+    assert_within("bryson.j_res", bryson.j_res, smc.j_res, 0.3);
+    assert_within("bryson.peak_voltage_v", bryson.peak_voltage_v, 85.0, 0.25);
 }
 
 #[test]
 fn reference_arm_braked_matches_independent_figures_works() {
     // SPEC §6 (ζ = 0, Bryson preset, braked): J_res ≈ 4.8e-4 (smc), ≈ 2.2e-4 (composite),
     // ≈ 1.7e-4 (smc-pzt, k_r = 3000); "roughly" read as ±25 %.
-    let smc = run(
-        true,
-        ControllerKind::Smc,
-        LqrPreset::Bryson,
-        FastDesign::Decoupled,
-    );
-    let comp = run(
-        true,
-        ControllerKind::Composite,
-        LqrPreset::Bryson,
-        FastDesign::Decoupled,
-    );
-    let pzt = run(
-        true,
-        ControllerKind::SmcPzt,
-        LqrPreset::Bryson,
-        FastDesign::Decoupled,
-    );
-    assert!(within(smc.j_res, 4.8e-4, 0.25), "{}", smc.j_res);
-    assert!(within(comp.j_res, 2.2e-4, 0.25), "{}", comp.j_res);
-    assert!(within(pzt.j_res, 1.7e-4, 0.25), "{}", pzt.j_res);
+    let smc = run_decoupled(true, ControllerKind::Smc, LqrPreset::Bryson);
+    let comp = run_decoupled(true, ControllerKind::Composite, LqrPreset::Bryson);
+    let pzt = run_decoupled(true, ControllerKind::SmcPzt, LqrPreset::Bryson);
+    assert_within("smc.j_res", smc.j_res, 4.8e-4, 0.25);
+    assert_within("comp.j_res", comp.j_res, 2.2e-4, 0.25);
+    assert_within("pzt.j_res", pzt.j_res, 1.7e-4, 0.25);
     // After the stop: smc leaves the undamped arm (ρ = 1 to round-off); the pairs damp it.
     let after = |m: &Metrics| m.loop_spectral_radius_after_stop.unwrap();
     assert!((after(&smc) - 1.0).abs() < 1e-9);
