@@ -385,22 +385,28 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
             base.to_string()
         }
     };
+    // Column `c` (× `scale`) of run `ri`, in colour `ci` of its palette, dashed for the
+    // compared run.
+    let line = |ri: usize, r: &SimRun, name: &str, c: usize, scale: f64, ci: usize| Line {
+        label: label(name, r),
+        points: column(r, c, scale),
+        colour: colour(ri, ci),
+        dashed: ri > 0,
+    };
+    // One line per run of column `c`.
+    let per_run = |name: &str, c: usize, scale: f64| -> Vec<Line> {
+        runs.iter()
+            .enumerate()
+            .map(|(ri, r)| line(ri, r, name, c, scale, 0))
+            .collect()
+    };
     // ψ.
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("ψ", r),
-            points: column(r, 6, 1.0),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
     line_panel(
         &panels[0],
         "Fuzzy switching gain ψ",
         "ψ (rad/s²)",
         t_max,
-        &lines,
+        &per_run("ψ", 6, 1.0),
     )?;
     // Torque.
     let mut lines = Vec::new();
@@ -413,12 +419,7 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
             if ri > 0 && c != 7 {
                 continue;
             }
-            lines.push(Line {
-                label: label(name, r),
-                points: column(r, c, 1.0),
-                colour: colour(ri, ci),
-                dashed: ri > 0,
-            });
+            lines.push(line(ri, r, name, c, 1.0, ci));
         }
     }
     line_panel(&panels[1], "Hub torque", "torque (N m)", t_max, &lines)?;
@@ -426,15 +427,8 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
     let mut lines = Vec::new();
     for (ri, r) in runs.iter().enumerate() {
         for i in 0..p {
-            lines.push(Line {
-                label: label(
-                    &format!("U{} (pair at {} m)", i + 1, report.placement[i]),
-                    r,
-                ),
-                points: column(r, i_u + i, 1.0),
-                colour: colour(ri, i),
-                dashed: ri > 0,
-            });
+            let name = format!("U{} (pair at {} m)", i + 1, report.placement[i]);
+            lines.push(line(ri, r, &name, i_u + i, 1.0, i));
         }
     }
     let vtitle = format!("PZT pair voltages (limit ±{} V)", report.limits.1);
@@ -447,18 +441,8 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         dashed: false,
     }];
     for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("θ (hub)", r),
-            points: column(r, 2, 1.0),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-        lines.push(Line {
-            label: label("θ_tip", r),
-            points: column(r, 3, 1.0),
-            colour: colour(ri, 1),
-            dashed: ri > 0,
-        });
+        lines.push(line(ri, r, "θ (hub)", 2, 1.0, 0));
+        lines.push(line(ri, r, "θ_tip", 3, 1.0, 1));
     }
     line_panel(
         &panels[3],
@@ -468,32 +452,18 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         &lines,
     )?;
     // Tracking error.
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("e = θ_d − θ", r),
-            points: column(r, 4, 1e3),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
     line_panel(
         &panels[4],
         "Tracking error of the hub",
         "e (mrad)",
         t_max,
-        &lines,
+        &per_run("e = θ_d − θ", 4, 1e3),
     )?;
     // Modal coordinates.
     let mut lines = Vec::new();
     for (ri, r) in runs.iter().enumerate() {
         for k in 0..n {
-            lines.push(Line {
-                label: label(&format!("q{}", k + 1), r),
-                points: column(r, i_q + k, 1.0),
-                colour: colour(ri, k),
-                dashed: ri > 0,
-            });
+            lines.push(line(ri, r, &format!("q{}", k + 1), i_q + k, 1.0, k));
         }
     }
     line_panel(
@@ -504,28 +474,17 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         &lines,
     )?;
     // Tip deflection.
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("w_L", r),
-            points: column(r, i_w, 1e3),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
     let wtitle = format!("Tip deflection w_L (move ends at t_e = {} s)", report.t_end);
-    line_panel(&panels[6], &wtitle, "w_L (mm)", t_max, &lines)?;
+    line_panel(
+        &panels[6],
+        &wtitle,
+        "w_L (mm)",
+        t_max,
+        &per_run("w_L", i_w, 1e3),
+    )?;
     // Energy.
     let i_e = i_w + 1;
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("E", r),
-            points: column(r, i_e, 1e3),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
+    let lines = per_run("E", i_e, 1e3);
     log_panel(
         &panels[7],
         "Mechanical energy E = ½ v^T M(q) v + ½ q^T K q (log scale, floor 1e-8 × peak)",
