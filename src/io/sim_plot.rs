@@ -94,18 +94,35 @@ fn line_panel(
         .light_line_style(RGBColor(235, 235, 235))
         .y_label_formatter(&|v| tick(*v, hi - lo))
         .draw()?;
+    draw_lines(&mut chart, lines, None)
+}
+
+/// Draws `lines` on `chart` with their legend entries (short strokes for dashed lines)
+/// and the legend box; with `floor`, points below it are drawn at it.
+fn draw_lines<'a, 'b: 'a, X, Y>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<X, Y>>,
+    lines: &[Line],
+    floor: Option<f64>,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
     for l in lines {
         let colour = l.colour;
         let style = colour.stroke_width(2);
-        let segs = segments(&chart, &l.points, l.dashed, style);
+        let segs = match floor {
+            Some(lo) => {
+                let pts: Vec<(f64, f64)> = l.points.iter().map(|&(t, y)| (t, y.max(lo))).collect();
+                segments(chart, &pts, l.dashed, style)
+            }
+            None => segments(chart, &l.points, l.dashed, style),
+        };
         let series = chart.draw_series(segs)?;
         let dashed = l.dashed;
         series.label(l.label.clone()).legend(move |(x, y)| {
-            if dashed {
-                PathElement::new(vec![(x, y), (x + 8, y)], colour.stroke_width(2))
-            } else {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            }
+            let len = if dashed { 8 } else { 20 };
+            PathElement::new(vec![(x, y), (x + len, y)], colour.stroke_width(2))
         });
     }
     chart
@@ -182,26 +199,7 @@ fn log_panel(
         .light_line_style(RGBColor(235, 235, 235))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
-    for l in lines {
-        let colour = l.colour;
-        let style = colour.stroke_width(2);
-        let pts: Vec<(f64, f64)> = l.points.iter().map(|&(t, y)| (t, y.max(lo))).collect();
-        let segs = segments(&chart, &pts, l.dashed, style);
-        let series = chart.draw_series(segs)?;
-        let dashed = l.dashed;
-        series.label(l.label.clone()).legend(move |(x, y)| {
-            let len = if dashed { 8 } else { 20 };
-            PathElement::new(vec![(x, y), (x + len, y)], colour.stroke_width(2))
-        });
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(150, 150, 150))
-        .draw()?;
-    Ok(())
+    draw_lines(&mut chart, lines, Some(lo))
 }
 
 /// Tick label of `v` on an axis spanning `span`: digits to resolve about a twentieth of
