@@ -140,7 +140,14 @@ pub fn solve_dare(
     check_stabilisable(a, b, Domain::Discrete)?;
     let g = symmetrised(&(b * r_chol.solve(&b.transpose())));
     let (p, doublings) = sda(a.clone(), g.clone(), q.clone())?;
-    let mut sol = refine_dare(a, b, q, r, p, doublings, REFINE_STEPS);
+    let residual_of = |p: &DMatrix<f64>| dare_residual_matrix(a, b, q, r, p);
+    // Hewer–Newton step: A_cᵀ Δ A_c − Δ + Res(P) = 0, A_c = A − BK(P).
+    let hewer = |p: &DMatrix<f64>, res: &DMatrix<f64>| {
+        let k = dare_gain(a, b, r, p)?;
+        let ac = a - b * &k;
+        solve_stein(&ac.transpose(), res).ok()
+    };
+    let mut sol = refine(p, doublings, REFINE_STEPS, residual_of, hewer);
     if !dare_closed_loop_stable(a, b, r, &sol.p) {
         // SDA from H₀ = Q finds the stabilising solution only when (Q, A) is detectable.
         // Otherwise (a stable-but-unweighted or an unstable-but-unweighted mode) start from
@@ -149,7 +156,13 @@ pub fn solve_dare(
         // the stabilising solution when one exists.
         let q_reg = regularised(a, &g, q);
         let (p0, d0) = sda(a.clone(), g, q_reg)?;
-        sol = refine_dare(a, b, q, r, p0, doublings + d0, FALLBACK_NEWTON_STEPS);
+        sol = refine(
+            p0,
+            doublings + d0,
+            FALLBACK_NEWTON_STEPS,
+            residual_of,
+            hewer,
+        );
     }
     let sol = converged(sol)?;
     let k = dare_gain(a, b, r, &sol.p).ok_or_else(|| no_convergence(&sol))?;
@@ -194,11 +207,23 @@ pub fn solve_care(
         });
     }
     let (p, doublings) = care_sda(a, &g, q)?;
-    let mut sol = refine_care(a, &g, q, p, doublings, REFINE_STEPS);
+    let residual_of = |p: &DMatrix<f64>| Some(care_residual_matrix(a, &g, q, p));
+    // Newton–Kleinman step: A_cᵀ Δ + Δ A_c + Res(P) = 0, A_c = A − GP.
+    let kleinman = |p: &DMatrix<f64>, res: &DMatrix<f64>| {
+        let ac = a - &g * p;
+        solve_sylvester_transposed(&ac.transpose(), res).ok()
+    };
+    let mut sol = refine(p, doublings, REFINE_STEPS, residual_of, kleinman);
     if !spectral_abscissa_below_boundary(&(a - &g * &sol.p)) {
         // (Q, A) not detectable: see solve_dare.
         let (p0, d0) = care_sda(a, &g, &regularised(a, &g, q))?;
-        sol = refine_care(a, &g, q, p0, doublings + d0, FALLBACK_NEWTON_STEPS);
+        sol = refine(
+            p0,
+            doublings + d0,
+            FALLBACK_NEWTON_STEPS,
+            residual_of,
+            kleinman,
+        );
     }
     let sol = converged(sol)?;
     check_closed_loop(&(a - &g * &sol.p), Domain::Continuous)?;
@@ -248,52 +273,8 @@ fn dare_closed_loop_stable(
     })
 }
 
-/// Hewer–Newton steps `A_cᵀ Δ A_c − Δ + Res(P) = 0`, `P ← P + Δ` (as [`refine`]).
-fn refine_dare(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    p: DMatrix<f64>,
-    iterations: usize,
-    steps: usize,
-) -> RiccatiSolution {
-    refine(
-        p,
-        iterations,
-        steps,
-        |p| dare_residual_matrix(a, b, q, r, p),
-        |p, res| {
-            let k = dare_gain(a, b, r, p)?;
-            let ac = a - b * &k;
-            solve_stein(&ac.transpose(), res).ok()
-        },
-    )
-}
-
-/// Newton–Kleinman steps `A_cᵀ Δ + Δ A_c + Res(P) = 0`, `P ← P + Δ` (as [`refine`]).
-fn refine_care(
-    a: &DMatrix<f64>,
-    g: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    p: DMatrix<f64>,
-    iterations: usize,
-    steps: usize,
-) -> RiccatiSolution {
-    refine(
-        p,
-        iterations,
-        steps,
-        |p| Some(care_residual_matrix(a, g, q, p)),
-        |p, res| {
-            let ac = a - g * p;
-            solve_sylvester_transposed(&ac.transpose(), res).ok()
-        },
-    )
-}
-
 /// Newton refinement of `P`: at most `steps` steps `P ← sym(P + Δ)`, `Δ = step(P, Res(P))`,
-/// stopping at round-off level ([`REFINE_BELOW`]), when `residual` (`(Res, relative
+/// stopping at round-off level ([`REFINE_BELOW`]), when `residual_of` (`(Res, relative
 /// residual)`) or `step` fails, or when a step does not reduce the relative residual.
 /// `iterations` counts the steps taken on top of the given ones.
 fn refine(
