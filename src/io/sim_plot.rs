@@ -94,18 +94,35 @@ fn line_panel(
         .light_line_style(RGBColor(235, 235, 235))
         .y_label_formatter(&|v| tick(*v, hi - lo))
         .draw()?;
+    draw_lines(&mut chart, lines, None)
+}
+
+/// Draws `lines` on `chart` with their legend entries (short strokes for dashed lines)
+/// and the legend box; with `floor`, points below it are drawn at it.
+fn draw_lines<'a, 'b: 'a, X, Y>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, Cartesian2d<X, Y>>,
+    lines: &[Line],
+    floor: Option<f64>,
+) -> DrawResult
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
     for l in lines {
         let colour = l.colour;
         let style = colour.stroke_width(2);
-        let segs = segments(&chart, &l.points, l.dashed, style);
+        let segs = match floor {
+            Some(lo) => {
+                let pts: Vec<(f64, f64)> = l.points.iter().map(|&(t, y)| (t, y.max(lo))).collect();
+                segments(chart, &pts, l.dashed, style)
+            }
+            None => segments(chart, &l.points, l.dashed, style),
+        };
         let series = chart.draw_series(segs)?;
         let dashed = l.dashed;
         series.label(l.label.clone()).legend(move |(x, y)| {
-            if dashed {
-                PathElement::new(vec![(x, y), (x + 8, y)], colour.stroke_width(2))
-            } else {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            }
+            let len = if dashed { 8 } else { 20 };
+            PathElement::new(vec![(x, y), (x + len, y)], colour.stroke_width(2))
         });
     }
     chart
@@ -182,26 +199,7 @@ fn log_panel(
         .light_line_style(RGBColor(235, 235, 235))
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
-    for l in lines {
-        let colour = l.colour;
-        let style = colour.stroke_width(2);
-        let pts: Vec<(f64, f64)> = l.points.iter().map(|&(t, y)| (t, y.max(lo))).collect();
-        let segs = segments(&chart, &pts, l.dashed, style);
-        let series = chart.draw_series(segs)?;
-        let dashed = l.dashed;
-        series.label(l.label.clone()).legend(move |(x, y)| {
-            let len = if dashed { 8 } else { 20 };
-            PathElement::new(vec![(x, y), (x + len, y)], colour.stroke_width(2))
-        });
-    }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .label_font((FONT, 13))
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(150, 150, 150))
-        .draw()?;
-    Ok(())
+    draw_lines(&mut chart, lines, Some(lo))
 }
 
 /// Tick label of `v` on an axis spanning `span`: digits to resolve about a twentieth of
@@ -385,22 +383,28 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
             base.to_string()
         }
     };
+    // Column `c` (× `scale`) of run `ri`, in colour `ci` of its palette, dashed for the
+    // compared run.
+    let line = |ri: usize, r: &SimRun, name: &str, c: usize, scale: f64, ci: usize| Line {
+        label: label(name, r),
+        points: column(r, c, scale),
+        colour: colour(ri, ci),
+        dashed: ri > 0,
+    };
+    // One line per run of column `c`.
+    let per_run = |name: &str, c: usize, scale: f64| -> Vec<Line> {
+        runs.iter()
+            .enumerate()
+            .map(|(ri, r)| line(ri, r, name, c, scale, 0))
+            .collect()
+    };
     // ψ.
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("ψ", r),
-            points: column(r, 6, 1.0),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
     line_panel(
         &panels[0],
         "Fuzzy switching gain ψ",
         "ψ (rad/s²)",
         t_max,
-        &lines,
+        &per_run("ψ", 6, 1.0),
     )?;
     // Torque.
     let mut lines = Vec::new();
@@ -413,12 +417,7 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
             if ri > 0 && c != 7 {
                 continue;
             }
-            lines.push(Line {
-                label: label(name, r),
-                points: column(r, c, 1.0),
-                colour: colour(ri, ci),
-                dashed: ri > 0,
-            });
+            lines.push(line(ri, r, name, c, 1.0, ci));
         }
     }
     line_panel(&panels[1], "Hub torque", "torque (N m)", t_max, &lines)?;
@@ -426,15 +425,8 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
     let mut lines = Vec::new();
     for (ri, r) in runs.iter().enumerate() {
         for i in 0..p {
-            lines.push(Line {
-                label: label(
-                    &format!("U{} (pair at {} m)", i + 1, report.placement[i]),
-                    r,
-                ),
-                points: column(r, i_u + i, 1.0),
-                colour: colour(ri, i),
-                dashed: ri > 0,
-            });
+            let name = format!("U{} (pair at {} m)", i + 1, report.placement[i]);
+            lines.push(line(ri, r, &name, i_u + i, 1.0, i));
         }
     }
     let vtitle = format!("PZT pair voltages (limit ±{} V)", report.limits.1);
@@ -447,18 +439,8 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         dashed: false,
     }];
     for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("θ (hub)", r),
-            points: column(r, 2, 1.0),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-        lines.push(Line {
-            label: label("θ_tip", r),
-            points: column(r, 3, 1.0),
-            colour: colour(ri, 1),
-            dashed: ri > 0,
-        });
+        lines.push(line(ri, r, "θ (hub)", 2, 1.0, 0));
+        lines.push(line(ri, r, "θ_tip", 3, 1.0, 1));
     }
     line_panel(
         &panels[3],
@@ -468,32 +450,18 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         &lines,
     )?;
     // Tracking error.
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("e = θ_d − θ", r),
-            points: column(r, 4, 1e3),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
     line_panel(
         &panels[4],
         "Tracking error of the hub",
         "e (mrad)",
         t_max,
-        &lines,
+        &per_run("e = θ_d − θ", 4, 1e3),
     )?;
     // Modal coordinates.
     let mut lines = Vec::new();
     for (ri, r) in runs.iter().enumerate() {
         for k in 0..n {
-            lines.push(Line {
-                label: label(&format!("q{}", k + 1), r),
-                points: column(r, i_q + k, 1.0),
-                colour: colour(ri, k),
-                dashed: ri > 0,
-            });
+            lines.push(line(ri, r, &format!("q{}", k + 1), i_q + k, 1.0, k));
         }
     }
     line_panel(
@@ -504,28 +472,17 @@ fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
         &lines,
     )?;
     // Tip deflection.
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("w_L", r),
-            points: column(r, i_w, 1e3),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
     let wtitle = format!("Tip deflection w_L (move ends at t_e = {} s)", report.t_end);
-    line_panel(&panels[6], &wtitle, "w_L (mm)", t_max, &lines)?;
+    line_panel(
+        &panels[6],
+        &wtitle,
+        "w_L (mm)",
+        t_max,
+        &per_run("w_L", i_w, 1e3),
+    )?;
     // Energy.
     let i_e = i_w + 1;
-    let mut lines = Vec::new();
-    for (ri, r) in runs.iter().enumerate() {
-        lines.push(Line {
-            label: label("E", r),
-            points: column(r, i_e, 1e3),
-            colour: colour(ri, 0),
-            dashed: ri > 0,
-        });
-    }
+    let lines = per_run("E", i_e, 1e3);
     log_panel(
         &panels[7],
         "Mechanical energy E = ½ v^T M(q) v + ½ q^T K q (log scale, floor 1e-8 × peak)",
