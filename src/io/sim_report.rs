@@ -43,12 +43,26 @@ pub const MAX_ROWS: usize = 2000;
 /// that a limit cycle at the Nyquist frequency is not aliased away in the figure).
 pub const PLOT_ROWS: usize = 50_000;
 
+/// A spectral radius for the terminal: 4 decimals, or `1 ± δ` when it is within 1e-4 of 1
+/// (where 4 decimals would read `1.0000` for a stable and an unstable loop alike; closer
+/// than 1e-12 is round-off of a marginal radius and prints as `1.0000`).
+fn radius_text(rho: f64) -> String {
+    let d = rho - 1.0;
+    if (1e-12..1e-4).contains(&d.abs()) {
+        format!("1 {} {:.1e}", if d > 0.0 { "+" } else { "−" }, d.abs())
+    } else {
+        format!("{rho:.4}")
+    }
+}
+
 /// Points of the x grid of the strain map (evenly spaced over the beam, ends included).
 pub const STRAIN_POINTS: usize = 101;
 
 /// Spectral radii up to `1 + RHO_TOL` count as marginal (e.g. an undamped arm that no
-/// input reaches after a braked stop), not unstable.
-pub const RHO_TOL: f64 = 1e-6;
+/// input reaches after a braked stop), not unstable: the same margin as the sweeps' and
+/// optimisers' loop check, so `simulate` warns about every layout they reject after a stop
+/// (a radius of 1 + 1.6e-6 after the stop is a real, slow instability).
+pub const RHO_TOL: f64 = crate::placement::MARGINAL_RADIUS_TOL;
 
 /// One recorded closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
@@ -209,15 +223,17 @@ impl SimulationReport {
             let rho = r.metrics.loop_spectral_radius;
             if rho > 1.0 + RHO_TOL {
                 warnings.push(format!(
-                    "{}: loop spectral radius {rho:.4} > 1: the linearised sampled loop is unstable; metrics that look good are luck",
-                    r.controller
+                    "{}: loop spectral radius {} > 1: the linearised sampled loop is unstable; metrics that look good are luck",
+                    r.controller,
+                    radius_text(rho)
                 ));
             }
             if let Some(after) = r.metrics.loop_spectral_radius_after_stop {
                 if after > 1.0 + RHO_TOL {
                     warnings.push(format!(
-                        "{}: loop spectral radius after the braked stop {after:.4} > 1 (unstable)",
-                        r.controller
+                        "{}: loop spectral radius after the braked stop {} > 1 (unstable)",
+                        r.controller,
+                        radius_text(after)
                     ));
                 }
             }
@@ -433,8 +449,9 @@ impl SimulationReport {
             if let Some(v) = r.metrics.loop_spectral_radius_after_stop {
                 let _ = writeln!(
                     s,
-                    "{}: loop spectral radius after the stop {v:.4}",
-                    r.controller
+                    "{}: loop spectral radius after the stop {}",
+                    r.controller,
+                    radius_text(v)
                 );
             }
         }
