@@ -17,6 +17,23 @@ fn layout_bare(p: &[f64]) -> String {
     parts.join(", ")
 }
 
+/// A table header from its column names.
+fn cols(names: &[&str]) -> Vec<String> {
+    names.iter().map(|n| n.to_string()).collect()
+}
+
+/// The cells f1, f2 (Hz), `max_freq`, controllability and J_vib of one layout, `g` giving a
+/// column's value.
+fn grid_cells(g: impl Fn(&str) -> f64) -> Vec<String> {
+    vec![
+        format!("{:.4}", g("f1_hz")),
+        format!("{:.4}", g("f2_hz")),
+        format!("{:.5}", g("max_freq")),
+        sci(g("controllability")),
+        sci(g("j_vib")),
+    ]
+}
+
 fn sci(v: f64) -> String {
     if v.is_finite() {
         format!("{v:.4e}")
@@ -280,115 +297,42 @@ pub fn document(s: &StudySummary) -> Document {
 
     // --- Parameters. ---
     d.heading(2, "Parameters and assumptions");
-    let row = |k: &str, v: String, u: &str, note: &str| {
-        vec![k.to_string(), v, u.to_string(), note.to_string()]
+    let zeta_note = if (p.controllability_zeta - p.damping_ratio).abs() > 1e-15 {
+        "assumed: the index needs ζ > 0 (Gramian of an undamped model is unbounded)"
+    } else {
+        "the study's"
     };
+    let trajectory = format!("{} → {}", p.theta0_rad, p.theta_end_rad);
+    let move_note = format!("quintic rest-to-rest move in t_e = {} s", p.t_end_s);
+    let step_note = format!("RK4 step {} s", p.step_s);
+    // One row per line: quantity, value, unit, note.
+    #[rustfmt::skip]
+    let params: Vec<(&str, String, &str, &str)> = vec![
+        ("beam length L", p.beam_length_m.to_string(), "m", ""),
+        ("patch length L_p", p.patch_length_m.to_string(), "m", "one pair = two collocated patches"),
+        ("d31", format!("{:.3e}", p.d31_m_per_v), "m/V", "sets the PZT moment per volt κ"),
+        ("voltage limit", p.max_voltage_v.to_string(), "V", "PZT voltages saturate here"),
+        ("torque limit", p.max_torque_nm.to_string(), "N m", "hub motor"),
+        ("tip mass", p.tip_mass_kg.to_string(), "kg", ""),
+        ("modal damping ζ", p.damping_ratio.to_string(), "–", "every mode, closed-loop runs"),
+        ("ζ of the controllability index", p.controllability_zeta.to_string(), "–", zeta_note),
+        ("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped modes (SPEC §4)"),
+        ("FE mesh", p.elements.to_string(), "elements", "target count"),
+        ("modes (controller, criteria)", p.modes.to_string(), "–", ""),
+        ("modes (simulated plant)", p.plant_modes.to_string(), "–", ""),
+        ("trajectory", trajectory, "rad", &move_note),
+        ("simulated time", p.duration_s.to_string(), "s", &step_note),
+        ("control rate", p.control_rate_hz.to_string(), "Hz", "zero-order hold"),
+        ("least gap between pairs", p.min_gap_m.to_string(), "m", ""),
+        ("the study's layout", layout_bare(&p.reference_placement), "m", "pair starts"),
+    ];
     d.table(
         "Inputs of this run (the full study is in `study.resolved.toml`).",
-        vec![
-            "quantity".into(),
-            "value".into(),
-            "unit".into(),
-            "note".into(),
-        ],
-        vec![
-            row("beam length L", format!("{}", p.beam_length_m), "m", ""),
-            row(
-                "patch length L_p",
-                format!("{}", p.patch_length_m),
-                "m",
-                "one pair = two collocated patches",
-            ),
-            row(
-                "d31",
-                format!("{:.3e}", p.d31_m_per_v),
-                "m/V",
-                "sets the PZT moment per volt κ",
-            ),
-            row(
-                "voltage limit",
-                format!("{}", p.max_voltage_v),
-                "V",
-                "PZT voltages saturate here",
-            ),
-            row(
-                "torque limit",
-                format!("{}", p.max_torque_nm),
-                "N m",
-                "hub motor",
-            ),
-            row("tip mass", format!("{}", p.tip_mass_kg), "kg", ""),
-            row(
-                "modal damping ζ",
-                format!("{}", p.damping_ratio),
-                "–",
-                "every mode, closed-loop runs",
-            ),
-            row(
-                "ζ of the controllability index",
-                format!("{}", p.controllability_zeta),
-                "–",
-                if (p.controllability_zeta - p.damping_ratio).abs() > 1e-15 {
-                    "assumed: the index needs ζ > 0 (Gramian of an undamped model is unbounded)"
-                } else {
-                    "the study's"
-                },
-            ),
-            row(
-                "root boundary (frequencies)",
-                p.boundary.clone(),
-                "–",
-                "closed-loop model: clamped modes (SPEC §4)",
-            ),
-            row(
-                "FE mesh",
-                format!("{}", p.elements),
-                "elements",
-                "target count",
-            ),
-            row(
-                "modes (controller, criteria)",
-                format!("{}", p.modes),
-                "–",
-                "",
-            ),
-            row(
-                "modes (simulated plant)",
-                format!("{}", p.plant_modes),
-                "–",
-                "",
-            ),
-            row(
-                "trajectory",
-                format!("{} → {}", p.theta0_rad, p.theta_end_rad),
-                "rad",
-                &format!("quintic rest-to-rest move in t_e = {} s", p.t_end_s),
-            ),
-            row(
-                "simulated time",
-                format!("{}", p.duration_s),
-                "s",
-                &format!("RK4 step {} s", p.step_s),
-            ),
-            row(
-                "control rate",
-                format!("{}", p.control_rate_hz),
-                "Hz",
-                "zero-order hold",
-            ),
-            row(
-                "least gap between pairs",
-                format!("{}", p.min_gap_m),
-                "m",
-                "",
-            ),
-            row(
-                "the study's layout",
-                layout_bare(&p.reference_placement),
-                "m",
-                "pair starts",
-            ),
-        ],
+        cols(&["quantity", "value", "unit", "note"]),
+        params
+            .into_iter()
+            .map(|(k, v, u, note)| vec![k.to_string(), v, u.to_string(), note.to_string()])
+            .collect(),
     );
     d.paragraph(
         "Criteria (SPEC §7): `max_freq` = Σ_k w_k f_k / f_k⁰ with equal weights (maximise); \
@@ -421,12 +365,7 @@ pub fn document(s: &StudySummary) -> Document {
             s.modes.boundary,
             layout(&s.modes.placement)
         ),
-        vec![
-            "mode".into(),
-            "bare f⁰ (Hz)".into(),
-            "with pairs f (Hz)".into(),
-            "change (%)".into(),
-        ],
+        cols(&["mode", "bare f⁰ (Hz)", "with pairs f (Hz)", "change (%)"]),
         mrows,
     );
     d.figure(
@@ -508,12 +447,7 @@ pub fn document(s: &StudySummary) -> Document {
         .collect();
     d.table(
         "Best two-pair layout of the grid per column.",
-        vec![
-            "column".into(),
-            "sense".into(),
-            "a1, a2 (m)".into(),
-            "value".into(),
-        ],
+        cols(&["column", "sense", "a1, a2 (m)", "value"]),
         brows,
     );
     if !s.two_pair.named.is_empty() {
@@ -523,32 +457,28 @@ pub fn document(s: &StudySummary) -> Document {
             .iter()
             .map(|(n, v)| {
                 let g = |c: &str| v.get(c).copied().unwrap_or(f64::NAN);
-                vec![
-                    if n == "reference" {
-                        "study's layout".into()
-                    } else {
-                        "placement rule".into()
-                    },
-                    format!("{:.4}", g("f1_hz")),
-                    format!("{:.4}", g("f2_hz")),
-                    format!("{:.5}", g("max_freq")),
-                    sci(g("controllability")),
-                    sci(g("j_vib")),
-                    sci(g("j_res")),
-                ]
+                let name = if n == "reference" {
+                    "study's layout"
+                } else {
+                    "placement rule"
+                };
+                let mut row = vec![name.to_string()];
+                row.extend(grid_cells(g));
+                row.push(sci(g("j_res")));
+                row
             })
             .collect();
         d.table(
             "The study's layout and the placement rule's on the same grid.",
-            vec![
-                "layout".into(),
-                "f1 (Hz)".into(),
-                "f2 (Hz)".into(),
-                "max_freq".into(),
-                "controllability".into(),
-                "J_vib (J s)".into(),
-                "J_res (J s)".into(),
-            ],
+            cols(&[
+                "layout",
+                "f1 (Hz)",
+                "f2 (Hz)",
+                "max_freq",
+                "controllability",
+                "J_vib (J s)",
+                "J_res (J s)",
+            ]),
             nrows,
         );
     }
@@ -597,14 +527,9 @@ pub fn document(s: &StudySummary) -> Document {
             .iter()
             .map(|l| {
                 let g = |c: &str| l.values.get(c).copied().unwrap_or(f64::NAN);
-                vec![
-                    layout_bare(&l.placement),
-                    format!("{:.4}", g("f1_hz")),
-                    format!("{:.4}", g("f2_hz")),
-                    format!("{:.5}", g("max_freq")),
-                    sci(g("controllability")),
-                    sci(g("j_vib")),
-                ]
+                let mut row = vec![layout_bare(&l.placement)];
+                row.extend(grid_cells(g));
+                row
             })
             .collect();
         d.table(
@@ -618,14 +543,14 @@ pub fn document(s: &StudySummary) -> Document {
                 f.layouts.len(),
                 if f.layouts.len() == 1 { "" } else { "s" }
             ),
-            vec![
-                "a1, a2 (m)".into(),
-                "f1 (Hz)".into(),
-                "f2 (Hz)".into(),
-                "max_freq".into(),
-                "controllability".into(),
-                "J_vib (J s)".into(),
-            ],
+            cols(&[
+                "a1, a2 (m)",
+                "f1 (Hz)",
+                "f2 (Hz)",
+                "max_freq",
+                "controllability",
+                "J_vib (J s)",
+            ]),
             frows,
         );
         let _ = names;
@@ -638,7 +563,7 @@ pub fn document(s: &StudySummary) -> Document {
         .collect();
     d.table(
         "Spearman rank correlation between columns over the grid (−1: one rises exactly as the other falls).",
-        vec!["columns".into(), "ρ".into()],
+        cols(&["columns", "ρ"]),
         crows,
     );
 
@@ -675,16 +600,16 @@ pub fn document(s: &StudySummary) -> Document {
         .collect();
     d.table(
         "Optimiser best against grid best (`optimize.csv`).",
-        vec![
-            "criterion".into(),
-            "sense".into(),
-            "optimiser a1, a2 (m)".into(),
-            "value".into(),
-            "grid a1, a2 (m)".into(),
-            "grid value".into(),
-            "evaluations".into(),
-            "time (s)".into(),
-        ],
+        cols(&[
+            "criterion",
+            "sense",
+            "optimiser a1, a2 (m)",
+            "value",
+            "grid a1, a2 (m)",
+            "grid value",
+            "evaluations",
+            "time (s)",
+        ]),
         orows,
     );
 
@@ -721,18 +646,7 @@ pub fn document(s: &StudySummary) -> Document {
         .collect();
     d.table(
         "Closed-loop metrics (`closed_loop.csv`): J in J s, RMS tracking error in mrad, residual tip vibration (max |w_L| after the move) in mm, 2 % settling time of the tip after the move in s, peak torque in N m, peak voltage in V.",
-        vec![
-            "layout".into(),
-            "a1, a2 (m)".into(),
-            "controller".into(),
-            "J_vib".into(),
-            "J_res".into(),
-            "RMS error".into(),
-            "residual tip".into(),
-            "settling".into(),
-            "peak τ".into(),
-            "peak U".into(),
-        ],
+        cols(&["layout", "a1, a2 (m)", "controller", "J_vib", "J_res", "RMS error", "residual tip", "settling", "peak τ", "peak U"]),
         lrows,
     );
     if let Some(v) = controller_verdict(s) {
@@ -790,17 +704,7 @@ pub fn document(s: &StudySummary) -> Document {
         .collect();
     d.table(
         "Chosen layouts per variant (`sensitivity.csv`). ΔJ_vib: extra vibration energy of the `max_freq` optimum and of the rule's layout over the J_vib optimum; shift: largest change of a pair start of the `max_freq` / J_vib optimum against the first row.",
-        vec![
-            "variant".into(),
-            "rule a (m)".into(),
-            "max_freq opt. a (m)".into(),
-            "max_freq".into(),
-            "J_vib opt. a (m)".into(),
-            "J_vib (J s)".into(),
-            "ΔJ_vib max_freq opt.".into(),
-            "ΔJ_vib rule".into(),
-            "shift (mm)".into(),
-        ],
+        cols(&["variant", "rule a (m)", "max_freq opt. a (m)", "max_freq", "J_vib opt. a (m)", "J_vib (J s)", "ΔJ_vib max_freq opt.", "ΔJ_vib rule", "shift (mm)"]),
         srows,
     );
 
@@ -825,7 +729,7 @@ pub fn document(s: &StudySummary) -> Document {
         .collect();
     d.table(
         "Wall time per stage (s); the machine may have been shared.",
-        vec!["stage".into(), "time (s)".into()],
+        cols(&["stage", "time (s)"]),
         trows,
     );
     d.list([
