@@ -23,12 +23,12 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::output::{format_f64, CsvTable};
-use super::report_study::{distance, signed, Point, StudyPlan, StudyProgress, STAGES};
+use super::report_study::{distance, grid_search, Point, StudyPlan, StudyProgress, STAGES};
 use crate::error::Result;
 use crate::model::{Boundary, ControllerKind, Layout, Study};
 use crate::placement::{
-    optimise, CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo, Method,
-    OptimiseParams, PlacementSpace, ReportContext, SweepReport, SweepTable,
+    CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo, ReportContext,
+    SweepReport, SweepTable,
 };
 
 /// One variant of the study and its chosen layouts.
@@ -165,31 +165,7 @@ fn grid_optimum(
     refine: usize,
     progress: &dyn StudyProgress,
 ) -> Result<Point> {
-    let evaluator = CriteriaEvaluator::new(
-        study,
-        study.modes.count,
-        &[criterion],
-        ControllerKind::Composite,
-    )?;
-    let space = PlacementSpace::from_arm(&study.arm, 2, study.min_gap)?.with_resolution(1e-4)?;
-    let line = Grid::new(&study.arm, step, 1, study.min_gap)?;
-    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
-    let count = Grid::new(&study.arm, step, 2, study.min_gap)?.count() as usize;
-    let params = OptimiseParams::new(Method::Grid(values))
-        .with_budget(count + refine)?
-        .with_parallel(false)
-        .with_tolerance(1e-10)?;
-    let sign = signed(criterion);
-    let objective = |l: &Layout| -> Result<f64> {
-        let v = evaluator.value(criterion, l).map(|v| sign * v);
-        progress.advance(1);
-        v
-    };
-    let res = optimise(&space, &objective, &params)?;
-    Ok(Point {
-        placement: res.best.starts().to_vec(),
-        value: sign * res.best_value,
-    })
+    Ok(grid_search(study, criterion, step, refine, false, progress)?.best)
 }
 
 /// Work units of [`sensitivity`] for a progress bar (an upper bound).

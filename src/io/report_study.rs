@@ -43,8 +43,8 @@ use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
 use crate::placement::{
     optimise, pareto_front, run_sweep, CriteriaEvaluator, CriteriaWorkspace, Criterion, Evaluator,
-    Grid, Method, OptimiseParams, PlacementRule, PlacementSpace, Sense, SweepOptions, SweepSpec,
-    SweepSummary, SweepTable,
+    Grid, Method, OptimiseParams, OptimiseResult, PlacementRule, PlacementSpace, Sense,
+    SweepOptions, SweepSpec, SweepSummary, SweepTable,
 };
 use crate::sim::{evaluate, EvalWorkspace, Metrics};
 
@@ -632,6 +632,66 @@ pub(crate) fn signed(c: Criterion) -> f64 {
     }
 }
 
+/// A grid search of one criterion over two pairs, refined by Nelder–Mead ([`grid_search`]).
+pub(crate) struct GridSearch {
+    /// The search result; its objective is the criterion times [`signed`].
+    pub result: OptimiseResult,
+    /// Layouts on the grid.
+    pub grid_layouts: usize,
+    /// The evaluation budget: the grid's layouts plus the refinement's.
+    pub budget: usize,
+    /// The best layout and the criterion's value there.
+    pub best: Point,
+}
+
+/// Searches `criterion` over two pairs of `study`: every layout with starts on a grid of
+/// `step`, then Nelder–Mead from the best with `refine` more evaluations (placement
+/// resolution 0.1 mm). `parallel` evaluates the grid in parallel; each evaluation advances
+/// `progress` by one.
+pub(crate) fn grid_search(
+    study: &Study,
+    criterion: Criterion,
+    step: f64,
+    refine: usize,
+    parallel: bool,
+    progress: &dyn StudyProgress,
+) -> Result<GridSearch> {
+    let pairs = 2;
+    let evaluator = CriteriaEvaluator::new(
+        study,
+        study.modes.count,
+        &[criterion],
+        ControllerKind::Composite,
+    )?;
+    let space =
+        PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)?.with_resolution(1e-4)?;
+    let line = Grid::new(&study.arm, step, 1, study.min_gap)?;
+    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
+    let grid_layouts = Grid::new(&study.arm, step, pairs, study.min_gap)?.count() as usize;
+    let budget = grid_layouts + refine;
+    let params = OptimiseParams::new(Method::Grid(values))
+        .with_budget(budget)?
+        .with_parallel(parallel)
+        .with_tolerance(1e-10)?;
+    let sign = signed(criterion);
+    let objective = |l: &Layout| -> Result<f64> {
+        let v = evaluator.value(criterion, l).map(|v| sign * v);
+        progress.advance(1);
+        v
+    };
+    let result = optimise(&space, &objective, &params)?;
+    let best = Point {
+        placement: result.best.starts().to_vec(),
+        value: sign * result.best_value,
+    };
+    Ok(GridSearch {
+        result,
+        grid_layouts,
+        budget,
+        best,
+    })
+}
+
 /// Runs the optimiser (Nelder–Mead, `plan`'s starts and budget) on one criterion.
 fn run_optimise(
     study: &Study,
@@ -645,24 +705,15 @@ fn run_optimise(
     } else {
         study.clone()
     };
-    let pairs = 2;
-    let evaluator =
-        CriteriaEvaluator::new(&s, s.modes.count, &[criterion], ControllerKind::Composite)?;
-    let space = PlacementSpace::from_arm(&s.arm, pairs, s.min_gap)?.with_resolution(1e-4)?;
-    let line = Grid::new(&s.arm, plan.optimise_grid_step_m, 1, s.min_gap)?;
-    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
-    let count = Grid::new(&s.arm, plan.optimise_grid_step_m, pairs, s.min_gap)?.count() as usize;
-    let budget = count + plan.refine_budget_per_pair * pairs;
-    let params = OptimiseParams::new(Method::Grid(values))
-        .with_budget(budget)?
-        .with_tolerance(1e-10)?;
-    let sign = signed(criterion);
-    let objective = |l: &Layout| -> Result<f64> {
-        let v = evaluator.value(criterion, l).map(|v| sign * v);
-        progress.advance(1);
-        v
-    };
-    let res = optimise(&space, &objective, &params)?;
+    let search = grid_search(
+        &s,
+        criterion,
+        plan.optimise_grid_step_m,
+        plan.refine_budget_per_pair * 2,
+        true,
+        progress,
+    )?;
+    let res = &search.result;
     let failed = res.history.iter().filter(|e| e.error.is_some()).count();
     Ok(OptimiseSummary {
         criterion: criterion.name().to_string(),
@@ -671,14 +722,11 @@ fn run_optimise(
             Sense::Min => "min".into(),
         },
         method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
-        grid_layouts: count,
-        budget,
+        grid_layouts: search.grid_layouts,
+        budget: search.budget,
         evaluations: res.evaluations(),
         failed,
-        best: Point {
-            placement: res.best.starts().to_vec(),
-            value: sign * res.best_value,
-        },
+        best: search.best,
         grid_best: None,
         wall_s: t0.elapsed().as_secs_f64(),
     })
