@@ -15,9 +15,10 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::output::write_atomic_with;
-use super::plot::{draw_legend, init_fonts, pair_heat_map, tick_text, FONT, PALETTE};
-use crate::error::{Error, Result};
+use super::plot::{
+    draw_err, draw_legend, pair_heat_map, render_png, tick_text, DrawResult, FONT, PALETTE,
+};
+use crate::error::Result;
 
 /// The running best of one start: `(evaluation number within the start (1-based), best
 /// value so far)`.
@@ -48,25 +49,6 @@ pub struct SearchMap {
     pub best: (Vec<f64>, f64),
 }
 
-type DrawResult = std::result::Result<(), String>;
-
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
-
-fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<()>
-where
-    F: Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
-{
-    init_fonts();
-    write_atomic_with(path, |tmp| {
-        draw(BitMapBackend::new(tmp, size).into_drawing_area()).map_err(|reason| Error::Plot {
-            path: path.to_path_buf(),
-            reason,
-        })
-    })
-}
-
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = values
         .filter(|v| v.is_finite())
@@ -89,9 +71,11 @@ pub fn plot_convergence(
     lines: &[ConvergenceLine],
     best: f64,
 ) -> Result<()> {
-    render(path, (1000, 620), |root| {
-        root.fill(&WHITE).map_err(err)?;
-        let root = root.titled(title, (FONT, 20).into_font()).map_err(err)?;
+    render_png(path, (1000, 620), |root| {
+        root.fill(&WHITE).map_err(draw_err)?;
+        let root = root
+            .titled(title, (FONT, 20).into_font())
+            .map_err(draw_err)?;
         let n_max = lines
             .iter()
             .flat_map(|l| l.points.iter().map(|p| p.0))
@@ -107,7 +91,7 @@ pub fn plot_convergence(
             .x_label_area_size(45)
             .y_label_area_size(95)
             .build_cartesian_2d(0.0..n_max * 1.02, lo..hi)
-            .map_err(err)?;
+            .map_err(draw_err)?;
         chart
             .configure_mesh()
             .x_desc("evaluations of the start")
@@ -117,7 +101,7 @@ pub fn plot_convergence(
             .x_label_formatter(&|v| format!("{v:.0}"))
             .y_label_formatter(&|v| tick_text(*v, lo, hi))
             .draw()
-            .map_err(err)?;
+            .map_err(draw_err)?;
         for (i, line) in lines.iter().enumerate() {
             let c = PALETTE[i % PALETTE.len()];
             let pts: Vec<(f64, f64)> = line
@@ -128,7 +112,7 @@ pub fn plot_convergence(
                 .collect();
             chart
                 .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-                .map_err(err)?
+                .map_err(draw_err)?
                 .label(line.label.clone())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
@@ -142,12 +126,12 @@ pub fn plot_convergence(
                     5,
                     BLACK.stroke_width(1),
                 ))
-                .map_err(err)?
+                .map_err(draw_err)?
                 .label(format!("best {best:.6e}"))
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         }
         draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
-        root.present().map_err(err)
+        root.present().map_err(draw_err)
     })
 }
 
@@ -160,17 +144,17 @@ pub fn plot_map(path: &Path, map: &SearchMap) -> Result<()> {
         "maps exist for one or two pairs, not {pairs}"
     );
     if pairs == 1 {
-        render(path, (1000, 620), |root| map_1d(root, map))
+        render_png(path, (1000, 620), |root| map_1d(root, map))
     } else {
-        render(path, (900, 760), |root| map_2d(root, map))
+        render_png(path, (900, 760), |root| map_2d(root, map))
     }
 }
 
 fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
+    root.fill(&WHITE).map_err(draw_err)?;
     let root = root
         .titled(&map.title, (FONT, 20).into_font())
-        .map_err(err)?;
+        .map_err(draw_err)?;
     let (lo, hi) = range(
         map.scan
             .iter()
@@ -183,7 +167,7 @@ fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         .x_label_area_size(45)
         .y_label_area_size(95)
         .build_cartesian_2d(0.0..map.a_max.max(1e-9), lo..hi)
-        .map_err(err)?;
+        .map_err(draw_err)?;
     chart
         .configure_mesh()
         .x_desc("pair start a (m)")
@@ -193,7 +177,7 @@ fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         .x_label_formatter(&|v| format!("{v:.2}"))
         .y_label_formatter(&|v| tick_text(*v, lo, hi))
         .draw()
-        .map_err(err)?;
+        .map_err(draw_err)?;
     let mut scan: Vec<(f64, f64)> = map
         .scan
         .iter()
@@ -203,7 +187,7 @@ fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
     scan.sort_by(|a, b| a.0.total_cmp(&b.0));
     chart
         .draw_series(LineSeries::new(scan, PALETTE[0].stroke_width(2)))
-        .map_err(err)?
+        .map_err(draw_err)?
         .label(format!("scan (step {} mm)", map.step * 1e3))
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], PALETTE[0].stroke_width(2)));
     chart
@@ -213,24 +197,24 @@ fn map_1d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
                 .filter(|p| p.1.is_finite())
                 .map(|p| Circle::new((p.0[0], p.1), 3, PALETTE[1].filled())),
         )
-        .map_err(err)?
+        .map_err(draw_err)?
         .label("evaluated by the search")
         .legend(|(x, y)| Circle::new((x + 10, y), 3, PALETTE[1].filled()));
     let b = (map.best.0[0], map.best.1);
     chart
         .draw_series([Cross::new(b, 9, BLACK.stroke_width(3))])
-        .map_err(err)?
+        .map_err(draw_err)?
         .label(format!("best: a = {:.4} m, {:.6e}", b.0, b.1))
         .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
     draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
-    root.present().map_err(err)
+    root.present().map_err(draw_err)
 }
 
 fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
+    root.fill(&WHITE).map_err(draw_err)?;
     let root = root
         .titled(&map.title, (FONT, 20).into_font())
-        .map_err(err)?;
+        .map_err(draw_err)?;
     let (main, bar) = root.split_horizontally(760);
     let a_max = map.a_max;
     let cells: Vec<(f64, f64, f64)> = map.scan.iter().map(|(a, v)| (a[0], a[1], *v)).collect();
@@ -249,14 +233,14 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
                 .iter()
                 .map(|(a, _)| Circle::new((a[0], a[1]), 2, WHITE.filled())),
         )
-        .map_err(err)?;
+        .map_err(draw_err)?;
     let p = (map.best.0[0], map.best.0[1]);
     chart
         .draw_series([
             Cross::new(p, 9, WHITE.stroke_width(5)),
             Cross::new(p, 8, RED.stroke_width(3)),
         ])
-        .map_err(err)?;
+        .map_err(draw_err)?;
     for (i, text) in [
         format!("best: a = ({:.4}, {:.4}) m, {:.6e}", p.0, p.1, map.best.1),
         "dots: layouts evaluated by the search".to_string(),
@@ -271,7 +255,7 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
                 (0.36 * a_max, (0.16 - 0.05 * i as f64) * a_max),
                 (FONT, 14).into_font().color(&BLACK),
             )))
-            .map_err(err)?;
+            .map_err(draw_err)?;
     }
-    root.present().map_err(err)
+    root.present().map_err(draw_err)
 }

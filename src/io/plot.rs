@@ -167,3 +167,27 @@ pub(crate) fn tick_text(v: f64, lo: f64, hi: f64) -> String {
         format!("{v:.digits$e}")
     }
 }
+
+/// What a drawing function returns: plotters' errors as text.
+pub(crate) type DrawResult = std::result::Result<(), String>;
+
+/// Draws a `size` PNG with `draw` and writes it to `path` atomically (temporary file
+/// beside it, then rename); the bundled fonts are registered first.
+pub(crate) fn render_png<F>(
+    path: &std::path::Path,
+    size: (u32, u32),
+    draw: F,
+) -> crate::error::Result<()>
+where
+    F: Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
+{
+    init_fonts();
+    super::output::write_atomic_with(path, |tmp| {
+        draw(BitMapBackend::new(tmp, size).into_drawing_area()).map_err(|reason| {
+            crate::error::Error::Plot {
+                path: path.to_path_buf(),
+                reason,
+            }
+        })
+    })
+}

@@ -458,6 +458,14 @@ pub fn parse_study(text: &str, file: &str) -> Result<StudyFile> {
 ///
 /// A study file that cannot be read is bad input (`Error::Study` with key `--study`).
 pub fn load_study(path: Option<&Path>, overrides: &Overrides) -> Result<Study> {
+    let (raw, file) = load_raw_study(path, overrides)?;
+    raw.into_study(&file)
+}
+
+/// The first half of [`load_study`]: reads and parses the study and applies `overrides`,
+/// but does not validate, so that a caller can set further keys before
+/// [`StudyFile::into_study`]. Returns the raw study and the name of its source.
+pub fn load_raw_study(path: Option<&Path>, overrides: &Overrides) -> Result<(StudyFile, String)> {
     let (text, file) = match path {
         None => (EMBEDDED_STUDY.to_string(), EMBEDDED_STUDY_NAME.to_string()),
         Some(p) => {
@@ -472,7 +480,7 @@ pub fn load_study(path: Option<&Path>, overrides: &Overrides) -> Result<Study> {
     };
     let mut raw = parse_study(&text, &file)?;
     raw.apply(overrides);
-    raw.into_study(&file)
+    Ok((raw, file))
 }
 
 /// Maps a toml/serde error to [`Error::Study`], locating the key from the error's span.

@@ -17,7 +17,9 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plot::{draw_legend, init_fonts, pair_heat_map, tick_text, FONT, PALETTE};
+use super::plot::{
+    draw_err, draw_legend, init_fonts, pair_heat_map, tick_text, DrawResult, FONT, PALETTE,
+};
 use crate::error::{Error, Result};
 use crate::placement::{
     column_sense, is_frequency_column, MaximumKind, Sense, SweepReport, SweepTable,
@@ -58,8 +60,6 @@ pub fn plot_sweep(
     }
     Ok(files)
 }
-
-type DrawResult = std::result::Result<(), String>;
 
 /// The columns drawn: frequencies, then the criteria (columns with a best sense), in CSV
 /// order; not `mac_*` or `loop_radius`.
@@ -138,17 +138,13 @@ fn render(path: &Path, size: (u32, u32), figure: Figure<'_>) -> Result<()> {
     std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
 }
 
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
-}
-
 fn one_pair<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     table: &SweepTable,
     report: &SweepReport,
     cols: &[(usize, String)],
 ) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
+    root.fill(&WHITE).map_err(draw_err)?;
     let (head, body) = root.split_vertically(60);
     let title = format!(
         "{}: sweep of one PZT pair over its start a (step {} mm, {} layouts)",
@@ -161,7 +157,7 @@ fn one_pair<DB: DrawingBackend>(
         (20, 8),
         (FONT, 22).into_font().color(&BLACK),
     ))
-    .map_err(err)?;
+    .map_err(draw_err)?;
     let rule = report.placement_rule.as_ref();
     let subtitle = match rule {
         Some(r) => format!(
@@ -177,7 +173,7 @@ fn one_pair<DB: DrawingBackend>(
         (20, 36),
         (FONT, 15).into_font().color(&RGBColor(80, 80, 80)),
     ))
-    .map_err(err)?;
+    .map_err(draw_err)?;
     let panels = body.split_evenly((cols.len(), 1));
     let a: Vec<f64> = (0..table.rows()).map(|r| table.start(r)[0]).collect();
     let (a_lo, a_hi) = (
@@ -213,7 +209,7 @@ fn one_pair<DB: DrawingBackend>(
             .x_label_area_size(45)
             .y_label_area_size(80)
             .build_cartesian_2d(a_lo..a_hi, y_lo..y_hi)
-            .map_err(err)?;
+            .map_err(draw_err)?;
         chart
             .configure_mesh()
             .x_desc("pair start a (m)")
@@ -224,7 +220,7 @@ fn one_pair<DB: DrawingBackend>(
             .y_label_formatter(&|v| tick_text(*v, lo, hi))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
-            .map_err(err)?;
+            .map_err(draw_err)?;
         if let Some(r) = rule.filter(|_| name == "f1_hz" || name == "f2_hz") {
             let grey = RGBColor(120, 120, 120);
             for (i, &x) in r.placement.iter().enumerate() {
@@ -235,7 +231,7 @@ fn one_pair<DB: DrawingBackend>(
                         4,
                         grey.stroke_width(2),
                     ))
-                    .map_err(err)?;
+                    .map_err(draw_err)?;
                 if i == 0 {
                     s.label("placement rule's pair starts")
                         .legend(move |(x, y)| {
@@ -259,7 +255,7 @@ fn one_pair<DB: DrawingBackend>(
             if !segment.is_empty() {
                 let s = chart
                     .draw_series(LineSeries::new(segment.drain(..), colour.stroke_width(2)))
-                    .map_err(err)?;
+                    .map_err(draw_err)?;
                 if first {
                     s.label(format!("{symbol} with the pair at a"))
                         .legend(move |(x, y)| {
@@ -282,7 +278,7 @@ fn one_pair<DB: DrawingBackend>(
                     5,
                     BLACK.stroke_width(1),
                 ))
-                .map_err(err)?
+                .map_err(draw_err)?
                 .label(what)
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
         }
@@ -316,7 +312,7 @@ fn one_pair<DB: DrawingBackend>(
             if !interior.is_empty() {
                 chart
                     .draw_series(interior.iter().map(|&p| Circle::new(p, 6, BLACK.filled())))
-                    .map_err(err)?
+                    .map_err(draw_err)?
                     .label("local maximum (interior)")
                     .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
             }
@@ -326,7 +322,7 @@ fn one_pair<DB: DrawingBackend>(
                         ends.iter()
                             .map(|&p| Circle::new(p, 6, BLACK.stroke_width(2))),
                     )
-                    .map_err(err)?
+                    .map_err(draw_err)?
                     .label("local maximum (end point)")
                     .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
             }
@@ -340,7 +336,7 @@ fn one_pair<DB: DrawingBackend>(
                                 (FONT, 14),
                             ),
                     ))
-                    .map_err(err)?;
+                    .map_err(draw_err)?;
             }
         }
         if column_sense(name) == Some(Sense::Min) {
@@ -348,7 +344,7 @@ fn one_pair<DB: DrawingBackend>(
                 let p = (b.placement[0], b.value);
                 chart
                     .draw_series([Cross::new(p, 8, RED.stroke_width(3))])
-                    .map_err(err)?
+                    .map_err(draw_err)?
                     .label("best (minimum)")
                     .legend(|(x, y)| Cross::new((x + 10, y), 5, RED.stroke_width(2)));
                 chart
@@ -360,12 +356,12 @@ fn one_pair<DB: DrawingBackend>(
                                 (FONT, 14),
                             ),
                     ))
-                    .map_err(err)?;
+                    .map_err(draw_err)?;
             }
         }
         draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 14)?;
     }
-    root.present().map_err(err)
+    root.present().map_err(draw_err)
 }
 
 fn heat_map<DB: DrawingBackend>(
@@ -375,14 +371,16 @@ fn heat_map<DB: DrawingBackend>(
     c: usize,
     name: &str,
 ) -> DrawResult {
-    root.fill(&WHITE).map_err(err)?;
+    root.fill(&WHITE).map_err(draw_err)?;
     let (symbol, axis) = describe(name);
     let title = format!(
         "{}: {axis} over the starts of two PZT pairs (step {} mm)",
         report.study,
         report.grid.step_m * 1e3
     );
-    let root = root.titled(&title, (FONT, 21).into_font()).map_err(err)?;
+    let root = root
+        .titled(&title, (FONT, 21).into_font())
+        .map_err(draw_err)?;
     let (main, bar) = root.split_horizontally(740);
     let step = report.grid.step_m;
     let a_max = (report.grid.points.max(1) - 1) as f64 * step;
@@ -407,7 +405,7 @@ fn heat_map<DB: DrawingBackend>(
                 Cross::new(p, 10, WHITE.stroke_width(6)),
                 Cross::new(p, 9, RED.stroke_width(3)),
             ])
-            .map_err(err)?;
+            .map_err(draw_err)?;
         let sense = match column_sense(name) {
             Some(Sense::Min) => "min",
             _ => "max",
@@ -425,7 +423,7 @@ fn heat_map<DB: DrawingBackend>(
                     16,
                 ),
             ])
-            .map_err(err)?;
+            .map_err(draw_err)?;
     }
     let failed = report.failed;
     chart
@@ -445,7 +443,7 @@ fn heat_map<DB: DrawingBackend>(
                 14,
             ),
         ])
-        .map_err(err)?;
+        .map_err(draw_err)?;
 
-    root.present().map_err(err)
+    root.present().map_err(draw_err)
 }

@@ -8,8 +8,7 @@ use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 
 use sfm_place::io::{
-    parse_study, Overrides, SimulationReport, StudyFile, COMMAND_LINE, EMBEDDED_STUDY,
-    EMBEDDED_STUDY_NAME, MAX_ROWS,
+    load_raw_study, Overrides, SimulationReport, StudyFile, COMMAND_LINE, MAX_ROWS,
 };
 use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
 use sfm_place::Error;
@@ -167,20 +166,7 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
 /// Loads the study like [`sfm_place::io::load_study`], with the simulate flags written
 /// into the raw study before validation (so they are checked like file values).
 fn load(path: Option<&Path>, overrides: &Overrides, args: &SimulateArgs) -> anyhow::Result<Study> {
-    let (text, file) = match path {
-        None => (EMBEDDED_STUDY.to_string(), EMBEDDED_STUDY_NAME.to_string()),
-        Some(p) => {
-            let file = p.display().to_string();
-            let text = std::fs::read_to_string(p).map_err(|e| Error::Study {
-                file: file.clone(),
-                key: "--study".into(),
-                reason: format!("cannot read the study file: {e}"),
-            })?;
-            (text, file)
-        }
-    };
-    let mut raw = parse_study(&text, &file)?;
-    raw.apply(overrides);
+    let (mut raw, file) = load_raw_study(path, overrides)?;
     let set = args.apply(&mut raw);
     Ok(raw.into_study(&file).map_err(|e| name_flag(e, &set))?)
 }
