@@ -8,40 +8,28 @@
 
 use std::path::Path;
 
-use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::output::write_atomic_with;
-use super::plot::{draw_err, init_fonts, tick_text, FONT};
+use super::plot::{draw_err, draw_legend, render_png, tick_text, FONT};
 use super::report_study::ParetoFront;
 use crate::error::{Error, Result};
 use crate::placement::SweepTable;
 
-type DrawResult = std::result::Result<(), String>;
-
-fn render<F>(path: &Path, size: (u32, u32), draw: F) -> Result<()>
-where
-    F: Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
-{
-    init_fonts();
-    write_atomic_with(path, |tmp| {
-        draw(BitMapBackend::new(tmp, size).into_drawing_area()).map_err(|reason| Error::Plot {
-            path: path.to_path_buf(),
-            reason,
-        })
-    })
-}
-
-/// `(lo, hi)` of the finite values, padded by 5 % (a unit range when there are none).
-fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+/// `(lo, hi)` of the finite values, `None` when there are none.
+fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
             (l.min(v), h.max(v))
         });
-    if !lo.is_finite() {
+    lo.is_finite().then_some((lo, hi))
+}
+
+/// `(lo, hi)` of the finite values, padded by 5 % (a unit range when there are none).
+fn padded(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let Some((lo, hi)) = finite_range(values) else {
         return (0.0, 1.0);
-    }
+    };
     let pad = 0.05 * (hi - lo).max(1e-9 * hi.abs().max(1e-300));
     (lo - pad, hi + pad)
 }
@@ -68,7 +56,7 @@ pub fn plot_pareto(
     let x = |r: usize| table.value(r, cm);
     let y = |r: usize| 1e3 * table.value(r, cj);
     let z = |r: usize| cc.map_or(f64::NAN, |c| table.value(r, c));
-    render(path, (1000, 720), |root| {
+    render_png(path, (1000, 720), |root| {
         root.fill(&WHITE).map_err(draw_err)?;
         let root = root
             .titled(
@@ -79,20 +67,7 @@ pub fn plot_pareto(
         let (main, bar) = root.split_horizontally(850);
         let (x0, x1) = padded(ok.iter().map(|&r| x(r)));
         let (y0, y1) = padded(ok.iter().map(|&r| y(r)));
-        let (z0, mut z1) = {
-            let (l, h) = ok
-                .iter()
-                .map(|&r| z(r))
-                .filter(|v| v.is_finite())
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-                    (l.min(v), h.max(v))
-                });
-            if l.is_finite() {
-                (l, h)
-            } else {
-                (0.0, 1.0)
-            }
-        };
+        let (z0, mut z1) = finite_range(ok.iter().map(|&r| z(r))).unwrap_or((0.0, 1.0));
         if z1 <= z0 {
             z1 = z0 + 1e-3 * z0.abs().max(f64::MIN_POSITIVE);
         }
@@ -192,14 +167,7 @@ pub fn plot_pareto(
                     .legend(|(a, b)| TriangleMarker::new((a + 10, b), 6, BLACK.filled()));
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 15))
-            .draw()
-            .map_err(draw_err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
 
         // Colour bar of the controllability index.
         let mut cb = ChartBuilder::on(&bar)
