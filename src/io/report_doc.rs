@@ -17,6 +17,11 @@ fn layout_bare(p: &[f64]) -> String {
     parts.join(", ")
 }
 
+/// The rows of a table, one per item.
+fn rows<I: IntoIterator>(items: I, row: impl FnMut(I::Item) -> Vec<String>) -> Vec<Vec<String>> {
+    items.into_iter().map(row).collect()
+}
+
 /// A table header from its column names.
 fn cols(names: &[&str]) -> Vec<String> {
     names.iter().map(|n| n.to_string()).collect()
@@ -451,23 +456,18 @@ pub fn document(s: &StudySummary) -> Document {
         brows,
     );
     if !s.two_pair.named.is_empty() {
-        let nrows: Vec<Vec<String>> = s
-            .two_pair
-            .named
-            .iter()
-            .map(|(n, v)| {
-                let g = |c: &str| v.get(c).copied().unwrap_or(f64::NAN);
-                let name = if n == "reference" {
-                    "study's layout"
-                } else {
-                    "placement rule"
-                };
-                let mut row = vec![name.to_string()];
-                row.extend(grid_cells(g));
-                row.push(sci(g("j_res")));
-                row
-            })
-            .collect();
+        let nrows = rows(&s.two_pair.named, |(n, v)| {
+            let g = |c: &str| v.get(c).copied().unwrap_or(f64::NAN);
+            let name = if n == "reference" {
+                "study's layout"
+            } else {
+                "placement rule"
+            };
+            let mut row = vec![name.to_string()];
+            row.extend(grid_cells(g));
+            row.push(sci(g("j_res")));
+            row
+        });
         d.table(
             "The study's layout and the placement rule's on the same grid.",
             cols(&[
@@ -521,17 +521,12 @@ pub fn document(s: &StudySummary) -> Document {
         "Every two-pair layout of the grid: `max_freq` against J_vib, coloured by the controllability index; the Pareto set ringed.",
     );
     for f in &s.pareto {
-        let names: Vec<String> = f.objectives.iter().map(|(n, _)| n.clone()).collect();
-        let frows: Vec<Vec<String>> = f
-            .layouts
-            .iter()
-            .map(|l| {
-                let g = |c: &str| l.values.get(c).copied().unwrap_or(f64::NAN);
-                let mut row = vec![layout_bare(&l.placement)];
-                row.extend(grid_cells(g));
-                row
-            })
-            .collect();
+        let frows = rows(&f.layouts, |l| {
+            let g = |c: &str| l.values.get(c).copied().unwrap_or(f64::NAN);
+            let mut row = vec![layout_bare(&l.placement)];
+            row.extend(grid_cells(g));
+            row
+        });
         d.table(
             format!(
                 "Pareto set of ({}) over the grid: {} non-dominated layout{}.",
@@ -553,7 +548,6 @@ pub fn document(s: &StudySummary) -> Document {
             ]),
             frows,
         );
-        let _ = names;
     }
     let crows: Vec<Vec<String>> = s
         .two_pair
@@ -578,26 +572,22 @@ pub fn document(s: &StudySummary) -> Document {
         mm(s.plan.optimise_grid_step_m),
         mm(s.two_pair.step_m)
     ));
-    let orows: Vec<Vec<String>> = s
-        .optimise
-        .iter()
-        .map(|o| {
-            vec![
-                format!("`{}`", o.criterion),
-                o.sense.clone(),
-                layout_bare(&o.best.placement),
-                crit_value(&o.criterion, o.best.value),
-                o.grid_best
-                    .as_ref()
-                    .map_or("–".into(), |g| layout_bare(&g.placement)),
-                o.grid_best
-                    .as_ref()
-                    .map_or("–".into(), |g| crit_value(&o.criterion, g.value)),
-                format!("{}", o.evaluations),
-                format!("{:.1}", o.wall_s),
-            ]
-        })
-        .collect();
+    let orows = rows(&s.optimise, |o| {
+        vec![
+            format!("`{}`", o.criterion),
+            o.sense.clone(),
+            layout_bare(&o.best.placement),
+            crit_value(&o.criterion, o.best.value),
+            o.grid_best
+                .as_ref()
+                .map_or("–".into(), |g| layout_bare(&g.placement)),
+            o.grid_best
+                .as_ref()
+                .map_or("–".into(), |g| crit_value(&o.criterion, g.value)),
+            format!("{}", o.evaluations),
+            format!("{:.1}", o.wall_s),
+        ]
+    });
     d.table(
         "Optimiser best against grid best (`optimize.csv`).",
         cols(&[
@@ -621,29 +611,25 @@ pub fn document(s: &StudySummary) -> Document {
          with the sliding-mode hub torque alone (`smc`, PZT voltages zero). Layouts within 0.5 mm \
          of each other are one row (names joined by `=`).",
     );
-    let lrows: Vec<Vec<String>> = s
-        .closed_loop
-        .iter()
-        .map(|r| {
-            let m = &r.metrics;
-            vec![
-                r.layout.clone(),
-                layout_bare(&r.placement),
-                r.controller.clone(),
-                sci(m.j_vib),
-                sci(m.j_res),
-                format!("{:.3}", 1e3 * m.rms_error_rad),
-                format!("{:.3}", 1e3 * m.residual_tip_m),
-                format!("{:.3}", m.settling_time_s),
-                format!("{:.2}", m.peak_torque_nm),
-                if m.peak_voltage_v.abs() < f64::MIN_POSITIVE {
-                    "0".into()
-                } else {
-                    format!("{:.2e}", m.peak_voltage_v)
-                },
-            ]
-        })
-        .collect();
+    let lrows = rows(&s.closed_loop, |r| {
+        let m = &r.metrics;
+        vec![
+            r.layout.clone(),
+            layout_bare(&r.placement),
+            r.controller.clone(),
+            sci(m.j_vib),
+            sci(m.j_res),
+            format!("{:.3}", 1e3 * m.rms_error_rad),
+            format!("{:.3}", 1e3 * m.residual_tip_m),
+            format!("{:.3}", m.settling_time_s),
+            format!("{:.2}", m.peak_torque_nm),
+            if m.peak_voltage_v.abs() < f64::MIN_POSITIVE {
+                "0".into()
+            } else {
+                format!("{:.2e}", m.peak_voltage_v)
+            },
+        ]
+    });
     d.table(
         "Closed-loop metrics (`closed_loop.csv`): J in J s, RMS tracking error in mrad, residual tip vibration (max |w_L| after the move) in mm, 2 % settling time of the tip after the move in s, peak torque in N m, peak voltage in V.",
         cols(&["layout", "a1, a2 (m)", "controller", "J_vib", "J_res", "RMS error", "residual tip", "settling", "peak τ", "peak U"]),
@@ -674,34 +660,30 @@ pub fn document(s: &StudySummary) -> Document {
         mm(s.plan.two_pair_step_m),
         mm(s.plan.sensitivity_step_m)
     ));
-    let srows: Vec<Vec<String>> = s
-        .sensitivity
-        .iter()
-        .map(|r| {
-            vec![
-                r.variant.clone(),
-                r.rule.as_deref().map_or("–".into(), |p| {
-                    format!(
-                        "{}{}",
-                        layout_bare(p),
-                        if r.rule_feasible { "" } else { " (overlap)" }
-                    )
-                }),
-                layout_bare(&r.max_freq_best.placement),
-                format!("{:.5}", r.max_freq_best.value),
-                layout_bare(&r.j_vib_best.placement),
-                sci(r.j_vib_best.value),
-                pct(100.0 * (r.j_vib_at_max_freq_best / r.j_vib_best.value - 1.0)),
-                r.j_vib_at_rule
-                    .map_or("–".into(), |j| pct(100.0 * (j / r.j_vib_best.value - 1.0))),
+    let srows = rows(&s.sensitivity, |r| {
+        vec![
+            r.variant.clone(),
+            r.rule.as_deref().map_or("–".into(), |p| {
                 format!(
-                    "{} / {}",
-                    mm(r.max_freq_best_shift_m),
-                    mm(r.j_vib_best_shift_m)
-                ),
-            ]
-        })
-        .collect();
+                    "{}{}",
+                    layout_bare(p),
+                    if r.rule_feasible { "" } else { " (overlap)" }
+                )
+            }),
+            layout_bare(&r.max_freq_best.placement),
+            format!("{:.5}", r.max_freq_best.value),
+            layout_bare(&r.j_vib_best.placement),
+            sci(r.j_vib_best.value),
+            pct(100.0 * (r.j_vib_at_max_freq_best / r.j_vib_best.value - 1.0)),
+            r.j_vib_at_rule
+                .map_or("–".into(), |j| pct(100.0 * (j / r.j_vib_best.value - 1.0))),
+            format!(
+                "{} / {}",
+                mm(r.max_freq_best_shift_m),
+                mm(r.j_vib_best_shift_m)
+            ),
+        ]
+    });
     d.table(
         "Chosen layouts per variant (`sensitivity.csv`). ΔJ_vib: extra vibration energy of the `max_freq` optimum and of the rule's layout over the J_vib optimum; shift: largest change of a pair start of the `max_freq` / J_vib optimum against the first row.",
         cols(&["variant", "rule a (m)", "max_freq opt. a (m)", "max_freq", "J_vib opt. a (m)", "J_vib (J s)", "ΔJ_vib max_freq opt.", "ΔJ_vib rule", "shift (mm)"]),
