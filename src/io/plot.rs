@@ -94,30 +94,18 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
                 }),
         )
         .map_err(draw_err)?;
-    let mut cb = ChartBuilder::on(bar)
-        .margin_top(15)
-        .margin_bottom(65)
-        .margin_right(10)
-        .y_label_area_size(0)
-        .right_y_label_area_size(100)
-        .build_cartesian_2d(0.0..1.0, lo..hi)
-        .map_err(draw_err)?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc(value_label)
-        .label_style((FONT, 14))
-        .axis_desc_style((FONT, 16))
-        .y_label_formatter(&|v| tick(*v, lo, hi))
-        .draw()
-        .map_err(draw_err)?;
-    let n = 200;
-    cb.draw_series((0..n).map(|i| {
-        let y0 = lo + (hi - lo) * i as f64 / n as f64;
-        let y1 = lo + (hi - lo) * (i + 1) as f64 / n as f64;
-        Rectangle::new([(0.0, y0), (1.0, y1)], colour(0.5 * (y0 + y1)).filled())
-    }))
-    .map_err(draw_err)?;
+    draw_colour_bar(
+        bar,
+        &ColourBar {
+            range: (lo, hi),
+            label: value_label,
+            margins: (15, 65, 10),
+            label_area: 100,
+            fonts: (14, 16),
+        },
+        &|v| tick(v, lo, hi),
+        &colour,
+    )?;
     Ok(chart)
 }
 
@@ -190,4 +178,55 @@ where
             }
         })
     })
+}
+
+/// Layout of a vertical colour bar ([`draw_colour_bar`]).
+pub(crate) struct ColourBar<'a> {
+    /// Value range `(lo, hi)` from bottom to top.
+    pub range: (f64, f64),
+    /// Axis label (with the unit).
+    pub label: &'a str,
+    /// Margins `(top, bottom, right)` in px, to line the bar up with its chart.
+    pub margins: (u32, u32, u32),
+    /// Width of the tick-label area right of the bar (px).
+    pub label_area: u32,
+    /// Font sizes `(ticks, label)` in px.
+    pub fonts: (u32, u32),
+}
+
+/// Draws a vertical colour bar filling `area`: 200 bands coloured by `colour` over
+/// `bar.range`, ticks labelled by `tick`.
+pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    bar: &ColourBar<'_>,
+    tick: &dyn Fn(f64) -> String,
+    colour: &dyn Fn(f64) -> RGBColor,
+) -> DrawResult {
+    let (lo, hi) = bar.range;
+    let (top, bottom, right) = bar.margins;
+    let mut cb = ChartBuilder::on(area)
+        .margin_top(top)
+        .margin_bottom(bottom)
+        .margin_right(right)
+        .y_label_area_size(0)
+        .right_y_label_area_size(bar.label_area)
+        .build_cartesian_2d(0.0..1.0, lo..hi)
+        .map_err(draw_err)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(bar.label)
+        .label_style((FONT, bar.fonts.0))
+        .axis_desc_style((FONT, bar.fonts.1))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()
+        .map_err(draw_err)?;
+    let n = 200;
+    cb.draw_series((0..n).map(|i| {
+        let y0 = lo + (hi - lo) * i as f64 / n as f64;
+        let y1 = lo + (hi - lo) * (i + 1) as f64 / n as f64;
+        Rectangle::new([(0.0, y0), (1.0, y1)], colour(0.5 * (y0 + y1)).filled())
+    }))
+    .map_err(draw_err)?;
+    Ok(())
 }

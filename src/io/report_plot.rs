@@ -10,7 +10,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::plot::{draw_err, draw_legend, render_png, tick_text, FONT};
+use super::plot::{draw_colour_bar, draw_err, draw_legend, render_png, tick_text, ColourBar, FONT};
 use super::report_study::ParetoFront;
 use crate::error::{Error, Result};
 use crate::placement::SweepTable;
@@ -170,30 +170,18 @@ pub fn plot_pareto(
         draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
 
         // Colour bar of the controllability index.
-        let mut cb = ChartBuilder::on(&bar)
-            .margin_top(15)
-            .margin_bottom(65)
-            .margin_right(5)
-            .y_label_area_size(0)
-            .right_y_label_area_size(95)
-            .build_cartesian_2d(0.0..1.0, z0..z1)
-            .map_err(draw_err)?;
-        cb.configure_mesh()
-            .disable_mesh()
-            .disable_x_axis()
-            .y_desc("controllability index")
-            .label_style((FONT, 13))
-            .axis_desc_style((FONT, 15))
-            .y_label_formatter(&|v| tick_text(*v, z0, z1))
-            .draw()
-            .map_err(draw_err)?;
-        let n = 200;
-        cb.draw_series((0..n).map(|i| {
-            let a = z0 + (z1 - z0) * i as f64 / n as f64;
-            let b = z0 + (z1 - z0) * (i + 1) as f64 / n as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], colour(0.5 * (a + b)).filled())
-        }))
-        .map_err(draw_err)?;
+        draw_colour_bar(
+            &bar,
+            &ColourBar {
+                range: (z0, z1),
+                label: "controllability index",
+                margins: (15, 65, 5),
+                label_area: 95,
+                fonts: (13, 15),
+            },
+            &|v| tick_text(v, z0, z1),
+            &colour,
+        )?;
         root.present().map_err(draw_err)
     })
 }

@@ -10,7 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::io::plot::{init_fonts, FONT};
+use crate::io::plot::{draw_colour_bar, init_fonts, ColourBar, FONT};
 use crate::io::sim_report::{SimRun, SimulationReport};
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
@@ -305,30 +305,18 @@ fn strain_panel(
         (FONT, 14).into_font().color(&BLACK),
     )))?;
     // Colour bar.
-    let mut cb = ChartBuilder::on(&bar)
-        .margin_top(40)
-        .margin_bottom(52)
-        .margin_right(8)
-        .y_label_area_size(0)
-        .right_y_label_area_size(95)
-        .build_cartesian_2d(0.0..1.0, -peak..peak)?;
-    cb.configure_mesh()
-        .disable_mesh()
-        .disable_x_axis()
-        .y_desc("strain ε (µm/m)")
-        .label_style((FONT, 13))
-        .axis_desc_style((FONT, 15))
-        .y_label_formatter(&|v| format!("{v:.0}"))
-        .draw()?;
-    let n = 200;
-    cb.draw_series((0..n).map(|i| {
-        let y0 = -peak + 2.0 * peak * i as f64 / n as f64;
-        let y1 = -peak + 2.0 * peak * (i + 1) as f64 / n as f64;
-        Rectangle::new(
-            [(0.0, y0), (1.0, y1)],
-            diverging(0.5 * (y0 + y1) / peak).filled(),
-        )
-    }))?;
+    draw_colour_bar(
+        &bar,
+        &ColourBar {
+            range: (-peak, peak),
+            label: "strain ε (µm/m)",
+            margins: (40, 52, 8),
+            label_area: 95,
+            fonts: (13, 15),
+        },
+        &|v| format!("{v:.0}"),
+        &|v| diverging(v / peak),
+    )?;
     Ok(())
 }
 
