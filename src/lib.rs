@@ -7,8 +7,9 @@
 //! The chain, bottom to top (dependencies only point down):
 //!
 //! - [`model`]: beam, hub, tip, actuator data and the pair [`model::Layout`];
-//! - [`fe`]: Euler–Bernoulli finite elements with PZT pair sections, banded
-//!   eigensolver, and the exact stepped-beam solver that checks it;
+//! - [`fe`]: Euler–Bernoulli finite elements with PZT pair sections, an O(N)
+//!   shift-invert Lanczos eigensolver on flexibility sweeps, and the exact stepped-beam
+//!   solver that checks it;
 //! - [`control`]: Riccati/LQR, fuzzy switching gain, sliding mode, composite controller;
 //! - [`dynamics`]: the reduced rigid–flexible (assumed-modes) model and its
 //!   singular-perturbation split;
