@@ -69,6 +69,7 @@ pub enum Command {
     /// The whole method on one study into one folder: modes, sweeps, Pareto set,
     /// optimisers, closed-loop runs, sensitivity, report.md and report.html (default
     /// folder results/<study name>/study/).
+    #[command(after_help = STUDY_EXAMPLES)]
     Study(commands::study::StudyArgs),
 }
 
@@ -82,6 +83,16 @@ Examples:
   sfm-place --out r merge r/sweep.shard-*-of-8.csv
 
 Ctrl-C stops a sweep with the finished rows saved (exit status 130); --resume continues.";
+
+const STUDY_EXAMPLES: &str = "\
+Examples:
+  sfm-place study                                  the reference study into results/paper/study/
+  sfm-place --out results/paper/study study        regenerate the committed report
+  sfm-place study --quick --out /tmp/quick         coarse grids, about 20 s
+  sfm-place study --study studies/paper-brake.toml the whole chain on another study
+
+Writes report.md, report.html (figures inlined), summary.json, the CSV files and the
+figures of every stage.";
 
 const OPTIMIZE_EXAMPLES: &str = "\
 Examples:
