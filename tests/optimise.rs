@@ -311,3 +311,43 @@ fn screened_starts_find_the_narrow_basin_works() {
         "{single_found} of 8 unscreened starts found it"
     );
 }
+
+/// A sharp optimum on a vertex of the feasible set: three pairs packed at the root,
+/// (0, 0.05, 0.10), in a basin of radius ~0.02 m (1e-4 of the feasible volume), beside a
+/// broad secondary one. The first start's screen holds the P + 1 vertices (k pairs at the
+/// root, the rest at the tip), so the search lands on it exactly; they are the first
+/// evaluations of the history.
+#[test]
+fn vertex_optimum_is_found_works() {
+    let space = PlacementSpace::new(L, LP, 3, 0.0).unwrap();
+    let f = checked(&space, |a| {
+        let packed = [0.0, 0.05, 0.10];
+        let d2: f64 = a.iter().zip(packed).map(|(x, y)| (x - y).powi(2)).sum();
+        let wide: f64 = a
+            .iter()
+            .zip([0.1, 0.25, 0.4])
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>();
+        -2.0 * (-d2 / 0.02f64.powi(2)).exp() - (-wide / 0.1f64.powi(2)).exp()
+    });
+    let res = optimise(&space, &f, &params(Method::NelderMead, 3)).unwrap();
+    check_history(&res, 2000);
+    let vertices = [
+        [0.35, 0.40, 0.45],
+        [0.0, 0.40, 0.45],
+        [0.0, 0.05, 0.45],
+        [0.0, 0.05, 0.10],
+    ];
+    for (e, v) in res.history.iter().zip(vertices) {
+        assert_eq!(e.start, 0);
+        for (x, y) in e.layout.starts().iter().zip(v) {
+            assert!(
+                (x - y).abs() < 1e-12,
+                "{:?} is not the vertex {v:?}",
+                e.layout.starts()
+            );
+        }
+    }
+    let err = report("vertex", "nelder-mead", &res, &[0.0, 0.05, 0.10]);
+    assert!(err < 1e-12, "error {err:e}");
+}

@@ -32,7 +32,9 @@
 //!   deterministic function of the values it receives, a cache holding the exact values of
 //!   an earlier run of the same search replays that run (resume after an interruption).
 //! - Nelder–Mead and annealing runs begin with a short random screen
-//!   ([`OptimiseParams::with_screen`]) and start from its best point; each run normalises
+//!   ([`OptimiseParams::with_screen`]; the first start's screen also holds the P + 1
+//!   vertices of the feasible set: k pairs packed at the root, the rest at the tip) and
+//!   start from its best point; each run normalises
 //!   the objective by `|f(z₀)|` of its starting point (so tolerances and the annealing
 //!   temperature are relative); the history keeps the raw values.
 //! - Objective failures (`Err`, NaN) are recorded and seen by the solver as `+∞`.
@@ -518,7 +520,7 @@ where
             inner.parallel = params.parallel && !outer;
             let run = |k: usize| -> Result<(usize, Vec<Evaluation>)> {
                 let seed = splitmix64(params.seed.wrapping_add(k as u64));
-                let evals = run_start(space, &ev, &inner, seed, per_start, None)?;
+                let evals = run_start(space, &ev, &inner, seed, per_start, None, k == 0)?;
                 Ok((k, evals))
             };
             if outer {
@@ -628,6 +630,7 @@ where
             splitmix64(params.seed),
             remaining,
             Some(z0),
+            false,
         )?;
         runs.push((1, refine));
     }
@@ -831,6 +834,7 @@ fn run_start<F>(
     seed: u64,
     budget: usize,
     z0: Option<Vec<f64>>,
+    vertices: bool,
 ) -> Result<Vec<Evaluation>>
 where
     F: Fn(&Layout) -> Result<f64> + Sync,
@@ -859,9 +863,23 @@ where
     };
     let candidates: Vec<Vec<f64>> = match z0 {
         Some(z) => vec![z],
-        None => (0..screen)
-            .map(|_| (0..p).map(|_| unit(&mut rng)).collect())
-            .collect(),
+        None => {
+            // The first start's screen also holds the P + 1 vertices of the feasible set
+            // (k pairs packed at the root, P − k at the tip): placement optima often sit on
+            // the boundary (pairs touching at the root), where random points rarely land.
+            let corners = if vertices && screen > 1 {
+                (0..=p)
+                    .map(|k| (0..p).map(|i| if i < k { 0.0 } else { 1.0 }).collect())
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let random = screen.saturating_sub(corners.len()).max(1);
+            corners
+                .into_iter()
+                .chain((0..random).map(|_| (0..p).map(|_| unit(&mut rng)).collect()))
+                .collect()
+        }
     };
     let mut best: Option<(usize, f64)> = None;
     for (i, z) in candidates.iter().enumerate() {
@@ -878,7 +896,7 @@ where
     } else {
         1.0
     };
-    if budget <= screen {
+    if budget <= candidates.len() {
         return Ok(record.into_inner().expect("history lock"));
     }
     let problem = RunProblem {
@@ -972,6 +990,7 @@ where
                 splitmix64(seed ^ 0x0F0F),
                 polish_budget,
                 Some(z),
+                false,
             )?;
             evals.extend(polish);
         }
