@@ -30,6 +30,7 @@ use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::io::output::{write_atomic, CsvTable};
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
+use crate::placement::MARGINAL_RADIUS_TOL;
 use crate::sim::{
     build_controller, composite_design, plant_and_modes, Metrics, RunSettings, Simulator,
     TimeHistory,
@@ -57,12 +58,6 @@ fn radius_text(rho: f64) -> String {
 
 /// Points of the x grid of the strain map (evenly spaced over the beam, ends included).
 pub const STRAIN_POINTS: usize = 101;
-
-/// Spectral radii up to `1 + RHO_TOL` count as marginal (e.g. an undamped arm that no
-/// input reaches after a braked stop), not unstable: the same margin as the sweeps' and
-/// optimisers' loop check, so `simulate` warns about every layout they reject after a stop
-/// (a radius of 1 + 1.6e-6 after the stop is a real, slow instability).
-pub const RHO_TOL: f64 = crate::placement::MARGINAL_RADIUS_TOL;
 
 /// One recorded closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
@@ -221,7 +216,9 @@ impl SimulationReport {
             .unwrap_or_default();
         for r in std::iter::once(&main).chain(compare.as_ref()) {
             let rho = r.metrics.loop_spectral_radius;
-            if rho > 1.0 + RHO_TOL {
+            // Radii up to 1 + MARGINAL_RADIUS_TOL are marginal, not unstable (an undamped arm
+            // that no input reaches after a braked stop): the margin of the sweeps' check.
+            if rho > 1.0 + MARGINAL_RADIUS_TOL {
                 warnings.push(format!(
                     "{}: loop spectral radius {} > 1: the linearised sampled loop is unstable; metrics that look good are luck",
                     r.controller,
@@ -229,7 +226,7 @@ impl SimulationReport {
                 ));
             }
             if let Some(after) = r.metrics.loop_spectral_radius_after_stop {
-                if after > 1.0 + RHO_TOL {
+                if after > 1.0 + MARGINAL_RADIUS_TOL {
                     warnings.push(format!(
                         "{}: loop spectral radius after the braked stop {} > 1 (unstable)",
                         r.controller,
