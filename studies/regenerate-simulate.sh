@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The closed-loop design study of issue 4 on the reference arm (pairs at 0 and 0.255 m,
-# SPEC §6 defaults): smc, smc-pzt, and composite for each LQR preset (paper, bryson) and
-# fast design (decoupled, coupled), with the plant simulated on 2 and on 3 modes (the
-# controller always uses 2). Regenerates results/paper/simulate/:
+# default scenario of docs/simulation.md#scenario): smc, smc-pzt, and composite for each LQR
+# preset (paper, bryson) and fast design (decoupled, coupled), with the plant simulated on 2
+# and on 3 modes (the controller always uses 2). Regenerates results/paper/simulate/:
 #
 #   plant<N>/<variant>/simulation.{csv,json}, study.resolved.toml   one run each (CSV cut
 #                                                                    to 200 rows by --rows)

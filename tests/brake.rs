@@ -1,9 +1,11 @@
-//! Braked stop and loop health (SPEC §5 "Loop health", §6 "Braked stop"; issue 8).
+//! Braked stop and loop health (docs/control.md, *Loop health*; docs/simulation.md,
+//! *Braked stop*).
 //!
-//! Reference arm of SPEC §1 (pairs at 0 and 0.255 m unless stated, 100 elements, ζ = 0,
-//! the §6 defaults: quintic 0 → 1 rad in t_e = 0.5 s, 2 s, RK4 at 1e-4 s, 2 kHz), with
-//! `simulation.brake = true`: at t_e the hub locks impulsively,
-//! `q'⁺ = q'⁻ + m_θqᵀ θ'⁻` (M_qq = I), θ' = 0, θ fixed; afterwards `q'' + K q = g_q U`.
+//! Reference arm of docs/model.md, *Reference arm* (pairs at 0 and 0.255 m unless stated,
+//! 100 elements, ζ = 0, the default scenario of docs/simulation.md, *Scenario*: quintic
+//! 0 → 1 rad in t_e = 0.5 s, 2 s, RK4 at 1e-4 s, 2 kHz), with `simulation.brake = true`: at
+//! t_e the hub locks impulsively, `q'⁺ = q'⁻ + m_θqᵀ θ'⁻` (M_qq = I), θ' = 0, θ fixed;
+//! afterwards `q'' + K q = g_q U`.
 //!
 //! Independent values used here:
 //! - the kinetic energy the lock removes, `½ θ'⁻² (J_0 + qᵀq − |m_θq|²)`, from the state of
@@ -137,7 +139,8 @@ fn smc_braked_residual_energy_works() {
     );
     // RK4 drift of the undamped arm over 15 000 steps ≪ 1e-6.
     assert!((m.j_res / expected - 1.0).abs() < 1e-6);
-    // SPEC §6's independent figure: ≈ 4.8e-4 J s (±25 %).
+    // The independent figure (docs/simulation.md, *Reference figures with the brake*):
+    // ≈ 4.8e-4 J s (±25 %).
     assert!((m.j_res / 4.8e-4 - 1.0).abs() < 0.25, "{}", m.j_res);
     let after = m.loop_spectral_radius_after_stop.unwrap();
     assert!((after - 1.0).abs() <= MARGINAL_RADIUS_TOL, "{after}");
@@ -145,9 +148,10 @@ fn smc_braked_residual_energy_works() {
     check_loop(&m).unwrap();
 }
 
-/// Controllers after the stop (SPEC §6): the torque is 0 for all, `smc` puts no voltage
-/// on the pairs, `composite` and `smc-pzt` keep acting through the pairs and damp the arm
-/// (after-stop radius < 1), `smc-pzt`'s voltage is its rate law `−k_r ṙ`.
+/// Controllers after the stop (docs/control.md, *After a braked stop*): the torque is 0 for
+/// all, `smc` puts no voltage on the pairs, `composite` and `smc-pzt` keep acting through
+/// the pairs and damp the arm (after-stop radius < 1), `smc-pzt`'s voltage is its rate law
+/// `−k_r ṙ`.
 #[test]
 fn controllers_after_stop_work() {
     let study = braked_study();
@@ -211,8 +215,9 @@ fn controllers_after_stop_work() {
     assert!((got - expected).abs() < 0.05 * expected.abs().max(1.0));
 }
 
-/// The root pair under k_r = 3e4 (SPEC §6: "made the sampled loop unstable before the
-/// stop"): the run still returns numbers, but the health check rejects them.
+/// The root pair under k_r = 3e4 (docs/simulation.md, *Reference figures with the brake*:
+/// "makes the sampled loop of smc-pzt unstable before the stop"): the run still returns
+/// numbers, but the health check rejects them.
 #[test]
 fn unstable_loop_is_rejected_works() {
     let mut study = braked_study();
@@ -361,11 +366,12 @@ fn sweep_and_optimize_skip_unstable_candidates_works() {
 }
 
 /// A slow instability after the stop that the health check must catch: the composite gain
-/// (designed for the free hub, SPEC §5) on one pair at a = 0.076 m, whose span hardly
-/// bends mode 2 (g_q ≈ −2.9e-5 vs 2.5e-4 on mode 1), pumps energy into mode 2 after the
-/// lock: radius ≈ 1 + 1.6e-6 per period. Independent confirmation: over a 60 s run the
-/// energy grows between t = 20 s and 59 s (by ≈ e^(2·1.6e-6·2000·39) ≈ 1.28), while at
-/// a = 0.082 m (radius < 1) it decays by orders of magnitude.
+/// (designed for the free hub, docs/control.md, *Design models*) on one pair at
+/// a = 0.076 m, whose span hardly bends mode 2 (g_q ≈ −2.9e-5 vs 2.5e-4 on mode 1), pumps
+/// energy into mode 2 after the lock: radius ≈ 1 + 1.6e-6 per period. Independent
+/// confirmation: over a 60 s run the energy grows between t = 20 s and 59 s
+/// (by ≈ e^(2·1.6e-6·2000·39) ≈ 1.28), while at a = 0.082 m (radius < 1) it decays by
+/// orders of magnitude.
 #[test]
 fn composite_spillover_after_stop_is_rejected_works() {
     let energy_at = |a: f64| {

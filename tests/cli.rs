@@ -185,9 +185,10 @@ fn help_has_examples_works() {
 
 #[test]
 fn modes_exact_agrees_with_fe_works() {
-    // SPEC §2: at 160 elements FE and exact frequencies agree to ≈ 1e-9 for the first two
-    // modes (measured here: 2.3e-12 and 3.0e-10). Tolerance 1e-8 leaves margin for
-    // solver round-off while still catching a wrong section, mesh or tip mass.
+    // docs/model.md, *Accuracy and checks*: at 160 elements FE and exact frequencies agree
+    // to ≈ 1e-9 for the first two modes (measured here: 2.3e-12 and 3.0e-10). Tolerance
+    // 1e-8 leaves margin for solver round-off while still catching a wrong section, mesh or
+    // tip mass.
     let dir = scratch();
     for (method, out) in [("fe", "fe"), ("exact", "exact")] {
         sfm(dir.path())

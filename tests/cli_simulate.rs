@@ -1,5 +1,6 @@
-//! Black-box tests of `sfm-place simulate` (issue 4, SPEC §6 and §8): the files written
-//! and their columns, the CSV checked against independent values (the quintic of §6,
+//! Black-box tests of `sfm-place simulate` (docs/simulation.md, *Scenario*; docs/formats.md,
+//! *Simulation files*): the files written and their columns, the CSV checked against
+//! independent values (the quintic of docs/simulation.md, *Desired motion*,
 //! e = θ_d − θ, τ = τ_s + τ_f, w_L = Σ φ_k(L) q_k with the shapes of `modes`,
 //! ε = 1/ω_1 from `modes.csv`), `--compare`, energy conservation of the free arm, the
 //! warning on an unstable sampled loop, and bad flags (exit 2 naming the key, no output).
@@ -29,8 +30,8 @@ fn col(header: &[String], name: &str) -> usize {
         .unwrap_or_else(|| panic!("no column {name} in {header:?}"))
 }
 
-/// The files `simulate` writes (SPEC §8, sorted), with `simulation_compare.csv` under
-/// `--compare`.
+/// The files `simulate` writes (docs/formats.md, *Simulation files*; sorted), with
+/// `simulation_compare.csv` under `--compare`.
 fn simulate_files(compare: bool) -> Vec<&'static str> {
     let mut files = vec!["simulation.csv", "simulation.json", "simulation.png"];
     if compare {
@@ -40,7 +41,7 @@ fn simulate_files(compare: bool) -> Vec<&'static str> {
     files
 }
 
-/// SPEC §8 header for p pairs and n modes.
+/// `simulation.csv` header (docs/formats.md, *Time history*) for p pairs and n modes.
 fn spec_header(p: usize, n: usize) -> Vec<String> {
     let mut h: Vec<String> = [
         "t_s",
@@ -63,7 +64,8 @@ fn spec_header(p: usize, n: usize) -> Vec<String> {
     h
 }
 
-/// The SPEC §6 quintic with the reference values θ_0 = 0, θ_e = 1 rad, t_e = 0.5 s.
+/// The quintic of docs/simulation.md, *Desired motion*, with the reference values θ_0 = 0,
+/// θ_e = 1 rad, t_e = 0.5 s.
 fn quintic(t: f64) -> f64 {
     let s = (t / 0.5).min(1.0);
     10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
@@ -266,8 +268,8 @@ fn simulate_free_arm_conserves_energy_works() {
     assert!((th - 1.5).abs() < 0.2, "θ(3 s) = {th}");
 }
 
-/// SPEC §6: k_r = 3e4 makes the sampled loop of smc-pzt unstable before the stop; the
-/// command warns and reports the spectral radius.
+/// docs/simulation.md, *Reference figures with the brake*: k_r = 3e4 makes the sampled loop
+/// of smc-pzt unstable before the stop; the command warns and reports the spectral radius.
 #[test]
 fn simulate_unstable_loop_warns_works() {
     let dir = scratch();

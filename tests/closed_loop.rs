@@ -1,4 +1,4 @@
-//! Closed-loop sampled-data simulation (SPEC §5, §6).
+//! Closed-loop sampled-data simulation (docs/control.md; docs/simulation.md, *Scenario*).
 
 use sfm_place::dynamics::ReducedModel;
 use sfm_place::model::{ControllerKind, Study};
@@ -70,8 +70,9 @@ fn braked_stop_energy_hand_made_works() {
 }
 
 // ---------------------------------------------------------------------------------------
-// Reference arm (SPEC §1; pairs at 0 and 0.255 m, 100 elements, 2 clamped modes, ζ = 0,
-// the §6 defaults: quintic 0 → 1 rad in 0.5 s, 2 s, RK4 1e-4 s, 2 kHz).
+// Reference arm (docs/model.md, *Reference arm*; pairs at 0 and 0.255 m, 100 elements, 2
+// clamped modes, ζ = 0, the default scenario of docs/simulation.md, *Scenario*: quintic
+// 0 → 1 rad in 0.5 s, 2 s, RK4 1e-4 s, 2 kHz).
 
 use sfm_place::model::{FastDesign, LqrPreset};
 use sfm_place::sim::{evaluate, plant_model, EvalWorkspace, Metrics};
@@ -118,8 +119,9 @@ fn braked_stop_energy_fe_works() {
 
 #[test]
 fn reference_arm_smc_matches_independent_figures_works() {
-    // SPEC §5 "roughly": J_res ≈ 1.3e-5 J s, residual tip ≈ 1.7 mm, settling ≈ 0.24 s,
-    // RMS error ≈ 1.1 mrad, peak τ ≈ 0.3 N m. "Roughly" read as ±20 % (±25 % on J_res).
+    // docs/simulation.md, *Reference figures without the brake*: J_res ≈ 1.3e-5 J s,
+    // residual tip ≈ 1.7 mm, settling ≈ 0.24 s, RMS error ≈ 1.1 mrad, peak τ ≈ 0.3 N m.
+    // "Roughly" read as ±20 % (±25 % on J_res).
     let m = run_decoupled(false, ControllerKind::Smc, LqrPreset::Paper);
     assert_within("m.j_res", m.j_res, 1.3e-5, 0.25);
     assert_within("m.residual_tip_m", m.residual_tip_m, 1.7e-3, 0.2);
@@ -136,7 +138,8 @@ fn reference_arm_all_controllers_track_works() {
     // sampled loop stable — except composite/paper/coupled, which does not track
     // (measured: final error ≈ 2.6 mrad, chatter ≈ 16 %; its gain's rigid columns undo
     // most of the slow loop's rate feedback). That case is pinned as the finding it is:
-    // J_res several times smc's (SPEC §5: ≈ 4×).
+    // J_res several times smc's (docs/simulation.md, *Reference figures without the
+    // brake*: ≈ 4×).
     let smc = run_decoupled(false, ControllerKind::Smc, LqrPreset::Paper);
     let pzt = run_decoupled(false, ControllerKind::SmcPzt, LqrPreset::Paper);
     let mut all = vec![("smc", smc), ("smc-pzt", pzt)];
@@ -172,8 +175,8 @@ fn reference_arm_all_controllers_track_works() {
             m.loop_spectral_radius
         );
     }
-    // SPEC §5 findings: composite/paper J_res ≈ 5× smc's with idle PZTs; composite/bryson
-    // J_res ≈ smc's with the PZTs at ≈ 85 V.
+    // Reference figures without the brake (docs/simulation.md): composite/paper J_res ≈ 5×
+    // smc's with idle PZTs; composite/bryson J_res ≈ smc's with the PZTs at ≈ 85 V.
     let paper = all[2].1;
     assert!(paper.j_res > 3.0 * smc.j_res && paper.j_res < 8.0 * smc.j_res);
     assert!(paper.peak_voltage_v < 1.0);
@@ -184,8 +187,9 @@ fn reference_arm_all_controllers_track_works() {
 
 #[test]
 fn reference_arm_braked_matches_independent_figures_works() {
-    // SPEC §6 (ζ = 0, Bryson preset, braked): J_res ≈ 4.8e-4 (smc), ≈ 2.2e-4 (composite),
-    // ≈ 1.7e-4 (smc-pzt, k_r = 3000); "roughly" read as ±25 %.
+    // Reference figures with the brake (docs/simulation.md; ζ = 0, Bryson preset):
+    // J_res ≈ 4.8e-4 (smc), ≈ 2.2e-4 (composite), ≈ 1.7e-4 (smc-pzt, k_r = 3000);
+    // "roughly" read as ±25 %.
     let smc = run_decoupled(true, ControllerKind::Smc, LqrPreset::Bryson);
     let comp = run_decoupled(true, ControllerKind::Composite, LqrPreset::Bryson);
     let pzt = run_decoupled(true, ControllerKind::SmcPzt, LqrPreset::Bryson);

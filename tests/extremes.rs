@@ -45,8 +45,9 @@ fn assert_sane(f: &[f64], what: &str) {
     );
 }
 
-/// `β_k L` of the uniform bare beam for the first modes (SPEC §2), an upper scale for the
-/// stepped beams here (used only to size the h⁴ error bound).
+/// `β_k L` of the uniform bare beam for the first modes (docs/model.md, *Verification
+/// data*), an upper scale for the stepped beams here (used only to size the h⁴ error
+/// bound).
 fn beta_l(k: usize) -> f64 {
     [1.875104, 4.694091, 7.854757, 10.995541, 14.137168][k]
 }
@@ -71,7 +72,7 @@ fn fe_and_exact(
         .solve(arm, layout, boundary, elements, MODES)
         .unwrap_or_else(|e| panic!("FE solve failed: {e}"));
     let checks = modal_checks(arm, &modes);
-    // SPEC §2: residual and M-orthonormality at rounding level.
+    // docs/model.md, *Accuracy and checks*: residual and M-orthonormality at rounding level.
     assert!(
         checks.residual < 1e-10 && checks.orthonormality < 1e-10,
         "{checks:?}"
@@ -209,8 +210,8 @@ fn pair_over_the_whole_beam_works() {
         );
     }
     // Independent closed form for the clamped case: the tip-mass frequency equation
-    // 1 + cos βL cosh βL + μ βL (cos βL sinh βL − sin βL cosh βL) = 0 of SPEC §2 with the
-    // composite section, solved here by bisection.
+    // 1 + cos βL cosh βL + μ βL (cos βL sinh βL − sin βL cosh βL) = 0 of docs/model.md,
+    // *Verification data*, with the composite section, solved here by bisection.
     let s = arm.patched_section();
     let l = arm.beam.length;
     let mu = arm.tip.mass / (s.m * l);

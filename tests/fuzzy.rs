@@ -1,5 +1,5 @@
-//! The Mamdani switching gain Ψ(S, DS) of SPEC §5: range, symmetry, hand-computed values,
-//! and the exact centroid against a dense sampled centroid.
+//! The Mamdani switching gain Ψ(S, DS) of docs/control.md, *Fuzzy switching gain*: range,
+//! symmetry, hand-computed values, and the exact centroid against a dense sampled centroid.
 
 use sfm_place::control::{aggregated_membership, fuzzy_gain};
 

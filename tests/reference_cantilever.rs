@@ -4,7 +4,8 @@
 //! §11.5 (clamped–free beam: `1 + cos βL cosh βL = 0`, roots βₙL = 1.875104068711961,
 //! 4.694091132974175, 7.854757438237613) and the tip-mass frequency equation
 //! `1 + cos βL cosh βL + μ βL (cos βL sinh βL − sin βL cosh βL) = 0`, `μ = m_L/(m L)`.
-//! Geometry: the reference beam of SPEC §1 (L = 0.4 m, bare section), clamped root.
+//! Geometry: the reference beam of docs/model.md, *Reference arm* (L = 0.4 m, bare
+//! section), clamped root.
 
 use sfm_place::fe::{modal_checks, ModalSolver};
 use sfm_place::model::{Arm, Boundary, Layout};

@@ -1,9 +1,9 @@
-//! Energy conservation of the nonlinear rigid–flexible model (SPEC §4).
+//! Energy conservation of the nonlinear rigid–flexible model (docs/model.md, *Energy*).
 //!
 //! With τ = U = 0 and ζ = 0 the energy `E = ½ [θ' q']ᵀ M(q) [θ' q'] + ½ qᵀ K q` is
 //! conserved. Free motion from q(0) = [0.001, 0], θ'(0) = 0.5 rad/s, RK4 at h = 1e-4 s
 //! over 3 s (30 000 steps). RK4's energy error per step is O(h⁵ ω⁵ E): with ω_2 h ≈ 0.03
-//! the drift is far below the 1e-6 relative tolerance of the SPEC; a wrong Coriolis term
+//! the drift is far below the 1e-6 relative tolerance checked here; a wrong Coriolis term
 //! (counted twice) would change E at first order in θ' qᵀq' and fail it.
 
 use sfm_place::dynamics::ReducedModel;

@@ -3,8 +3,8 @@
 //!
 //! Reference: transfer-matrix method (Pestel & Leckie 1963), implemented independently of
 //! the FE in `sfm_place::fe::exact`; uniform cantilever βₙL from Rao (2019) §11.5.
-//! Geometry: the reference arm of SPEC §1 (tip mass 0.03 kg, J_h = 2.5e-4, r = 0.0175) with
-//! random layouts of 1–4 pairs; clamped and hub boundaries.
+//! Geometry: the reference arm of docs/model.md, *Reference arm* (tip mass 0.03 kg, J_h =
+//! 2.5e-4, r = 0.0175) with random layouts of 1–4 pairs; clamped and hub boundaries.
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
@@ -61,8 +61,9 @@ fn fe_matches_exact_on_random_layouts_works() {
                 let rel = (fe[k] - ex[k]).abs() / ex[k];
                 let w = &mut worst.borrow_mut()[k];
                 *w = w.max(rel);
-                // Modes 1–2: discretisation error at 160 elements ≲ 1e-9 (SPEC §2), bound
-                // 1e-8. Mode 3: ≈ 3e-9 on the reference layout, bound 1e-7.
+                // Modes 1–2: discretisation error at 160 elements ≲ 1e-9 (docs/model.md,
+                // *Accuracy and checks*), bound 1e-8. Mode 3: ≈ 3e-9 on the reference
+                // layout, bound 1e-7.
                 let tol = if k < 2 { 1e-8 } else { 1e-7 };
                 prop_assert!(
                     rel < tol,

@@ -1,5 +1,5 @@
-//! Study files (SPEC §8): the embedded reference study, the resolved-study round trip, and
-//! every validation rule of `StudyFile::into_study`.
+//! Study files (docs/formats.md, *Study files*): the embedded reference study, the
+//! resolved-study round trip, and every validation rule of `StudyFile::into_study`.
 
 use sfm_place::io::{
     load_study, parse_study, study_to_toml, Overrides, EMBEDDED_STUDY, EMBEDDED_STUDY_NAME,

@@ -142,7 +142,8 @@ fn grid_count_reference_works() {
 
 #[test]
 fn grid_order_matches_brute_force_works() {
-    // Brute force in metres with the constraint as stated in SPEC §7, against the walk.
+    // Brute force in metres with the constraint as stated in docs/simulation.md, *Decision
+    // variables*, against the walk.
     let study = Study::default();
     for (pairs, step, gap) in [
         (2, 0.005, 0.0),
@@ -491,7 +492,7 @@ fn plots_are_written_works() {
         .starts_with('.')));
 }
 
-/// βL roots of the clamped beam with a tip point mass (SPEC §2):
+/// βL roots of the clamped beam with a tip point mass (docs/model.md, *Verification data*):
 /// `1 + cos βL cosh βL + μ βL (cos βL sinh βL − sin βL cosh βL) = 0`, by bisection.
 fn tip_mass_roots(mu: f64, count: usize) -> Vec<f64> {
     let g = |b: f64| 1.0 + b.cos() * b.cosh() + mu * b * (b.cos() * b.sinh() - b.sin() * b.cosh());
