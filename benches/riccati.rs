@@ -1,5 +1,6 @@
-//! Riccati / LQR timing on modal fast subsystems like the reference one (SPEC §5):
-//! `Â = [[0, I], [−Ω², 0]]`, three inputs (torque + two pairs), ZOH at 2 kHz,
+//! Riccati / LQR timing on modal fast subsystems like the reference one (docs/control.md,
+//! *Riccati equation and gain*): `Â = [[0, I], [−Ω², 0]]`, three inputs (torque + two
+//! pairs), ZOH at 2 kHz,
 //! `Q = diag(350000, 10000, …)`, `R = diag(2, 3, 3)`. Sizes: 2 modes (4 states, the
 //! reference fast subsystem), 5 and 10 modes.
 
