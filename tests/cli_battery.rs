@@ -1103,6 +1103,46 @@ fn acceptance_predicates_work() {
     assert_eq!(a, b);
 }
 
+#[test]
+fn reload_comparison_captures_errors() {
+    let dir = scratch();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for d in [&a, &b] {
+        std::fs::create_dir_all(d.join("sub")).unwrap();
+        std::fs::write(d.join("study.resolved.toml"), "name = \"x\"\n").unwrap();
+        std::fs::write(d.join("plot.png"), d.display().to_string()).unwrap();
+    }
+    std::fs::write(a.join("sub/sweep.csv"), "f1_hz\n1.5\n").unwrap();
+    std::fs::write(b.join("sub/sweep.csv"), "f1_hz\n1.5\n").unwrap();
+    std::fs::write(a.join("r.json"), r#"{"v":1,"timing":{"seconds":1}}"#).unwrap();
+    std::fs::write(b.join("r.json"), r#"{"v":1,"timing":{"seconds":2}}"#).unwrap();
+    // Equal up to timing and the (ignored) figures.
+    assert!(
+        compare_outputs(&a, &b).is_empty(),
+        "{:?}",
+        compare_outputs(&a, &b)
+    );
+    // A comment line of the resolved study does not count; a value does.
+    std::fs::write(b.join("study.resolved.toml"), "# other\nname = \"x\"\n").unwrap();
+    assert!(compare_outputs(&a, &b).is_empty());
+    std::fs::write(b.join("study.resolved.toml"), "name = \"y\"\n").unwrap();
+    std::fs::write(b.join("sub/sweep.csv"), "f1_hz\n1.6\n").unwrap();
+    std::fs::write(b.join("r.json"), r#"{"v":2,"timing":{"seconds":2}}"#).unwrap();
+    let problems = compare_outputs(&a, &b);
+    assert_eq!(problems.len(), 3, "{problems:?}");
+    assert!(problems
+        .iter()
+        .any(|p| p.contains("r.json") && p.contains("/v: 1 vs 2")));
+    assert!(problems
+        .iter()
+        .any(|p| p.contains("line 2: \"1.5\" vs \"1.6\"")));
+    // A missing file is reported.
+    std::fs::remove_file(b.join("r.json")).unwrap();
+    assert!(compare_outputs(&a, &b)
+        .iter()
+        .any(|p| p.contains("reload wrote other files")));
+}
+
 // ---------------------------------------------------------------------------------------------
 // The battery
 
