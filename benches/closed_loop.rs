@@ -6,7 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::model::{ControllerKind, Study};
-use sfm_place::sim::{evaluate, plant_model, simulate_model, EvalWorkspace};
+use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
 
 fn closed_loop(c: &mut Criterion) {

@@ -4,31 +4,46 @@
 //! motor-driven hub carrying a thin beam with a tip mass — and closed-loop proof of the
 //! choice.
 //!
-//! The chain, bottom to top (dependencies only point down):
+//! The layers, bottom to top (dependencies only point down; `error` and `linalg` are
+//! used everywhere; see `ARCHITECTURE.md` for the data flow):
 //!
 //! - [`model`]: beam, hub, tip, actuator data and the pair [`model::Layout`];
 //! - [`fe`]: Euler–Bernoulli finite elements with PZT pair sections, an O(N)
 //!   shift-invert Lanczos eigensolver on flexibility sweeps, and the exact stepped-beam
 //!   solver that checks it;
-//! - [`control`]: Riccati/LQR, fuzzy switching gain, sliding mode, composite controller;
 //! - [`dynamics`]: the reduced rigid–flexible (assumed-modes) model and its
 //!   singular-perturbation split;
+//! - [`control`]: the desired motion, Riccati/LQR, fuzzy switching gain, sliding mode,
+//!   composite controller and the loop-health check;
 //! - [`sim`]: sampled-data closed-loop simulation and its metrics;
 //! - [`placement`]: grid sweeps, criteria and optimisers over pair layouts;
-//! - [`io`]: study files, result files (atomic), plots.
+//! - [`config`]: the study file (parse, overrides, validation, resolved study);
+//! - [`output`]: result files written atomically, CSV tables, the number format;
+//! - [`report`]: the study report (Markdown and self-contained HTML);
+//! - `plot` (feature `plot`): every figure;
+//! - [`workflow`]: what each command does — the study → plant → controller factory,
+//!   `modes`, `simulate`, the study pipeline and its sensitivity stage.
+//!
+//! The binary (`src/main.rs`, `src/cli/`) parses flags, calls one workflow function per
+//! command and prints.
 //!
 //! Units are SI everywhere (m, kg, s, N, V, Pa, rad, Hz).
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod config;
 pub mod control;
 pub mod dynamics;
 pub mod error;
 pub mod fe;
-pub mod io;
 pub mod linalg;
 pub mod model;
+pub mod output;
 pub mod placement;
+#[cfg(feature = "plot")]
+pub mod plot;
+pub mod report;
 pub mod sim;
+pub mod workflow;
 
 pub use error::{Error, Result};

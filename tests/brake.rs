@@ -15,9 +15,8 @@ mod common;
 
 use sfm_place::model::{ControllerKind, Layout, LqrPreset, Study};
 use sfm_place::placement::{check_loop, MARGINAL_RADIUS_TOL};
-use sfm_place::sim::{
-    evaluate, plant_model, simulate_model, EvalWorkspace, Simulator, TimeHistory,
-};
+use sfm_place::sim::{Simulator, TimeHistory};
+use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 
 /// `studies/paper-brake.toml`: the reference study with the brake and the Bryson preset.
 fn braked_study() -> Study {

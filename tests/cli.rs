@@ -44,7 +44,7 @@ fn modes_on_embedded_study_works() {
     assert_eq!(&png[..4], b"\x89PNG");
     // The resolved study reads back as the same study (the embedded reference one).
     let resolved = std::fs::read_to_string(out.join("study.resolved.toml")).unwrap();
-    let s = sfm_place::io::parse_study(&resolved, "resolved")
+    let s = sfm_place::config::parse_study(&resolved, "resolved")
         .unwrap()
         .into_study("resolved")
         .unwrap();

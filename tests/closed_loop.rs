@@ -2,7 +2,8 @@
 
 use sfm_place::dynamics::ReducedModel;
 use sfm_place::model::{ControllerKind, Study};
-use sfm_place::sim::{simulate_model, Simulator, TimeHistory};
+use sfm_place::sim::{Simulator, TimeHistory};
+use sfm_place::workflow::simulate_model;
 
 /// `none`, ζ = 0, braked stop at t_e = 0.5 s from q(0) = [0.001, 0], θ'(0) = 0.5 rad/s:
 /// the energy is constant before the lock and after it (RK4 at 1e-4 s: drift ≪ 1e-6),
@@ -74,7 +75,8 @@ fn braked_stop_energy_hand_made_works() {
 // the §6 defaults: quintic 0 → 1 rad in 0.5 s, 2 s, RK4 1e-4 s, 2 kHz).
 
 use sfm_place::model::{FastDesign, LqrPreset};
-use sfm_place::sim::{evaluate, plant_model, EvalWorkspace, Metrics};
+use sfm_place::sim::Metrics;
+use sfm_place::workflow::{evaluate, plant_model, EvalWorkspace};
 
 fn reference_plant() -> ReducedModel {
     let s = Study::default();
@@ -209,7 +211,7 @@ fn scaled_fast_state_warns_works() {
     let mut s = Study::default();
     s.control.lqr.fast_state = sfm_place::model::FastState::Scaled;
     let plant = reference_plant();
-    match sfm_place::sim::composite_design(&s, &plant) {
+    match sfm_place::workflow::composite_design(&s, &plant) {
         Ok(d) => {
             assert!(!d.warnings.is_empty());
             println!("scaled: K_f max |entry| {:.3e}", d.k_f.amax());

@@ -24,8 +24,9 @@ use std::time::{Duration, Instant};
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
-use sfm_place::io::{parse_study, FrequencyMethod, ModesReport, Overrides, StudyFile};
+use sfm_place::config::{parse_study, Overrides, StudyFile};
 use sfm_place::model::Boundary;
+use sfm_place::workflow::{FrequencyMethod, ModesReport};
 
 /// Cases of a default run.
 const DEFAULT_CASES: u32 = 100_000;

@@ -1,7 +1,7 @@
 //! Study files (SPEC §8): the embedded reference study, the resolved-study round trip, and
 //! every validation rule of `StudyFile::into_study`.
 
-use sfm_place::io::{
+use sfm_place::config::{
     load_study, parse_study, study_to_toml, Overrides, EMBEDDED_STUDY, EMBEDDED_STUDY_NAME,
 };
 use sfm_place::model::{Boundary, KappaModel, LqrPreset, Study};

@@ -459,7 +459,7 @@ fn plots_are_written_works() {
         &opts(dir),
     )
     .unwrap();
-    let files = sfm_place::io::sweep_plot::plot_sweep(&s.table, &s.report, dir, true).unwrap();
+    let files = sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, dir, true).unwrap();
     assert_eq!(files.len(), 2);
     let e = Synthetic {
         fail: (0.1, 0.1),
@@ -467,7 +467,7 @@ fn plots_are_written_works() {
     };
     let d2 = dir.join("two");
     let s = run_sweep(&study, &SweepSpec::new(2, 0.005), &e, &opts(&d2)).unwrap();
-    let files = sfm_place::io::sweep_plot::plot_sweep(&s.table, &s.report, &d2, false).unwrap();
+    let files = sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, &d2, false).unwrap();
     // One map per frequency column and per criterion column (max_freq).
     let names: Vec<String> = files
         .iter()

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use sfm_place::io::Overrides;
+use sfm_place::config::Overrides;
 use sfm_place::model::{Boundary, ControllerKind};
 
 use super::commands;

@@ -14,8 +14,9 @@ pub mod args;
 pub mod commands;
 
 use args::Cli;
-use sfm_place::io::{create_output_dir, load_study, study_to_toml, write_atomic, Overrides};
+use sfm_place::config::{load_study, study_to_toml, Overrides};
 use sfm_place::model::Study;
+use sfm_place::output::{create_output_dir, write_atomic};
 
 /// Parses the command line and runs the command. Usage errors (and `--help`) are handled
 /// by clap, which exits with status 2 (0 for help).

@@ -4,7 +4,7 @@
 //! [`Command`] (unsaturated), saturates it (`|τ| ≤ τ_max`, `|U_i| ≤ U_max`) and holds it
 //! (zero-order hold) until the next sample.
 
-use crate::sim::Reference;
+use super::Reference;
 
 /// What the controller sees at a sample: time, desired motion and the full plant state.
 #[derive(Debug, Clone, Copy)]

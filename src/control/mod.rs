@@ -13,6 +13,7 @@ mod fuzzy;
 mod gramian;
 mod lqr;
 mod pzt;
+mod reference;
 mod riccati;
 mod smc;
 mod spectrum;
@@ -26,6 +27,7 @@ pub use gramian::{
 };
 pub use lqr::{dlqr, lqr, LqrGain};
 pub use pzt::{PztRateFeedback, SmcPztController};
+pub use reference::{Quintic, Reference};
 pub use riccati::{
     care_residual, dare_residual, solve_care, solve_dare, RiccatiSolution, MAX_DOUBLINGS,
     REFINE_STEPS, RESIDUAL_TOL,

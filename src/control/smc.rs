@@ -11,8 +11,8 @@
 
 use super::controller::{Command, Controller, Observation};
 use super::fuzzy::fuzzy_gain;
+use super::Reference;
 use crate::model::SmcSettings;
-use crate::sim::Reference;
 
 /// The [`Controller`] methods `reset`, `memory_len`, `memory` and `set_memory` of a
 /// controller whose only memory is the previous s of its [`SlidingMode`] field `slow`.

@@ -5,19 +5,12 @@
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`].
 
-mod evaluation;
 mod integrator;
 mod metrics;
 mod simulation;
 mod system;
-mod trajectory;
 
-pub use evaluation::{
-    build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
-    EvalWorkspace,
-};
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
 pub use simulation::{RunSettings, Simulator};
 pub use system::PlantRhs;
-pub use trajectory::{Quintic, Reference};

@@ -13,7 +13,7 @@
 use super::integrator::Rk4;
 use super::metrics::{Metrics, TimeHistory};
 use super::system::{Kernel, LoopRhs, PlantRhs, INTEGRALS};
-use super::trajectory::Quintic;
+use crate::control::Quintic;
 use crate::control::{Command, Controller, Observation};
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};

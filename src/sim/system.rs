@@ -1,7 +1,7 @@
 //! Right-hand sides of the simulated plant (SPEC §4, §6).
 
 use super::integrator::Rhs;
-use super::trajectory::Quintic;
+use crate::control::Quintic;
 use crate::dynamics::ReducedModel;
 
 /// The plant `[θ, q, θ', q']' = [θ', q', θ'', q'']` under held inputs (ZOH).

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use sfm_place::io::write_atomic;
+use sfm_place::output::write_atomic;
 use sfm_place::placement::{merge_shards, SweepReport};
 
 use super::sweep::{print_summary, print_written, write_plots};

@@ -3,7 +3,7 @@
 //! `study.resolved.toml` into the output folder.
 
 use clap::{Args, ValueEnum};
-use sfm_place::io::{FrequencyMethod, ModesReport};
+use sfm_place::workflow::{FrequencyMethod, ModesReport};
 
 use crate::cli::args::{GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;

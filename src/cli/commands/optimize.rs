@@ -19,7 +19,7 @@ use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use serde::Serialize;
-use sfm_place::io::study_to_toml;
+use sfm_place::config::study_to_toml;
 use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::placement::{
     optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Journal, Method,
@@ -504,7 +504,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
             .collect(),
     };
     let json = serde_json::to_string_pretty(&report).expect("report serialises");
-    sfm_place::io::write_atomic(&ctx.out.join("optimize.json"), json.as_bytes())?;
+    sfm_place::output::write_atomic(&ctx.out.join("optimize.json"), json.as_bytes())?;
     let mut written = vec!["optimize.json", "optimize.journal.csv"];
     #[cfg(feature = "plot")]
     {
@@ -637,7 +637,7 @@ fn plots(
     sign: f64,
     map: Option<&MapData>,
 ) -> anyhow::Result<()> {
-    use sfm_place::io::optimize_plot::{plot_convergence, plot_map, ConvergenceLine, SearchMap};
+    use sfm_place::plot::optimize::{plot_convergence, plot_map, ConvergenceLine, SearchMap};
     let label = value_label(settings);
     let mut lines = Vec::new();
     for k in 0..result.start_best.len() {

@@ -7,10 +7,9 @@ use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 
-use sfm_place::io::{
-    load_raw_study, Overrides, SimulationReport, StudyFile, COMMAND_LINE, MAX_ROWS,
-};
+use sfm_place::config::{load_raw_study, Overrides, StudyFile, COMMAND_LINE};
 use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
+use sfm_place::workflow::{SimulationReport, MAX_ROWS};
 use sfm_place::Error;
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
@@ -163,7 +162,7 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Loads the study like [`sfm_place::io::load_study`], with the simulate flags written
+/// Loads the study like [`sfm_place::config::load_study`], with the simulate flags written
 /// into the raw study before validation (so they are checked like file values).
 fn load(path: Option<&Path>, overrides: &Overrides, args: &SimulateArgs) -> anyhow::Result<Study> {
     let (mut raw, file) = load_raw_study(path, overrides)?;

@@ -1,7 +1,7 @@
 //! `sfm-place study`: the whole method on one study in one folder — modes, one- and
 //! two-pair sweeps, the Pareto set of the criteria, the optimisers, closed-loop runs of
 //! the composite controller against SMC, the sensitivity of the chosen layout, and
-//! `report.md` / `report.html` (see [`sfm_place::io::run_study`]).
+//! `report.md` / `report.html` (see [`sfm_place::workflow::run_study`]).
 //!
 //! The default output folder is `results/<study name>/study/` (the study writes its own
 //! `sweep-1pair/`, `sweep-2pair/` subfolders, which must not replace the committed results
@@ -12,8 +12,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use sfm_place::io::Overrides;
-use sfm_place::io::{run_study, StudyOptions, StudyPlan, StudyProgress};
+use sfm_place::config::Overrides;
+use sfm_place::workflow::{run_study, StudyOptions, StudyPlan, StudyProgress};
 
 use crate::cli::args::GlobalArgs;
 use crate::cli::Context;

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use clap::Args;
-use sfm_place::io::{study_to_toml, Overrides};
+use sfm_place::config::{study_to_toml, Overrides};
 use sfm_place::placement::{
     column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,
     Criterion, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
@@ -254,7 +254,7 @@ pub fn write_plots(
     }
     #[cfg(feature = "plot")]
     {
-        Ok(sfm_place::io::sweep_plot::plot_sweep(
+        Ok(sfm_place::plot::sweep::plot_sweep(
             &summary.table,
             &summary.report,
             out,

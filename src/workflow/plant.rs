@@ -1,7 +1,5 @@
 //! Controller construction from a study, and the sweep-friendly [`evaluate`].
 
-use super::metrics::{Metrics, TimeHistory};
-use super::simulation::{RunSettings, Simulator};
 use crate::control::{
     CompositeController, CompositeDesign, Controller, NoControl, PztRateFeedback, SlidingMode,
     SmcController, SmcPztController,
@@ -10,6 +8,7 @@ use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
 use crate::fe::{ModalSolver, Modes};
 use crate::model::{Boundary, ControllerKind, Layout, Study};
+use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory};
 
 /// The fast design of the composite controller of `study` for the plant `plant` (on its
 /// first `study.modes.count` modes).
@@ -127,7 +126,7 @@ pub fn plant_and_modes(
 /// # Examples
 /// ```no_run
 /// # use sfm_place::model::{ControllerKind, Study};
-/// # use sfm_place::sim::{evaluate, EvalWorkspace};
+/// # use sfm_place::workflow::{evaluate, EvalWorkspace};
 /// let study = Study::default();
 /// let mut ws = EvalWorkspace::new();
 /// let m = evaluate(&study, &study.layout, ControllerKind::Smc, &mut ws)?;

@@ -9,8 +9,8 @@ use std::path::Path;
 
 use crate::error::Result;
 use crate::fe::{exact, ModalSolver};
-use crate::io::output::CsvTable;
 use crate::model::{Boundary, Layout, Study};
+use crate::output::CsvTable;
 
 /// How [`ModesReport::from_study`] computes the frequencies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -236,7 +236,7 @@ impl ModesReport {
     #[cfg(feature = "plot")]
     pub fn plot(&self, path: &Path) -> Result<()> {
         self.assert_consistent();
-        crate::io::output::write_atomic_with(path, |tmp| {
+        crate::output::write_atomic_with(path, |tmp| {
             self.draw(tmp).map_err(|e| {
                 crate::Error::io(
                     tmp,
@@ -248,7 +248,7 @@ impl ModesReport {
 
     #[cfg(feature = "plot")]
     fn draw(&self, path: &Path) -> std::result::Result<(), Box<dyn std::error::Error>> {
-        use crate::io::plot::{draw_legend, init_fonts, FONT, PALETTE};
+        use crate::plot::common::{draw_legend, init_fonts, FONT, PALETTE};
         use plotters::prelude::*;
         init_fonts();
         let root = BitMapBackend::new(path, (1100, 650)).into_drawing_area();
@@ -408,7 +408,7 @@ mod tests {
     #[test]
     fn plot_works() {
         let d = std::env::temp_dir().join(format!("sfm-place-modes-plot-{}", std::process::id()));
-        crate::io::create_output_dir(&d).unwrap();
+        crate::output::create_output_dir(&d).unwrap();
         let r = synthetic();
         r.write_files(&d).unwrap();
         let png = std::fs::read(d.join("modes.png")).unwrap();

@@ -9,9 +9,9 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use super::common::{draw_colour_bar, init_fonts, ColourBar, FONT};
 use crate::error::{Error, Result};
-use crate::io::plot::{draw_colour_bar, init_fonts, ColourBar, FONT};
-use crate::io::sim_report::{SimRun, SimulationReport};
+use crate::workflow::{SimRun, SimulationReport};
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
 
@@ -35,7 +35,7 @@ const COLOURS: [RGBColor; 6] = [
 
 /// Draws `simulation.png` for `report` at `path`, atomically.
 pub fn plot(report: &SimulationReport, path: &Path) -> Result<()> {
-    crate::io::output::write_atomic_with(path, |tmp| {
+    crate::output::write_atomic_with(path, |tmp| {
         draw(report, tmp).map_err(|e| {
             Error::io(
                 tmp,

@@ -16,7 +16,7 @@
 //! # Examples
 //!
 //! ```
-//! use sfm_place::io::{parse_study, Overrides};
+//! use sfm_place::config::{parse_study, Overrides};
 //! let mut raw = parse_study("[beam]\nlength = 0.5\n", "my.toml").unwrap();
 //! raw.apply(&Overrides { elements: Some(40), ..Overrides::default() });
 //! let study = raw.into_study("my.toml").unwrap();

@@ -115,7 +115,7 @@ pub fn format_f64(v: f64) -> String {
 /// # Examples
 ///
 /// ```no_run
-/// # use sfm_place::io::CsvTable;
+/// # use sfm_place::output::CsvTable;
 /// let mut t = CsvTable::new(["mode", "frequency_hz"]);
 /// t.push_f64(&[1.0, 12.5]);
 /// t.write(std::path::Path::new("modes.csv")).unwrap();

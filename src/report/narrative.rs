@@ -3,8 +3,8 @@
 //! sweeps, the trade-off between criteria, the optimisers, the closed-loop runs, the
 //! sensitivity of the choice, and how the folder was made.
 
-use super::report::Document;
-use super::report_study::{ClosedLoopRun, StudySummary, Tradeoff};
+use super::document::Document;
+use crate::workflow::study::{ClosedLoopRun, StudySummary, Tradeoff};
 
 /// `(a1, a2) m` with millimetre resolution.
 fn layout(p: &[f64]) -> String {
@@ -275,7 +275,7 @@ pub fn document(s: &StudySummary) -> Document {
             .iter()
             .skip(1)
             .filter(|r| match (&r.rule, &s.sensitivity[0].rule) {
-                (Some(a), Some(b)) => super::report_study::distance(a, b) >= 5e-4,
+                (Some(a), Some(b)) => crate::workflow::study::distance(a, b) >= 5e-4,
                 (a, b) => a.is_some() != b.is_some(),
             })
             .map(|r| {

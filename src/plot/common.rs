@@ -170,7 +170,7 @@ where
     F: Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
 {
     init_fonts();
-    super::output::write_atomic_with(path, |tmp| {
+    crate::output::write_atomic_with(path, |tmp| {
         draw(BitMapBackend::new(tmp, size).into_drawing_area()).map_err(|reason| {
             crate::error::Error::Plot {
                 path: path.to_path_buf(),

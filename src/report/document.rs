@@ -358,7 +358,7 @@ fn inline_html(t: &str) -> String {
 ///
 /// # Examples
 /// ```
-/// assert_eq!(sfm_place::io::base64_encode(b"foobar"), "Zm9vYmFy");
+/// assert_eq!(sfm_place::report::base64_encode(b"foobar"), "Zm9vYmFy");
 /// ```
 pub fn base64_encode(bytes: &[u8]) -> String {
     const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

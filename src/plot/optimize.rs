@@ -15,7 +15,7 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plot::{
+use super::common::{
     draw_err, draw_legend, pair_heat_map, render_png, tick_text, DrawResult, FONT, PALETTE,
 };
 use crate::error::Result;

@@ -6,7 +6,7 @@
 //! Everything is computed by the library's own parts: [`ModesReport`], [`run_sweep`] with
 //! [`CriteriaEvaluator`], [`pareto_front`], [`optimise`], [`evaluate`],
 //! [`SimulationReport`]; this module only chains them and collects a [`StudySummary`]
-//! (`summary.json`), from which the report is written ([`super::report_doc`]).
+//! (`summary.json`), from which the report is written ([`crate::report`]).
 //!
 //! Folder layout (`out_dir`):
 //!
@@ -34,19 +34,20 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::modes_report::{FrequencyMethod, ModesReport};
-use super::output::{create_output_dir, write_atomic, CsvTable};
-use super::report_sensitivity::{sensitivity, SensitivityRow};
-use super::sim_report::{SimulationReport, MAX_ROWS};
-use super::study::study_to_toml;
+use crate::config::study_to_toml;
 use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
+use crate::output::{create_output_dir, write_atomic, CsvTable};
 use crate::placement::{
     optimise, pareto_front, run_sweep, CriteriaEvaluator, CriteriaWorkspace, Criterion, Evaluator,
     Grid, Method, OptimiseParams, OptimiseResult, PlacementRule, PlacementSpace, Sense,
     SweepOptions, SweepSpec, SweepSummary, SweepTable,
 };
-use crate::sim::{evaluate, EvalWorkspace, Metrics};
+use crate::sim::Metrics;
+use crate::workflow::sensitivity::{sensitivity, SensitivityRow};
+use crate::workflow::{evaluate, EvalWorkspace};
+use crate::workflow::{FrequencyMethod, ModesReport};
+use crate::workflow::{SimulationReport, MAX_ROWS};
 
 /// Damping ratio of the controllability column when the study itself is undamped.
 pub const CONTROLLABILITY_ZETA: f64 = 0.01;
@@ -481,7 +482,7 @@ pub(crate) fn damped(study: &Study, zeta: f64) -> Study {
 ///
 /// # Examples
 /// ```
-/// let r = sfm_place::io::spearman(&[1.0, 2.0, 3.0, 4.0], &[10.0, 9.0, 2.0, 1.0]);
+/// let r = sfm_place::workflow::spearman(&[1.0, 2.0, 3.0, 4.0], &[10.0, 9.0, 2.0, 1.0]);
 /// assert!((r + 1.0).abs() < 1e-12);
 /// ```
 pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
@@ -780,7 +781,7 @@ pub struct StudyOptions {
 
 fn plot_sweep_files(summary: &SweepSummary, dir: &Path) -> Result<()> {
     #[cfg(feature = "plot")]
-    super::sweep_plot::plot_sweep(&summary.table, &summary.report, dir, false)?;
+    crate::plot::sweep::plot_sweep(&summary.table, &summary.report, dir, false)?;
     #[cfg(not(feature = "plot"))]
     let _ = (summary, dir);
     Ok(())
@@ -955,7 +956,7 @@ pub fn run_study(
     let tradeoff = tradeoff(table, &two_pair)?;
     write_pareto_csv(&out.join("pareto.csv"), &pareto[1])?;
     #[cfg(feature = "plot")]
-    super::report_plot::plot_pareto(
+    crate::plot::report::plot_pareto(
         &out.join("pareto.png"),
         table,
         &pareto[0],
@@ -1038,14 +1039,14 @@ pub fn run_study(
         MAX_ROWS,
     )?;
     #[cfg(feature = "plot")]
-    super::sim_plot::plot(&sim, &out.join("simulation.png"))?;
+    crate::plot::simulate::plot(&sim, &out.join("simulation.png"))?;
     #[cfg(not(feature = "plot"))]
     let _ = sim;
     lap("closed-loop runs", &mut stage_seconds);
 
     // 6. Sensitivity of the chosen layouts.
     let sens = sensitivity(study, plan, progress)?;
-    super::report_sensitivity::write_csv(&out.join("sensitivity.csv"), &sens)?;
+    crate::workflow::sensitivity::write_csv(&out.join("sensitivity.csv"), &sens)?;
     lap("sensitivity", &mut stage_seconds);
 
     // 7. Summary and report.
@@ -1073,7 +1074,7 @@ pub fn run_study(
     let json = serde_json::to_string_pretty(&summary)
         .map_err(|e| Error::Numerical(format!("summary does not serialise: {e}")))?;
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
-    let doc = super::report_doc::document(&summary);
+    let doc = crate::report::document(&summary);
     write_atomic(&out.join("report.md"), doc.to_markdown().as_bytes())?;
     let html = doc.to_html(out)?;
     write_atomic(&out.join("report.html"), html.as_bytes())?;
@@ -1146,7 +1147,7 @@ fn write_optimise_csv(path: &Path, runs: &[OptimiseSummary]) -> Result<()> {
     ]);
     for r in runs {
         let g = r.grid_best.as_ref();
-        let f = |v: Option<f64>| v.map(super::output::format_f64).unwrap_or_default();
+        let f = |v: Option<f64>| v.map(crate::output::format_f64).unwrap_or_default();
         t.push_record([
             r.criterion.clone(),
             r.sense.clone(),
@@ -1184,7 +1185,7 @@ fn write_closed_loop_csv(path: &Path, runs: &[ClosedLoopRun]) -> Result<()> {
     ]);
     for r in runs {
         let m = &r.metrics;
-        let f = super::output::format_f64;
+        let f = crate::output::format_f64;
         let p = &r.placement;
         t.push_record([
             r.layout.clone(),

@@ -22,14 +22,14 @@ use std::path::Path;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::output::{format_f64, CsvTable};
-use super::report_study::{distance, grid_search, Point, StudyPlan, StudyProgress, STAGES};
 use crate::error::Result;
 use crate::model::{Boundary, ControllerKind, Layout, Study};
+use crate::output::{format_f64, CsvTable};
 use crate::placement::{
     CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo, ReportContext,
     SweepReport, SweepTable,
 };
+use crate::workflow::study::{distance, grid_search, Point, StudyPlan, StudyProgress, STAGES};
 
 /// One variant of the study and its chosen layouts.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::plot::{
+use super::common::{
     draw_err, draw_legend, init_fonts, pair_heat_map, tick_text, DrawResult, FONT, PALETTE,
 };
 use crate::error::{Error, Result};

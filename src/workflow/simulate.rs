@@ -28,13 +28,11 @@ use crate::control::CompositeDesign;
 use crate::dynamics::SlowFastSplit;
 use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
-use crate::io::output::{write_atomic, CsvTable};
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
+use crate::output::{write_atomic, CsvTable};
 use crate::placement::MARGINAL_RADIUS_TOL;
-use crate::sim::{
-    build_controller, composite_design, plant_and_modes, Metrics, RunSettings, Simulator,
-    TimeHistory,
-};
+use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory};
+use crate::workflow::{build_controller, composite_design, plant_and_modes};
 
 /// Default for the most rows of `simulation.csv` (besides the final state): the history
 /// records every `⌈samples / max_rows⌉`-th control sample.
@@ -471,7 +469,7 @@ impl SimulationReport {
         let json = serde_json::to_string_pretty(&self.json()).expect("JSON of plain data");
         write_atomic(&dir.join("simulation.json"), json.as_bytes())?;
         #[cfg(feature = "plot")]
-        crate::io::sim_plot::plot(self, &dir.join("simulation.png"))?;
+        crate::plot::simulate::plot(self, &dir.join("simulation.png"))?;
         Ok(())
     }
 }

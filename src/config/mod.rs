@@ -1,0 +1,14 @@
+//! The study file: parsing, command-line overrides, all-errors validation, the embedded
+//! reference study and the resolved study (`study.resolved.toml`).
+//!
+//! - [`StudyFile`] → [`crate::model::Study`]: [`parse_study`], [`load_study`],
+//!   [`Overrides`], [`study_to_toml`].
+
+mod study;
+
+pub use study::{
+    load_raw_study, load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile,
+    DampingFile, HubFile, KappaFile, LqrFile, MeshFile, ModesFile, Overrides, PlacementFile,
+    PztFile, SimulationFile, SmcFile, StudyFile, TipFile, TrajectoryFile, COMMAND_LINE,
+    EMBEDDED_STUDY, EMBEDDED_STUDY_NAME, MAX_ELEMENTS,
+};
