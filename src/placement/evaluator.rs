@@ -61,6 +61,16 @@ pub enum Sense {
     Min,
 }
 
+impl Sense {
+    /// The word written in result files: `"max"` or `"min"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Sense::Max => "max",
+            Sense::Min => "min",
+        }
+    }
+}
+
 /// The sense of a known column name: `f<k>_hz`, `max_freq`, `controllability` → max;
 /// `j_vib`, `j_res` → min; anything else (e.g. `mac_f1`) → `None`.
 pub fn column_sense(name: &str) -> Option<Sense> {
