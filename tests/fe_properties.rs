@@ -3,7 +3,8 @@
 //! and M-orthonormality, hub coupling against hand values and quadrature, shape evaluation.
 
 use proptest::prelude::*;
-use sfm_place::fe::{elements, hub_coupling, modal_checks, Assembled, Mesh, ModalSolver};
+use sfm_place::dynamics::hub_coupling;
+use sfm_place::fe::{elements, modal_checks, Assembled, Mesh, ModalSolver};
 use sfm_place::linalg::dense_generalized_eigen;
 use sfm_place::model::{Arm, Boundary, Layout};
 

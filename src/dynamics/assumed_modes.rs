@@ -1,14 +1,15 @@
 //! Building the reduced model from the finite-element clamped modes (SPEC §3, §4).
 //!
-//! - `J_0 = M_θθ`, `m_θq = M_θw Φ` from [`crate::fe::hub_coupling`];
+//! - `J_0 = M_θθ`, `m_θq = M_θw Φ` from [`super::hub_coupling`];
 //! - `K_qq = diag(ω_k²)`, `D_qq = diag(2 ζ ω_k)`, `M_qq = I` (mass-normalised modes);
 //! - `g_q[k,i] = κ (φ_k'(a_i + L_p) − φ_k'(a_i))`;
 //! - `g_θ[i] = 0` (`consistent`) or `κ` (`paper`);
 //! - `φ_k(L)`, `r + L`, `h_b/2` for the outputs.
 
+use super::hub_coupling;
 use super::ReducedModel;
 use crate::error::{Error, Result};
-use crate::fe::{hub_coupling, Modes};
+use crate::fe::Modes;
 use crate::model::{Arm, Boundary, Layout, PiezoHubCoupling};
 use nalgebra::{DMatrix, DVector};
 

@@ -6,8 +6,10 @@
 //!   subsystem (Â, B̂) of SPEC §5.
 
 mod assumed_modes;
+mod hub_coupling;
 mod perturbation;
 mod reduced;
 mod rigid_flexible;
+pub use hub_coupling::{hub_coupling, HubCoupling};
 pub use perturbation::SlowFastSplit;
 pub use reduced::ReducedModel;

@@ -21,7 +21,7 @@
 //!   independent reference.
 //! - [`crate::linalg::dense_generalized_eigen`]: dense faer solve, a loose cross-check.
 //!
-//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`], [`HubCoupling`].
+//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`].
 
 mod assembly;
 mod eigen;
@@ -33,11 +33,9 @@ mod modal;
 
 pub use assembly::Assembled;
 pub use mesh::{Mesh, MAX_ELEMENTS};
-pub use modal::{
-    hub_coupling, modal_checks, HubCoupling, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES,
-};
+pub use modal::{modal_checks, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES};
 
 /// Element matrices and Hermite shape functions (re-exported for tests and other modules).
 pub mod elements {
-    pub use super::element::{mass, shape, stiffness};
+    pub use super::element::{hub_coupling, mass, shape, stiffness};
 }
