@@ -5,11 +5,13 @@
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`].
 
+mod health;
 mod integrator;
 mod metrics;
 mod simulation;
 mod system;
 
+pub use health::{check_loop, MARGINAL_RADIUS_TOL};
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
 pub use simulation::{RunSettings, Simulator};

@@ -30,8 +30,7 @@ use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
 use crate::output::{write_atomic, CsvTable};
-use crate::placement::MARGINAL_RADIUS_TOL;
-use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory};
+use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory, MARGINAL_RADIUS_TOL};
 use crate::workflow::{build_controller, composite_design, plant_and_modes};
 
 /// Default for the most rows of `simulation.csv` (besides the final state): the history

@@ -605,15 +605,7 @@ fn front(table: &SweepTable, objectives: &[(&str, Sense)]) -> Result<ParetoFront
     Ok(ParetoFront {
         objectives: objectives
             .iter()
-            .map(|(n, s)| {
-                (
-                    n.to_string(),
-                    match s {
-                        Sense::Max => "max".to_string(),
-                        Sense::Min => "min".to_string(),
-                    },
-                )
-            })
+            .map(|(n, s)| (n.to_string(), s.as_str().to_string()))
             .collect(),
         layouts: on
             .into_iter()
@@ -718,10 +710,7 @@ fn run_optimise(
     let failed = res.history.iter().filter(|e| e.error.is_some()).count();
     Ok(OptimiseSummary {
         criterion: criterion.name().to_string(),
-        sense: match criterion.sense() {
-            Sense::Max => "max".into(),
-            Sense::Min => "min".into(),
-        },
+        sense: criterion.sense().as_str().to_string(),
         method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
         grid_layouts: search.grid_layouts,
         budget: search.budget,
