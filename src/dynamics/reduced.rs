@@ -87,7 +87,7 @@ impl ReducedModel {
     /// for tests and examples: J_0 = 0.0101 kg m², m_θq = [0.0975, −0.012],
     /// ω = [42, 280] rad/s (f_1 ≈ 6.7 Hz, f_2 ≈ 45 Hz), ζ = 0, g_θ = 0, κ = 2.5e-4 N m/V,
     /// φ(L) = [3.5, −3.0], r + L = 0.4175 m, h_b/2 = 1.35 mm. `J_0 − |m_θq|² > 0` is small,
-    /// as in the real arm. Not derived from a beam ([`crate::workflow::plant_model`] builds the model of a study).
+    /// as in the real arm. Not derived from a beam (the workflow's `plant_model` builds the model of a study).
     ///
     /// # Examples
     /// ```

@@ -100,7 +100,13 @@ fn sync_parent(path: &Path) {
 }
 
 /// Formats a number for a result file: shortest text that reads back to the same `f64`,
-/// in plain notation for 1e-4 ≤ |v| < 1e15 and in exponent notation otherwise.
+/// in plain notation for 1e-4 ≤ |v| < 1e15 and in exponent notation otherwise; NaN is
+/// `NaN`.
+///
+/// The sweep CSV files use their own format (`placement::format_f64`: always plain `{}`
+/// notation, NaN as an empty field, which marks a value that was not computed). The two
+/// differ on purpose and on committed files (e.g. `1e-7` here, `0.0000001` in a sweep
+/// CSV), so both stay, each named for its files.
 pub fn format_f64(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 || (1e-4..1e15).contains(&a) || !v.is_finite() {

@@ -122,20 +122,21 @@ impl Figure<'_> {
     }
 }
 
-/// Renders to a temporary file with the same extension, then renames it into place.
+/// Renders atomically ([`crate::output::write_atomic_with`]: a temporary file with the
+/// same extension, fsync, rename).
 fn render(path: &Path, size: (u32, u32), figure: Figure<'_>) -> Result<()> {
-    let tmp = crate::placement::temp_path(path);
     let is_svg = path.extension().is_some_and(|e| e == "svg");
-    let drawn = if is_svg {
-        figure.draw(SVGBackend::new(&tmp, size).into_drawing_area())
-    } else {
-        figure.draw(BitMapBackend::new(&tmp, size).into_drawing_area())
-    };
-    drawn.map_err(|reason| Error::Plot {
-        path: path.to_path_buf(),
-        reason,
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    crate::output::write_atomic_with(path, |tmp| {
+        let drawn = if is_svg {
+            figure.draw(SVGBackend::new(tmp, size).into_drawing_area())
+        } else {
+            figure.draw(BitMapBackend::new(tmp, size).into_drawing_area())
+        };
+        drawn.map_err(|reason| Error::Plot {
+            path: path.to_path_buf(),
+            reason,
+        })
+    })
 }
 
 fn one_pair<DB: DrawingBackend>(

@@ -1,0 +1,104 @@
+//! The trade-off between criteria on the two-pair table: its `ok` rows, the layouts no
+//! other layout dominates, and the lookups the report needs.
+
+use std::collections::BTreeMap;
+
+use super::{FrontPoint, ParetoFront, Point};
+use crate::error::{Error, Result};
+use crate::placement::{pareto_front, Sense, SweepSummary, SweepTable};
+
+/// Rows of `table` whose status is `ok`, with the values of `columns`.
+pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
+    let idx: Vec<usize> = columns
+        .iter()
+        .map(|c| {
+            table
+                .column(c)
+                .ok_or_else(|| Error::Numerical(format!("sweep has no column `{c}`")))
+        })
+        .collect::<Result<_>>()?;
+    let mut rows = Vec::new();
+    let mut values = Vec::new();
+    for r in 0..table.rows() {
+        if table.status[r] != "ok" {
+            continue;
+        }
+        rows.push(r);
+        values.push(idx.iter().map(|&c| table.value(r, c)).collect());
+    }
+    Ok((rows, values))
+}
+
+/// The row of `table` whose starts equal `placement` (to 1e-9 m).
+pub(crate) fn find_row(table: &SweepTable, placement: &[f64]) -> Option<usize> {
+    (0..table.rows()).find(|&r| {
+        table.status[r] == "ok"
+            && table.start(r).len() == placement.len()
+            && table
+                .start(r)
+                .iter()
+                .zip(placement)
+                .all(|(a, b)| (a - b).abs() < 1e-9)
+    })
+}
+
+pub(super) fn row_values(table: &SweepTable, r: usize) -> BTreeMap<String, f64> {
+    table
+        .columns
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| !c.starts_with("mac_"))
+        .map(|(c, name)| (name.clone(), table.value(r, c)))
+        .collect()
+}
+
+pub(super) fn best_points(summary: &SweepSummary) -> BTreeMap<String, Point> {
+    summary
+        .report
+        .best
+        .iter()
+        .map(|(k, b)| {
+            (
+                k.clone(),
+                Point {
+                    placement: b.placement.clone(),
+                    value: b.value,
+                },
+            )
+        })
+        .collect()
+}
+
+/// The largest start difference between two layouts (m).
+pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Pareto sets of the two-pair table over `objectives` (columns with their senses).
+pub(super) fn front(table: &SweepTable, objectives: &[(&str, Sense)]) -> Result<ParetoFront> {
+    let names: Vec<&str> = objectives.iter().map(|o| o.0).collect();
+    let senses: Vec<Sense> = objectives.iter().map(|o| o.1).collect();
+    let (rows, values) = ok_rows(table, &names)?;
+    let mut on = pareto_front(&values, &senses);
+    let first = |i: usize| values[i][0];
+    on.sort_by(|&a, &b| match senses[0] {
+        Sense::Max => first(b).total_cmp(&first(a)),
+        Sense::Min => first(a).total_cmp(&first(b)),
+    });
+    Ok(ParetoFront {
+        objectives: objectives
+            .iter()
+            .map(|(n, s)| (n.to_string(), s.as_str().to_string()))
+            .collect(),
+        layouts: on
+            .into_iter()
+            .map(|i| FrontPoint {
+                placement: table.start(rows[i]).to_vec(),
+                values: row_values(table, rows[i]),
+            })
+            .collect(),
+    })
+}
