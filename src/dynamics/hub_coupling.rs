@@ -6,7 +6,7 @@
 //! `½ J_0 θ'² + θ' Σ m_θq[k] q_k'`; the two coefficients are integrated exactly element
 //! by element with the cubic Hermite shape functions of the FE mesh the modes live on.
 
-use crate::fe::{elements, Modes};
+use crate::fe::{dot, elements, Modes};
 use crate::model::Arm;
 
 /// Rigid-body mass data of the hub boundary projected on clamped modes.
@@ -34,8 +34,7 @@ pub fn hub_coupling(arm: &Arm, modes: &Modes) -> HubCoupling {
         let (c, jj) = elements::hub_coupling(mesh.sections[e], xb - xa, r + xa);
         j0 += jj;
         for (k, mq) in m_theta_q.iter_mut().enumerate() {
-            let v = &modes.nodal(k)[2 * e..2 * e + 4];
-            *mq += c.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+            *mq += dot(&c, &modes.nodal(k)[2 * e..2 * e + 4]);
         }
     }
     let last = 2 * mesh.elements();

@@ -32,6 +32,7 @@ mod mesh;
 mod modal;
 
 pub use assembly::Assembled;
+pub(crate) use eigen::dot;
 pub use mesh::{Mesh, MAX_ELEMENTS};
 pub use modal::{modal_checks, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES};
 
