@@ -6,7 +6,7 @@
 //! Everything is computed by the library's own parts: [`ModesReport`], [`run_sweep`] with
 //! [`CriteriaEvaluator`], [`pareto_front`], [`optimise`], [`evaluate`],
 //! [`SimulationReport`]; this module only chains them and collects a [`StudySummary`]
-//! (`summary.json`), from which the report is written ([`super::report_doc`]).
+//! (`summary.json`), from which the report is written ([`crate::report`]).
 //!
 //! Folder layout (`out_dir`):
 //!
@@ -34,19 +34,35 @@ use std::time::Instant;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::modes_report::{FrequencyMethod, ModesReport};
-use super::output::{create_output_dir, write_atomic, CsvTable};
-use super::report_sensitivity::{sensitivity, SensitivityRow};
-use super::sim_report::{SimulationReport, MAX_ROWS};
-use super::study::study_to_toml;
+use crate::config::study_to_toml;
 use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
+use crate::output::{create_output_dir, write_atomic, CsvTable};
 use crate::placement::{
-    optimise, pareto_front, run_sweep, CriteriaEvaluator, CriteriaWorkspace, Criterion, Evaluator,
-    Grid, Method, OptimiseParams, OptimiseResult, PlacementRule, PlacementSpace, Sense,
-    SweepOptions, SweepSpec, SweepSummary, SweepTable,
+    run_sweep, CriteriaEvaluator, Criterion, Grid, Sense, SweepOptions, SweepSpec, SweepSummary,
+    SweepTable,
 };
-use crate::sim::{evaluate, EvalWorkspace, Metrics};
+use crate::workflow::sensitivity::sensitivity;
+use crate::workflow::{evaluate, EvalWorkspace};
+use crate::workflow::{FrequencyMethod, ModesReport};
+use crate::workflow::{SimulationReport, MAX_ROWS};
+
+mod correlation;
+mod evaluators;
+mod grid_search;
+mod pareto_front;
+mod summary;
+
+pub use correlation::spearman;
+use evaluators::WithControllability;
+pub(crate) use evaluators::{damped, Counted};
+pub(crate) use grid_search::grid_search;
+use pareto_front::{best_points, front, ok_rows, row_values};
+pub(crate) use pareto_front::{distance, find_row};
+pub use summary::{
+    ClosedLoopRun, FrontPoint, ModesSummary, OnePairSummary, OptimiseSummary, Parameters,
+    ParetoFront, Point, Software, StudySummary, Tradeoff, TwoPairSummary,
+};
 
 /// Damping ratio of the controllability column when the study itself is undamped.
 pub const CONTROLLABILITY_ZETA: f64 = 0.01;
@@ -135,563 +151,6 @@ pub struct NoProgress;
 
 impl StudyProgress for NoProgress {}
 
-/// Name and version of the software that wrote a summary.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Software {
-    /// Package name.
-    pub name: String,
-    /// `CARGO_PKG_VERSION`.
-    pub version: String,
-}
-
-/// The parameters and assumptions a reader needs to judge the results.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Parameters {
-    /// Beam length L (m).
-    pub beam_length_m: f64,
-    /// Patch length L_p (m).
-    pub patch_length_m: f64,
-    /// d31 (m/V).
-    pub d31_m_per_v: f64,
-    /// Voltage limit (V).
-    pub max_voltage_v: f64,
-    /// Torque limit (N m).
-    pub max_torque_nm: f64,
-    /// Tip mass (kg).
-    pub tip_mass_kg: f64,
-    /// Modal damping ratio of the study.
-    pub damping_ratio: f64,
-    /// Damping ratio of the controllability column.
-    pub controllability_zeta: f64,
-    /// Root boundary of the frequency columns.
-    pub boundary: String,
-    /// Target beam elements.
-    pub elements: usize,
-    /// Modes of the controller and criteria.
-    pub modes: usize,
-    /// Modes of the simulated plant.
-    pub plant_modes: usize,
-    /// Trajectory start and end angle (rad), move time (s).
-    pub theta0_rad: f64,
-    /// End angle (rad).
-    pub theta_end_rad: f64,
-    /// Move time t_e (s).
-    pub t_end_s: f64,
-    /// Simulated time (s).
-    pub duration_s: f64,
-    /// Integrator step (s).
-    pub step_s: f64,
-    /// Controller sample rate (Hz).
-    pub control_rate_hz: f64,
-    /// Least gap between pairs (m).
-    pub min_gap_m: f64,
-    /// The study's own layout (m).
-    pub reference_placement: Vec<f64>,
-}
-
-impl Parameters {
-    fn of(study: &Study, plan: &StudyPlan) -> Self {
-        Parameters {
-            beam_length_m: study.arm.beam.length,
-            patch_length_m: study.arm.actuator.length,
-            d31_m_per_v: study.arm.actuator.d31,
-            max_voltage_v: study.arm.actuator.max_voltage,
-            max_torque_nm: study.control.max_torque,
-            tip_mass_kg: study.arm.tip.mass,
-            damping_ratio: study.damping_ratio,
-            controllability_zeta: plan.controllability_zeta,
-            boundary: study.mesh.boundary.to_string(),
-            elements: study.mesh.elements,
-            modes: study.modes.count,
-            plant_modes: study.modes.plant.max(study.modes.count),
-            theta0_rad: study.trajectory.theta0,
-            theta_end_rad: study.trajectory.theta_end,
-            t_end_s: study.trajectory.t_end,
-            duration_s: study.simulation.duration,
-            step_s: study.simulation.step,
-            control_rate_hz: study.simulation.control_rate,
-            min_gap_m: study.min_gap,
-            reference_placement: study.layout.starts().to_vec(),
-        }
-    }
-}
-
-/// A layout and one value.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Point {
-    /// Pair starts (m).
-    pub placement: Vec<f64>,
-    /// The value.
-    pub value: f64,
-}
-
-/// Frequencies of the bare beam and of the study's layout.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ModesSummary {
-    /// Root boundary.
-    pub boundary: String,
-    /// Bare beam f_k⁰ (Hz).
-    pub bare_hz: Vec<f64>,
-    /// The study's layout (m).
-    pub placement: Vec<f64>,
-    /// Its f_k (Hz).
-    pub patched_hz: Vec<f64>,
-}
-
-/// The one-pair sweep.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct OnePairSummary {
-    /// Grid step (m).
-    pub step_m: f64,
-    /// Layouts.
-    pub rows: usize,
-    /// Failed layouts.
-    pub failed: usize,
-    /// a of every local maximum per column.
-    pub local_maxima: BTreeMap<String, Vec<f64>>,
-    /// The reference study's placement rule on this sweep.
-    pub rule: Option<PlacementRule>,
-    /// Best layout per column.
-    pub best: BTreeMap<String, Point>,
-}
-
-/// The two-pair sweep and the trade-off between its criteria.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct TwoPairSummary {
-    /// Grid step (m).
-    pub step_m: f64,
-    /// Layouts.
-    pub rows: usize,
-    /// Failed layouts (unstable sampled loop or a solver failure).
-    pub failed: usize,
-    /// Wall time of the sweep (s).
-    pub wall_s: f64,
-    /// Best layout per column.
-    pub best: BTreeMap<String, Point>,
-    /// Spearman rank correlation between column pairs (`"max_freq/j_vib"`, …) over the
-    /// layouts that did not fail.
-    pub rank_correlation: BTreeMap<String, f64>,
-    /// Values of the named layouts (`reference`, `rule`), when they are on the grid.
-    pub named: BTreeMap<String, BTreeMap<String, f64>>,
-}
-
-/// One Pareto set over the two-pair grid.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ParetoFront {
-    /// Objective columns, with `max`/`min`.
-    pub objectives: Vec<(String, String)>,
-    /// The non-dominated layouts, ordered by the first objective (best first).
-    pub layouts: Vec<FrontPoint>,
-}
-
-/// A layout on a Pareto set.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrontPoint {
-    /// Pair starts (m).
-    pub placement: Vec<f64>,
-    /// Values of every criterion column and the frequencies.
-    pub values: BTreeMap<String, f64>,
-}
-
-/// What the trade-off says about frequency-based placement.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Tradeoff {
-    /// The best `max_freq` layout of the grid and its `j_vib`.
-    pub max_freq_best: Point,
-    /// `j_vib` there (J s).
-    pub j_vib_at_max_freq_best: f64,
-    /// The best `j_vib` layout of the grid.
-    pub j_vib_best: Point,
-    /// `j_vib(max_freq best) / j_vib(best) − 1`, in %.
-    pub j_vib_loss_of_max_freq_best_percent: f64,
-    /// Distance between the two layouts (largest start difference, m).
-    pub layout_distance_m: f64,
-    /// `j_vib` of the placement rule's layout (when on the grid) and its loss in %.
-    pub rule_j_vib: Option<f64>,
-    /// Loss of the rule's layout against the best, %.
-    pub rule_j_vib_loss_percent: Option<f64>,
-    /// `j_vib` of the study's own layout (when on the grid) and its loss in %.
-    pub reference_j_vib: Option<f64>,
-    /// Loss of the study's layout against the best, %.
-    pub reference_j_vib_loss_percent: Option<f64>,
-}
-
-/// One optimiser run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct OptimiseSummary {
-    /// Criterion name.
-    pub criterion: String,
-    /// `max` or `min`.
-    pub sense: String,
-    /// Method (`grid 20 mm + nelder-mead`).
-    pub method: String,
-    /// Layouts of the coarse grid.
-    pub grid_layouts: usize,
-    /// Budget.
-    pub budget: usize,
-    /// Evaluations made.
-    pub evaluations: usize,
-    /// Failed evaluations.
-    pub failed: usize,
-    /// The best layout and the criterion's value there.
-    pub best: Point,
-    /// The two-pair grid's best layout for the same criterion.
-    pub grid_best: Option<Point>,
-    /// Wall time (s).
-    pub wall_s: f64,
-}
-
-/// One closed-loop run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ClosedLoopRun {
-    /// Which layout (`rule`, `max-freq optimum`, …).
-    pub layout: String,
-    /// Pair starts (m).
-    pub placement: Vec<f64>,
-    /// Controller.
-    pub controller: String,
-    /// Its metrics.
-    pub metrics: Metrics,
-}
-
-/// Everything a study run found (`summary.json`; the report is written from it).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StudySummary {
-    /// Software that wrote it.
-    pub software: Software,
-    /// Study name.
-    pub study: String,
-    /// The plan (grids, budgets).
-    pub plan: StudyPlan,
-    /// Parameters and assumptions.
-    pub parameters: Parameters,
-    /// Wall time of the whole run (s).
-    pub wall_s: f64,
-    /// Wall time of each stage (s), in order.
-    pub stage_seconds: Vec<(String, f64)>,
-    /// Rayon threads.
-    pub threads: usize,
-    /// Modes.
-    pub modes: ModesSummary,
-    /// The one-pair sweep.
-    pub one_pair: OnePairSummary,
-    /// The two-pair sweep.
-    pub two_pair: TwoPairSummary,
-    /// Pareto sets: (max_freq, j_vib) and (max_freq, j_vib, controllability).
-    pub pareto: Vec<ParetoFront>,
-    /// Frequency-based against closed-loop placement.
-    pub tradeoff: Tradeoff,
-    /// Optimiser runs, one per criterion.
-    pub optimise: Vec<OptimiseSummary>,
-    /// Composite and SMC runs at the chosen layouts.
-    pub closed_loop: Vec<ClosedLoopRun>,
-    /// The chosen layouts under changed inputs.
-    pub sensitivity: Vec<SensitivityRow>,
-}
-
-/// Counts evaluations for a [`StudyProgress`] around another evaluator.
-pub(crate) struct Counted<'a, E> {
-    pub(crate) inner: &'a E,
-    pub(crate) progress: &'a dyn StudyProgress,
-}
-
-impl<E: Evaluator> Evaluator for Counted<'_, E> {
-    type Workspace = E::Workspace;
-
-    fn workspace(&self) -> E::Workspace {
-        self.inner.workspace()
-    }
-    fn columns(&self) -> Vec<String> {
-        self.inner.columns()
-    }
-    fn baseline(&self) -> Vec<Option<f64>> {
-        self.inner.baseline()
-    }
-    fn shape_modes(&self) -> usize {
-        self.inner.shape_modes()
-    }
-    fn shape_points(&self) -> usize {
-        self.inner.shape_points()
-    }
-    fn evaluate(
-        &self,
-        ws: &mut E::Workspace,
-        layout: &Layout,
-        values: &mut [f64],
-        shapes: &mut [f64],
-    ) -> Result<()> {
-        let r = self.inner.evaluate(ws, layout, values, shapes);
-        self.progress.advance(1);
-        r
-    }
-}
-
-/// Frequencies, `max_freq` and the closed-loop criteria of the study, plus the
-/// controllability index of the study damped to ζ_c (one extra column).
-struct WithControllability {
-    main: CriteriaEvaluator,
-    damped: CriteriaEvaluator,
-}
-
-impl Evaluator for WithControllability {
-    type Workspace = CriteriaWorkspace;
-
-    fn workspace(&self) -> CriteriaWorkspace {
-        self.main.workspace()
-    }
-    fn columns(&self) -> Vec<String> {
-        let mut c = self.main.columns();
-        c.push(Criterion::Controllability.column().to_string());
-        c
-    }
-    fn baseline(&self) -> Vec<Option<f64>> {
-        let mut b = self.main.baseline();
-        b.push(None);
-        b
-    }
-    fn shape_modes(&self) -> usize {
-        self.main.shape_modes()
-    }
-    fn shape_points(&self) -> usize {
-        self.main.shape_points()
-    }
-    fn evaluate(
-        &self,
-        ws: &mut CriteriaWorkspace,
-        layout: &Layout,
-        values: &mut [f64],
-        shapes: &mut [f64],
-    ) -> Result<()> {
-        let n = values.len() - 1;
-        let c = self.damped.controllability(&mut ws.solver, layout)?;
-        values[n] = c;
-        self.main.evaluate(ws, layout, &mut values[..n], shapes)
-    }
-}
-
-/// The study with every mode damped to ζ (for the controllability criterion).
-pub(crate) fn damped(study: &Study, zeta: f64) -> Study {
-    Study {
-        damping_ratio: zeta,
-        ..study.clone()
-    }
-}
-
-/// Spearman rank correlation of two equally long samples (ties get their mean rank).
-///
-/// # Examples
-/// ```
-/// let r = sfm_place::io::spearman(&[1.0, 2.0, 3.0, 4.0], &[10.0, 9.0, 2.0, 1.0]);
-/// assert!((r + 1.0).abs() < 1e-12);
-/// ```
-pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
-    assert_eq!(x.len(), y.len(), "samples of equal length");
-    let rank = |v: &[f64]| -> Vec<f64> {
-        let mut idx: Vec<usize> = (0..v.len()).collect();
-        idx.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
-        let mut r = vec![0.0; v.len()];
-        let mut i = 0;
-        while i < idx.len() {
-            let mut j = i;
-            while j + 1 < idx.len() && v[idx[j + 1]].total_cmp(&v[idx[i]]).is_eq() {
-                j += 1;
-            }
-            let mean = (i + j) as f64 / 2.0;
-            for &k in &idx[i..=j] {
-                r[k] = mean;
-            }
-            i = j + 1;
-        }
-        r
-    };
-    let (rx, ry) = (rank(x), rank(y));
-    let n = x.len() as f64;
-    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
-    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
-    for (a, b) in rx.iter().zip(&ry) {
-        sxy += (a - mx) * (b - my);
-        sxx += (a - mx) * (a - mx);
-        syy += (b - my) * (b - my);
-    }
-    if sxx > 0.0 && syy > 0.0 {
-        sxy / (sxx * syy).sqrt()
-    } else {
-        f64::NAN
-    }
-}
-
-/// Rows of `table` whose status is `ok`, with the values of `columns`.
-fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
-    let idx: Vec<usize> = columns
-        .iter()
-        .map(|c| {
-            table
-                .column(c)
-                .ok_or_else(|| Error::Numerical(format!("sweep has no column `{c}`")))
-        })
-        .collect::<Result<_>>()?;
-    let mut rows = Vec::new();
-    let mut values = Vec::new();
-    for r in 0..table.rows() {
-        if table.status[r] != "ok" {
-            continue;
-        }
-        rows.push(r);
-        values.push(idx.iter().map(|&c| table.value(r, c)).collect());
-    }
-    Ok((rows, values))
-}
-
-/// The row of `table` whose starts equal `placement` (to 1e-9 m).
-pub(crate) fn find_row(table: &SweepTable, placement: &[f64]) -> Option<usize> {
-    (0..table.rows()).find(|&r| {
-        table.status[r] == "ok"
-            && table.start(r).len() == placement.len()
-            && table
-                .start(r)
-                .iter()
-                .zip(placement)
-                .all(|(a, b)| (a - b).abs() < 1e-9)
-    })
-}
-
-fn row_values(table: &SweepTable, r: usize) -> BTreeMap<String, f64> {
-    table
-        .columns
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| !c.starts_with("mac_"))
-        .map(|(c, name)| (name.clone(), table.value(r, c)))
-        .collect()
-}
-
-fn best_points(summary: &SweepSummary) -> BTreeMap<String, Point> {
-    summary
-        .report
-        .best
-        .iter()
-        .map(|(k, b)| {
-            (
-                k.clone(),
-                Point {
-                    placement: b.placement.clone(),
-                    value: b.value,
-                },
-            )
-        })
-        .collect()
-}
-
-/// The largest start difference between two layouts (m).
-pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
-}
-
-/// Pareto sets of the two-pair table over `objectives` (columns with their senses).
-fn front(table: &SweepTable, objectives: &[(&str, Sense)]) -> Result<ParetoFront> {
-    let names: Vec<&str> = objectives.iter().map(|o| o.0).collect();
-    let senses: Vec<Sense> = objectives.iter().map(|o| o.1).collect();
-    let (rows, values) = ok_rows(table, &names)?;
-    let mut on = pareto_front(&values, &senses);
-    let first = |i: usize| values[i][0];
-    on.sort_by(|&a, &b| match senses[0] {
-        Sense::Max => first(b).total_cmp(&first(a)),
-        Sense::Min => first(a).total_cmp(&first(b)),
-    });
-    Ok(ParetoFront {
-        objectives: objectives
-            .iter()
-            .map(|(n, s)| {
-                (
-                    n.to_string(),
-                    match s {
-                        Sense::Max => "max".to_string(),
-                        Sense::Min => "min".to_string(),
-                    },
-                )
-            })
-            .collect(),
-        layouts: on
-            .into_iter()
-            .map(|i| FrontPoint {
-                placement: table.start(rows[i]).to_vec(),
-                values: row_values(table, rows[i]),
-            })
-            .collect(),
-    })
-}
-
-/// The objective of criterion `c` for the minimising search (maximised criteria negated).
-pub(crate) fn signed(c: Criterion) -> f64 {
-    match c.sense() {
-        Sense::Max => -1.0,
-        Sense::Min => 1.0,
-    }
-}
-
-/// A grid search of one criterion over two pairs, refined by Nelder–Mead ([`grid_search`]).
-pub(crate) struct GridSearch {
-    /// The search result; its objective is the criterion times [`signed`].
-    pub result: OptimiseResult,
-    /// Layouts on the grid.
-    pub grid_layouts: usize,
-    /// The evaluation budget: the grid's layouts plus the refinement's.
-    pub budget: usize,
-    /// The best layout and the criterion's value there.
-    pub best: Point,
-}
-
-/// Searches `criterion` over two pairs of `study`: every layout with starts on a grid of
-/// `step`, then Nelder–Mead from the best with `refine` more evaluations (placement
-/// resolution 0.1 mm). `parallel` evaluates the grid in parallel; each evaluation advances
-/// `progress` by one.
-pub(crate) fn grid_search(
-    study: &Study,
-    criterion: Criterion,
-    step: f64,
-    refine: usize,
-    parallel: bool,
-    progress: &dyn StudyProgress,
-) -> Result<GridSearch> {
-    let pairs = 2;
-    let evaluator = CriteriaEvaluator::new(
-        study,
-        study.modes.count,
-        &[criterion],
-        ControllerKind::Composite,
-    )?;
-    let space =
-        PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)?.with_resolution(1e-4)?;
-    let line = Grid::new(&study.arm, step, 1, study.min_gap)?;
-    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
-    let grid_layouts = Grid::new(&study.arm, step, pairs, study.min_gap)?.count() as usize;
-    let budget = grid_layouts + refine;
-    let params = OptimiseParams::new(Method::Grid(values))
-        .with_budget(budget)?
-        .with_parallel(parallel)
-        .with_tolerance(1e-10)?;
-    let sign = signed(criterion);
-    let objective = |l: &Layout| -> Result<f64> {
-        let v = evaluator.value(criterion, l).map(|v| sign * v);
-        progress.advance(1);
-        v
-    };
-    let result = optimise(&space, &objective, &params)?;
-    let best = Point {
-        placement: result.best.starts().to_vec(),
-        value: sign * result.best_value,
-    };
-    Ok(GridSearch {
-        result,
-        grid_layouts,
-        budget,
-        best,
-    })
-}
-
 /// Runs the optimiser (Nelder–Mead, `plan`'s starts and budget) on one criterion.
 fn run_optimise(
     study: &Study,
@@ -717,10 +176,7 @@ fn run_optimise(
     let failed = res.history.iter().filter(|e| e.error.is_some()).count();
     Ok(OptimiseSummary {
         criterion: criterion.name().to_string(),
-        sense: match criterion.sense() {
-            Sense::Max => "max".into(),
-            Sense::Min => "min".into(),
-        },
+        sense: criterion.sense().as_str().to_string(),
         method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
         grid_layouts: search.grid_layouts,
         budget: search.budget,
@@ -780,7 +236,7 @@ pub struct StudyOptions {
 
 fn plot_sweep_files(summary: &SweepSummary, dir: &Path) -> Result<()> {
     #[cfg(feature = "plot")]
-    super::sweep_plot::plot_sweep(&summary.table, &summary.report, dir, false)?;
+    crate::plot::sweep::plot_sweep(&summary.table, &summary.report, dir, false)?;
     #[cfg(not(feature = "plot"))]
     let _ = (summary, dir);
     Ok(())
@@ -955,7 +411,7 @@ pub fn run_study(
     let tradeoff = tradeoff(table, &two_pair)?;
     write_pareto_csv(&out.join("pareto.csv"), &pareto[1])?;
     #[cfg(feature = "plot")]
-    super::report_plot::plot_pareto(
+    crate::plot::report::plot_pareto(
         &out.join("pareto.png"),
         table,
         &pareto[0],
@@ -1038,14 +494,14 @@ pub fn run_study(
         MAX_ROWS,
     )?;
     #[cfg(feature = "plot")]
-    super::sim_plot::plot(&sim, &out.join("simulation.png"))?;
+    crate::plot::simulate::plot(&sim, &out.join("simulation.png"))?;
     #[cfg(not(feature = "plot"))]
     let _ = sim;
     lap("closed-loop runs", &mut stage_seconds);
 
     // 6. Sensitivity of the chosen layouts.
     let sens = sensitivity(study, plan, progress)?;
-    super::report_sensitivity::write_csv(&out.join("sensitivity.csv"), &sens)?;
+    crate::workflow::sensitivity::write_csv(&out.join("sensitivity.csv"), &sens)?;
     lap("sensitivity", &mut stage_seconds);
 
     // 7. Summary and report.
@@ -1073,7 +529,7 @@ pub fn run_study(
     let json = serde_json::to_string_pretty(&summary)
         .map_err(|e| Error::Numerical(format!("summary does not serialise: {e}")))?;
     write_atomic(&out.join("summary.json"), json.as_bytes())?;
-    let doc = super::report_doc::document(&summary);
+    let doc = crate::report::document(&summary);
     write_atomic(&out.join("report.md"), doc.to_markdown().as_bytes())?;
     let html = doc.to_html(out)?;
     write_atomic(&out.join("report.html"), html.as_bytes())?;
@@ -1146,7 +602,7 @@ fn write_optimise_csv(path: &Path, runs: &[OptimiseSummary]) -> Result<()> {
     ]);
     for r in runs {
         let g = r.grid_best.as_ref();
-        let f = |v: Option<f64>| v.map(super::output::format_f64).unwrap_or_default();
+        let f = |v: Option<f64>| v.map(crate::output::format_f64).unwrap_or_default();
         t.push_record([
             r.criterion.clone(),
             r.sense.clone(),
@@ -1184,7 +640,7 @@ fn write_closed_loop_csv(path: &Path, runs: &[ClosedLoopRun]) -> Result<()> {
     ]);
     for r in runs {
         let m = &r.metrics;
-        let f = super::output::format_f64;
+        let f = crate::output::format_f64;
         let p = &r.placement;
         t.push_record([
             r.layout.clone(),
