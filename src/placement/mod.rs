@@ -8,7 +8,7 @@
 mod criteria;
 mod evaluator;
 mod frequency;
-mod grid;
+mod enumerate;
 mod merge;
 mod optimise;
 mod pareto;
@@ -20,7 +20,7 @@ pub use criteria::{
 };
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
-pub use grid::Grid;
+pub use enumerate::Grid;
 pub use merge::merge_shards;
 pub use optimise::{
     optimise, optimise_observed, Evaluation, Journal, Method, NoObserver, OptimiseParams,

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::evaluator::{column_sense, is_frequency_column, Sense};
-use super::grid::Grid;
+use super::enumerate::Grid;
 use crate::error::{Error, Result};
 
 /// Below this MAC a mode is flagged as not the same mode as at the neighbouring candidate.

@@ -36,7 +36,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::evaluator::{mac, Evaluator};
-use super::grid::Grid;
+use super::enumerate::Grid;
 use super::report::{GridInfo, ReportContext, ShardInfo, SweepReport, SweepTable, Timing};
 use crate::error::{Error, Result};
 use crate::model::{Layout, Study};
