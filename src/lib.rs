@@ -28,6 +28,7 @@ pub mod fe;
 pub mod io;
 pub mod linalg;
 pub mod model;
+pub mod output;
 pub mod placement;
 pub mod sim;
 

@@ -12,6 +12,7 @@ use clap::Parser;
 
 pub mod args;
 pub mod commands;
+pub mod progress;
 
 use args::Cli;
 use sfm_place::io::{create_output_dir, load_study, study_to_toml, write_atomic, Overrides};

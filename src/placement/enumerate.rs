@@ -1,6 +1,15 @@
-//! The layout grid of a placement sweep (SPEC §7).
+//! The one enumeration of feasible layouts: the feasibility rule, the uniform grid of a
+//! placement sweep with its rank/unrank (shards, resume), and the ordered combinations of
+//! arbitrary start values (the optimiser's grid method). Every loop over layouts walks
+//! one of these.
 //!
-//! Pair starts lie on the grid `a = i·Δx`, `i = 0, 1, …, n − 1`, with
+//! # Feasibility
+//! P pairs of length `L_p` on a beam of length L, neighbours at least g (`min_gap`) apart:
+//! the starts satisfy `0 ≤ a_1`, `a_{j+1} ≥ a_j + L_p + g`, `a_P ≤ L − L_p`
+//! ([`Feasibility::contains`], with a round-off slack of 1e-12 L).
+//!
+//! # Grid
+//! //! Pair starts lie on the grid `a = i·Δx`, `i = 0, 1, …, n − 1`, with
 //! `n = ⌊(L − L_p)/Δx⌋ + 1` (the end point `L − L_p` is included when it is on the grid
 //! within 1e-9 relative). A layout of P pairs is an index tuple `i_1 < i_2 < … < i_P` with
 //! `i_{j+1} − i_j ≥ s`, `s = ⌈(L_p + g)/Δx⌉` (g = `min_gap`, again with a 1e-9 relative
@@ -17,7 +26,113 @@
 //! therefore counted, sliced (shards, resume) and walked without materialising it.
 
 use crate::error::{Error, Result};
-use crate::model::Arm;
+use crate::model::{Arm, Layout};
+
+/// Relative round-off slack (of the beam length) of the feasibility rule.
+const FEASIBLE_SLACK: f64 = 1e-12;
+
+/// The feasibility rule of a layout (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Feasibility {
+    /// Beam length L (m).
+    pub beam_length: f64,
+    /// Patch length L_p (m).
+    pub patch_length: f64,
+    /// Minimum gap g between neighbouring pairs (m).
+    pub min_gap: f64,
+}
+
+impl Feasibility {
+    /// The rule for pairs of length `patch_length` (m) on a beam of `beam_length` (m),
+    /// neighbours at least `min_gap` (m) apart.
+    pub fn new(beam_length: f64, patch_length: f64, min_gap: f64) -> Self {
+        Feasibility {
+            beam_length,
+            patch_length,
+            min_gap,
+        }
+    }
+
+    /// The rule for the arm's actuator on its beam.
+    pub fn from_arm(arm: &Arm, min_gap: f64) -> Self {
+        Self::new(arm.beam.length, arm.actuator.length, min_gap)
+    }
+
+    /// Round-off slack of the rule, 1e-12 L (m).
+    pub fn tolerance(&self) -> f64 {
+        FEASIBLE_SLACK * self.beam_length
+    }
+
+    /// The last admissible start `L − L_p` (m).
+    pub fn last_start(&self) -> f64 {
+        self.beam_length - self.patch_length
+    }
+
+    /// The pitch `L_p + g` (m): least distance between neighbouring starts.
+    pub fn pitch(&self) -> f64 {
+        self.patch_length + self.min_gap
+    }
+
+    /// True if one pair may start at `a` (m): `0 ≤ a ≤ L − L_p` within the slack.
+    pub fn admits_start(&self, a: f64) -> bool {
+        let tol = self.tolerance();
+        a >= -tol && a <= self.last_start() + tol
+    }
+
+    /// True if a pair at `next` (m) may follow one at `prev`: `next − prev ≥ L_p + g`
+    /// within the slack.
+    pub fn admits_neighbours(&self, prev: f64, next: f64) -> bool {
+        next - prev >= self.pitch() - self.tolerance()
+    }
+
+    /// True if `starts` (ascending, finite) is a feasible layout.
+    pub fn contains(&self, starts: &[f64]) -> bool {
+        starts.iter().all(|a| a.is_finite())
+            && starts.first().is_some_and(|&a| self.admits_start(a))
+            && starts.last().is_some_and(|&a| self.admits_start(a))
+            && starts
+                .windows(2)
+                .all(|w| self.admits_neighbours(w[0], w[1]))
+    }
+
+    /// Every feasible layout of `pairs` pairs whose starts are taken, in increasing
+    /// order, from `values` (sorted ascending, distinct); lexicographic order (depth
+    /// first). Infeasible combinations are never produced.
+    pub fn combinations(&self, values: &[f64], pairs: usize) -> Vec<Layout> {
+        let mut out = Vec::new();
+        let mut current = Vec::with_capacity(pairs);
+        self.extend(values, pairs, 0, &mut current, &mut out);
+        out
+    }
+
+    fn extend(
+        &self,
+        values: &[f64],
+        pairs: usize,
+        from: usize,
+        current: &mut Vec<f64>,
+        out: &mut Vec<Layout>,
+    ) {
+        if current.len() == pairs {
+            if self.contains(current) {
+                out.push(Layout::new(current.clone()));
+            }
+            return;
+        }
+        for (i, &v) in values.iter().enumerate().skip(from) {
+            if current
+                .last()
+                .is_some_and(|&prev| !self.admits_neighbours(prev, v))
+                || !self.admits_start(v)
+            {
+                continue;
+            }
+            current.push(v);
+            self.extend(values, pairs, i + 1, current, out);
+            current.pop();
+        }
+    }
+}
 
 /// Relative slack on grid arithmetic (end point on the grid, separation in steps).
 const GRID_SLACK: f64 = 1e-9;
@@ -57,7 +172,8 @@ impl Grid {
                 format!("min_gap {min_gap} m must be ≥ 0"),
             ));
         }
-        let span = arm.beam.length - arm.actuator.length;
+        let rule = Feasibility::from_arm(arm, min_gap);
+        let span = rule.last_start();
         if span < -GRID_SLACK * arm.beam.length {
             return Err(Error::invalid(
                 "actuator.length",
@@ -68,7 +184,7 @@ impl Grid {
             ));
         }
         let points = (span.max(0.0) / step * (1.0 + GRID_SLACK)).floor() as usize + 1;
-        let sep_steps = (arm.actuator.length + min_gap) / step * (1.0 - GRID_SLACK);
+        let sep_steps = rule.pitch() / step * (1.0 - GRID_SLACK);
         let separation = (sep_steps.ceil() as usize).max(1);
         let grid = Self::from_parts(step, pairs, points, separation)?;
         if grid.count == 0 {
@@ -195,6 +311,30 @@ impl Grid {
         false
     }
 
+    /// The positions (m) of the grid points `0 … n − 1`.
+    pub fn positions(&self) -> Vec<f64> {
+        (0..self.points).map(|i| self.position(i)).collect()
+    }
+
+    /// Every layout of the grid, in rank (lexicographic) order.
+    pub fn layouts(&self) -> Vec<Layout> {
+        let mut out = Vec::with_capacity(usize::try_from(self.count).unwrap_or(0));
+        if self.count == 0 {
+            return out;
+        }
+        let mut idx = vec![0; self.pairs];
+        let mut starts = vec![0.0; self.pairs];
+        self.unrank(0, &mut idx);
+        loop {
+            self.starts(&idx, &mut starts);
+            out.push(Layout::new(starts.clone()));
+            if !self.advance(&mut idx) {
+                break;
+            }
+        }
+        out
+    }
+
     /// Pair starts (m) of the layout with grid indices `idx` into `starts`.
     #[track_caller]
     pub fn starts(&self, idx: &[usize], starts: &mut [f64]) {
@@ -205,6 +345,24 @@ impl Grid {
         );
         for (a, &i) in starts.iter_mut().zip(idx) {
             *a = self.position(i);
+        }
+    }
+}
+
+/// The rank range `[start, end)` of shard `k` (1-based) of `n` over `count` candidates:
+/// `start = ⌊(k−1)·count/n⌋`, `end = ⌊k·count/n⌋`.
+pub fn shard_range(count: u64, shard: Option<(usize, usize)>) -> Result<(u64, u64)> {
+    match shard {
+        None => Ok((0, count)),
+        Some((k, n)) => {
+            if n == 0 || k == 0 || k > n {
+                return Err(Error::invalid(
+                    "--shard",
+                    format!("shard {k}/{n}: need 1 ≤ K ≤ N"),
+                ));
+            }
+            let at = |j: usize| ((j as u128 * count as u128) / n as u128) as u64;
+            Ok((at(k - 1), at(k)))
         }
     }
 }
@@ -234,6 +392,38 @@ mod tests {
         assert_eq!(binomial(3, 5), Some(0));
         assert_eq!(binomial(10, 0), Some(1));
         assert_eq!(binomial(1000, 500), None);
+    }
+
+    #[test]
+    fn feasibility_works() {
+        // L = 1, L_p = 0.1, g = 0.05: pitch 0.15, last start 0.9.
+        let rule = Feasibility::new(1.0, 0.1, 0.05);
+        assert!(rule.contains(&[0.0, 0.15, 0.9]));
+        assert!(!rule.contains(&[0.0, 0.149]));
+        assert!(!rule.contains(&[-0.001, 0.5]));
+        assert!(!rule.contains(&[0.2, 0.901]));
+        assert!(!rule.contains(&[0.2, f64::NAN]));
+        assert!(!rule.contains(&[]));
+    }
+
+    #[test]
+    fn combinations_match_grid_works() {
+        // The combinations of a grid's positions are the grid's layouts, in order; their
+        // number is the closed-form count C(n', P).
+        let rule = Feasibility::new(1.0, 0.1, 0.05);
+        for pairs in 1..=3 {
+            let g = Grid::from_parts(0.05, pairs, 19, 3).unwrap();
+            let combos = rule.combinations(&g.positions(), pairs);
+            let layouts = g.layouts();
+            assert_eq!(combos.len() as u64, g.count());
+            for (c, l) in combos.iter().zip(&layouts) {
+                for (x, y) in c.starts().iter().zip(l.starts()) {
+                    assert!((x - y).abs() <= 1e-15, "{x} vs {y}");
+                }
+            }
+        }
+        // P = 2 on n = 19 points, s = 3: C(19 − 2, 2) = 136.
+        assert_eq!(Grid::from_parts(0.05, 2, 19, 3).unwrap().count(), 136);
     }
 
     #[test]

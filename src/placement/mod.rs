@@ -1,37 +1,42 @@
 //! Placement: layout grids, criteria, sweeps and optimisers (SPEC §7).
 //!
-//! The exhaustive sweep: a [`Grid`] of ordered, non-overlapping layouts is evaluated by
-//! an [`Evaluator`] in parallel by [`run_sweep`], written to `sweep.csv`/`sweep.json`
-//! ([`SweepReport`]); shards are joined by [`merge_shards`]. Trade-offs between criteria:
-//! [`pareto_front`].
+//! The exhaustive sweep: a [`Grid`] of ordered, non-overlapping layouts (the one
+//! enumeration, with the one [`Feasibility`] rule) is evaluated by an [`Evaluator`] in
+//! parallel by [`sweep_rows`], which hands rows in rank order to a [`RowSink`] (the
+//! in-memory [`TableSink`], or the CSV file of the output layer) and progress to an
+//! [`Observer`]. Trade-offs between criteria: [`pareto_front`].
 
 mod criteria;
+mod enumerate;
 mod evaluator;
 mod frequency;
-mod enumerate;
-mod merge;
 mod optimise;
 mod pareto;
+mod progress;
 mod report;
 mod sweep;
 
 pub use criteria::{
     check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, MARGINAL_RADIUS_TOL,
 };
+pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
-pub use enumerate::Grid;
-pub use merge::merge_shards;
 pub use optimise::{
     optimise, optimise_observed, Evaluation, Journal, Method, NoObserver, OptimiseParams,
     OptimiseResult, PlacementSpace, SearchObserver,
 };
 pub use pareto::{dominates, pareto_front};
+pub use progress::{Observer, Silent};
 pub use report::{
     local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
     MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport, SweepTable,
     Timing, MAC_THRESHOLD,
 };
-pub use sweep::{
-    format_f64, run_sweep, shard_range, sweep_stem, SweepOptions, SweepSpec, SweepSummary,
+pub use sweep::{sweep_rows, RowSink, SweepColumns, SweepSpec, TableSink};
+
+// The sweep file moved to the output layer; these names stay here for the callers
+// that still import them from `placement`.
+pub use crate::output::{
+    format_f64, merge_shards, run_sweep, sweep_stem, SweepOptions, SweepSummary,
 };

@@ -65,6 +65,7 @@ use rand_xoshiro::rand_core::{RngCore, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rayon::prelude::*;
 
+use super::enumerate::Feasibility;
 use crate::model::{Arm, Layout};
 use crate::{Error, Result};
 
@@ -223,19 +224,15 @@ impl PlacementSpace {
             .collect())
     }
 
-    /// True if `starts` (ascending) is a feasible layout, with a relative slack of 1e-12 L for
-    /// round-off (as [`Layout::validate`]).
+    /// The feasibility rule of this space's pairs.
+    pub fn rule(&self) -> Feasibility {
+        Feasibility::new(self.beam_length, self.patch_length, self.min_gap)
+    }
+
+    /// True if `starts` (ascending) is a feasible layout of this space's pairs
+    /// ([`Feasibility::contains`], slack 1e-12 L for round-off as [`Layout::validate`]).
     pub fn is_feasible(&self, starts: &[f64]) -> bool {
-        let tol = 1e-12 * self.beam_length;
-        starts.len() == self.pairs
-            && starts.iter().all(|a| a.is_finite())
-            && starts.first().is_some_and(|&a| a >= -tol)
-            && starts
-                .last()
-                .is_some_and(|&a| a <= self.beam_length - self.patch_length + tol)
-            && starts
-                .windows(2)
-                .all(|w| w[1] - w[0] >= self.patch_length + self.min_gap - tol)
+        starts.len() == self.pairs && self.rule().contains(starts)
     }
 }
 
@@ -586,10 +583,7 @@ where
     let mut sorted: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     sorted.sort_by(f64::total_cmp);
     sorted.dedup_by(|a, b| (*a - *b).abs() <= 1e-15 * space.beam_length);
-    // Ordered feasible combinations, depth-first.
-    let mut layouts = Vec::new();
-    let mut current = Vec::with_capacity(space.pairs);
-    combinations(space, &sorted, 0, &mut current, &mut layouts);
+    let layouts = space.rule().combinations(&sorted, space.pairs);
     if layouts.is_empty() {
         return Err(Error::invalid(
             "optimise.grid",
@@ -635,35 +629,6 @@ where
         runs.push((1, refine));
     }
     Ok(runs)
-}
-
-fn combinations(
-    space: &PlacementSpace,
-    values: &[f64],
-    from: usize,
-    current: &mut Vec<f64>,
-    out: &mut Vec<Layout>,
-) {
-    if current.len() == space.pairs {
-        if space.is_feasible(current) {
-            out.push(Layout::new(current.clone()));
-        }
-        return;
-    }
-    let tol = 1e-12 * space.beam_length;
-    for (i, &v) in values.iter().enumerate().skip(from) {
-        if let Some(&prev) = current.last() {
-            if v - prev < space.patch_length + space.min_gap - tol {
-                continue;
-            }
-        }
-        if v < -tol || v > space.beam_length - space.patch_length + tol {
-            continue;
-        }
-        current.push(v);
-        combinations(space, values, i + 1, current, out);
-        current.pop();
-    }
 }
 
 /// The objective with its observer and the search's clock.
@@ -1164,9 +1129,9 @@ impl Journal {
             .layout
             .starts()
             .iter()
-            .map(|&a| super::sweep::format_f64(a))
+            .map(|&a| crate::output::format_f64(a))
             .collect();
-        fields.push(super::sweep::format_f64(e.value));
+        fields.push(crate::output::format_f64(e.value));
         fields.push(e.error.clone().unwrap_or_default());
         let mut w = csv::Writer::from_writer(Vec::new());
         w.write_record(&fields).expect("in-memory CSV write");

@@ -11,8 +11,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::evaluator::{column_sense, is_frequency_column, Sense};
 use super::enumerate::Grid;
+use super::evaluator::{column_sense, is_frequency_column, Sense};
 use crate::error::{Error, Result};
 
 /// Below this MAC a mode is flagged as not the same mode as at the neighbouring candidate.
@@ -541,12 +541,10 @@ pub fn local_maxima_of(f: &[f64]) -> Vec<(usize, MaximumKind)> {
     out
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file in the same folder, then rename.
-/// The temporary name keeps the extension (plot backends choose the format by it).
+/// Writes `bytes` to `path` atomically and durably (the output layer's write: temporary
+/// sibling, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = temp_path(path);
-    std::fs::write(&tmp, bytes).map_err(|e| Error::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
+    crate::io::write_atomic(path, bytes)
 }
 
 /// A temporary sibling of `path` with the same extension, e.g. `.sweep.tmp-123.png`.

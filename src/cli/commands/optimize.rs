@@ -297,7 +297,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let (method, grid_points) = match args.method {
         MethodArg::Grid => {
             let g = Grid::new(&study.arm, args.step, 1, study.min_gap)?;
-            let values: Vec<f64> = (0..g.points()).map(|i| g.position(i)).collect();
+            let values = g.positions();
             let count = Grid::new(&study.arm, args.step, pairs, study.min_gap)?.count();
             (Method::Grid(values), Some(count as usize))
         }
@@ -558,17 +558,7 @@ where
 {
     let grid_step = matches!(method, MethodArg::Grid);
     let grid = Grid::new(&study.arm, step, pairs, study.min_gap)?;
-    let mut layouts = Vec::with_capacity(grid.count() as usize);
-    let mut idx = vec![0; pairs];
-    let mut starts = vec![0.0; pairs];
-    grid.unrank(0, &mut idx);
-    loop {
-        grid.starts(&idx, &mut starts);
-        layouts.push(Layout::new(starts.clone()));
-        if !grid.advance(&mut idx) {
-            break;
-        }
-    }
+    let layouts = grid.layouts();
     let scan: Vec<(Vec<f64>, f64)> = if grid_step {
         // The grid search's own points (start 0) when they are this grid.
         let pts: Vec<(Vec<f64>, f64)> = result

@@ -142,11 +142,15 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     ctx.prepare_output()?;
 
     install_ctrlc()?;
+    let bar = crate::cli::progress::Bar::new(
+        !ctx.quiet,
+        "{bar:40} {pos}/{len} layouts  {per_sec}  ETA {eta}",
+    );
     let opts = SweepOptions {
         out_dir: ctx.out.clone(),
         resume: args.resume,
         shard: args.shard,
-        progress: !ctx.quiet,
+        observer: Some(&bar),
         cancel: Some(&CANCEL),
     };
     ctx.say(format!(

@@ -9,9 +9,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::report::{ReportContext, SweepReport, SweepTable, Timing};
-use super::sweep::{check_candidate_rows, format_f64, RowMismatch, SweepSummary};
+use super::sweep_file::{check_candidate_rows, format_f64, RowMismatch, SweepSummary};
 use crate::error::{Error, Result};
+use crate::placement::{ReportContext, SweepReport, SweepTable, Timing};
 
 /// Merges shard CSVs (any order; each with its `.json` beside it) into `out_dir/sweep.csv`
 /// and `out_dir/sweep.json`, byte-identical in the CSV to an unsharded run.
@@ -154,7 +154,7 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let csv_path = out_dir.join("sweep.csv");
     let json_path = out_dir.join("sweep.json");
-    super::report::write_atomic(&csv_path, out.as_bytes())?;
+    crate::io::write_atomic(&csv_path, out.as_bytes())?;
     let table = SweepTable::read(&csv_path)?;
     let ctx = ReportContext {
         study: first.study.clone(),
