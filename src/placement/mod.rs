@@ -23,8 +23,8 @@ pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::FrequencyEvaluator;
 pub use optimise::{
-    optimise, optimise_observed, Evaluation, Journal, Method, NoObserver, OptimiseParams,
-    OptimiseResult, PlacementSpace, SearchObserver,
+    optimise, optimise_observed, Evaluation, Method, NoObserver, OptimiseParams, OptimiseResult,
+    PlacementSpace, SearchObserver,
 };
 pub use pareto::{dominates, pareto_front};
 pub use progress::{Observer, Silent};
@@ -38,5 +38,5 @@ pub use sweep::{sweep_rows, RowSink, SweepColumns, SweepSpec, TableSink};
 // The sweep file moved to the output layer; these names stay here for the callers
 // that still import them from `placement`.
 pub use crate::output::{
-    format_f64, merge_shards, run_sweep, sweep_stem, SweepOptions, SweepSummary,
+    format_f64, merge_shards, run_sweep, sweep_stem, Journal, SweepOptions, SweepSummary,
 };

@@ -305,11 +305,9 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         MethodArg::Pso => (Method::ParticleSwarm, None),
         MethodArg::Anneal => (Method::SimulatedAnnealing, None),
     };
-    let budget = args.budget.unwrap_or(match grid_points {
-        Some(n) => n + 100 * pairs,
-        None if args.method == MethodArg::NelderMead => 60 * pairs * args.starts,
-        None => 100 * pairs * args.starts,
-    });
+    let budget = args
+        .budget
+        .unwrap_or_else(|| method.default_budget(pairs, args.starts, grid_points.unwrap_or(0)));
     if let Some(n) = grid_points {
         if budget <= n {
             return Err(Error::invalid(
