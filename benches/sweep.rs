@@ -9,7 +9,8 @@ use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::model::{Layout, Study};
-use sfm_place::placement::{run_sweep, Evaluator, FrequencyEvaluator, SweepOptions, SweepSpec};
+use sfm_place::output::{run_sweep, SweepOptions};
+use sfm_place::placement::{Evaluator, FrequencyEvaluator, SweepSpec};
 
 struct ClosedForm;
 

@@ -8,9 +8,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use sfm_place::model::{Layout, Study};
-use sfm_place::placement::{
-    merge_shards, run_sweep, Evaluator, Grid, MaximumKind, SweepOptions, SweepSpec,
-};
+use sfm_place::output::{merge_shards, run_sweep, SweepOptions};
+use sfm_place::placement::{Evaluator, Grid, MaximumKind, SweepSpec};
 use sfm_place::{Error, Result};
 
 /// Closed-form "frequencies" `f_k = f_k⁰ (1 + 0.1 Σ_i sin(k π (a_i + 0.02)/L))`, k = 1, 2,

@@ -12,6 +12,7 @@ use clap::Parser;
 
 pub mod args;
 pub mod commands;
+pub mod progress;
 
 use args::Cli;
 use sfm_place::config::{load_study, study_to_toml, Overrides};

@@ -21,8 +21,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use sfm_place::config::study_to_toml;
 use sfm_place::model::{ControllerKind, Layout, Study};
+use sfm_place::output::Journal;
 use sfm_place::placement::{
-    optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Journal, Method,
+    optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method,
     OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver, Sense,
 };
 use sfm_place::sim::Metrics;
@@ -297,7 +298,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let (method, grid_points) = match args.method {
         MethodArg::Grid => {
             let g = Grid::new(&study.arm, args.step, 1, study.min_gap)?;
-            let values: Vec<f64> = (0..g.points()).map(|i| g.position(i)).collect();
+            let values = g.positions();
             let count = Grid::new(&study.arm, args.step, pairs, study.min_gap)?.count();
             (Method::Grid(values), Some(count as usize))
         }
@@ -305,11 +306,9 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         MethodArg::Pso => (Method::ParticleSwarm, None),
         MethodArg::Anneal => (Method::SimulatedAnnealing, None),
     };
-    let budget = args.budget.unwrap_or(match grid_points {
-        Some(n) => n + 100 * pairs,
-        None if args.method == MethodArg::NelderMead => 60 * pairs * args.starts,
-        None => 100 * pairs * args.starts,
-    });
+    let budget = args
+        .budget
+        .unwrap_or_else(|| method.default_budget(pairs, args.starts, grid_points.unwrap_or(0)));
     if let Some(n) = grid_points {
         if budget <= n {
             return Err(Error::invalid(
@@ -558,17 +557,7 @@ where
 {
     let grid_step = matches!(method, MethodArg::Grid);
     let grid = Grid::new(&study.arm, step, pairs, study.min_gap)?;
-    let mut layouts = Vec::with_capacity(grid.count() as usize);
-    let mut idx = vec![0; pairs];
-    let mut starts = vec![0.0; pairs];
-    grid.unrank(0, &mut idx);
-    loop {
-        grid.starts(&idx, &mut starts);
-        layouts.push(Layout::new(starts.clone()));
-        if !grid.advance(&mut idx) {
-            break;
-        }
-    }
+    let layouts = grid.layouts();
     let scan: Vec<(Vec<f64>, f64)> = if grid_step {
         // The grid search's own points (start 0) when they are this grid.
         let pts: Vec<(Vec<f64>, f64)> = result

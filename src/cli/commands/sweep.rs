@@ -14,9 +14,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use anyhow::Context as _;
 use clap::Args;
 use sfm_place::config::{study_to_toml, Overrides};
+use sfm_place::output::{run_sweep, sweep_stem, SweepOptions, SweepSummary};
 use sfm_place::placement::{
-    column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,
-    Criterion, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
+    column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, MaximumKind,
+    Sense, SweepSpec,
 };
 
 use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
@@ -142,11 +143,15 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     ctx.prepare_output()?;
 
     install_ctrlc()?;
+    let bar = crate::cli::progress::Bar::new(
+        !ctx.quiet,
+        "{bar:40} {pos}/{len} layouts  {per_sec}  ETA {eta}",
+    );
     let opts = SweepOptions {
         out_dir: ctx.out.clone(),
         resume: args.resume,
         shard: args.shard,
-        progress: !ctx.quiet,
+        observer: Some(&bar),
         cancel: Some(&CANCEL),
     };
     ctx.say(format!(

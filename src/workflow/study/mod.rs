@@ -37,11 +37,10 @@ use serde::Serialize;
 use crate::config::study_to_toml;
 use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
-use crate::output::{create_output_dir, write_atomic, CsvTable};
-use crate::placement::{
-    run_sweep, CriteriaEvaluator, Criterion, Grid, Sense, SweepOptions, SweepSpec, SweepSummary,
-    SweepTable,
+use crate::output::{
+    create_output_dir, run_sweep, write_atomic, CsvTable, SweepOptions, SweepSummary,
 };
+use crate::placement::{CriteriaEvaluator, Criterion, Grid, Sense, SweepSpec, SweepTable};
 use crate::workflow::sensitivity::sensitivity;
 use crate::workflow::{evaluate, EvalWorkspace};
 use crate::workflow::{FrequencyMethod, ModesReport};

@@ -5,7 +5,8 @@ use std::collections::BTreeMap;
 
 use super::{FrontPoint, ParetoFront, Point};
 use crate::error::{Error, Result};
-use crate::placement::{pareto_front, Sense, SweepSummary, SweepTable};
+use crate::output::SweepSummary;
+use crate::placement::{pareto_front, Sense, SweepTable};
 
 /// Rows of `table` whose status is `ok`, with the values of `columns`.
 pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
