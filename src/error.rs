@@ -25,6 +25,9 @@ pub enum Error {
         /// Why the value is rejected.
         reason: String,
     },
+    /// Several [`Error::Study`] errors of one study, reported together, one per line.
+    #[error("{}", join_lines(.0))]
+    StudyErrors(Vec<Error>),
     /// A parameter passed to a library function is invalid (not tied to a file).
     #[error("invalid `{key}`: {reason}")]
     InvalidParameter {
@@ -139,7 +142,19 @@ impl Error {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            Error::Study { .. } | Error::InvalidParameter { .. } | Error::SweepFile { .. }
+            Error::Study { .. }
+                | Error::StudyErrors(_)
+                | Error::InvalidParameter { .. }
+                | Error::SweepFile { .. }
         )
     }
+}
+
+/// The errors' messages, one per line.
+fn join_lines(errors: &[Error]) -> String {
+    errors
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join("\n")
 }

@@ -9,7 +9,10 @@ fn main() -> ExitCode {
     match cli::run() {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("error: {}", cli::message(&err));
+            // Several study errors come one per line: each gets its own prefix.
+            for line in cli::message(&err).lines() {
+                eprintln!("error: {line}");
+            }
             ExitCode::from(cli::exit_status(&err))
         }
     }

@@ -191,17 +191,43 @@ fn bad_counts_and_settings_captures_errors() {
         "[mesh]\nelements = 10\n[modes]\nplant = 21\n",
         "modes.plant",
     );
-    // 1/2000 s is not a whole number of 3e-4 s steps.
-    bad_study("[simulation]\nstep = 3e-4\n", "simulation.step");
-    bad_study("[control.lqr]\nq = [1.0, 2.0]\n", "control.lqr.q");
+    // 1/2000 s is not a whole number of 3e-4 s steps (checked by the commands that
+    // simulate: `modes` does not use the step).
+    bad_simulate_study("[simulation]\nstep = 3e-4\n", "simulation.step");
+    bad_simulate_study(
+        "[control.lqr]\npreset = \"paper\"\nq = [1.0, 2.0]\n",
+        "control.lqr.q",
+    );
     bad_study(
         "[control.lqr]\nq = [1.0, -2.0, 3.0, 4.0]\n",
         "control.lqr.q",
     );
-    bad_study(
+    bad_simulate_study(
         "[simulation]\ninitial_q = [0.001, 0.0, 0.0]\n",
         "simulation.initial_q",
     );
+}
+
+/// A study that `simulate` (which uses the controller and the simulation settings)
+/// rejects with exit 2 and a message naming `key`, writing nothing.
+#[track_caller]
+fn bad_simulate_study(text: &str, key: &str) {
+    let dir = scratch();
+    study_file(dir.path(), "bad.toml", text);
+    sfm(dir.path())
+        .args([
+            "--study",
+            "bad.toml",
+            "--out",
+            "out",
+            "simulate",
+            "--duration",
+            "0.01",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(format!("`{key}`")));
+    assert!(!dir.path().join("out").exists());
 }
 
 #[test]

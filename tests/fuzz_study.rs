@@ -93,7 +93,9 @@ fn keys() -> Vec<Key> {
             }
         }
     }
-    let t = toml::Table::try_from(StudyFile::default()).expect("default study serialises");
+    // The reference study written out in full: every key, also those unset by default.
+    let full = StudyFile::from(&sfm_place::model::Study::default());
+    let t = toml::Table::try_from(full).expect("default study serialises");
     let mut out = Vec::new();
     walk("", &t, &mut out);
     out

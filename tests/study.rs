@@ -39,8 +39,13 @@ fn embedded_study_is_the_reference_works() {
         load_study(None, &Overrides::default()).unwrap(),
         Study::default()
     );
-    // An empty file is the reference study too (every key defaults).
-    assert_eq!(parse("").unwrap(), Study::default());
+    // An empty file takes the built-in defaults: the reference values, except the name
+    // (the file's stem) and the LQR weights (Bryson's, scaled from the arm, at the
+    // reference arm's scales), which the reference study pins.
+    let mut expected = Study::default();
+    expected.name = "t".into();
+    expected.control.lqr.preset = sfm_place::model::LqrPreset::Bryson;
+    assert_eq!(parse("").unwrap(), expected);
 }
 
 #[test]
@@ -124,12 +129,21 @@ fn overrides_work() {
     };
     let mut raw = parse_study(EMBEDDED_STUDY, EMBEDDED_STUDY_NAME).unwrap();
     raw.apply(&o);
-    let s = raw.into_study(EMBEDDED_STUDY_NAME).unwrap();
+    // `modes` uses no controller: the reference study's 2-mode paper Q does not matter.
+    let s = raw
+        .clone()
+        .resolve(EMBEDDED_STUDY_NAME, sfm_place::io::Needs::MODES)
+        .unwrap();
     assert_eq!(s.layout.starts(), &[0.1]);
     assert_eq!((s.mesh.elements, s.mesh.boundary), (40, Boundary::Hub));
-    // --modes raises the plant to at least the count; the paper Q length (4) is then left
-    // to the controller, which is where Q is used.
+    // modes.plant follows the count (the reference study leaves it unset).
     assert_eq!((s.modes.count, s.modes.plant), (4, 4));
+    // A command with the controller: the pinned paper Q has 4 entries, not 2 x 4.
+    let e = raw.into_study(EMBEDDED_STUDY_NAME).unwrap_err().to_string();
+    assert!(
+        e.contains("control.lqr.q") && e.contains("8 entries"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -289,7 +303,10 @@ fn number_rules_captures_errors() {
         ),
         ("[control.lqr]\nq = [1.0, 2.0, -3.0, 4.0]", "control.lqr.q"),
         ("[control.lqr]\nq = [1.0, 2.0, nan, 4.0]", "control.lqr.q"),
-        ("[control.lqr]\nq = [1.0, 2.0]", "control.lqr.q"),
+        (
+            "[control.lqr]\npreset = \"paper\"\nq = [1.0, 2.0]",
+            "control.lqr.q",
+        ),
         ("[control.lqr]\nr_torque = 0.0", "control.lqr.r_torque"),
         ("[control.lqr]\nr_voltage = -3.0", "control.lqr.r_voltage"),
         ("[control.lqr]\nbryson_tip = 0.0", "control.lqr.bryson_tip"),

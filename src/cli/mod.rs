@@ -10,11 +10,23 @@ use std::process::ExitCode;
 use anyhow::Context as _;
 use clap::Parser;
 
+/// `println!` that ends the program quietly on a closed pipe ([`write_stdout`]).
+macro_rules! outln {
+    () => {
+        $crate::cli::write_stdout(format_args!("\n"))
+    };
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 pub mod args;
 pub mod commands;
 
 use args::Cli;
-use sfm_place::io::{create_output_dir, load_study, study_to_toml, write_atomic, Overrides};
+use sfm_place::io::{
+    create_output_dir, load_study_for, mesh_warnings, study_to_toml, write_atomic, Needs, Overrides,
+};
 use sfm_place::model::Study;
 
 /// Parses the command line and runs the command. Usage errors (and `--help`) are handled
@@ -74,10 +86,30 @@ pub struct Context {
 }
 
 impl Context {
-    /// Loads and checks the study (embedded one unless `--study`), with the command's
-    /// overrides. Creates nothing on disk: a bad study leaves no output behind.
-    pub fn new(global: &args::GlobalArgs, overrides: &Overrides) -> anyhow::Result<Self> {
-        let study = load_study(global.study.as_deref(), overrides)?;
+    /// Loads the study (embedded one unless `--study`) with the command's overrides and
+    /// checks what the command uses (`needs`). Warns on stderr when the mesh cannot have
+    /// `mesh.elements` elements for the study's layout. Creates nothing on disk: a bad
+    /// study leaves no output behind.
+    pub fn new(
+        global: &args::GlobalArgs,
+        overrides: &Overrides,
+        needs: Needs,
+    ) -> anyhow::Result<Self> {
+        let study = load_study_for(global.study.as_deref(), overrides, needs)?;
+        Self::from_study(global, study, needs)
+    }
+
+    /// The context of an already checked study (checked for `needs`).
+    pub fn from_study(
+        global: &args::GlobalArgs,
+        study: Study,
+        needs: Needs,
+    ) -> anyhow::Result<Self> {
+        if needs.layout {
+            for w in mesh_warnings(&study) {
+                eprintln!("warning: {w}");
+            }
+        }
         let out = global
             .out
             .clone()
@@ -102,8 +134,23 @@ impl Context {
     /// Prints a line unless `--quiet`.
     pub fn say(&self, text: impl std::fmt::Display) {
         if !self.quiet {
-            println!("{text}");
+            outln!("{text}");
         }
+    }
+}
+
+/// Writes formatted text to stdout. A closed pipe (`sfm-place … | head -1`) ends the
+/// program quietly with status 0: the reader has all it wants. Another write error is
+/// reported on stderr and ends it with status 1.
+pub fn write_stdout(args: std::fmt::Arguments) {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: writing to stdout: {e}");
+        std::process::exit(1);
     }
 }
 

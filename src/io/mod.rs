@@ -38,8 +38,8 @@ pub use report_study::{
 };
 pub use sim_report::{SimRun, SimulationReport, MAX_ROWS, STRAIN_POINTS};
 pub use study::{
-    load_raw_study, load_study, parse_study, study_to_toml, ActuatorFile, BeamFile, ControlFile,
-    DampingFile, HubFile, KappaFile, LqrFile, MeshFile, ModesFile, Overrides, PlacementFile,
-    PztFile, SimulationFile, SmcFile, StudyFile, TipFile, TrajectoryFile, COMMAND_LINE,
-    EMBEDDED_STUDY, EMBEDDED_STUDY_NAME, MAX_ELEMENTS,
+    load_raw_study, load_study, load_study_for, mesh_warnings, parse_study, study_to_toml,
+    ActuatorFile, BeamFile, ControlFile, DampingFile, HubFile, KappaFile, LqrFile, MeshFile,
+    ModesFile, Needs, Overrides, PlacementFile, PztFile, SimulationFile, SmcFile, StudyFile,
+    TipFile, TrajectoryFile, COMMAND_LINE, EMBEDDED_STUDY, EMBEDDED_STUDY_NAME, MAX_ELEMENTS,
 };

@@ -24,15 +24,17 @@
 //! assert!((study.arm.beam.length - 0.5).abs() < 1e-15);
 //! ```
 
+use std::cell::RefCell;
+use std::collections::BTreeSet;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::model::{
-    Actuator, Arm, Beam, Boundary, ControlSettings, FastDesign, FastState, Hub, KappaModel, Layout,
-    LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts, PiezoHubCoupling, PztSettings,
-    SimulationSettings, SmcSettings, Study, Tip, TrajectorySettings,
+    Actuator, Arm, Beam, Boundary, BrysonScales, ControlSettings, FastDesign, FastState, Hub,
+    KappaModel, Layout, LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts,
+    PiezoHubCoupling, PztSettings, SimulationSettings, SmcSettings, Study, Tip, TrajectorySettings,
 };
 
 /// Text of the reference study `studies/paper.toml`, used when no `--study` is given.
@@ -50,9 +52,6 @@ pub const MAX_ELEMENTS: usize = crate::fe::MAX_ELEMENTS;
 /// Largest accepted `modes.count` and `modes.plant` ([`crate::fe::MAX_MODES`]).
 pub const MAX_MODES: usize = crate::fe::MAX_MODES;
 
-/// Relative tolerance for "the step divides the control period".
-const DIVIDES_TOL: f64 = 1e-9;
-
 /// Command-line values that override study keys (applied by [`StudyFile::apply`]).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Overrides {
@@ -62,7 +61,7 @@ pub struct Overrides {
     pub elements: Option<usize>,
     /// `--boundary clamped|hub` → `mesh.boundary`.
     pub boundary: Option<Boundary>,
-    /// `--modes N` → `modes.count`, and `modes.plant` raised to at least N.
+    /// `--modes N` → `modes.count` (as the key: `modes.plant` follows unless set).
     pub modes: Option<usize>,
 }
 
@@ -70,8 +69,9 @@ pub struct Overrides {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StudyFile {
-    /// `name`.
-    pub name: String,
+    /// `name`; unset: the study file's stem.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
     /// `[beam]`.
     pub beam: BeamFile,
     /// `[hub]`.
@@ -97,6 +97,9 @@ pub struct StudyFile {
     /// TOML keys set by command-line overrides, with the flag that set them.
     #[serde(skip)]
     overridden: Vec<(&'static str, &'static str)>,
+    /// TOML paths of the keys the parsed text sets (e.g. `modes.count`).
+    #[serde(skip)]
+    set_keys: BTreeSet<String>,
 }
 
 /// `[beam]` keys (m, kg/m³, Pa).
@@ -199,7 +202,9 @@ impl<'de> Deserialize<'de> for KappaFile {
 #[serde(default, deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct PlacementFile {
-    pub pairs: Vec<f64>,
+    /// Unset: the reference layout (checked only by commands that use a layout).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pairs: Option<Vec<f64>>,
     pub min_gap: f64,
 }
 
@@ -218,7 +223,9 @@ pub struct MeshFile {
 #[allow(missing_docs)]
 pub struct ModesFile {
     pub count: usize,
-    pub plant: usize,
+    /// Unset: `count`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant: Option<usize>,
 }
 
 /// `[damping]` keys.
@@ -245,7 +252,9 @@ pub struct TrajectoryFile {
 #[allow(missing_docs)]
 pub struct SimulationFile {
     pub duration: f64,
-    pub step: f64,
+    /// Unset: [`SimulationSettings::default_step`] of `control_rate`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step: Option<f64>,
     pub control_rate: f64,
     pub initial_q: Vec<f64>,
     pub initial_rate: f64,
@@ -282,13 +291,23 @@ pub struct SmcFile {
 #[serde(default, deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct LqrFile {
-    pub preset: LqrPreset,
-    pub q: Vec<f64>,
+    /// Unset: [`LqrPreset::Bryson`].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preset: Option<LqrPreset>,
+    /// Unset: the reference study's Q (two modes).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q: Option<Vec<f64>>,
     pub r_torque: f64,
     pub r_voltage: f64,
-    pub bryson_tip: f64,
-    pub bryson_torque: f64,
-    pub bryson_voltage: f64,
+    /// Unset: derived from the arm ([`BrysonScales::for_arm`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bryson_tip: Option<f64>,
+    /// Unset: derived from the torque limit ([`BrysonScales::for_arm`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bryson_torque: Option<f64>,
+    /// Unset: the voltage limit ([`BrysonScales::for_arm`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bryson_voltage: Option<f64>,
     pub bryson_scale: f64,
     pub lqr: LqrKind,
     pub fast_state: FastState,
@@ -312,7 +331,7 @@ impl From<&Study> for StudyFile {
         let p = &a.actuator;
         let c = &s.control;
         StudyFile {
-            name: s.name.clone(),
+            name: Some(s.name.clone()),
             beam: BeamFile {
                 length: a.beam.length,
                 width: a.beam.width,
@@ -343,7 +362,7 @@ impl From<&Study> for StudyFile {
                 },
             },
             placement: PlacementFile {
-                pairs: s.layout.starts().to_vec(),
+                pairs: Some(s.layout.starts().to_vec()),
                 min_gap: s.min_gap,
             },
             mesh: MeshFile {
@@ -352,7 +371,7 @@ impl From<&Study> for StudyFile {
             },
             modes: ModesFile {
                 count: s.modes.count,
-                plant: s.modes.plant,
+                plant: Some(s.modes.plant),
             },
             damping: DampingFile {
                 ratio: s.damping_ratio,
@@ -364,7 +383,7 @@ impl From<&Study> for StudyFile {
             },
             simulation: SimulationFile {
                 duration: s.simulation.duration,
-                step: s.simulation.step,
+                step: Some(s.simulation.step),
                 control_rate: s.simulation.control_rate,
                 initial_q: s.simulation.initial_q.clone(),
                 initial_rate: s.simulation.initial_rate,
@@ -382,13 +401,13 @@ impl From<&Study> for StudyFile {
                     boundary_layer: c.smc.boundary_layer,
                 },
                 lqr: LqrFile {
-                    preset: c.lqr.preset,
-                    q: c.lqr.q.clone(),
+                    preset: Some(c.lqr.preset),
+                    q: Some(c.lqr.q.clone()),
                     r_torque: c.lqr.r_torque,
                     r_voltage: c.lqr.r_voltage,
-                    bryson_tip: c.lqr.bryson_tip,
-                    bryson_torque: c.lqr.bryson_torque,
-                    bryson_voltage: c.lqr.bryson_voltage,
+                    bryson_tip: Some(c.lqr.bryson_tip),
+                    bryson_torque: Some(c.lqr.bryson_torque),
+                    bryson_voltage: Some(c.lqr.bryson_voltage),
                     bryson_scale: c.lqr.bryson_scale,
                     lqr: c.lqr.lqr,
                     fast_state: c.lqr.fast_state,
@@ -399,6 +418,7 @@ impl From<&Study> for StudyFile {
                 },
             },
             overridden: Vec::new(),
+            set_keys: BTreeSet::new(),
         }
     }
 }
@@ -413,9 +433,24 @@ macro_rules! default_from_study {
     };
 }
 
+/// The built-in defaults: the reference study's values, except the keys whose default
+/// follows the rest of the study (left unset: `name`, `placement.pairs`, `modes.plant`,
+/// `simulation.step`, `control.lqr.preset`, `control.lqr.q`, `control.lqr.bryson_tip`,
+/// `bryson_torque`, `bryson_voltage`).
 impl Default for StudyFile {
     fn default() -> Self {
-        StudyFile::from(&Study::default())
+        let mut f = StudyFile::from(&Study::default());
+        f.name = None;
+        f.placement.pairs = None;
+        f.modes.plant = None;
+        f.simulation.step = None;
+        let l = &mut f.control.lqr;
+        l.preset = None;
+        l.q = None;
+        l.bryson_tip = None;
+        l.bryson_torque = None;
+        l.bryson_voltage = None;
+        f
     }
 }
 
@@ -449,7 +484,29 @@ impl Default for PztFile {
 /// Syntax errors, wrong types and unknown keys become [`Error::Study`] with the TOML path
 /// of the offending key and its line.
 pub fn parse_study(text: &str, file: &str) -> Result<StudyFile> {
-    toml::from_str::<StudyFile>(text).map_err(|e| toml_error(&e, text, file))
+    let mut raw = toml::from_str::<StudyFile>(text).map_err(|e| toml_error(&e, text, file))?;
+    // The text parsed as a study, so it is a valid TOML table.
+    if let Ok(table) = toml::from_str::<toml::Table>(text) {
+        collect_keys("", &table, &mut raw.set_keys);
+    }
+    Ok(raw)
+}
+
+/// The TOML paths of the leaf keys of `table` (tables recursed, arrays are leaves).
+fn collect_keys(prefix: &str, table: &toml::Table, out: &mut BTreeSet<String>) {
+    for (k, v) in table {
+        let path = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(t) => collect_keys(&path, t, out),
+            _ => {
+                out.insert(path);
+            }
+        }
+    }
 }
 
 /// Reads and parses a study: the file at `path`, or the embedded reference study when
@@ -458,8 +515,13 @@ pub fn parse_study(text: &str, file: &str) -> Result<StudyFile> {
 ///
 /// A study file that cannot be read is bad input (`Error::Study` with key `--study`).
 pub fn load_study(path: Option<&Path>, overrides: &Overrides) -> Result<Study> {
+    load_study_for(path, overrides, Needs::ALL)
+}
+
+/// [`load_study`] validating only what a command uses ([`Needs`]).
+pub fn load_study_for(path: Option<&Path>, overrides: &Overrides, needs: Needs) -> Result<Study> {
     let (raw, file) = load_raw_study(path, overrides)?;
-    raw.into_study(&file)
+    raw.resolve(&file, needs)
 }
 
 /// The first half of [`load_study`]: reads and parses the study and applies `overrides`,
@@ -560,107 +622,187 @@ fn clean_key(k: &str) -> String {
 // ---------------------------------------------------------------------------------------
 // Overrides and validation.
 
+/// What a command uses of the study, so that it validates only that: a key the command
+/// does not use never stops it. The arm, mesh, mode counts, damping and trajectory are
+/// always checked; every key that is set must also hold a value of the right kind
+/// (finite, positive, …) whatever the command.
+///
+/// # Examples
+///
+/// ```
+/// use sfm_place::io::{parse_study, Needs};
+/// // A 0.2 m beam: the reference layout (a pair at 0.255 m) does not fit, but a
+/// // frequency sweep does not use a layout.
+/// let raw = parse_study("[beam]\nlength = 0.2\n", "short.toml").unwrap();
+/// assert!(raw.clone().resolve("short.toml", Needs::NONE).is_ok());
+/// let err = raw.resolve("short.toml", Needs::ALL).unwrap_err().to_string();
+/// assert!(err.contains("placement.pairs"));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Needs {
+    /// The study's own layout `placement.pairs` (simulate, modes).
+    pub layout: bool,
+    /// The closed-loop controller (`[control]`, Q and R of the fast LQR).
+    pub controller: bool,
+    /// The time simulation (`[simulation]`: step, initial state).
+    pub simulation: bool,
+}
+
+impl Needs {
+    /// Nothing beyond the arm and its modes (frequency sweeps and searches).
+    pub const NONE: Needs = Needs {
+        layout: false,
+        controller: false,
+        simulation: false,
+    };
+    /// Everything (simulate, the study pipeline).
+    pub const ALL: Needs = Needs {
+        layout: true,
+        controller: true,
+        simulation: true,
+    };
+    /// `modes`: the layout, no controller.
+    pub const MODES: Needs = Needs {
+        layout: true,
+        controller: false,
+        simulation: false,
+    };
+
+    /// A sweep or search: closed-loop criteria simulate the controlled arm; the layouts
+    /// are the search's own.
+    pub fn for_criteria(closed_loop: bool) -> Needs {
+        Needs {
+            layout: false,
+            controller: closed_loop,
+            simulation: closed_loop,
+        }
+    }
+}
+
 impl StudyFile {
-    /// Applies command-line overrides (they win over the file). Validation in
-    /// [`StudyFile::into_study`] then checks them like file values, naming the flag.
+    /// Applies command-line overrides (they win over the file, and count as set keys).
+    /// Validation in [`StudyFile::resolve`] then checks them like file values, naming the
+    /// flag. `--modes N` sets `modes.count` exactly as the key does: `modes.plant` follows
+    /// it unless the study sets `modes.plant`.
     pub fn apply(&mut self, o: &Overrides) {
         if let Some(p) = &o.placement {
-            self.placement.pairs = p.clone();
-            self.overridden.push(("placement.pairs", "--placement"));
+            self.placement.pairs = Some(p.clone());
+            self.set_by_flag("placement.pairs", "--placement");
         }
         if let Some(n) = o.elements {
             self.mesh.elements = n;
-            self.overridden.push(("mesh.elements", "--elements"));
+            self.set_by_flag("mesh.elements", "--elements");
         }
         if let Some(b) = o.boundary {
             self.mesh.boundary = b;
-            self.overridden.push(("mesh.boundary", "--boundary"));
+            self.set_by_flag("mesh.boundary", "--boundary");
         }
         if let Some(n) = o.modes {
             self.modes.count = n;
-            self.modes.plant = self.modes.plant.max(n);
-            self.overridden.push(("modes.count", "--modes"));
-            self.overridden.push(("modes.plant", "--modes"));
+            self.set_by_flag("modes.count", "--modes");
         }
     }
 
-    /// Validates every value and builds the checked [`Study`]. `file` names the source in
-    /// error messages.
-    ///
-    /// Rules: every number finite; lengths, densities, moduli, hub inertia, voltage and
-    /// torque limits, gains that scale a term (λ, k1, k2, r_τ, r_U, Bryson scales) > 0;
-    /// tip mass, tip rotary inertia, hub radius, min_gap, δ, k3, boundary layer, Q
-    /// entries, rate gain ≥ 0; `actuator.d31 ≠ 0`; `actuator.length ≤ beam.length`; pairs
-    /// on the beam and not overlapping ([`Layout::validate`]); `1 ≤ mesh.elements ≤ 1000`;
-    /// `1 ≤ modes.count ≤ modes.plant ≤ min(2·mesh.elements, 30)`; `0 ≤ damping.ratio < 1`;
-    /// `t_end > 0`; `duration > 0`; `step > 0` dividing `1/control_rate` (1e-9 relative);
-    /// `initial_q` no longer than `modes.plant`; with `preset = "paper"`, `q` has
-    /// `2·modes.count` entries (unless `modes.count` was overridden on the command line:
-    /// then the controller checks the length where it uses Q).
+    /// Records that the command-line `flag` set the key `key`: errors on that key name the
+    /// flag. For command-specific flags that write into the raw study.
+    pub fn set_by_flag(&mut self, key: &'static str, flag: &'static str) {
+        self.overridden.retain(|(k, _)| *k != key);
+        self.overridden.push((key, flag));
+    }
+
+    /// [`StudyFile::resolve`] with everything needed ([`Needs::ALL`]).
     pub fn into_study(self, file: &str) -> Result<Study> {
+        self.resolve(file, Needs::ALL)
+    }
+
+    /// Validates what a command uses (`needs`) and builds the checked [`Study`]. `file`
+    /// names the source in error messages; an unset `name` is the file's stem.
+    ///
+    /// All errors are reported at once: one is an [`Error::Study`], several are an
+    /// [`Error::StudyErrors`] (one line each). Where a valid value exists, the reason
+    /// suggests one.
+    ///
+    /// Defaults that follow the study: `modes.plant` = `modes.count`; `simulation.step` =
+    /// 1e-4 s if it divides the control period, else the nearest step that does;
+    /// `control.lqr.preset` = `"bryson"` with scales from the arm ([`BrysonScales`]).
+    ///
+    /// Rules, always: every number finite; lengths, densities, moduli, hub inertia,
+    /// voltage and torque limits, gains that scale a term (λ, k1, k2, r_τ, r_U, Bryson
+    /// scales), duration, control rate > 0; tip mass, tip rotary inertia, hub radius,
+    /// min_gap, δ, k3, boundary layer, Q entries, rate gain ≥ 0; `actuator.d31 ≠ 0`;
+    /// `actuator.length ≤ beam.length`; `1 ≤ mesh.elements ≤ MAX_ELEMENTS`;
+    /// `1 ≤ modes.count ≤ modes.plant ≤ min(2·mesh.elements, MAX_MODES)`;
+    /// `0 ≤ damping.ratio < 1`; `t_end > 0`. With `needs.layout`: the pairs lie on the
+    /// beam and do not overlap ([`Layout::validate`]). With `needs.simulation`:
+    /// `step > 0` divides `1/control_rate` ([`DIVIDES_TOL`](crate::model::DIVIDES_TOL) relative) and `initial_q` is
+    /// no longer than `modes.plant`. With `needs.controller` and `preset = "paper"`: `q`
+    /// has `2·modes.count` entries.
+    pub fn resolve(self, file: &str, needs: Needs) -> Result<Study> {
         let c = Checker {
             file,
             overridden: &self.overridden,
+            errors: RefCell::new(Vec::new()),
         };
-        if self.name.is_empty()
-            || self.name.starts_with('.')
-            || self.name.contains(['/', '\\'])
-            || self.name.chars().any(char::is_control)
-        {
-            return Err(c.err(
-                "name",
-                format!(
-                    "{:?} cannot be used as a folder name (non-empty, no '/', '\\', no leading '.')",
-                    self.name
-                ),
-            ));
-        }
+        let name = match &self.name {
+            Some(n) => {
+                if !valid_name(n) {
+                    c.push(
+                        "name",
+                        format!(
+                            "{n:?} cannot be used as a folder name (non-empty, no '/', '\\', no leading '.')"
+                        ),
+                    );
+                }
+                n.clone()
+            }
+            None => name_from_file(file),
+        };
         let b = &self.beam;
         let beam = Beam {
-            length: c.positive("beam.length", b.length)?,
-            width: c.positive("beam.width", b.width)?,
-            thickness: c.positive("beam.thickness", b.thickness)?,
-            density: c.positive("beam.density", b.density)?,
-            youngs_modulus: c.positive("beam.youngs_modulus", b.youngs_modulus)?,
+            length: c.positive("beam.length", b.length),
+            width: c.positive("beam.width", b.width),
+            thickness: c.positive("beam.thickness", b.thickness),
+            density: c.positive("beam.density", b.density),
+            youngs_modulus: c.positive("beam.youngs_modulus", b.youngs_modulus),
         };
         let hub = Hub {
-            inertia: c.positive("hub.inertia", self.hub.inertia)?,
-            radius: c.non_negative("hub.radius", self.hub.radius)?,
+            inertia: c.positive("hub.inertia", self.hub.inertia),
+            radius: c.non_negative("hub.radius", self.hub.radius),
         };
         let tip = Tip {
-            mass: c.non_negative("tip.mass", self.tip.mass)?,
-            rotary_inertia: c.non_negative("tip.rotary_inertia", self.tip.rotary_inertia)?,
+            mass: c.non_negative("tip.mass", self.tip.mass),
+            rotary_inertia: c.non_negative("tip.rotary_inertia", self.tip.rotary_inertia),
         };
         let p = &self.actuator;
-        let d31 = c.finite("actuator.d31", p.d31)?;
-        if d31.abs() < f64::MIN_POSITIVE {
-            return Err(c.err(
+        let d31 = c.finite("actuator.d31", p.d31);
+        if d31.is_finite() && d31.abs() < f64::MIN_POSITIVE {
+            c.push(
                 "actuator.d31",
                 "must not be zero (the pairs would do nothing)",
-            ));
+            );
         }
         let actuator = Actuator {
-            length: c.positive("actuator.length", p.length)?,
-            width: c.positive("actuator.width", p.width)?,
-            thickness: c.positive("actuator.thickness", p.thickness)?,
-            density: c.positive("actuator.density", p.density)?,
-            youngs_modulus: c.positive("actuator.youngs_modulus", p.youngs_modulus)?,
+            length: c.positive("actuator.length", p.length),
+            width: c.positive("actuator.width", p.width),
+            thickness: c.positive("actuator.thickness", p.thickness),
+            density: c.positive("actuator.density", p.density),
+            youngs_modulus: c.positive("actuator.youngs_modulus", p.youngs_modulus),
             d31,
-            max_voltage: c.positive("actuator.max_voltage", p.max_voltage)?,
+            max_voltage: c.positive("actuator.max_voltage", p.max_voltage),
             kappa_model: match p.kappa_model {
                 KappaFile::Paper => KappaModel::Paper,
                 KappaFile::BlockForce => KappaModel::BlockForce,
-                KappaFile::Value(v) => KappaModel::Value(c.positive("actuator.kappa_model", v)?),
+                KappaFile::Value(v) => KappaModel::Value(c.positive("actuator.kappa_model", v)),
             },
         };
-        if actuator.length > beam.length {
-            return Err(c.err(
+        if c.is_clean() && actuator.length > beam.length {
+            c.push(
                 "actuator.length",
                 format!(
-                    "the patch ({} m) is longer than the beam ({} m)",
-                    actuator.length, beam.length
+                    "the patch ({} m) is longer than the beam ({} m); use actuator.length ≤ {} m",
+                    actuator.length, beam.length, beam.length
                 ),
-            ));
+            );
         }
         let arm = Arm {
             beam,
@@ -668,171 +810,253 @@ impl StudyFile {
             tip,
             actuator,
         };
+        let arm_ok = c.is_clean();
 
-        let min_gap = c.non_negative("placement.min_gap", self.placement.min_gap)?;
-        for (i, &a) in self.placement.pairs.iter().enumerate() {
+        let min_gap = c.non_negative("placement.min_gap", self.placement.min_gap);
+        let pairs_set = self.placement.pairs.is_some();
+        let pairs = self
+            .placement
+            .pairs
+            .clone()
+            .unwrap_or_else(|| Study::default().layout.starts().to_vec());
+        for (i, &a) in pairs.iter().enumerate() {
             if !a.is_finite() {
-                return Err(c.err(
+                c.push(
                     "placement.pairs",
                     format!("pair {} start {a} is not a finite number", i + 1),
-                ));
+                );
             }
         }
-        let layout = Layout::new(self.placement.pairs.clone());
-        layout.validate(&arm, min_gap).map_err(|e| match e {
-            Error::InvalidParameter { reason, .. } => c.err("placement.pairs", reason),
-            other => other,
-        })?;
+        let layout = Layout::new(pairs.clone());
+        if needs.layout && arm_ok && c.is_clean() {
+            if let Err(e) = layout.validate(&arm, min_gap) {
+                let reason = match e {
+                    Error::InvalidParameter { reason, .. } => reason,
+                    other => other.to_string(),
+                };
+                let hint = match fitting_layout(&arm, pairs.len(), min_gap) {
+                    Some(f) => format!("e.g. placement.pairs = {f:?}"),
+                    None => "e.g. placement.pairs = [] (the bare beam)".into(),
+                };
+                if pairs_set {
+                    c.push("placement.pairs", format!("{reason}; {hint}"));
+                } else {
+                    c.push(
+                        "placement.pairs",
+                        format!(
+                            "the default layout {pairs:?} does not fit this arm ({reason}); this command uses a layout: set placement.pairs in the study or pass --placement, {hint}"
+                        ),
+                    );
+                }
+            }
+        }
 
         let elements = self.mesh.elements;
         if !(1..=MAX_ELEMENTS).contains(&elements) {
-            return Err(c.err(
+            c.push(
                 "mesh.elements",
-                format!("must be between 1 and {MAX_ELEMENTS} (got {elements})"),
-            ));
+                format!(
+                    "must be between 1 and {MAX_ELEMENTS} (got {elements}); use e.g. mesh.elements = 100"
+                ),
+            );
         }
         let mesh = MeshSettings {
             elements,
             boundary: self.mesh.boundary,
         };
-        let (count, plant) = (self.modes.count, self.modes.plant);
+        let count = self.modes.count;
+        let plant_set = self.modes.plant.is_some();
+        let plant = self.modes.plant.unwrap_or(count);
         if count < 1 {
-            return Err(c.err("modes.count", "must be at least 1"));
+            c.push(
+                "modes.count",
+                "must be at least 1; use e.g. modes.count = 2",
+            );
         }
         if plant < count {
-            return Err(c.err(
-                "modes.plant",
-                format!("must be at least modes.count = {count} (got {plant})"),
-            ));
-        }
-        if plant > MAX_MODES {
-            let key = if count > MAX_MODES {
-                "modes.count"
-            } else {
-                "modes.plant"
-            };
-            return Err(c.err(
-                key,
-                format!(
-                    "must be at most {MAX_MODES} (got {})",
-                    if count > MAX_MODES { count } else { plant }
-                ),
-            ));
-        }
-        if plant > 2 * elements {
-            return Err(c.err(
+            c.push(
                 "modes.plant",
                 format!(
-                    "{plant} modes need more than {elements} elements (at most 2 modes per element)"
+                    "must be at least modes.count = {count} (got {plant}); use modes.plant = {count}, or leave it out (it follows modes.count)"
                 ),
-            ));
+            );
         }
-        let damping_ratio = c.finite("damping.ratio", self.damping.ratio)?;
-        if !(0.0..1.0).contains(&damping_ratio) {
-            return Err(c.err(
+        if count > MAX_MODES {
+            c.push(
+                "modes.count",
+                format!("must be at most {MAX_MODES} (got {count})"),
+            );
+        } else if plant > MAX_MODES {
+            c.push(
+                "modes.plant",
+                format!("must be at most {MAX_MODES} (got {plant})"),
+            );
+        }
+        if count >= 1 && plant <= MAX_MODES && (1..=MAX_ELEMENTS).contains(&elements) {
+            if plant > 2 * elements {
+                let need = plant.div_ceil(2);
+                let (key, what) = if plant_set && plant > count {
+                    ("modes.plant", "modes.plant")
+                } else if c.is_set(&self, "mesh.elements") && !c.is_set(&self, "modes.count") {
+                    ("mesh.elements", "modes.count")
+                } else {
+                    ("modes.count", "modes.count")
+                };
+                c.push(
+                    key,
+                    format!(
+                        "{plant} modes need more than {elements} element{} (at most 2 modes per element); use {what} ≤ {} or mesh.elements ≥ {need}",
+                        if elements == 1 { "" } else { "s" },
+                        2 * elements
+                    ),
+                );
+            }
+        }
+        let damping_ratio = c.finite("damping.ratio", self.damping.ratio);
+        if damping_ratio.is_finite() && !(0.0..1.0).contains(&damping_ratio) {
+            c.push(
                 "damping.ratio",
-                format!("must satisfy 0 <= ratio < 1 (got {damping_ratio})"),
-            ));
+                format!("must satisfy 0 <= ratio < 1 (got {damping_ratio}); use e.g. damping.ratio = 0.01"),
+            );
         }
         let trajectory = TrajectorySettings {
-            theta0: c.finite("trajectory.theta0", self.trajectory.theta0)?,
-            theta_end: c.finite("trajectory.theta_end", self.trajectory.theta_end)?,
-            t_end: c.positive("trajectory.t_end", self.trajectory.t_end)?,
+            theta0: c.finite("trajectory.theta0", self.trajectory.theta0),
+            theta_end: c.finite("trajectory.theta_end", self.trajectory.theta_end),
+            t_end: c.positive("trajectory.t_end", self.trajectory.t_end),
         };
 
         let s = &self.simulation;
-        let duration = c.positive("simulation.duration", s.duration)?;
-        let step = c.positive("simulation.step", s.step)?;
-        let control_rate = c.positive("simulation.control_rate", s.control_rate)?;
-        let ratio = 1.0 / (control_rate * step);
-        if ratio.round() < 1.0 || (ratio - ratio.round()).abs() > DIVIDES_TOL * ratio {
-            return Err(c.err(
-                "simulation.step",
-                format!(
-                    "{step} s must divide the control period 1/control_rate = {} s (ratio {ratio})",
-                    1.0 / control_rate
-                ),
-            ));
-        }
+        let duration = c.positive("simulation.duration", s.duration);
+        let control_rate = c.positive("simulation.control_rate", s.control_rate);
+        let rate_ok = control_rate.is_finite() && control_rate > 0.0;
+        let step = match s.step {
+            Some(step) => {
+                let step = c.positive("simulation.step", step);
+                if needs.simulation
+                    && rate_ok
+                    && step.is_finite()
+                    && step > 0.0
+                    && !SimulationSettings::divides(step, control_rate)
+                {
+                    let period = 1.0 / control_rate;
+                    let near = SimulationSettings::nearest_dividing_step(step, control_rate);
+                    c.push(
+                        "simulation.step",
+                        format!(
+                            "{step} s must divide the control period 1/control_rate = {period} s (ratio {}); use simulation.step = {near} (= {period}/{})",
+                            period / step,
+                            (period / near).round()
+                        ),
+                    );
+                }
+                step
+            }
+            None if rate_ok => SimulationSettings::default_step(control_rate),
+            None => SimulationSettings::REFERENCE_STEP,
+        };
         for (i, &q) in s.initial_q.iter().enumerate() {
-            c.finite_at("simulation.initial_q", i, q)?;
+            c.finite_at("simulation.initial_q", i, q);
         }
-        if s.initial_q.len() > plant {
-            return Err(c.err(
+        if needs.simulation && s.initial_q.len() > plant {
+            c.push(
                 "simulation.initial_q",
                 format!(
-                    "has {} entries but the plant has modes.plant = {plant} modes",
+                    "has {} entries but the plant has modes.plant = {plant} modes; give at most {plant} entries, or set modes.plant = {}",
+                    s.initial_q.len(),
                     s.initial_q.len()
                 ),
-            ));
+            );
         }
         let simulation = SimulationSettings {
             duration,
             step,
             control_rate,
             initial_q: s.initial_q.clone(),
-            initial_rate: c.finite("simulation.initial_rate", s.initial_rate)?,
+            initial_rate: c.finite("simulation.initial_rate", s.initial_rate),
             brake: s.brake,
         };
 
         let k = &self.control;
+        let max_torque = c.positive("control.max_torque", k.max_torque);
         let smc = SmcSettings {
-            lambda: c.positive("control.smc.lambda", k.smc.lambda)?,
-            delta: c.non_negative("control.smc.delta", k.smc.delta)?,
-            k1: c.positive("control.smc.k1", k.smc.k1)?,
-            k2: c.positive("control.smc.k2", k.smc.k2)?,
-            k3: c.non_negative("control.smc.k3", k.smc.k3)?,
-            boundary_layer: c.non_negative("control.smc.boundary_layer", k.smc.boundary_layer)?,
+            lambda: c.positive("control.smc.lambda", k.smc.lambda),
+            delta: c.non_negative("control.smc.delta", k.smc.delta),
+            k1: c.positive("control.smc.k1", k.smc.k1),
+            k2: c.positive("control.smc.k2", k.smc.k2),
+            k3: c.non_negative("control.smc.k3", k.smc.k3),
+            boundary_layer: c.non_negative("control.smc.boundary_layer", k.smc.boundary_layer),
         };
         let l = &k.lqr;
-        for (i, &q) in l.q.iter().enumerate() {
-            let q = c.finite_at("control.lqr.q", i, q)?;
-            if q < 0.0 {
-                return Err(c.err(
+        let preset = l.preset.unwrap_or(LqrPreset::Bryson);
+        let q_set = l.q.is_some();
+        let q =
+            l.q.clone()
+                .unwrap_or_else(|| LqrSettings::default().q.clone());
+        for (i, &v) in q.iter().enumerate() {
+            let v = c.finite_at("control.lqr.q", i, v);
+            if v < 0.0 {
+                c.push(
                     "control.lqr.q",
                     format!(
-                        "entry {} is negative ({q}); Q must be positive semidefinite",
+                        "entry {} is negative ({v}); Q must be positive semidefinite",
                         i + 1
                     ),
-                ));
+                );
             }
         }
-        let count_overridden = c.overridden.iter().any(|(k, _)| *k == "modes.count");
-        if l.preset == LqrPreset::Paper && !count_overridden && l.q.len() != 2 * count {
-            return Err(c.err(
-                "control.lqr.q",
+        if needs.controller && preset == LqrPreset::Paper && count >= 1 && q.len() != 2 * count {
+            let order = "ordered as the fast state: the tip deflections of modes 1..n (m), then their rates (m/s)";
+            let key = if q_set || !c.is_set(&self, "control.lqr.preset") {
+                "control.lqr.q"
+            } else {
+                "control.lqr.preset"
+            };
+            c.push(
+                key,
                 format!(
-                    "has {} entries but preset = \"paper\" needs 2 x modes.count = {}",
-                    l.q.len(),
+                    "q has {} entries but preset = \"paper\" needs 2 x modes.count = {}; give {} entries ({order}), or use preset = \"bryson\" (weights from the arm, any mode count)",
+                    q.len(),
+                    2 * count,
                     2 * count
                 ),
-            ));
+            );
         }
+        let scales = BrysonScales::for_arm(&arm, max_torque);
         let lqr = LqrSettings {
-            preset: l.preset,
-            q: l.q.clone(),
-            r_torque: c.positive("control.lqr.r_torque", l.r_torque)?,
-            r_voltage: c.positive("control.lqr.r_voltage", l.r_voltage)?,
-            bryson_tip: c.positive("control.lqr.bryson_tip", l.bryson_tip)?,
-            bryson_torque: c.positive("control.lqr.bryson_torque", l.bryson_torque)?,
-            bryson_voltage: c.positive("control.lqr.bryson_voltage", l.bryson_voltage)?,
-            bryson_scale: c.positive("control.lqr.bryson_scale", l.bryson_scale)?,
+            preset,
+            q,
+            r_torque: c.positive("control.lqr.r_torque", l.r_torque),
+            r_voltage: c.positive("control.lqr.r_voltage", l.r_voltage),
+            bryson_tip: match l.bryson_tip {
+                Some(v) => c.positive("control.lqr.bryson_tip", v),
+                None => scales.tip,
+            },
+            bryson_torque: match l.bryson_torque {
+                Some(v) => c.positive("control.lqr.bryson_torque", v),
+                None => scales.torque,
+            },
+            bryson_voltage: match l.bryson_voltage {
+                Some(v) => c.positive("control.lqr.bryson_voltage", v),
+                None => scales.voltage,
+            },
+            bryson_scale: c.positive("control.lqr.bryson_scale", l.bryson_scale),
             lqr: l.lqr,
             fast_state: l.fast_state,
             fast_design: l.fast_design,
         };
         let control = ControlSettings {
             piezo_hub_coupling: k.piezo_hub_coupling,
-            max_torque: c.positive("control.max_torque", k.max_torque)?,
+            max_torque,
             smc,
             lqr,
             pzt: PztSettings {
-                rate_gain: c.non_negative("control.pzt.rate_gain", k.pzt.rate_gain)?,
+                rate_gain: c.non_negative("control.pzt.rate_gain", k.pzt.rate_gain),
             },
         };
 
+        c.finish()?;
         Ok(Study {
-            name: self.name,
+            name,
             arm,
             layout,
             min_gap,
@@ -854,15 +1078,55 @@ impl TryFrom<StudyFile> for Study {
     }
 }
 
-/// Builds errors and checks numbers; maps keys set by an override to the flag.
+/// True for a name usable as a results folder: non-empty, no path separator, no leading
+/// dot, no control character.
+fn valid_name(n: &str) -> bool {
+    !(n.is_empty()
+        || n.starts_with('.')
+        || n.contains(['/', '\\'])
+        || n.chars().any(char::is_control))
+}
+
+/// The name of an unnamed study: the stem of its file (`my-arm.toml` → `my-arm`), or
+/// `study` when the source has no usable stem.
+fn name_from_file(file: &str) -> String {
+    Path::new(file)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .filter(|s| valid_name(s) && !s.starts_with('<'))
+        .unwrap_or("study")
+        .to_string()
+}
+
+/// A layout of `pairs` pairs (or fewer, down to none) that fits `arm` with gap `min_gap`:
+/// the pairs spread evenly from the root to the tip, starts rounded down to 0.1 mm.
+fn fitting_layout(arm: &Arm, pairs: usize, min_gap: f64) -> Option<Vec<f64>> {
+    let span = arm.beam.length - arm.actuator.length;
+    if span < 0.0 {
+        return None;
+    }
+    (1..=pairs.max(1)).rev().find_map(|p| {
+        let pitch = if p == 1 { 0.0 } else { span / (p - 1) as f64 };
+        let exact: Vec<f64> = (0..p).map(|i| i as f64 * pitch).collect();
+        let rounded: Vec<f64> = exact.iter().map(|a| (a * 1e4).floor() / 1e4).collect();
+        [rounded, exact]
+            .into_iter()
+            .find(|s| Layout::new(s.clone()).validate(arm, min_gap).is_ok())
+    })
+}
+
+/// Collects errors and checks numbers; maps keys set by an override to the flag. A check
+/// that fails records its error and returns the value as given, so that validation goes
+/// on and every error is reported.
 struct Checker<'a> {
     file: &'a str,
     overridden: &'a [(&'static str, &'static str)],
+    errors: RefCell<Vec<Error>>,
 }
 
 impl Checker<'_> {
-    fn err(&self, key: &str, reason: impl Into<String>) -> Error {
-        match self.overridden.iter().find(|(k, _)| *k == key) {
+    fn push(&self, key: &str, reason: impl Into<String>) {
+        let e = match self.overridden.iter().find(|(k, _)| *k == key) {
             Some((_, flag)) => Error::Study {
                 file: COMMAND_LINE.into(),
                 key: (*flag).into(),
@@ -873,45 +1137,92 @@ impl Checker<'_> {
                 key: key.into(),
                 reason: reason.into(),
             },
+        };
+        self.errors.borrow_mut().push(e);
+    }
+
+    fn is_clean(&self) -> bool {
+        self.errors.borrow().is_empty()
+    }
+
+    /// True when the study file or a flag set `key`.
+    fn is_set(&self, raw: &StudyFile, key: &str) -> bool {
+        raw.set_keys.contains(key) || self.overridden.iter().any(|(k, _)| *k == key)
+    }
+
+    fn finish(self) -> Result<()> {
+        let mut errors = self.errors.into_inner();
+        match errors.len() {
+            0 => Ok(()),
+            1 => Err(errors.remove(0)),
+            _ => Err(Error::StudyErrors(errors)),
         }
     }
 
-    fn finite(&self, key: &str, v: f64) -> Result<f64> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("must be a finite number (got {v})")))
+    fn finite(&self, key: &str, v: f64) -> f64 {
+        if !v.is_finite() {
+            self.push(key, format!("must be a finite number (got {v})"));
         }
+        v
     }
 
-    fn finite_at(&self, key: &str, i: usize, v: f64) -> Result<f64> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(self.err(
+    fn finite_at(&self, key: &str, i: usize, v: f64) -> f64 {
+        if !v.is_finite() {
+            self.push(
                 key,
                 format!("entry {} must be a finite number (got {v})", i + 1),
-            ))
+            );
         }
+        v
     }
 
-    fn positive(&self, key: &str, v: f64) -> Result<f64> {
-        let v = self.finite(key, v)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("must be positive (got {v})")))
+    fn positive(&self, key: &str, v: f64) -> f64 {
+        if !v.is_finite() {
+            self.push(key, format!("must be a finite number (got {v})"));
+        } else if v <= 0.0 {
+            self.push(key, format!("must be positive (got {v})"));
         }
+        v
     }
 
-    fn non_negative(&self, key: &str, v: f64) -> Result<f64> {
-        let v = self.finite(key, v)?;
-        if v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("must not be negative (got {v})")))
+    fn non_negative(&self, key: &str, v: f64) -> f64 {
+        if !v.is_finite() {
+            self.push(key, format!("must be a finite number (got {v})"));
+        } else if v < 0.0 {
+            self.push(key, format!("must not be negative (got {v})"));
         }
+        v
     }
+}
+
+/// Warnings about a checked study that is valid but not run quite as written: the mesh of
+/// the study's layout cannot have exactly `mesh.elements` elements when the pairs' edges
+/// need more nodes (each segment between edges gets at least one element) or when the
+/// per-segment rounding adds or drops one. Empty when the mesh is as asked.
+pub fn mesh_warnings(study: &Study) -> Vec<String> {
+    let asked = study.mesh.elements;
+    let Ok(mesh) = crate::fe::Mesh::build(&study.arm, &study.layout, asked) else {
+        return Vec::new();
+    };
+    let used = mesh.elements();
+    if used == asked {
+        return Vec::new();
+    }
+    let segments = study.layout.pairs() * 2 + 1;
+    let why = if used > asked {
+        format!(
+            "the pairs' edges split the beam into up to {segments} segments and each segment needs at least one element"
+        )
+    } else {
+        "each segment between the pairs' edges gets a whole number of elements (rounded)"
+            .to_string()
+    };
+    let bare = crate::fe::Mesh::build(&study.arm, &Layout::bare(), asked)
+        .map(|m| m.elements())
+        .unwrap_or(asked);
+    vec![format!(
+        "mesh.elements = {asked} asked, but the mesh with the pairs has {used} elements ({why}); the bare beam it is compared with has {bare}. Set mesh.elements ≥ {used} for meshes of a similar size"
+    )]
 }
 
 // ---------------------------------------------------------------------------------------

@@ -321,3 +321,100 @@ impl Default for Study {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Defaults that follow the rest of the study.
+
+/// Relative tolerance of "the integrator step divides the control period".
+pub const DIVIDES_TOL: f64 = 1e-9;
+
+impl SimulationSettings {
+    /// The reference integrator step (s), used whenever it divides the control period.
+    pub const REFERENCE_STEP: f64 = 1e-4;
+
+    /// True when `step` divides the control period `T_c = 1/control_rate`: the ratio
+    /// `r = T_c / step` is an integer ≥ 1 to within [`DIVIDES_TOL`] relative.
+    pub fn divides(step: f64, control_rate: f64) -> bool {
+        let ratio = 1.0 / (control_rate * step);
+        ratio.round() >= 1.0 && (ratio - ratio.round()).abs() <= DIVIDES_TOL * ratio
+    }
+
+    /// The step nearest to `step` that divides the control period:
+    /// `T_c / max(1, round(T_c / step))`, `T_c = 1/control_rate`.
+    pub fn nearest_dividing_step(step: f64, control_rate: f64) -> f64 {
+        let tc = 1.0 / control_rate;
+        tc / (tc / step).round().max(1.0)
+    }
+
+    /// The default step for a control rate: [`Self::REFERENCE_STEP`] if it divides the
+    /// control period, else the nearest step that does. Defaults to 1e-4 at 2000 Hz.
+    pub fn default_step(control_rate: f64) -> f64 {
+        if Self::divides(Self::REFERENCE_STEP, control_rate) {
+            Self::REFERENCE_STEP
+        } else {
+            Self::nearest_dividing_step(Self::REFERENCE_STEP, control_rate)
+        }
+    }
+}
+
+/// The scales of Bryson's rule for the fast LQR weights (`preset = "bryson"`):
+/// `Q = ρ diag(1/w², …, 1/(ω_1 w)², …)`, `R = diag(1/τ_B², 1/U_B², …)`, i.e. each state
+/// and input is weighed by the inverse square of its acceptable size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BrysonScales {
+    /// Tip-deflection scale w (m).
+    pub tip: f64,
+    /// Torque scale τ_B (N m).
+    pub torque: f64,
+    /// Voltage scale U_B (V).
+    pub voltage: f64,
+}
+
+impl BrysonScales {
+    /// Beam length over w: w = L/400 (1 mm on the 0.4 m reference beam).
+    pub const TIP_FRACTION: f64 = 400.0;
+    /// Torque limit over τ_B: τ_B = τ_max/500 (0.01 N m for the reference 5 N m).
+    pub const TORQUE_FRACTION: f64 = 500.0;
+
+    /// The default scales for an arm with torque limit `max_torque` (N m): `w = L/400`,
+    /// `τ_B = τ_max/500`, `U_B = U_max` (the pairs' voltage limit). On the reference arm
+    /// these are the reference values 1e-3 m, 0.01 N m and 200 V; on another arm they
+    /// scale with it, so the weights stay meaningful for any beam, limit and mode count
+    /// (the rate weight uses the arm's own first frequency ω_1).
+    pub fn for_arm(arm: &Arm, max_torque: f64) -> Self {
+        BrysonScales {
+            tip: arm.beam.length / Self::TIP_FRACTION,
+            torque: max_torque / Self::TORQUE_FRACTION,
+            voltage: arm.actuator.max_voltage,
+        }
+    }
+}
+
+#[cfg(test)]
+mod default_tests {
+    use super::*;
+
+    #[test]
+    fn default_step_works() {
+        // 2000 Hz: T_c = 5e-4 s, 1e-4 divides it (ratio 5): kept exactly.
+        assert!(SimulationSettings::divides(1e-4, 2000.0));
+        assert!((SimulationSettings::default_step(2000.0) - 1e-4).abs() < 1e-20);
+        // 3000 Hz: T_c = 1/3000 s, T_c/1e-4 = 3.33 -> 3 steps of 1/9000 s.
+        assert!(!SimulationSettings::divides(1e-4, 3000.0));
+        let h = SimulationSettings::default_step(3000.0);
+        assert!((h - 1.0 / 9000.0).abs() < 1e-18);
+        assert!(SimulationSettings::divides(h, 3000.0));
+        // A step longer than the period: one step per period.
+        let h = SimulationSettings::nearest_dividing_step(1e-2, 3000.0);
+        assert!((h - 1.0 / 3000.0).abs() < 1e-18);
+    }
+
+    #[test]
+    fn bryson_scales_work() {
+        // The reference arm gives the reference scales (studies/paper-brake.toml).
+        let s = BrysonScales::for_arm(&Arm::reference(), 5.0);
+        assert!((s.tip - 1e-3).abs() < 1e-18);
+        assert!((s.torque - 0.01).abs() < 1e-18);
+        assert!((s.voltage - 200.0).abs() < 1e-12);
+    }
+}

@@ -42,7 +42,7 @@ pub fn run(global: &GlobalArgs, args: &MergeArgs) -> anyhow::Result<()> {
     }
     let plots = write_plots(&summary, &out, args.svg)?;
     if !global.quiet {
-        println!("merged {} shards", files.len());
+        outln!("merged {} shards", files.len());
         print_summary(&summary);
         print_written(&summary, &plots, &out, resolved.is_some());
     }

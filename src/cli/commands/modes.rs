@@ -3,7 +3,7 @@
 //! `study.resolved.toml` into the output folder.
 
 use clap::{Args, ValueEnum};
-use sfm_place::io::{FrequencyMethod, ModesReport};
+use sfm_place::io::{FrequencyMethod, ModesReport, Needs};
 
 use crate::cli::args::{GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
@@ -30,7 +30,7 @@ pub enum MethodArg {
 
 /// Runs `modes`.
 pub fn run(global: &GlobalArgs, args: &ModesArgs) -> anyhow::Result<()> {
-    let ctx = Context::new(global, &args.overrides.overrides())?;
+    let ctx = Context::new(global, &args.overrides.overrides(), Needs::MODES)?;
     let method = match args.method {
         MethodArg::Fe => FrequencyMethod::Fe,
         MethodArg::Exact => FrequencyMethod::Exact,

@@ -19,7 +19,7 @@ use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use rayon::prelude::*;
 use serde::Serialize;
-use sfm_place::io::study_to_toml;
+use sfm_place::io::{study_to_toml, Needs};
 use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::placement::{
     optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Journal, Method,
@@ -254,9 +254,10 @@ fn fnv1a(text: &str) -> u64 {
 /// Runs `optimize`.
 pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let clock = Instant::now();
-    let ctx = Context::new(global, &args.overrides.overrides())?;
-    let study = &ctx.study;
     let criterion = Criterion::from(args.criterion);
+    let needs = Needs::for_criteria(criterion.is_closed_loop());
+    let ctx = Context::new(global, &args.overrides.overrides(), needs)?;
+    let study = &ctx.study;
     let controller = ControllerKind::from(args.controller);
 
     // --- Check every input before anything is written. ---

@@ -5,13 +5,10 @@
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use sfm_place::io::{
-    load_raw_study, Overrides, SimulationReport, StudyFile, COMMAND_LINE, MAX_ROWS,
-};
+use sfm_place::io::{load_raw_study, Needs, Overrides, SimulationReport, StudyFile, MAX_ROWS};
 use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
-use sfm_place::Error;
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
@@ -93,10 +90,10 @@ impl SimulateArgs {
     fn apply(&self, raw: &mut StudyFile) -> Vec<(&'static str, &'static str)> {
         let mut set = Vec::new();
         if let Some(p) = self.preset {
-            raw.control.lqr.preset = match p {
+            raw.control.lqr.preset = Some(match p {
                 PresetArg::Paper => LqrPreset::Paper,
                 PresetArg::Bryson => LqrPreset::Bryson,
-            };
+            });
             set.push(("control.lqr.preset", "--preset"));
         }
         if let Some(d) = self.fast_design {
@@ -107,7 +104,7 @@ impl SimulateArgs {
             set.push(("control.lqr.fast_design", "--fast-design"));
         }
         if let Some(n) = self.plant_modes {
-            raw.modes.plant = n;
+            raw.modes.plant = Some(n);
             set.push(("modes.plant", "--plant-modes"));
         }
         if self.brake {
@@ -129,15 +126,7 @@ impl SimulateArgs {
 /// Runs `simulate`.
 pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
     let study = load(global.study.as_deref(), &args.overrides.overrides(), args)?;
-    let out = global
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&study.name));
-    let ctx = Context {
-        study,
-        out,
-        quiet: global.quiet,
-    };
+    let ctx = Context::from_study(global, study, Needs::ALL)?;
     let controller = ControllerKind::from(args.controller);
     let compare = args.compare.map(ControllerKind::from);
     // Compute first: a failure leaves no output folder behind.
@@ -164,24 +153,12 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
 }
 
 /// Loads the study like [`sfm_place::io::load_study`], with the simulate flags written
-/// into the raw study before validation (so they are checked like file values).
+/// into the raw study before validation (so they are checked like file values, and an
+/// error on a key a flag set names the flag).
 fn load(path: Option<&Path>, overrides: &Overrides, args: &SimulateArgs) -> anyhow::Result<Study> {
     let (mut raw, file) = load_raw_study(path, overrides)?;
-    let set = args.apply(&mut raw);
-    Ok(raw.into_study(&file).map_err(|e| name_flag(e, &set))?)
-}
-
-/// A validation error on a key that a simulate flag set names the flag instead.
-fn name_flag(e: Error, set: &[(&'static str, &'static str)]) -> Error {
-    match e {
-        Error::Study { key, reason, file } => match set.iter().find(|(k, _)| *k == key) {
-            Some((_, flag)) => Error::Study {
-                file: COMMAND_LINE.into(),
-                key: (*flag).into(),
-                reason,
-            },
-            None => Error::Study { file, key, reason },
-        },
-        other => other,
+    for (key, flag) in args.apply(&mut raw) {
+        raw.set_by_flag(key, flag);
     }
+    Ok(raw.resolve(&file, Needs::ALL)?)
 }

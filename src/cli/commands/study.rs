@@ -12,8 +12,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use sfm_place::io::Overrides;
 use sfm_place::io::{run_study, StudyOptions, StudyPlan, StudyProgress};
+use sfm_place::io::{Needs, Overrides};
 
 use crate::cli::args::GlobalArgs;
 use crate::cli::Context;
@@ -46,7 +46,7 @@ impl StudyProgress for Bar {
 
 /// Runs `study`.
 pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
-    let mut ctx = Context::new(global, &Overrides::default())?;
+    let mut ctx = Context::new(global, &Overrides::default(), Needs::ALL)?;
     if global.out.is_none() {
         ctx.out = PathBuf::from("results").join(&ctx.study.name).join("study");
     }
@@ -99,12 +99,12 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
                 .join(", ")
         };
         if let Some(r) = &summary.one_pair.rule {
-            println!(
+            outln!(
                 "placement rule (one-pair sweep): a = ({}) m",
                 ab(&r.placement)
             );
         }
-        println!(
+        outln!(
             "two pairs: best max_freq {:.5} at a = ({}) m; lowest J_vib {:.4e} J s at a = ({}) m; J_vib of the max_freq optimum {:+.1} %",
             t.max_freq_best.value,
             ab(&t.max_freq_best.placement),
@@ -113,14 +113,14 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
             t.j_vib_loss_of_max_freq_best_percent
         );
         if let Some(l) = t.rule_j_vib_loss_percent {
-            println!("J_vib of the rule's layout: {l:+.1} % against the best");
+            outln!("J_vib of the rule's layout: {l:+.1} % against the best");
         }
-        println!(
+        outln!(
             "Pareto set (max_freq, J_vib): {} layout(s); with controllability: {}",
             summary.pareto.first().map_or(0, |f| f.layouts.len()),
             summary.pareto.get(1).map_or(0, |f| f.layouts.len())
         );
-        println!(
+        outln!(
             "done in {:.1} s; report: {}",
             summary.wall_s,
             ctx.out.join("report.html").display()

@@ -13,7 +13,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use clap::Args;
-use sfm_place::io::{study_to_toml, Overrides};
+use sfm_place::io::{study_to_toml, Needs, Overrides};
 use sfm_place::placement::{
     column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,
     Criterion, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
@@ -114,7 +114,8 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         boundary: args.boundary.map(Into::into),
         modes: args.modes,
     };
-    let ctx = Context::new(global, &overrides)?;
+    let closed_loop = args.criteria.iter().any(|c| c.is_closed_loop());
+    let ctx = Context::new(global, &overrides, Needs::for_criteria(closed_loop))?;
     let study = &ctx.study;
     // Check everything before writing anything: bad input leaves no output behind.
     let evaluator = CriteriaEvaluator::new(
@@ -295,7 +296,7 @@ fn starts_text(a: &[f64]) -> String {
 pub fn print_summary(summary: &SweepSummary) {
     let r = &summary.report;
     if let Some(t) = &r.timing {
-        println!(
+        outln!(
             "{} layouts ({} evaluated{}) in {:.2} s: {:.0} layouts/s on {} thread{}; {} failed",
             r.rows,
             t.evaluated,
@@ -311,24 +312,24 @@ pub fn print_summary(summary: &SweepSummary) {
             r.failed
         );
     } else {
-        println!("{} layouts; {} failed", r.rows, r.failed);
+        outln!("{} layouts; {} failed", r.rows, r.failed);
     }
     let width = r.best.keys().map(String::len).max().unwrap_or(0);
-    println!("best layout per column:");
+    outln!("best layout per column:");
     for name in r.columns.iter().filter(|c| r.best.contains_key(*c)) {
         let b = &r.best[name];
         let sense = match column_sense(name) {
             Some(Sense::Min) => "min",
             _ => "max",
         };
-        println!(
+        outln!(
             "  {name:<width$}  {sense} {:>16}  at {}",
             value_text(name, b.value),
             starts_text(&b.placement)
         );
     }
     if let Some(detail) = &r.local_maxima_detail {
-        println!("local maxima along a:");
+        outln!("local maxima along a:");
         for name in r.columns.iter().filter(|c| detail.contains_key(*c)) {
             let list: Vec<String> = detail[name]
                 .iter()
@@ -344,7 +345,7 @@ pub fn print_summary(summary: &SweepSummary) {
                     )
                 })
                 .collect();
-            println!(
+            outln!(
                 "  {name:<width$}  {}",
                 if list.is_empty() {
                     "none".to_string()
@@ -356,7 +357,7 @@ pub fn print_summary(summary: &SweepSummary) {
     }
     if r.grid.pairs == 1 && r.shard.is_none() {
         match &r.placement_rule {
-            Some(rule) => println!(
+            Some(rule) => outln!(
                 "placement rule (first pair where f1 peaks, second at the best interior local maximum of f2): a = {:.3}, {:.3} m{}",
                 rule.placement[0],
                 rule.placement[1],
@@ -366,7 +367,7 @@ pub fn print_summary(summary: &SweepSummary) {
                     " (not feasible: the two pairs would overlap)".to_string()
                 }
             ),
-            None => println!(
+            None => outln!(
                 "placement rule: not applicable (needs f1 and an interior local maximum of f2)"
             ),
         }
@@ -378,16 +379,16 @@ pub fn print_summary(summary: &SweepSummary) {
             .map(|(k, v)| format!("{} {v:.4}", k.trim_end_matches("_hz")))
             .collect();
         if mi.checked == 0 {
-            println!("mode identity: no neighbouring layouts to compare");
+            outln!("mode identity: no neighbouring layouts to compare");
         } else if mi.flags.is_empty() {
-            println!(
+            outln!(
                 "mode identity: MAC ≥ {} between all {} neighbouring layouts (lowest: {})",
                 mi.threshold,
                 mi.checked,
                 mins.join(", ")
             );
         } else {
-            println!(
+            outln!(
                 "mode identity: {} flag{} with MAC < {} (lowest: {}); see mode_identity in sweep.json",
                 mi.flags.len(),
                 if mi.flags.len() == 1 { "" } else { "s" },
@@ -395,7 +396,7 @@ pub fn print_summary(summary: &SweepSummary) {
                 mins.join(", ")
             );
             for f in mi.flags.iter().take(5) {
-                println!(
+                outln!(
                     "  {} between {} and {}: MAC {:.4}",
                     f.mode.trim_end_matches("_hz"),
                     starts_text(&f.previous),
@@ -422,7 +423,7 @@ pub fn print_written(
     if with_study {
         names.push("study.resolved.toml".into());
     }
-    println!("wrote {} to {}", names.join(", "), out.display());
+    outln!("wrote {} to {}", names.join(", "), out.display());
 }
 
 #[cfg(test)]
