@@ -42,8 +42,10 @@ fn embedded_study_is_the_reference_works() {
     // An empty file takes the built-in defaults: the reference values, except the name
     // (the file's stem) and the LQR weights (Bryson's, scaled from the arm, at the
     // reference arm's scales), which the reference study pins.
-    let mut expected = Study::default();
-    expected.name = "t".into();
+    let mut expected = Study {
+        name: "t".into(),
+        ..Study::default()
+    };
     expected.control.lqr.preset = sfm_place::model::LqrPreset::Bryson;
     assert_eq!(parse("").unwrap(), expected);
 }

@@ -892,8 +892,12 @@ impl StudyFile {
                 format!("must be at most {MAX_MODES} (got {plant})"),
             );
         }
-        if count >= 1 && plant <= MAX_MODES && (1..=MAX_ELEMENTS).contains(&elements) {
-            if plant > 2 * elements {
+        if count >= 1
+            && plant <= MAX_MODES
+            && (1..=MAX_ELEMENTS).contains(&elements)
+            && plant > 2 * elements
+        {
+            {
                 let need = plant.div_ceil(2);
                 let (key, what) = if plant_set && plant > count {
                     ("modes.plant", "modes.plant")
