@@ -2,7 +2,9 @@
 //!
 //! - `J_0 = M_θθ`, `m_θq = M_θw Φ` from [`crate::fe::hub_coupling`];
 //! - `K_qq = diag(ω_k²)`, `D_qq = diag(2 ζ ω_k)`, `M_qq = I` (mass-normalised modes);
-//! - `g_q[k,i] = κ (φ_k'(a_i + L_p) − φ_k'(a_i))`;
+//! - `g_q[k,i] = κ (φ_k'(x_1) − φ_k'(x_0))` on the pair's active span
+//!   `[x_0, x_1]` = [`Arm::active_span`]`(a_i)` (the geometric span `[a_i, a_i + L_p]` for
+//!   the `paper` κ and a given κ; shortened by the end loss for `block-force`);
 //! - `g_θ[i] = 0` (`consistent`) or `κ` (`paper`);
 //! - `φ_k(L)`, `r + L`, `h_b/2` for the outputs.
 
@@ -40,12 +42,11 @@ impl ReducedModel {
         let n = modes.count();
         let p = layout.pairs();
         let kappa = arm.kappa();
-        let lp = arm.actuator.length;
         let l = arm.beam.length;
         let hc = hub_coupling(arm, modes);
         let g_q = DMatrix::from_fn(n, p, |k, i| {
-            let a = layout.starts()[i];
-            kappa * (modes.shape_at(k, a + lp).slope - modes.shape_at(k, a).slope)
+            let (x0, x1) = arm.active_span(layout.starts()[i]);
+            kappa * (modes.shape_at(k, x1).slope - modes.shape_at(k, x0).slope)
         });
         let g_theta = DVector::from_element(
             p,

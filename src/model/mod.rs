@@ -10,7 +10,9 @@
 
 use crate::error::{Error, Result};
 
+mod rig;
 mod settings;
+pub use rig::*;
 pub use settings::*;
 
 /// The flexible beam (a thin strip bending in the plane of motion).
@@ -46,16 +48,39 @@ pub struct Tip {
     pub rotary_inertia: f64,
 }
 
-/// How the pair's bending moment per volt κ is computed (SPEC §3).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// How the pair's bending moment per volt κ is computed.
+///
+/// The built-in default is [`KappaModel::BlockForce`]: a 3-D solid model of the reference
+/// arm with the patches' free strain applied (thermal analogy, `d31 = d32`, perfect bond,
+/// converged mesh) bends inside the pair span with curvature 1.278e-4 1/(m V), 1.001 times
+/// `κ_block/EI_c`; the `paper` κ of the reference formulation is about half of that
+/// (2.52e-4 against 5.50e-4 N m/V on the reference arm). The published method pins
+/// `"paper"` in its study file.
+///
+/// With `BlockForce` the moment acts at the ends of the *active* span
+/// ([`Arm::active_span`]): each free patch end loses [`Actuator::end_loss`] of actuated
+/// length to the load transfer between patch and beam.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum KappaModel {
-    /// The reference formulation's κ (default).
+    /// The reference formulation's κ (the published method).
     Paper,
-    /// Perfect bonding, free strain `d31 U / h_p`: `κ = E_p b_p |d31| (h_b + h_p)`.
+    /// Perfect bonding, free strain `d31 U / h_p`: `κ = E_p b_p |d31| (h_b + h_p)`, with
+    /// the end-loss correction of the active span (default).
+    #[default]
     BlockForce,
-    /// κ given directly (N m/V).
+    /// κ given directly (N m/V), acting at the geometric span ends.
     Value(f64),
 }
+
+/// Actuated length lost at each free patch end, per unit patch thickness: `δ = 3.75 h_p`.
+///
+/// With a perfect bond there is no adhesive length scale, so the load-transfer (shear-lag)
+/// zone at a free patch end scales with the thicknesses. The factor is the 3-D solid
+/// model's figure for the reference arm: its tip deflection per volt is 0.85 times the
+/// block-force value for a pair away from the root, i.e. `(L_p − 2δ)/L_p = 0.85`, `δ = 3 mm`
+/// for `L_p = 40 mm`, `h_p = 0.8 mm`. It is calibrated at the reference's ratios
+/// `h_b/h_p ≈ 3.4`, `E_p/E_b ≈ 2.3`; far from them it is an estimate.
+pub const END_LOSS_PER_THICKNESS: f64 = 3.75;
 
 /// One PZT patch of a pair (both patches of a pair are identical), and its drive limits.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -76,6 +101,18 @@ pub struct Actuator {
     pub max_voltage: f64,
     /// Model of κ.
     pub kappa_model: KappaModel,
+}
+
+impl Actuator {
+    /// Actuated length δ (m) lost at each free patch end: [`END_LOSS_PER_THICKNESS`]` · h_p`
+    /// for [`KappaModel::BlockForce`]; 0 for `Paper` (the published method) and `Value`
+    /// (a κ given directly is taken to act at the geometric span ends).
+    pub fn end_loss(&self) -> f64 {
+        match self.kappa_model {
+            KappaModel::BlockForce => END_LOSS_PER_THICKNESS * self.thickness,
+            KappaModel::Paper | KappaModel::Value(_) => 0.0,
+        }
+    }
 }
 
 /// Bending stiffness and mass per length of a uniform piece of the arm.
@@ -101,7 +138,8 @@ pub struct Arm {
 }
 
 impl Arm {
-    /// The reference system of SPEC §1 (the embedded `paper` study).
+    /// The reference arm of the reference experiment, with the built-in default κ model
+    /// ([`KappaModel::BlockForce`]; the `paper` study pins [`KappaModel::Paper`]).
     pub fn reference() -> Self {
         Arm {
             beam: Beam {
@@ -127,7 +165,7 @@ impl Arm {
                 youngs_modulus: 57.3e9,
                 d31: -2.74e-10,
                 max_voltage: 200.0,
-                kappa_model: KappaModel::Paper,
+                kappa_model: KappaModel::default(),
             },
         }
     }
@@ -174,6 +212,20 @@ impl Arm {
             KappaModel::BlockForce => ep * bp * d31 * (hb + hp),
             KappaModel::Value(k) => k,
         }
+    }
+
+    /// Active span `[x_0, x_1]` (m) of the pair starting at `a`: the span the pair moment
+    /// `κ U` acts on, `[a + δ_0, a + L_p − δ]` with `δ` = [`Actuator::end_loss`] and
+    /// `δ_0 = 0` for a pair at the root (`a ≤ 1e-12 L`: its root end is held by the
+    /// clamp, not free), else `δ_0 = δ`. So `L_eff = L_p − n_free δ`, `n_free` = 1 at the
+    /// root, 2 elsewhere. A clamped-root static solve gives the tip deflection per volt
+    /// `κ/EI_c · L_eff · (L − (x_0 + x_1)/2)`.
+    pub fn active_span(&self, a: f64) -> (f64, f64) {
+        let delta = self.actuator.end_loss();
+        let lp = self.actuator.length;
+        let root = a <= 1e-12 * self.beam.length;
+        let x0 = if root { a } else { a + delta };
+        (x0, a + lp - delta)
     }
 
     /// Total mass of the bare beam (kg), `m_b L`.
