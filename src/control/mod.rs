@@ -4,32 +4,44 @@
 //!   [`SmcPztController`], [`CompositeController`];
 //! - [`fuzzy_gain`]: the Mamdani switching gain Ψ(S, DS);
 //! - [`SlidingMode`]: the fuzzy sliding-mode slow law;
-//! - [`PztRateFeedback`]: collocated PZT rate feedback.
+//! - [`PztRateFeedback`]: collocated PZT rate feedback;
+//! - [`OutputModel`]: the sensors' output matrices; [`Estimator`]: steady-state Kalman
+//!   filter (current form); [`ActuatorBank`], [`Lag`]: drive lags and slew limits;
+//! - [`sampled_loop`]: spectral radius of the linearised sampled loop with estimator,
+//!   spillover modes and drive lags.
 
+mod actuator;
 mod composite;
 mod controller;
 mod discretise;
+mod estimator;
 mod fuzzy;
 mod gramian;
 mod lqr;
+mod output;
 mod pzt;
 mod riccati;
+mod sampled_loop;
 mod smc;
 mod spectrum;
 
+pub use actuator::{ActuatorBank, Lag};
 pub use composite::{CompositeController, CompositeDesign};
 pub use controller::{Command, Controller, NoControl, Observation};
 pub use discretise::{expm, zoh};
+pub use estimator::{Estimator, EstimatorForm};
 pub use fuzzy::{aggregated_membership, clip_levels, fuzzy_gain, input_membership, RULES, TERMS};
 pub use gramian::{
     controllability_gramian, hac_liu_index, solve_lyapunov, solve_stein, ModalGramian,
 };
 pub use lqr::{dlqr, lqr, LqrGain};
+pub use output::{OutputModel, SensorKind};
 pub use pzt::{PztRateFeedback, SmcPztController};
 pub use riccati::{
     care_residual, dare_residual, solve_care, solve_dare, RiccatiSolution, MAX_DOUBLINGS,
     REFINE_STEPS, RESIDUAL_TOL,
 };
+pub use sampled_loop::{sampled_loop, Feedback, SampledLoop};
 pub use smc::{SlidingMode, SlowOutput, SmcController};
 pub use spectrum::{
     eigenvalues, spectral_abscissa, spectral_radius, uncontrollable_modes, Domain,

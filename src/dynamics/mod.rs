@@ -6,6 +6,7 @@
 //!   subsystem (Â, B̂) of SPEC §5.
 
 mod assumed_modes;
+mod linear;
 mod perturbation;
 mod reduced;
 mod rigid_flexible;

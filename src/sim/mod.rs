@@ -3,11 +3,13 @@
 //! - [`Quintic`]: the desired rest-to-rest motion;
 //! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the integrator and the plant's right-hand side;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
-//!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`].
+//!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
+//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise.
 
 mod evaluation;
 mod integrator;
 mod metrics;
+mod sensors;
 mod simulation;
 mod system;
 mod trajectory;
@@ -18,6 +20,7 @@ pub use evaluation::{
 };
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
+pub use sensors::{NoiseSource, SensorBank};
 pub use simulation::{RunSettings, Simulator};
 pub use system::PlantRhs;
 pub use trajectory::{Quintic, Reference};
