@@ -6,11 +6,13 @@
 //!
 //! The chain, bottom to top (dependencies only point down):
 //!
-//! - [`model`]: beam, hub, tip, actuator data and the pair [`model::Layout`];
+//! - [`model`]: beam, hub, tip, actuator data and the pair [`model::Layout`]; the rig's
+//!   sensors and drive dynamics ([`model::SensorSettings`], [`model::ActuatorDynamics`]);
 //! - [`fe`]: Euler–Bernoulli finite elements with PZT pair sections, an O(N)
 //!   shift-invert Lanczos eigensolver on flexibility sweeps, and the exact stepped-beam
 //!   solver that checks it;
 //! - [`control`]: Riccati/LQR, fuzzy switching gain, sliding mode, composite controller;
+//!   sensor output model, steady-state Kalman estimator, drive lags, sampled-loop radius;
 //! - [`dynamics`]: the reduced rigid–flexible (assumed-modes) model and its
 //!   singular-perturbation split;
 //! - [`sim`]: sampled-data closed-loop simulation and its metrics;

@@ -3,8 +3,9 @@
 //! - `J_0 = M_θθ`, `m_θq = M_θw Φ` from [`crate::fe::hub_coupling`];
 //! - `K_qq = diag(ω_k²)`, `D_qq = diag(2 ζ ω_k)`, `M_qq = I` (mass-normalised modes);
 //! - `g_q[k,i] = κ (φ_k'(x_1) − φ_k'(x_0))` on the pair's active span
-//!   `[x_0, x_1]` = [`Arm::active_span`]`(a_i)` (the geometric span `[a_i, a_i + L_p]` for
-//!   the `paper` κ and a given κ; shortened by the end loss for `block-force`);
+//!   `[x_0, x_1]` = [`Arm::active_span`]`(a_i, δ)`: the geometric span `[a_i, a_i + L_p]`
+//!   for δ = 0 ([`ReducedModel::from_fe`]), shortened by the end loss δ at each free patch
+//!   end ([`ReducedModel::from_fe_with_end_loss`]);
 //! - `g_θ[i] = 0` (`consistent`) or `κ` (`paper`);
 //! - `φ_k(L)`, `r + L`, `h_b/2` for the outputs.
 
@@ -27,6 +28,32 @@ impl ReducedModel {
         coupling: PiezoHubCoupling,
         zeta: f64,
     ) -> Result<Self> {
+        Self::from_fe_with_end_loss(arm, layout, modes, coupling, zeta, 0.0)
+    }
+
+    /// [`ReducedModel::from_fe`] with the pair moments on the active spans
+    /// [`Arm::active_span`]`(a_i, end_loss)` (e.g. `end_loss =`
+    /// [`crate::model::Actuator::reference_end_loss`]).
+    ///
+    /// Errors: as `from_fe`, and an end loss that is negative, non-finite, or leaves no
+    /// active length (`2 δ ≥ L_p`).
+    pub fn from_fe_with_end_loss(
+        arm: &Arm,
+        layout: &Layout,
+        modes: &Modes,
+        coupling: PiezoHubCoupling,
+        zeta: f64,
+        end_loss: f64,
+    ) -> Result<Self> {
+        if !(end_loss.is_finite() && end_loss >= 0.0 && 2.0 * end_loss < arm.actuator.length) {
+            return Err(Error::invalid(
+                "actuator.end_loss",
+                format!(
+                    "must be finite, ≥ 0 and below half the patch length {} m, got {end_loss}",
+                    arm.actuator.length
+                ),
+            ));
+        }
         if modes.boundary != Boundary::Clamped {
             return Err(Error::invalid(
                 "mesh.boundary",
@@ -45,7 +72,7 @@ impl ReducedModel {
         let l = arm.beam.length;
         let hc = hub_coupling(arm, modes);
         let g_q = DMatrix::from_fn(n, p, |k, i| {
-            let (x0, x1) = arm.active_span(layout.starts()[i]);
+            let (x0, x1) = arm.active_span(layout.starts()[i], end_loss);
             kappa * (modes.shape_at(k, x1).slope - modes.shape_at(k, x0).slope)
         });
         let g_theta = DVector::from_element(

@@ -57,15 +57,16 @@ pub struct Tip {
 /// (2.52e-4 against 5.50e-4 N m/V on the reference arm). The published method pins
 /// `"paper"` in its study file.
 ///
-/// With `BlockForce` the moment acts at the ends of the *active* span
-/// ([`Arm::active_span`]): each free patch end loses [`Actuator::end_loss`] of actuated
-/// length to the load transfer between patch and beam.
+/// The 3-D model's tip deflection per volt is 0.92 (root pair) and 0.85 (elsewhere) times
+/// the block-force figure: each free patch end loses about 3 mm of actuated length to the
+/// load transfer between patch and beam. The correction — the moment acting on the
+/// *active* span ([`Arm::active_span`] with [`Actuator::reference_end_loss`]) — is
+/// available but not applied by default (δ = 0, geometric span).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum KappaModel {
     /// The reference formulation's κ (the published method).
     Paper,
-    /// Perfect bonding, free strain `d31 U / h_p`: `κ = E_p b_p |d31| (h_b + h_p)`, with
-    /// the end-loss correction of the active span (default).
+    /// Perfect bonding, free strain `d31 U / h_p`: `κ = E_p b_p |d31| (h_b + h_p)` (default).
     #[default]
     BlockForce,
     /// κ given directly (N m/V), acting at the geometric span ends.
@@ -104,10 +105,13 @@ pub struct Actuator {
 }
 
 impl Actuator {
-    /// Actuated length δ (m) lost at each free patch end: [`END_LOSS_PER_THICKNESS`]` · h_p`
-    /// for [`KappaModel::BlockForce`]; 0 for `Paper` (the published method) and `Value`
-    /// (a κ given directly is taken to act at the geometric span ends).
-    pub fn end_loss(&self) -> f64 {
+    /// The end loss δ (m) the 3-D solid model supports for [`KappaModel::BlockForce`]:
+    /// [`END_LOSS_PER_THICKNESS`]` · h_p` (3 mm on the reference arm); 0 for `Paper` (the
+    /// published method) and `Value` (a κ given directly acts on the geometric span).
+    ///
+    /// Not applied by default: pass it to [`Arm::active_span`] /
+    /// [`crate::dynamics::ReducedModel::from_fe_with_end_loss`].
+    pub fn reference_end_loss(&self) -> f64 {
         match self.kappa_model {
             KappaModel::BlockForce => END_LOSS_PER_THICKNESS * self.thickness,
             KappaModel::Paper | KappaModel::Value(_) => 0.0,
@@ -214,14 +218,13 @@ impl Arm {
         }
     }
 
-    /// Active span `[x_0, x_1]` (m) of the pair starting at `a`: the span the pair moment
-    /// `κ U` acts on, `[a + δ_0, a + L_p − δ]` with `δ` = [`Actuator::end_loss`] and
+    /// Active span `[x_0, x_1]` (m) of the pair starting at `a` with end loss `delta` (m):
+    /// the span the pair moment `κ U` acts on, `[a + δ_0, a + L_p − δ]` with
     /// `δ_0 = 0` for a pair at the root (`a ≤ 1e-12 L`: its root end is held by the
     /// clamp, not free), else `δ_0 = δ`. So `L_eff = L_p − n_free δ`, `n_free` = 1 at the
     /// root, 2 elsewhere. A clamped-root static solve gives the tip deflection per volt
     /// `κ/EI_c · L_eff · (L − (x_0 + x_1)/2)`.
-    pub fn active_span(&self, a: f64) -> (f64, f64) {
-        let delta = self.actuator.end_loss();
+    pub fn active_span(&self, a: f64, delta: f64) -> (f64, f64) {
         let lp = self.actuator.length;
         let root = a <= 1e-12 * self.beam.length;
         let x0 = if root { a } else { a + delta };
