@@ -48,7 +48,9 @@ fn modes_on_embedded_study_works() {
         .unwrap()
         .into_study("resolved")
         .unwrap();
-    assert_eq!(s, sfm_place::model::Study::default());
+    let mut paper = sfm_place::model::Study::default();
+    paper.arm.actuator.kappa_model = sfm_place::model::KappaModel::Paper;
+    assert_eq!(s, paper);
 }
 
 #[test]

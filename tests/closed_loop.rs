@@ -76,13 +76,20 @@ fn braked_stop_energy_hand_made_works() {
 use sfm_place::model::{FastDesign, LqrPreset};
 use sfm_place::sim::{evaluate, plant_model, EvalWorkspace, Metrics};
 
+/// The published method's study (the `paper` κ pinned, as in `studies/paper.toml`).
+fn paper_study() -> Study {
+    let mut s = Study::default();
+    s.arm.actuator.kappa_model = sfm_place::model::KappaModel::Paper;
+    s
+}
+
 fn reference_plant() -> ReducedModel {
-    let s = Study::default();
+    let s = paper_study();
     plant_model(&s, &s.layout, &mut EvalWorkspace::new().solver).unwrap()
 }
 
 fn run(brake: bool, kind: ControllerKind, preset: LqrPreset, design: FastDesign) -> Metrics {
-    let mut s = Study::default();
+    let mut s = paper_study();
     s.simulation.brake = brake;
     s.control.lqr.preset = preset;
     s.control.lqr.fast_design = design;
@@ -206,7 +213,7 @@ fn reference_arm_braked_matches_independent_figures_works() {
 
 #[test]
 fn scaled_fast_state_warns_works() {
-    let mut s = Study::default();
+    let mut s = paper_study();
     s.control.lqr.fast_state = sfm_place::model::FastState::Scaled;
     let plant = reference_plant();
     match sfm_place::sim::composite_design(&s, &plant) {

@@ -28,16 +28,23 @@ fn rejects(text: &str, key: &str) -> String {
     }
 }
 
+/// The published method's study: the built-in defaults with the `paper` κ pinned.
+fn paper_study() -> Study {
+    let mut s = Study::default();
+    s.arm.actuator.kappa_model = KappaModel::Paper;
+    s
+}
+
 #[test]
 fn embedded_study_is_the_reference_works() {
     let s = parse_study(EMBEDDED_STUDY, EMBEDDED_STUDY_NAME)
         .unwrap()
         .into_study(EMBEDDED_STUDY_NAME)
         .unwrap();
-    assert_eq!(s, Study::default());
+    assert_eq!(s, paper_study());
     assert_eq!(
         load_study(None, &Overrides::default()).unwrap(),
-        Study::default()
+        paper_study()
     );
     // An empty file is the reference study too (every key defaults).
     assert_eq!(parse("").unwrap(), Study::default());
@@ -48,7 +55,7 @@ fn studies_folder_paper_is_the_embedded_one_works() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("studies/paper.toml");
     assert_eq!(
         load_study(Some(&path), &Overrides::default()).unwrap(),
-        Study::default()
+        paper_study()
     );
 }
 
