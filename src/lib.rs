@@ -7,14 +7,16 @@
 //! The layers, bottom to top (dependencies only point down; `error` and `linalg` are
 //! used everywhere; see `ARCHITECTURE.md` for the data flow):
 //!
-//! - [`model`]: beam, hub, tip, actuator data and the pair [`model::Layout`];
+//! - [`model`]: beam, hub, tip, actuator data and the pair [`model::Layout`]; the rig's
+//!   sensors and drive dynamics ([`model::SensorSettings`], [`model::ActuatorDynamics`]);
 //! - [`fe`]: Euler–Bernoulli finite elements with PZT pair sections, an O(N)
 //!   shift-invert Lanczos eigensolver on flexibility sweeps, and the exact stepped-beam
 //!   solver that checks it;
 //! - [`dynamics`]: the reduced rigid–flexible (assumed-modes) model and its
 //!   singular-perturbation split;
 //! - [`control`]: the desired motion, Riccati/LQR, fuzzy switching gain, sliding mode,
-//!   composite controller and the loop-health check;
+//!   composite controller; sensor output model, steady-state Kalman estimator, drive lags
+//!   and the sampled-loop radius with the estimator;
 //! - [`sim`]: sampled-data closed-loop simulation and its metrics;
 //! - [`placement`]: grid sweeps, criteria and optimisers over pair layouts;
 //! - [`config`]: the study file (parse, overrides, validation, resolved study);

@@ -7,6 +7,7 @@
 
 mod assumed_modes;
 mod hub_coupling;
+mod linear;
 mod perturbation;
 mod reduced;
 mod rigid_flexible;
