@@ -96,3 +96,34 @@ fn warm_modal_solves_do_not_allocate() {
         );
     }
 }
+
+#[test]
+fn warm_transfer_solves_do_not_allocate() {
+    use sfm_place::fe::TransferSolver;
+    let arm = Arm::reference();
+    let xs: Vec<f64> = (0..20).map(|j| (j as f64 + 0.5) * 0.02).collect();
+    let mut hz = [0.0; 3];
+    let mut shapes = [0.0; 60];
+    for boundary in [Boundary::Clamped, Boundary::Hub] {
+        let mut solver = TransferSolver::new();
+        let mut layout = Layout::new(vec![0.0, 0.255]);
+        let mut counted = 0;
+        for pass in 0..2 {
+            let before = allocations();
+            for i in 0..40 {
+                layout.set_starts(&[0.0, 0.05 + 0.005 * i as f64]);
+                solver
+                    .frequencies_and_shapes(&arm, &layout, boundary, &xs, &mut hz, &mut shapes)
+                    .unwrap();
+                assert!(hz.iter().all(|f| f.is_finite() && *f > 0.0));
+                solver
+                    .frequencies(&arm, &layout, boundary, &mut hz)
+                    .unwrap();
+            }
+            if pass == 1 {
+                counted = allocations() - before;
+            }
+        }
+        assert_eq!(counted, 0, "{boundary:?}: {counted} allocations in 160 warm solves");
+    }
+}

@@ -18,10 +18,14 @@
 //!   θ condensed out of M for the hub; O(N) per candidate, lowest eigenvalues to rounding
 //!   level up to the finest meshes; residual and M-orthonormality checked.
 //! - [`exact::frequencies`]: transfer-matrix solution of the stepped beam, the FE's
-//!   independent reference.
+//!   independent reference (a scan and bisection, one solve at a time).
+//! - [`TransferSolver`]: the same transfer-matrix model, orthonormalised for conditioning,
+//!   with a Wittrick–Williams mode count that certifies each root and a warm start from
+//!   the previous layout: the sweeps' default frequency method (≈ µs per layout).
 //! - [`crate::linalg::dense_generalized_eigen`]: dense faer solve, a loose cross-check.
 //!
-//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`], [`HubCoupling`].
+//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`], [`HubCoupling`],
+//! [`TransferSolver`].
 
 mod assembly;
 mod eigen;
@@ -30,9 +34,11 @@ pub mod exact;
 mod flexibility;
 mod mesh;
 mod modal;
+mod transfer;
 
 pub use assembly::Assembled;
 pub use mesh::{Mesh, MAX_ELEMENTS};
+pub use transfer::TransferSolver;
 pub use modal::{
     hub_coupling, modal_checks, HubCoupling, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES,
 };

@@ -141,7 +141,9 @@ pub fn hub_coupling(arm: &Arm, modes: &Modes) -> HubCoupling {
 }
 
 /// Reusable modal solver: mesh, assembled matrices, the flexibility data and the Lanczos
-/// basis live here, so a sweep re-solves without allocating.
+/// basis live here, so a sweep re-solves without allocating. It also carries a
+/// [`crate::fe::TransferSolver`] ([`ModalSolver::transfer`]), so one per-worker workspace
+/// serves both frequency methods.
 ///
 /// Method: shift-invert Lanczos with σ = 0 ([`crate::fe`] module docs) on
 /// `Op = K⁻¹ M̃` over the beam DOFs, `K⁻¹` by the flexibility sweeps (equilibrium from the
@@ -163,12 +165,20 @@ pub struct ModalSolver {
     tmp2: Vec<f64>,
     /// Lanczos steps of the last solve.
     last_steps: usize,
+    /// Transfer-matrix solver of the same worker (exact frequencies, warm-started).
+    transfer: super::transfer::TransferSolver,
 }
 
 impl ModalSolver {
     /// An empty solver; buffers grow on first use.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The exact transfer-matrix solver kept with this workspace ([`crate::fe::TransferSolver`]:
+    /// its buffers and warm-start history follow the worker that owns the `ModalSolver`).
+    pub fn transfer(&mut self) -> &mut super::transfer::TransferSolver {
+        &mut self.transfer
     }
 
     /// Lanczos steps taken by the last solve (for tests and benchmarks).

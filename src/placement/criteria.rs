@@ -28,7 +28,7 @@
 //! optimisers' objective.
 
 use super::evaluator::{Evaluator, Sense};
-use super::frequency::FrequencyEvaluator;
+use super::frequency::{FrequencyEvaluator, FrequencySolver};
 use crate::control::ModalGramian;
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
@@ -148,6 +148,15 @@ struct ModalGramianSetup {
 }
 
 impl CriteriaEvaluator {
+    /// The method of the frequency columns (see [`FrequencyEvaluator::with_solver`]).
+    /// Defaults to [`FrequencySolver::Exact`].
+    ///
+    /// Errors: as [`FrequencyEvaluator::with_solver`].
+    pub fn with_frequency_solver(mut self, method: FrequencySolver) -> Result<Self> {
+        self.freq = self.freq.with_solver(method)?;
+        Ok(self)
+    }
+
     /// Frequencies of the `modes` lowest modes of `study`'s arm and the `criteria` (each
     /// once, in the given order), closed-loop ones with `controller`.
     ///

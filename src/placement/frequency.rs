@@ -1,23 +1,40 @@
-//! The frequency evaluator of the sweep: natural frequencies of the FE model and the
-//! `max_freq` criterion (SPEC §7).
+//! The frequency evaluator of the sweep: natural frequencies of the arm and the
+//! `max_freq` criterion.
 //!
 //! Columns `f1_hz … fm_hz` (the m lowest natural frequencies of the study's arm with the
-//! candidate layout, boundary and mesh of the study), then `max_freq`:
+//! candidate layout and boundary of the study), then `max_freq`:
 //!
 //! ```text
 //! max_freq = Σ_k w_k f_k / f_k⁰,   k = 1 … m
 //! ```
 //!
-//! with f_k⁰ the frequencies of the bare beam (no pairs) on the same mesh settings and
+//! with f_k⁰ the frequencies of the bare beam (no pairs) by the same method and
 //! equal weights `w_k = 1/m` by default, so the bare beam scores 1.
 //!
+//! Two methods ([`FrequencySolver`]): the exact stepped-beam frequencies of the transfer
+//! solver ([`crate::fe::TransferSolver`]: certified mode count, warm-started from the
+//! worker's previous candidate, results independent of the start; the default), or the FE
+//! model with the study's mesh (`mesh.elements`), its cross-check. Sweep neighbours differ
+//! by one grid step, and the sweep driver evaluates each block's candidates in order with
+//! the worker's own workspace, which is what makes the warm start effective.
+//!
 //! Mode shapes for the MAC are the deflections w(x) of the mass-normalised modes at
-//! `x_j = (j + ½) L / n_s`, j = 0 … n_s − 1 (n_s = 20 by default).
+//! `x_j = (j + ½) L / n_s`, j = 0 … n_s − 1 (n_s = 20 by default), from the same method.
 
 use super::evaluator::Evaluator;
 use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::model::{Arm, Boundary, Layout, Study};
+
+/// How [`FrequencyEvaluator`] computes the frequencies and shapes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrequencySolver {
+    /// Exact stepped-beam solution by the transfer solver ([`crate::fe::TransferSolver`]).
+    #[default]
+    Exact,
+    /// The FE model with the study's `mesh.elements` ([`ModalSolver`]).
+    Fe,
+}
 
 /// Natural frequencies and `max_freq` of a layout (see the module docs).
 #[derive(Debug, Clone)]
@@ -25,38 +42,71 @@ pub struct FrequencyEvaluator {
     arm: Arm,
     boundary: Boundary,
     elements: usize,
+    method: FrequencySolver,
     bare_hz: Vec<f64>,
     weights: Option<Vec<f64>>,
     shape_x: Vec<f64>,
 }
 
 impl FrequencyEvaluator {
-    /// The `modes` lowest frequencies of the study's arm (mesh and boundary of the study),
-    /// with the `max_freq` column at equal weights. Computes the bare-beam f_k⁰.
+    /// The `modes` lowest frequencies of the study's arm (boundary of the study; exact
+    /// method, see [`FrequencyEvaluator::with_solver`]), with the `max_freq` column at equal
+    /// weights. Computes the bare-beam f_k⁰.
     pub fn new(study: &Study, modes: usize) -> Result<Self> {
         if modes == 0 {
             return Err(Error::invalid("modes.count", "at least one mode is needed"));
         }
-        let mut bare_hz = vec![0.0; modes];
-        ModalSolver::new().frequencies(
-            &study.arm,
-            &Layout::bare(),
-            study.mesh.boundary,
-            study.mesh.elements,
-            &mut bare_hz,
-        )?;
         let l = study.arm.beam.length;
         let n_s = 20;
-        Ok(FrequencyEvaluator {
+        let mut e = FrequencyEvaluator {
             arm: study.arm,
             boundary: study.mesh.boundary,
             elements: study.mesh.elements,
-            bare_hz,
+            method: FrequencySolver::default(),
+            bare_hz: vec![0.0; modes],
             weights: Some(vec![1.0 / modes as f64; modes]),
             shape_x: (0..n_s)
                 .map(|j| (j as f64 + 0.5) * l / n_s as f64)
                 .collect(),
-        })
+        };
+        e.compute_bare()?;
+        Ok(e)
+    }
+
+    /// The frequency method (recomputes the bare-beam f_k⁰ with it). Defaults to
+    /// [`FrequencySolver::Exact`].
+    ///
+    /// Errors: the FE bare-beam solve fails (bad `mesh.elements`, more modes than the mesh
+    /// has), or the exact search fails.
+    pub fn with_solver(mut self, method: FrequencySolver) -> Result<Self> {
+        self.method = method;
+        self.compute_bare()?;
+        Ok(self)
+    }
+
+    /// The frequency method in use.
+    pub fn solver(&self) -> FrequencySolver {
+        self.method
+    }
+
+    fn compute_bare(&mut self) -> Result<()> {
+        let bare = Layout::bare();
+        let mut solver = ModalSolver::new();
+        match self.method {
+            FrequencySolver::Fe => solver.frequencies(
+                &self.arm,
+                &bare,
+                self.boundary,
+                self.elements,
+                &mut self.bare_hz,
+            ),
+            FrequencySolver::Exact => solver.transfer().frequencies(
+                &self.arm,
+                &bare,
+                self.boundary,
+                &mut self.bare_hz,
+            ),
+        }
     }
 
     /// Weights w_k of `max_freq` (m values, ≥ 0, not all 0), or `None` to drop the
@@ -140,10 +190,11 @@ impl Evaluator for FrequencyEvaluator {
     ) -> Result<()> {
         let m = self.bare_hz.len();
         let (f, rest) = values.split_at_mut(m);
-        if shapes.is_empty() {
-            solver.frequencies(&self.arm, layout, self.boundary, self.elements, f)?;
-        } else {
-            solver.frequencies_and_shapes(
+        match (self.method, shapes.is_empty()) {
+            (FrequencySolver::Fe, true) => {
+                solver.frequencies(&self.arm, layout, self.boundary, self.elements, f)?;
+            }
+            (FrequencySolver::Fe, false) => solver.frequencies_and_shapes(
                 &self.arm,
                 layout,
                 self.boundary,
@@ -151,7 +202,20 @@ impl Evaluator for FrequencyEvaluator {
                 &self.shape_x,
                 f,
                 shapes,
-            )?;
+            )?,
+            (FrequencySolver::Exact, true) => {
+                solver
+                    .transfer()
+                    .frequencies(&self.arm, layout, self.boundary, f)?;
+            }
+            (FrequencySolver::Exact, false) => solver.transfer().frequencies_and_shapes(
+                &self.arm,
+                layout,
+                self.boundary,
+                &self.shape_x,
+                f,
+                shapes,
+            )?,
         }
         if let Some(w) = &self.weights {
             rest[0] = f

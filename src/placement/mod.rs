@@ -19,7 +19,7 @@ pub use criteria::{
     check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, MARGINAL_RADIUS_TOL,
 };
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
-pub use frequency::FrequencyEvaluator;
+pub use frequency::{FrequencyEvaluator, FrequencySolver};
 pub use grid::Grid;
 pub use merge::merge_shards;
 pub use optimise::{

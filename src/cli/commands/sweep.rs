@@ -13,10 +13,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context as _;
 use clap::Args;
+use super::modes::MethodArg;
 use sfm_place::io::{study_to_toml, Overrides};
 use sfm_place::placement::{
     column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,
-    Criterion, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
+    Criterion, FrequencySolver, MaximumKind, Sense, SweepOptions, SweepSpec, SweepSummary,
 };
 
 use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
@@ -53,6 +54,11 @@ pub struct SweepArgs {
     /// Skip the mode-identity check (no mode shapes sampled, no mac_f* columns).
     #[arg(long)]
     pub no_mac: bool,
+    /// How the frequency columns (and the MAC shapes) are computed: `exact` (transfer
+    /// matrices with a certified mode count, warm-started from the previous candidate) or
+    /// `fe` (finite elements, mesh.elements elements: the cross-check).
+    #[arg(long, value_enum, default_value_t = MethodArg::Exact)]
+    pub method: MethodArg,
     /// Candidates per flush to the CSV (the Ctrl-C and resume granularity); default:
     /// automatic.
     #[arg(long, value_name = "N")]
@@ -122,7 +128,11 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         study.modes.count,
         &args.criteria,
         args.controller.into(),
-    )?;
+    )?
+    .with_frequency_solver(match args.method {
+        MethodArg::Fe => FrequencySolver::Fe,
+        MethodArg::Exact => FrequencySolver::Exact,
+    })?;
     let mut spec = SweepSpec::new(args.pairs, args.step).with_mac(!args.no_mac);
     if let Some(c) = args.chunk {
         if c == 0 {

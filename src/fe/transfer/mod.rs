@@ -1,0 +1,84 @@
+//! Fast exact frequencies and mode shapes of the stepped beam: transfer matrices with a
+//! certified (Wittrick–Williams) mode count, warm-started along a sweep.
+//!
+//! # Model
+//! The arm is piecewise uniform (bare and patched segments), Euler–Bernoulli, with the tip
+//! mass `m_L` and rotary inertia `J_L` at the free end and a clamped or hub root, as in
+//! [`crate::fe::exact`]. All quantities are made dimensionless with the bare beam:
+//! `x̂ = x/L`, `ê = EI/EI_b`, `m̂ = m/m_b`, `Ω = ω/ω_ref` with
+//! `ω_ref = sqrt(EI_b/(m_b L⁴))`, `m̂_L = m_L/(m_b L)`, `Ĵ = J/(m_b L³)`, `r̂ = r/L`.
+//! The state `y = [u, u', M, Q]` (absolute deflection u; for the hub `u = (r+x)θ + w`) is
+//! carried over each piece by the Krylov–Duncan transfer (see `piece.rs`).
+//!
+//! # Determinant, and its conditioning
+//! The two root-admissible states (clamped: `e₃, e₄`; hub:
+//! `[r̂, 1, −Ω² Ĵ_h, 0]`, `[0, 0, r̂, 1]`) are carried to the tip, and the frequency
+//! equation is the vanishing of the 2×2 determinant of their tip residuals
+//! `(M − Ω² Ĵ_L u', Q + Ω² m̂_L u)`. Carried naively, both columns grow like `cosh βx`
+//! and become parallel: the determinant is a difference of products of size
+//! `cosh² βL` with a result of size `cosh βL`, which loses `log₁₀ cosh βL` digits
+//! (3–5 digits at βL ≈ 8–11, the cosh·cos cancellation). Here each segment is cut into
+//! pieces with `z = βℓ ≤ 3`, and after every piece the two columns are re-orthonormalised
+//! (Gram–Schmidt, `[c₁ c₂] = [q₁ q₂] R`, `R` upper triangular with a positive diagonal).
+//! That multiplies the determinant by `1/det R > 0`: same zeros, same sign, and a value of
+//! order one. Within a piece the columns lose at most `e^{3} ≈ 20` in their independent
+//! parts, so the determinant near a root has a relative error of a few tens of ε per
+//! piece and the roots come out to rounding level (checked against the bisection of
+//! [`crate::fe::exact`] to 1e-10 over the reference sweeps).
+//!
+//! # Mode count
+//! Wittrick–Williams: the number of eigenvalues below Ω is `J₀ + s{K(Ω)}`, with `s` the
+//! number of negative pivots of the assembled dynamic stiffness `K(Ω)` (nodes at the piece
+//! ends, `K₀₀ … K₁₁` of each piece, the tip's `−Ω² diag(m̂_L, Ĵ_L)`, for the hub the
+//! root DOF θ with `(u, u') = (r̂, 1) θ` and `−Ω² Ĵ_h`) and `J₀` the clamped–clamped
+//! eigenvalues of the pieces below Ω, which is 0 because every piece has `z ≤ 3 < 4.730`.
+//! K is block tridiagonal, so `s` comes from the 2×2 block elimination root → tip in the
+//! same pass as the determinant (Sylvester's inertia of each 2×2 pivot). For the hub the
+//! rigid mode (Ω = 0) is among the eigenvalues below any Ω > 0 and is subtracted.
+//!
+//! # Root search
+//! Root k is bracketed by the count alone: a bracket `[a, b]` holds root k and no other
+//! iff `N(a) = k − 1` and `N(b) = k`, so no root is skipped or taken twice, whatever the
+//! determinant does (close modes, heavy tips).
+//! 1. An approximation: the linear extrapolation `2 Ω_k⁽ⁱ⁻¹⁾ − Ω_k⁽ⁱ⁻²⁾` of the two
+//!    previous solves (warm start: sweep neighbours differ by one grid step), or, cold,
+//!    a bracket by doubling, bisection on the count until root k is alone, and Illinois
+//!    steps to 1e-6.
+//! 2. The canonical cell: the floats whose 36 low bits are zero split the line into
+//!    cells of relative width 1.5e-5 to 3e-5; the cell `[g_j, g_{j+1}]` with
+//!    `N(g_j) < k ≤ N(g_{j+1})` is found by galloping and bisecting on j from the cell of
+//!    the approximation. It depends on the count only, not on the start.
+//! 3. In the cell: bisection on the count until root k is alone (only for modes closer
+//!    than the cell), then a secant on the determinant kept inside the count bracket
+//!    (bisection when the step leaves it or the bracket does not halve in three steps),
+//!    until `|Δω| ≤ 4 ε ω`.
+//!
+//! Steps 2–3 are a function of the cell, so the result is the same, bit for bit, from
+//! any start: warm and cold solves, and sweeps on any number of threads, agree exactly.
+//!
+//! # Mode shapes
+//! At the root, a stored pass keeps each piece's basis and `R`; the null vector of the
+//! tip residual matrix gives the mode in the tip basis and `c_{p−1} = R_p⁻¹ c_p` carries
+//! it back (the stable direction of the recursion). Deflections at the sample points come
+//! from the piece transfer over the partial length; the modal mass
+//! `∫ m u² + m_L u(L)² + J_L u'(L)² + J_h θ²` (θ = u'(0)) uses the exact integral of
+//! `piece.rs`, so the shapes are normalised as the FE modes (`φᵀ M φ = 1`, relative
+//! deflection `w = u − (r + x) θ`, tip deflection positive).
+//!
+//! Main type: [`TransferSolver`].
+//!
+//! # References
+//! - W. H. Wittrick, F. W. Williams, "A general algorithm for computing natural
+//!   frequencies of elastic structures", *Q. J. Mech. Appl. Math.* 24 (1971) 263–284.
+//! - F. W. Williams, W. H. Wittrick, "An automatic computational procedure for
+//!   calculating natural frequencies of skeletal structures", *Int. J. Mech. Sci.* 12
+//!   (1970) 781–791 (the `J₀` count of a clamped–clamped member).
+//! - S. K. Godunov, "On the numerical solution of boundary-value problems for systems of
+//!   linear ordinary differential equations", *Uspekhi Mat. Nauk* 16 (1961) 171–174
+//!   (orthonormalisation of the carried solutions).
+//! - E. C. Pestel, F. A. Leckie, *Matrix Methods in Elastomechanics*, McGraw-Hill 1963.
+
+mod piece;
+mod solver;
+
+pub use solver::TransferSolver;

@@ -1,0 +1,703 @@
+//! The reusable transfer-matrix solver: one pass (determinant and mode count at one
+//! frequency), the certified root search with its warm start, and the mode shapes.
+
+use super::piece::{Transfer, Z_MAX};
+use crate::error::{Error, Result};
+use crate::fe::mesh::Mesh;
+use crate::model::{Arm, Boundary, Layout};
+
+/// Canonical cells of the final root search: the floats whose lowest `CELL_SHIFT` bits
+/// are zero, `2^(CELL_SHIFT−52) ≈ 1.5e-5` (to 3e-5) relative apart.
+const CELL_SHIFT: u32 = 36;
+/// Convergence: `|Δω| ≤ CONVERGED · ε · ω`.
+const CONVERGED: f64 = 4.0;
+/// Below `|Δω| ≤ NOISE · ε · ω` a secant step that stops shrinking means the determinant
+/// is at its rounding level: the search ends there.
+const NOISE: f64 = 64.0;
+/// Bound on the passes of one root search (a safeguard; a certified search needs ~5–30).
+const MAX_PASSES: usize = 400;
+
+/// A uniform segment in dimensionless variables (lengths / L, EI / EI_b, m / m_b).
+#[derive(Debug, Clone, Copy, Default)]
+struct Segment {
+    len: f64,
+    e: f64,
+    m: f64,
+}
+
+/// One piece of the last stored pass.
+#[derive(Debug, Clone, Copy, Default)]
+struct Record {
+    /// Dimensionless start and length.
+    x0: f64,
+    len: f64,
+    /// Dimensionless mass m̂ of the piece.
+    m: f64,
+    tr: Transfer,
+    /// Orthonormal basis of the root-admissible states at the piece start.
+    basis: [[f64; 4]; 2],
+    /// `R = [[r11, r12], [0, r22]]` with `T basis = basis_next · R`.
+    r: [f64; 3],
+    /// Coefficients of the mode in `basis` (set by the back-substitution).
+    coef: [f64; 2],
+}
+
+/// What one pass at Ω returns.
+#[derive(Debug, Clone, Copy)]
+struct Pass {
+    /// Frequency determinant of the orthonormalised root basis (same sign and zeros as
+    /// the plain determinant, module docs).
+    det: f64,
+    /// Vibration modes strictly below Ω (Wittrick–Williams count).
+    below: usize,
+}
+
+/// Exact frequencies (and sampled mode shapes) of the stepped beam by transfer matrices,
+/// with a Wittrick–Williams mode count that certifies every root, warm-started from the
+/// previous solve (see the [module docs](super)).
+///
+/// Holds its buffers and the warm-start history, so a sweep re-solves without allocating.
+///
+/// # Examples
+/// ```
+/// use sfm_place::fe::TransferSolver;
+/// use sfm_place::model::{Arm, Boundary, Layout};
+/// let arm = Arm::reference();
+/// let mut solver = TransferSolver::new();
+/// let mut hz = [0.0; 2];
+/// solver.frequencies(&arm, &Layout::new(vec![0.0]), Boundary::Clamped, &mut hz)?;
+/// assert!(hz[0] > 0.0 && hz[1] > hz[0]);
+/// # Ok::<(), sfm_place::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct TransferSolver {
+    mesh: Mesh,
+    breaks: Vec<f64>,
+    segs: Vec<Segment>,
+    hub: bool,
+    /// Dimensionless hub radius r/L, hub inertia J_h/(m_b L³), tip mass m_L/(m_b L),
+    /// tip rotary inertia J_L/(m_b L³).
+    r: f64,
+    jh: f64,
+    ml: f64,
+    jl: f64,
+    /// ω_ref = sqrt(EI_b/(m_b L⁴)) (rad/s), m_b L (kg), L (m).
+    omega_ref: f64,
+    mass_scale: f64,
+    length: f64,
+    records: Vec<Record>,
+    roots: Vec<f64>,
+    /// Last two roots Ω of each mode (newest first) and how many of them are set.
+    history: Vec<([f64; 2], u8)>,
+    warm: bool,
+    passes: usize,
+}
+
+impl Default for TransferSolver {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl TransferSolver {
+    /// An empty solver with the warm start on; buffers grow on first use.
+    pub fn new() -> Self {
+        TransferSolver {
+            mesh: Mesh::default(),
+            breaks: Vec::new(),
+            segs: Vec::new(),
+            hub: false,
+            r: 0.0,
+            jh: 0.0,
+            ml: 0.0,
+            jl: 0.0,
+            omega_ref: 1.0,
+            mass_scale: 1.0,
+            length: 1.0,
+            records: Vec::new(),
+            roots: Vec::new(),
+            history: Vec::new(),
+            warm: true,
+            passes: 0,
+        }
+    }
+
+    /// Whether each solve starts from the extrapolated roots of the previous two solves
+    /// (`true`) or searches from scratch. Either way the result is the same to rounding
+    /// (the last stage is canonical, module docs). Defaults to `true`.
+    pub fn with_warm_start(mut self, warm: bool) -> Self {
+        self.warm = warm;
+        self
+    }
+
+    /// Forgets the warm-start history (the next solve starts from scratch).
+    pub fn reset(&mut self) {
+        self.history.clear();
+    }
+
+    /// Passes (determinant and count evaluations) of the last solve, for tests and
+    /// benchmarks.
+    pub fn last_passes(&self) -> usize {
+        self.passes
+    }
+
+    /// The `hz.len()` lowest natural frequencies (Hz, ascending) of `arm` with `layout`
+    /// and `boundary` at the root (for the hub boundary the rigid mode is excluded).
+    ///
+    /// Errors: a layout that does not fit ([`Error::InvalidParameter`] from the layout
+    /// check), or a root search that fails ([`Error::RootFinding`], e.g. non-finite
+    /// arm data).
+    pub fn frequencies(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        hz: &mut [f64],
+    ) -> Result<()> {
+        self.setup(arm, layout, boundary)?;
+        self.solve(hz.len())?;
+        for (f, w) in hz.iter_mut().zip(&self.roots) {
+            *f = w * self.omega_ref / (2.0 * std::f64::consts::PI);
+        }
+        Ok(())
+    }
+
+    /// [`TransferSolver::frequencies`] plus the mass-normalised mode shapes sampled at
+    /// the ascending positions `x` (m): `shapes[k·x.len() + j] = φ_k(x_j)`, the deflection
+    /// relative to the frame clamped at the hub, normalised as the FE modes
+    /// ([`crate::fe::Modes`]: `φᵀ M φ = 1` with the hub angle, tip mass and rotary
+    /// inertia, tip deflection positive).
+    ///
+    /// Errors: as [`TransferSolver::frequencies`].
+    #[track_caller]
+    pub fn frequencies_and_shapes(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        x: &[f64],
+        hz: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        assert_eq!(shapes.len(), hz.len() * x.len(), "shape buffer size");
+        assert!(x.windows(2).all(|p| p[0] <= p[1]), "shape points must ascend");
+        self.frequencies(arm, layout, boundary, hz)?;
+        for k in 0..hz.len() {
+            let omega = self.roots[k];
+            self.sample(omega, x, &mut shapes[k * x.len()..(k + 1) * x.len()]);
+        }
+        Ok(())
+    }
+
+    /// Number of vibration modes with a frequency strictly below `hz` (Hz), by the
+    /// Wittrick–Williams count (for the hub boundary the rigid mode is not counted).
+    ///
+    /// Errors: a layout that does not fit.
+    pub fn modes_below(
+        &mut self,
+        arm: &Arm,
+        layout: &Layout,
+        boundary: Boundary,
+        hz: f64,
+    ) -> Result<usize> {
+        self.setup(arm, layout, boundary)?;
+        let omega = 2.0 * std::f64::consts::PI * hz / self.omega_ref;
+        if omega <= 0.0 {
+            return Ok(0);
+        }
+        Ok(self.pass(omega, false).below)
+    }
+
+    /// Segments and dimensionless data of the arm with `layout`.
+    fn setup(&mut self, arm: &Arm, layout: &Layout, boundary: Boundary) -> Result<()> {
+        self.mesh.rebuild(arm, layout, 1, &mut self.breaks)?;
+        let bare = arm.bare_section();
+        let l = arm.beam.length;
+        self.length = l;
+        self.omega_ref = (bare.ei / (bare.m * l.powi(4))).sqrt();
+        self.mass_scale = bare.m * l;
+        self.hub = matches!(boundary, Boundary::Hub);
+        let ml3 = bare.m * l.powi(3);
+        self.r = arm.hub.radius / l;
+        self.jh = arm.hub.inertia / ml3;
+        self.ml = arm.tip.mass / (bare.m * l);
+        self.jl = arm.tip.rotary_inertia / ml3;
+        self.segs.clear();
+        for e in 0..self.mesh.elements() {
+            let s = self.mesh.sections[e];
+            self.segs.push(Segment {
+                len: (self.mesh.nodes[e + 1] - self.mesh.nodes[e]) / l,
+                e: s.ei / bare.ei,
+                m: s.m / bare.m,
+            });
+        }
+        Ok(())
+    }
+
+    /// Determinant and count at Ω > 0; with `store`, the pieces are kept for the shapes.
+    fn pass(&mut self, omega: f64, store: bool) -> Pass {
+        self.passes += 1;
+        let w2 = omega * omega;
+        let mut basis = if self.hub {
+            let (a, b) = gram_schmidt([self.r, 1.0, -w2 * self.jh, 0.0], [0.0, 0.0, self.r, 1.0]);
+            [a.0, b]
+        } else {
+            [[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+        };
+        if store {
+            self.records.clear();
+        }
+        let mut neg = 0usize;
+        let mut carry = [[0.0; 2]; 2];
+        let mut first = true;
+        let mut x0 = 0.0;
+        for seg in &self.segs {
+            let beta = (w2 * seg.m / seg.e).sqrt().sqrt();
+            let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
+            let plen = seg.len / n as f64;
+            let tr = Transfer::new(seg.e, seg.m, omega, plen);
+            let [k00, k01, k10, k11] = tr.stiffness();
+            for p in 0..n {
+                let c1 = tr.apply(basis[0]);
+                let c2 = tr.apply(basis[1]);
+                let ((q1, r11), (q2, r12, r22)) = {
+                    let (a, b) = gram_schmidt_r(c1, c2);
+                    (a, b)
+                };
+                if store {
+                    self.records.push(Record {
+                        x0: x0 + p as f64 * plen,
+                        len: plen,
+                        m: seg.m,
+                        tr,
+                        basis,
+                        r: [r11, r12, r22],
+                        coef: [0.0; 2],
+                    });
+                }
+                basis = [q1, q2];
+                // Block elimination of the dynamic stiffness, node by node from the root.
+                if first {
+                    first = false;
+                    if self.hub {
+                        // θ: d₀ = t θ with t = (r, 1), plus the hub inertia.
+                        let t = [self.r, 1.0];
+                        let kt = [
+                            k00[0][0] * t[0] + k00[0][1] * t[1],
+                            k00[1][0] * t[0] + k00[1][1] * t[1],
+                        ];
+                        let a0 = t[0] * kt[0] + t[1] * kt[1] - w2 * self.jh;
+                        neg += usize::from(a0 < 0.0);
+                        let g = [
+                            k10[0][0] * t[0] + k10[0][1] * t[1],
+                            k10[1][0] * t[0] + k10[1][1] * t[1],
+                        ];
+                        let h = [
+                            t[0] * k01[0][0] + t[1] * k01[1][0],
+                            t[0] * k01[0][1] + t[1] * k01[1][1],
+                        ];
+                        for i in 0..2 {
+                            for j in 0..2 {
+                                carry[i][j] = k11[i][j] - g[i] * h[j] / a0;
+                            }
+                        }
+                    } else {
+                        carry = k11;
+                    }
+                } else {
+                    let piv = add(&carry, &k00);
+                    neg += negatives(&piv);
+                    let inv = inverse(&piv);
+                    let t = mul(&k10, &mul(&inv, &k01));
+                    for i in 0..2 {
+                        for j in 0..2 {
+                            carry[i][j] = k11[i][j] - t[i][j];
+                        }
+                    }
+                }
+            }
+            x0 += seg.len;
+        }
+        carry[0][0] -= w2 * self.ml;
+        carry[1][1] -= w2 * self.jl;
+        neg += negatives(&carry);
+        let (a1, a2) = self.residual(w2, &basis[0]);
+        let (b1, b2) = self.residual(w2, &basis[1]);
+        if store {
+            // Tip basis kept as the basis of a zero-length sentinel record.
+            self.records.push(Record {
+                x0,
+                basis,
+                ..Record::default()
+            });
+        }
+        Pass {
+            det: a1 * b2 - b1 * a2,
+            below: if self.hub { neg.saturating_sub(1) } else { neg },
+        }
+    }
+
+    /// Tip residuals `(M − Ω² Ĵ_L w', Q + Ω² m̂_L w)` of a state.
+    fn residual(&self, w2: f64, y: &[f64; 4]) -> (f64, f64) {
+        (y[2] - w2 * self.jl * y[1], y[3] + w2 * self.ml * y[0])
+    }
+
+    /// The `n` lowest roots into `self.roots`, with the warm-start history updated.
+    fn solve(&mut self, n: usize) -> Result<()> {
+        self.passes = 0;
+        self.roots.clear();
+        self.roots.resize(n, 0.0);
+        if self.history.len() < n {
+            self.history.resize(n, ([0.0; 2], 0));
+        }
+        let bad = |v: f64| !(v.is_finite() && v >= 0.0);
+        if self.segs.iter().any(|s| !(s.e > 0.0 && s.m > 0.0 && s.e.is_finite() && s.m.is_finite()))
+            || [self.r, self.jh, self.ml, self.jl].into_iter().any(bad)
+        {
+            return Err(Error::RootFinding {
+                reason: "the arm's sections, hub or tip data are not finite and positive".into(),
+            });
+        }
+        for k in 1..=n {
+            let (h, set) = self.history[k - 1];
+            let floor = if k > 1 { self.roots[k - 2] } else { 0.0 };
+            let guess = if self.warm && set >= 1 {
+                let g = if set >= 2 { 2.0 * h[0] - h[1] } else { h[0] };
+                Some(g.clamp(0.8 * h[0], 1.25 * h[0]).max(floor * (1.0 + 1e-12)))
+            } else {
+                None
+            };
+            let root = self.root(k, guess, floor)?;
+            self.roots[k - 1] = root;
+            self.history[k - 1] = ([root, h[0]], (set + 1).min(2));
+        }
+        Ok(())
+    }
+
+    /// Root k (1-based) of the frequency determinant: an approximation (from `guess`, or
+    /// by a count-bracketed search above `floor`), then the canonical cell containing the
+    /// root, certified by the count, then a safeguarded secant inside it.
+    fn root(&mut self, k: usize, guess: Option<f64>, floor: f64) -> Result<f64> {
+        let start = match guess {
+            Some(g) if g > 0.0 => g,
+            _ => self.approximate(k, floor)?,
+        };
+        // Canonical cell [g_j, g_{j+1}] with N(g_j) = k − 1 and N(g_{j+1}) ≥ k: gallop
+        // from the cell of `start`, then bisect on j. The cell is a property of the count
+        // alone, so the rest of the search does not depend on the start.
+        let at = |j: u64| f64::from_bits(j << CELL_SHIFT);
+        let mut j = start.to_bits() >> CELL_SHIFT;
+        let mut pj = self.pass(at(j), false);
+        let (mut lo, mut hi, mut plo, mut phi);
+        if pj.below >= k {
+            hi = j;
+            phi = pj;
+            let mut step = 1u64;
+            loop {
+                let jj = j.saturating_sub(step).max(1);
+                let p = self.pass(at(jj), false);
+                if p.below < k {
+                    lo = jj;
+                    plo = p;
+                    break;
+                }
+                hi = jj;
+                phi = p;
+                if jj == 1 {
+                    return Err(self.fail(k, "no bracket above zero"));
+                }
+                j = jj;
+                step *= 2;
+                self.check(k)?;
+            }
+        } else {
+            lo = j;
+            plo = pj;
+            let mut step = 1u64;
+            loop {
+                let jj = j + step;
+                let p = self.pass(at(jj), false);
+                if p.below >= k {
+                    hi = jj;
+                    phi = p;
+                    break;
+                }
+                lo = jj;
+                plo = p;
+                j = jj;
+                step *= 2;
+                self.check(k)?;
+            }
+        }
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            pj = self.pass(at(mid), false);
+            if pj.below >= k {
+                hi = mid;
+                phi = pj;
+            } else {
+                lo = mid;
+                plo = pj;
+            }
+            self.check(k)?;
+        }
+        self.refine(k, (at(lo), plo), (at(hi), phi))
+    }
+
+    /// Inside the canonical cell: bisection on the count until the cell holds root k
+    /// alone, then a safeguarded secant to `|Δω| ≤ 4 ε ω`.
+    fn refine(&mut self, k: usize, lo: (f64, Pass), hi: (f64, Pass)) -> Result<f64> {
+        let ((mut a, mut pa), (mut b, mut pb)) = (lo, hi);
+        while pa.below + 1 != k || pb.below != k {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                // Two roots closer than rounding: both are this value.
+                return Ok(m.max(a));
+            }
+            let pm = self.pass(m, false);
+            if pm.below >= k {
+                b = m;
+                pb = pm;
+            } else {
+                a = m;
+                pa = pm;
+            }
+            self.check(k)?;
+        }
+        let (mut x0, mut f0) = (a, pa.det);
+        let (mut x1, mut f1) = (b, pb.det);
+        let mut last_step = f64::INFINITY;
+        loop {
+            let mut x = x1 - f1 * (x1 - x0) / (f1 - f0);
+            let mut step = (x - x1).abs();
+            if step <= CONVERGED * f64::EPSILON * x1 {
+                return Ok(x);
+            }
+            if !(x > a && x < b) || step > 0.5 * last_step {
+                if last_step <= NOISE * f64::EPSILON * x1 {
+                    // The secant no longer converges: the determinant is at its rounding
+                    // level around the root; x1 is as good as any point of the bracket.
+                    return Ok(x1);
+                }
+                x = 0.5 * (a + b);
+                step = (x - x1).abs();
+            }
+            if b - a <= CONVERGED * f64::EPSILON * b {
+                return Ok(x);
+            }
+            let p = self.pass(x, false);
+            if p.below >= k {
+                b = x;
+            } else {
+                a = x;
+            }
+            last_step = step;
+            (x0, f0, x1, f1) = (x1, f1, x, p.det);
+            self.check(k)?;
+        }
+    }
+
+    /// A value inside the bracket of root k (relative width ≤ 1e-6) from scratch: a
+    /// bracket by doubling above `floor`, bisection on the count until it holds root k
+    /// alone, then Illinois steps.
+    fn approximate(&mut self, k: usize, floor: f64) -> Result<f64> {
+        let mut lo = floor;
+        let mut plo: Option<Pass> = None;
+        let mut hi = if floor > 0.0 { 1.5 * floor } else { 1.0 };
+        let mut phi;
+        loop {
+            phi = self.pass(hi, false);
+            if phi.below >= k {
+                break;
+            }
+            lo = hi;
+            plo = Some(phi);
+            hi *= 2.0;
+            self.check(k)?;
+        }
+        loop {
+            let isolated = plo.is_some_and(|p| p.below + 1 == k) && phi.below == k;
+            if isolated || hi - lo <= 1e-6 * hi {
+                break;
+            }
+            let m = 0.5 * (lo + hi);
+            let p = self.pass(m, false);
+            if p.below >= k {
+                hi = m;
+                phi = p;
+            } else {
+                lo = m;
+                plo = Some(p);
+            }
+            self.check(k)?;
+        }
+        let Some(pl) = plo else {
+            return Ok(0.5 * (lo + hi));
+        };
+        // Illinois on the isolated root.
+        let (mut fa, mut fb) = (pl.det, phi.det);
+        let mut side = 0i8;
+        while hi - lo > 1e-6 * hi {
+            let mut x = hi - fb * (hi - lo) / (fb - fa);
+            if !(x > lo && x < hi) {
+                x = 0.5 * (lo + hi);
+            }
+            let p = self.pass(x, false);
+            if p.below >= k {
+                hi = x;
+                fb = p.det;
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            } else {
+                lo = x;
+                fa = p.det;
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            }
+            self.check(k)?;
+        }
+        Ok(0.5 * (lo + hi))
+    }
+
+    fn check(&self, k: usize) -> Result<()> {
+        if self.passes > MAX_PASSES {
+            Err(self.fail(k, "too many passes"))
+        } else {
+            Ok(())
+        }
+    }
+
+    fn fail(&self, k: usize, what: &str) -> Error {
+        Error::RootFinding {
+            reason: format!("transfer-matrix search for mode {k}: {what}"),
+        }
+    }
+
+    /// Mass-normalised relative deflection of the mode at Ω, sampled at `x` (m).
+    fn sample(&mut self, omega: f64, x: &[f64], out: &mut [f64]) {
+        let w2 = omega * omega;
+        self.pass(omega, true);
+        let last = self.records.len() - 1;
+        let tip = self.records[last].basis;
+        // Null vector of the 2×2 tip residual matrix [r(q1) r(q2)].
+        let (a1, a2) = self.residual(w2, &tip[0]);
+        let (b1, b2) = self.residual(w2, &tip[1]);
+        let mut coef = if a1.hypot(b1) >= a2.hypot(b2) {
+            [b1, -a1]
+        } else {
+            [b2, -a2]
+        };
+        let norm = coef[0].hypot(coef[1]);
+        coef = [coef[0] / norm, coef[1] / norm];
+        self.records[last].coef = coef;
+        for rec in self.records[..last].iter_mut().rev() {
+            let [r11, r12, r22] = rec.r;
+            let c1 = coef[1] / r22;
+            coef = [(coef[0] - r12 * c1) / r11, c1];
+            rec.coef = coef;
+        }
+        let state = |rec: &Record| {
+            let mut y = [0.0; 4];
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi = rec.basis[0][i] * rec.coef[0] + rec.basis[1][i] * rec.coef[1];
+            }
+            y
+        };
+        let root = state(&self.records[0]);
+        let theta = if self.hub { root[1] } else { 0.0 };
+        let ytip = state(&self.records[last]);
+        let mut mu = self.ml * ytip[0] * ytip[0] + self.jl * ytip[1] * ytip[1] + self.jh * theta * theta;
+        for rec in &self.records[..last] {
+            let y0 = state(rec);
+            let y1 = rec.tr.apply(y0);
+            mu += rec.tr.kinetic(rec.m, rec.len, y0, y1);
+        }
+        let rel_tip = ytip[0] - (self.r + 1.0) * theta;
+        let scale = rel_tip.signum() / (mu * self.mass_scale).sqrt();
+        let mut p = 0;
+        for (xj, o) in x.iter().zip(out.iter_mut()) {
+            let s = (xj / self.length).clamp(0.0, 1.0);
+            while p + 1 < last && s >= self.records[p + 1].x0 {
+                p += 1;
+            }
+            let rec = &self.records[p];
+            let y0 = state(rec);
+            let tr = Transfer::new(rec.tr.e, rec.m, omega, s - rec.x0);
+            let u = tr.apply(y0)[0];
+            *o = scale * (u - (self.r + s) * theta);
+        }
+    }
+}
+
+/// Orthonormalises two 4-vectors (classical Gram–Schmidt with one re-orthogonalisation):
+/// `((q1, r11), (q2, r12, r22))` with `[c1 c2] = [q1 q2] [[r11, r12], [0, r22]]`.
+fn gram_schmidt_r(c1: [f64; 4], c2: [f64; 4]) -> (([f64; 4], f64), ([f64; 4], f64, f64)) {
+    let dot = |a: &[f64; 4], b: &[f64; 4]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
+    let r11 = dot(&c1, &c1).sqrt();
+    let q1 = c1.map(|v| v / r11);
+    let mut v = c2;
+    let mut r12 = 0.0;
+    for _ in 0..2 {
+        let d = dot(&q1, &v);
+        r12 += d;
+        for i in 0..4 {
+            v[i] -= d * q1[i];
+        }
+    }
+    let r22 = dot(&v, &v).sqrt();
+    ((q1, r11), (v.map(|x| x / r22), r12, r22))
+}
+
+fn gram_schmidt(c1: [f64; 4], c2: [f64; 4]) -> (([f64; 4], f64), [f64; 4]) {
+    let ((q1, r11), (q2, _, _)) = gram_schmidt_r(c1, c2);
+    ((q1, r11), q2)
+}
+
+/// Negative eigenvalues of a (nearly) symmetric 2×2 matrix (Sylvester's law of inertia).
+fn negatives(p: &[[f64; 2]; 2]) -> usize {
+    let b = 0.5 * (p[0][1] + p[1][0]);
+    let det = p[0][0] * p[1][1] - b * b;
+    if det < 0.0 {
+        1
+    } else if det > 0.0 {
+        if p[0][0] < 0.0 {
+            2
+        } else {
+            0
+        }
+    } else {
+        usize::from(p[0][0] < 0.0 || p[1][1] < 0.0)
+    }
+}
+
+fn inverse(p: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    let det = p[0][0] * p[1][1] - p[0][1] * p[1][0];
+    [
+        [p[1][1] / det, -p[0][1] / det],
+        [-p[1][0] / det, p[0][0] / det],
+    ]
+}
+
+fn add(a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    [
+        [a[0][0] + b[0][0], a[0][1] + b[0][1]],
+        [a[1][0] + b[1][0], a[1][1] + b[1][1]],
+    ]
+}
+
+fn mul(a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
+    [
+        [
+            a[0][0] * b[0][0] + a[0][1] * b[1][0],
+            a[0][0] * b[0][1] + a[0][1] * b[1][1],
+        ],
+        [
+            a[1][0] * b[0][0] + a[1][1] * b[1][0],
+            a[1][0] * b[0][1] + a[1][1] * b[1][1],
+        ],
+    ]
+}
