@@ -124,6 +124,9 @@ fn warm_transfer_solves_do_not_allocate() {
                 counted = allocations() - before;
             }
         }
-        assert_eq!(counted, 0, "{boundary:?}: {counted} allocations in 160 warm solves");
+        assert_eq!(
+            counted, 0,
+            "{boundary:?}: {counted} allocations in 160 warm solves"
+        );
     }
 }

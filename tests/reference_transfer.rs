@@ -246,7 +246,11 @@ fn warm_and_cold_starts_agree_bitwise_works() {
                 assert_eq!(x.to_bits(), y.to_bits(), "{starts:?} {boundary:?}");
             }
         }
-        println!("{boundary:?}: passes per layout warm {} cold {}", pw / 400, pc / 400);
+        println!(
+            "{boundary:?}: passes per layout warm {} cold {}",
+            pw / 400,
+            pc / 400
+        );
         // The warm start saves passes.
         assert!(pw < pc, "warm {pw} vs cold {pc}");
     }
@@ -358,7 +362,10 @@ fn shapes_match_fe_works() {
                 assert!(m >= 0.9999, "{starts:?} {b:?} mode {k}: MAC {m}");
                 let scale = q.iter().fold(0.0f64, |s, v| s.max(v.abs()));
                 for (u, v) in p.iter().zip(q) {
-                    assert!((u - v).abs() < 1e-6 * scale, "{starts:?} {b:?} mode {k}: {u} vs {v}");
+                    assert!(
+                        (u - v).abs() < 1e-6 * scale,
+                        "{starts:?} {b:?} mode {k}: {u} vs {v}"
+                    );
                 }
             }
         }

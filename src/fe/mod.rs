@@ -38,10 +38,10 @@ mod transfer;
 
 pub use assembly::Assembled;
 pub use mesh::{Mesh, MAX_ELEMENTS};
-pub use transfer::TransferSolver;
 pub use modal::{
     hub_coupling, modal_checks, HubCoupling, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES,
 };
+pub use transfer::TransferSolver;
 
 /// Element matrices and Hermite shape functions (re-exported for tests and other modules).
 pub mod elements {

@@ -100,12 +100,11 @@ impl FrequencyEvaluator {
                 self.elements,
                 &mut self.bare_hz,
             ),
-            FrequencySolver::Exact => solver.transfer().frequencies(
-                &self.arm,
-                &bare,
-                self.boundary,
-                &mut self.bare_hz,
-            ),
+            FrequencySolver::Exact => {
+                solver
+                    .transfer()
+                    .frequencies(&self.arm, &bare, self.boundary, &mut self.bare_hz)
+            }
         }
     }
 

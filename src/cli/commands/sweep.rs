@@ -11,9 +11,9 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::modes::MethodArg;
 use anyhow::Context as _;
 use clap::Args;
-use super::modes::MethodArg;
 use sfm_place::io::{study_to_toml, Overrides};
 use sfm_place::placement::{
     column_sense, is_frequency_column, run_sweep, shard_range, sweep_stem, CriteriaEvaluator,

@@ -44,14 +44,19 @@
 //!    previous solves (warm start: sweep neighbours differ by one grid step), or, cold,
 //!    a bracket by doubling, bisection on the count until root k is alone, and Illinois
 //!    steps to 1e-6.
-//! 2. The canonical cell: the floats whose 36 low bits are zero split the line into
-//!    cells of relative width 1.5e-5 to 3e-5; the cell `[g_j, g_{j+1}]` with
-//!    `N(g_j) < k ≤ N(g_{j+1})` is found by galloping and bisecting on j from the cell of
-//!    the approximation. It depends on the count only, not on the start.
+//! 2. The canonical cell: the floats whose 30 low bits are zero split the line into
+//!    cells of relative width 2.4e-7 to 4.8e-7; the cell `[g_j, g_{j+1}]` with
+//!    `N(g_j) < k ≤ N(g_{j+1})` is found from the cell of the approximation by secant
+//!    steps on the grid points (doubling steps when they stall on one side, bisection
+//!    on j when they stall inside a bracket). It depends on the count only, not on the
+//!    start.
 //! 3. In the cell: bisection on the count until root k is alone (only for modes closer
-//!    than the cell), then a secant on the determinant kept inside the count bracket
-//!    (bisection when the step leaves it or the bracket does not halve in three steps),
-//!    until `|Δω| ≤ 4 ε ω`.
+//!    than the cell), then a secant on the determinant kept inside the bracket by the
+//!    determinant's sign (bisection when the step leaves it or stops shrinking), until
+//!    `|Δω| ≤ 4 ε ω` (or, at the determinant's rounding level, until the steps stop
+//!    shrinking below `64 ε ω`). The count certifies the cell; it is not used to locate
+//!    the root inside it, because its pivots (Schur complements of short, stiff pieces)
+//!    carry a rounding of up to ~1e-10 relative in the position of the sign change.
 //!
 //! Steps 2–3 are a function of the cell, so the result is the same, bit for bit, from
 //! any start: warm and cold solves, and sweeps on any number of threads, agree exactly.

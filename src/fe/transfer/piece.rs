@@ -233,6 +233,9 @@ mod tests {
         }
         let simpson = m * sum * h / 3.0;
         let exact = tr.kinetic(m, len, y0, y1);
-        assert!((exact - simpson).abs() < 1e-11 * simpson, "{exact} vs {simpson}");
+        assert!(
+            (exact - simpson).abs() < 1e-11 * simpson,
+            "{exact} vs {simpson}"
+        );
     }
 }

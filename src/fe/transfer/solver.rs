@@ -7,8 +7,8 @@ use crate::fe::mesh::Mesh;
 use crate::model::{Arm, Boundary, Layout};
 
 /// Canonical cells of the final root search: the floats whose lowest `CELL_SHIFT` bits
-/// are zero, `2^(CELL_SHIFT−52) ≈ 1.5e-5` (to 3e-5) relative apart.
-const CELL_SHIFT: u32 = 36;
+/// are zero, `2^(CELL_SHIFT−52) ≈ 2.4e-7` (to 4.8e-7) relative apart.
+const CELL_SHIFT: u32 = 30;
 /// Convergence: `|Δω| ≤ CONVERGED · ε · ω`.
 const CONVERGED: f64 = 4.0;
 /// Below `|Δω| ≤ NOISE · ε · ω` a secant step that stops shrinking means the determinant
@@ -180,7 +180,10 @@ impl TransferSolver {
         shapes: &mut [f64],
     ) -> Result<()> {
         assert_eq!(shapes.len(), hz.len() * x.len(), "shape buffer size");
-        assert!(x.windows(2).all(|p| p[0] <= p[1]), "shape points must ascend");
+        assert!(
+            x.windows(2).all(|p| p[0] <= p[1]),
+            "shape points must ascend"
+        );
         self.frequencies(arm, layout, boundary, hz)?;
         for k in 0..hz.len() {
             let omega = self.roots[k];
@@ -351,7 +354,10 @@ impl TransferSolver {
             self.history.resize(n, ([0.0; 2], 0));
         }
         let bad = |v: f64| !(v.is_finite() && v >= 0.0);
-        if self.segs.iter().any(|s| !(s.e > 0.0 && s.m > 0.0 && s.e.is_finite() && s.m.is_finite()))
+        if self
+            .segs
+            .iter()
+            .any(|s| !(s.e > 0.0 && s.m > 0.0 && s.e.is_finite() && s.m.is_finite()))
             || [self.r, self.jh, self.ml, self.jl].into_iter().any(bad)
         {
             return Err(Error::RootFinding {
@@ -382,66 +388,72 @@ impl TransferSolver {
             Some(g) if g > 0.0 => g,
             _ => self.approximate(k, floor)?,
         };
-        // Canonical cell [g_j, g_{j+1}] with N(g_j) = k − 1 and N(g_{j+1}) ≥ k: gallop
-        // from the cell of `start`, then bisect on j. The cell is a property of the count
-        // alone, so the rest of the search does not depend on the start.
+        // Canonical cell [g_j, g_{j+1}] with N(g_j) < k ≤ N(g_{j+1}): secant steps on the
+        // grid points from the cell of `start` (doubling steps when they stall on one
+        // side, bisection on j when they stall inside a bracket). The cell is a property
+        // of the count alone, so the rest of the search does not depend on the start.
         let at = |j: u64| f64::from_bits(j << CELL_SHIFT);
-        let mut j = start.to_bits() >> CELL_SHIFT;
-        let mut pj = self.pass(at(j), false);
-        let (mut lo, mut hi, mut plo, mut phi);
-        if pj.below >= k {
-            hi = j;
-            phi = pj;
-            let mut step = 1u64;
-            loop {
-                let jj = j.saturating_sub(step).max(1);
-                let p = self.pass(at(jj), false);
-                if p.below < k {
-                    lo = jj;
-                    plo = p;
-                    break;
-                }
-                hi = jj;
-                phi = p;
-                if jj == 1 {
-                    return Err(self.fail(k, "no bracket above zero"));
-                }
-                j = jj;
-                step *= 2;
-                self.check(k)?;
-            }
-        } else {
-            lo = j;
-            plo = pj;
-            let mut step = 1u64;
-            loop {
-                let jj = j + step;
-                let p = self.pass(at(jj), false);
-                if p.below >= k {
-                    hi = jj;
-                    phi = p;
-                    break;
-                }
-                lo = jj;
-                plo = p;
-                j = jj;
-                step *= 2;
-                self.check(k)?;
-            }
-        }
-        while hi - lo > 1 {
-            let mid = lo + (hi - lo) / 2;
-            pj = self.pass(at(mid), false);
-            if pj.below >= k {
-                hi = mid;
-                phi = pj;
-            } else {
-                lo = mid;
-                plo = pj;
-            }
+        let cell = |x: f64| x.to_bits() >> CELL_SHIFT;
+        let mut lo: Option<(u64, Pass)> = None;
+        let mut hi: Option<(u64, Pass)> = None;
+        let mut last: [Option<(f64, f64)>; 2] = [None, None];
+        let mut j = cell(start).max(1);
+        let (mut step, mut one_sided, mut inside) = (1u64, 0usize, 0usize);
+        loop {
+            let p = self.pass(at(j), false);
             self.check(k)?;
+            if p.below >= k {
+                hi = Some((j, p));
+            } else {
+                lo = Some((j, p));
+            }
+            last = [last[1], Some((at(j), p.det))];
+            let pred = match last {
+                [Some((x0, f0)), Some((x1, f1))] => {
+                    let x = x1 - f1 * (x1 - x0) / (f1 - f0);
+                    (x.is_finite() && x > 0.0).then(|| cell(x))
+                }
+                _ => None,
+            };
+            j = match (lo, hi) {
+                (Some((a, pa)), Some((b, pb))) if b == a + 1 => {
+                    return self.refine(k, (at(a), pa), (at(b), pb));
+                }
+                (Some((a, _)), Some((b, _))) => {
+                    if b < a {
+                        return Err(self.fail(k, "the mode count is not monotone"));
+                    }
+                    inside += 1;
+                    match pred {
+                        Some(c) if inside < 4 && c > a && c < b => c,
+                        Some(c) if inside < 4 && c == a => a + 1,
+                        _ => a + (b - a) / 2,
+                    }
+                }
+                (Some((a, _)), None) => {
+                    one_sided += 1;
+                    let c = match pred {
+                        Some(c) if one_sided < 4 && c > a => c,
+                        _ => a + step,
+                    };
+                    step *= 2;
+                    c
+                }
+                (None, Some((b, _))) => {
+                    if b <= 1 {
+                        return Err(self.fail(k, "no bracket above zero"));
+                    }
+                    one_sided += 1;
+                    let c = match pred {
+                        Some(c) if one_sided < 4 && c < b && c >= 1 => c,
+                        _ => b.saturating_sub(step).max(1),
+                    };
+                    step *= 2;
+                    c
+                }
+                (None, None) => unreachable!("every pass sets one side"),
+            };
         }
-        self.refine(k, (at(lo), plo), (at(hi), phi))
     }
 
     /// Inside the canonical cell: bisection on the count until the cell holds root k
@@ -464,8 +476,9 @@ impl TransferSolver {
             }
             self.check(k)?;
         }
-        let (mut x0, mut f0) = (a, pa.det);
-        let (mut x1, mut f1) = (b, pb.det);
+        let (mut fa, mut fb) = (pa.det, pb.det);
+        let (mut x0, mut f0) = (a, fa);
+        let (mut x1, mut f1) = (b, fb);
         let mut last_step = f64::INFINITY;
         loop {
             let mut x = x1 - f1 * (x1 - x0) / (f1 - f0);
@@ -486,7 +499,19 @@ impl TransferSolver {
                 return Ok(x);
             }
             let p = self.pass(x, false);
-            if p.below >= k {
+            // The count certified the cell; inside it the determinant's sign keeps the
+            // bracket (the count's own rounding near a root, from the Schur complements
+            // of short stiff pieces, reaches ~1e-10 relative). If both ends have the same
+            // sign (a root within that rounding of a cell end), the count decides.
+            if (fa < 0.0) != (fb < 0.0) {
+                if (p.det < 0.0) == (fa < 0.0) {
+                    a = x;
+                    fa = p.det;
+                } else {
+                    b = x;
+                    fb = p.det;
+                }
+            } else if p.below >= k {
                 b = x;
             } else {
                 a = x;
@@ -610,7 +635,8 @@ impl TransferSolver {
         let root = state(&self.records[0]);
         let theta = if self.hub { root[1] } else { 0.0 };
         let ytip = state(&self.records[last]);
-        let mut mu = self.ml * ytip[0] * ytip[0] + self.jl * ytip[1] * ytip[1] + self.jh * theta * theta;
+        let mut mu =
+            self.ml * ytip[0] * ytip[0] + self.jl * ytip[1] * ytip[1] + self.jh * theta * theta;
         for rec in &self.records[..last] {
             let y0 = state(rec);
             let y1 = rec.tr.apply(y0);
