@@ -178,10 +178,11 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::needless_range_loop)]
     fn stiffness_works() {
         // Static limit: K → the Hermite element stiffness ê/ℓ³ [12, 6ℓ; …] (relative
         // O(z⁴) = 1e-12 at z = 1e-3); symmetric at any z ≤ Z_MAX (rounding, 1e-12).
-        let (e, len) = (1.7, 0.3);
+        let (e, len) = (1.7f64, 0.3f64);
         let tr = Transfer::new(e, 1.0, 1e-6 / len.powi(2) / 1.0, len);
         let k = tr.stiffness();
         let c = e / len.powi(3);

@@ -661,7 +661,10 @@ impl TransferSolver {
 
 /// Orthonormalises two 4-vectors (classical Gram–Schmidt with one re-orthogonalisation):
 /// `((q1, r11), (q2, r12, r22))` with `[c1 c2] = [q1 q2] [[r11, r12], [0, r22]]`.
-fn gram_schmidt_r(c1: [f64; 4], c2: [f64; 4]) -> (([f64; 4], f64), ([f64; 4], f64, f64)) {
+/// `((q1, r11), (q2, r12, r22))` of [`gram_schmidt_r`].
+type Orthonormalised = (([f64; 4], f64), ([f64; 4], f64, f64));
+
+fn gram_schmidt_r(c1: [f64; 4], c2: [f64; 4]) -> Orthonormalised {
     let dot = |a: &[f64; 4], b: &[f64; 4]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
     let r11 = dot(&c1, &c1).sqrt();
     let q1 = c1.map(|v| v / r11);
