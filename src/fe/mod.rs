@@ -18,10 +18,13 @@
 //!   θ condensed out of M for the hub; O(N) per candidate, lowest eigenvalues to rounding
 //!   level up to the finest meshes; residual and M-orthonormality checked.
 //! - [`exact::frequencies`]: transfer-matrix solution of the stepped beam, the FE's
-//!   independent reference.
+//!   independent reference (a scan and bisection, one solve at a time).
+//! - [`TransferSolver`]: the same transfer-matrix model, orthonormalised for conditioning,
+//!   with a Wittrick–Williams mode count that certifies each root and a warm start from
+//!   the previous layout: the sweeps' default frequency method (≈ µs per layout).
 //! - [`crate::linalg::dense_generalized_eigen`]: dense faer solve, a loose cross-check.
 //!
-//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`].
+//! Main types: [`Mesh`], [`Modes`], [`ShapeValue`], [`ModalSolver`], [`TransferSolver`].
 
 mod assembly;
 mod eigen;
@@ -30,11 +33,13 @@ pub mod exact;
 mod flexibility;
 mod mesh;
 mod modal;
+mod transfer;
 
 pub use assembly::Assembled;
 pub(crate) use eigen::dot;
 pub use mesh::{Mesh, MAX_ELEMENTS};
 pub use modal::{modal_checks, ModalChecks, ModalSolver, Modes, ShapeValue, MAX_MODES};
+pub use transfer::TransferSolver;
 
 /// Element matrices and Hermite shape functions (re-exported for tests and other modules).
 pub mod elements {

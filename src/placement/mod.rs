@@ -21,7 +21,7 @@ pub use criteria::{
 };
 pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
-pub use frequency::FrequencyEvaluator;
+pub use frequency::{FrequencyEvaluator, FrequencySolver};
 pub use optimise::{
     optimise, optimise_observed, Evaluation, Method, NoObserver, OptimiseParams, OptimiseResult,
     PlacementSpace, SearchObserver,

@@ -11,13 +11,14 @@
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
+use super::modes::MethodArg;
 use anyhow::Context as _;
 use clap::Args;
 use sfm_place::config::{study_to_toml, Needs, Overrides};
 use sfm_place::output::{run_sweep, sweep_stem, SweepOptions, SweepSummary};
 use sfm_place::placement::{
-    column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, MaximumKind,
-    Sense, SweepSpec,
+    column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, FrequencySolver,
+    MaximumKind, Sense, SweepSpec,
 };
 
 use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
@@ -54,6 +55,11 @@ pub struct SweepArgs {
     /// Skip the mode-identity check (no mode shapes sampled, no mac_f* columns).
     #[arg(long)]
     pub no_mac: bool,
+    /// How the frequency columns (and the MAC shapes) are computed: `exact` (transfer
+    /// matrices with a certified mode count, warm-started from the previous candidate) or
+    /// `fe` (finite elements, mesh.elements elements; the default).
+    #[arg(long, value_enum, default_value_t = MethodArg::Fe)]
+    pub method: MethodArg,
     /// Candidates per flush to the CSV (the Ctrl-C and resume granularity); default:
     /// automatic.
     #[arg(long, value_name = "N")]
@@ -124,7 +130,11 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         study.modes.count,
         &args.criteria,
         args.controller.into(),
-    )?;
+    )?
+    .with_frequency_solver(match args.method {
+        MethodArg::Fe => FrequencySolver::Fe,
+        MethodArg::Exact => FrequencySolver::Exact,
+    })?;
     let mut spec = SweepSpec::new(args.pairs, args.step).with_mac(!args.no_mac);
     if let Some(c) = args.chunk {
         if c == 0 {
