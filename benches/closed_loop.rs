@@ -1,11 +1,12 @@
 //! Cost of one closed-loop evaluation (FE modes, reduced model, controller design, 2 s
-//! sampled-data run at 2 kHz with RK4 at 1e-4 s, loop spectral radius) on the reference
-//! arm, per controller. Target: < 5 ms per evaluation on one core. The `parts` group
-//! splits it: the FE modes and reduced model (`plant_model`) and the run on a ready
-//! model (`simulate_model`: design, 4000 samples, 20000 RK4 steps, spectral radius).
+//! sampled-data run at 2 kHz, loop spectral radius) on the reference arm, per
+//! controller, with the default RK4 at 1e-4 s and, as `reference-etdrk4`, the opt-in
+//! ETDRK4 (two steps per control period). The `parts` group splits it: the FE modes and
+//! reduced model (`plant_model`) and the run on a ready model (`simulate_model`: design,
+//! 4000 samples, 20000 RK4 steps, spectral radius).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use sfm_place::model::{ControllerKind, Study};
+use sfm_place::model::{ControllerKind, IntegratorKind, Study};
 use sfm_place::sim::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
 
@@ -21,6 +22,16 @@ fn closed_loop(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("reference", kind), &kind, |b, &kind| {
             b.iter(|| evaluate(black_box(&study), &study.layout, kind, &mut ws).unwrap())
         });
+    }
+    let mut rk4 = Study::default();
+    rk4.simulation.integrator = IntegratorKind::Etdrk4;
+    for kind in [ControllerKind::Smc, ControllerKind::Composite] {
+        let mut ws = EvalWorkspace::new();
+        group.bench_with_input(
+            BenchmarkId::new("reference-etdrk4", kind),
+            &kind,
+            |b, &kind| b.iter(|| evaluate(black_box(&rk4), &rk4.layout, kind, &mut ws).unwrap()),
+        );
     }
     group.finish();
 }

@@ -66,3 +66,36 @@ fn braked_arm_conserves_energy_works() {
     assert!(worst < 1e-6, "drift {worst:e}");
     assert!(removed > 0.0 && x[3].abs() < 1e-300);
 }
+
+/// The same free motion with the default closed-loop integrator, ETDRK4 at one control
+/// period (h = 5e-4 s, 6000 steps over 3 s): the linear part is exact and the error comes
+/// from the small nonlinear hub coupling only (order four), so the energy still holds to
+/// 1e-6 relative at a five times longer step than the RK4 above.
+#[test]
+fn free_arm_conserves_energy_with_etdrk4_works() {
+    use sfm_place::sim::Etdrk4;
+    let model = ReducedModel::hand_made();
+    let n = model.modes();
+    let mut x = vec![0.0; 2 * n + 2];
+    x[1] = 0.001;
+    x[n + 1] = 0.5;
+    let u = vec![0.0; model.pairs()];
+    let rhs = PlantRhs {
+        model: &model,
+        tau: 0.0,
+        u: &u,
+        braked: false,
+    };
+    let mut etd = Etdrk4::new();
+    etd.load(&model, 0);
+    let h = 5e-4;
+    let e0 = model.energy(&x);
+    let mut worst: f64 = 0.0;
+    for k in 0..6000 {
+        etd.step(&rhs, k as f64 * h, &mut x, h, false);
+        worst = worst.max((model.energy(&x) - e0).abs() / e0);
+    }
+    println!("hand-made model, ETDRK4 h = 5e-4 s: max relative energy drift = {worst:.3e}");
+    assert!(worst < 1e-6, "drift {worst:e}");
+    assert!(x[0].abs() > 0.1);
+}

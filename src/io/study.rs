@@ -30,9 +30,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::model::{
-    Actuator, Arm, Beam, Boundary, ControlSettings, FastDesign, FastState, Hub, KappaModel, Layout,
-    LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts, PiezoHubCoupling, PztSettings,
-    SimulationSettings, SmcSettings, Study, Tip, TrajectorySettings,
+    Actuator, Arm, Beam, Boundary, ControlSettings, FastDesign, FastState, Hub, IntegratorKind,
+    KappaModel, Layout, LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts,
+    PiezoHubCoupling, PztSettings, SimulationSettings, SmcSettings, Study, Tip, TrajectorySettings,
 };
 
 /// Text of the reference study `studies/paper.toml`, used when no `--study` is given.
@@ -250,6 +250,7 @@ pub struct SimulationFile {
     pub initial_q: Vec<f64>,
     pub initial_rate: f64,
     pub brake: bool,
+    pub integrator: IntegratorKind,
 }
 
 /// `[control]` keys and sub-tables.
@@ -369,6 +370,7 @@ impl From<&Study> for StudyFile {
                 initial_q: s.simulation.initial_q.clone(),
                 initial_rate: s.simulation.initial_rate,
                 brake: s.simulation.brake,
+                integrator: s.simulation.integrator,
             },
             control: ControlFile {
                 piezo_hub_coupling: c.piezo_hub_coupling,
@@ -773,6 +775,7 @@ impl StudyFile {
             initial_q: s.initial_q.clone(),
             initial_rate: c.finite("simulation.initial_rate", s.initial_rate)?,
             brake: s.brake,
+            integrator: s.integrator,
         };
 
         let k = &self.control;

@@ -73,6 +73,21 @@ pub struct SimulationSettings {
     pub initial_rate: f64,
     /// Hub locks at t_e (SPEC §6 braked stop). Defaults to false.
     pub brake: bool,
+    /// Plant integrator between control samples. Defaults to [`IntegratorKind::Rk4`].
+    pub integrator: IntegratorKind,
+}
+
+/// Plant integrator of the closed-loop run (`simulation.integrator`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntegratorKind {
+    /// Classical RK4 at `simulation.step` (fine reference).
+    #[default]
+    Rk4,
+    /// Exponential RK4 (Cox–Matthews) with the linear part at rest solved exactly, two
+    /// steps per control period (`simulation.step` unused). Opt-in: see the accuracy
+    /// notes of `sim::Etdrk4`.
+    Etdrk4,
 }
 
 impl Default for SimulationSettings {
@@ -84,6 +99,7 @@ impl Default for SimulationSettings {
             initial_q: Vec::new(),
             initial_rate: 0.0,
             brake: false,
+            integrator: IntegratorKind::Rk4,
         }
     }
 }

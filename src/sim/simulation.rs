@@ -1,15 +1,31 @@
 //! Sampled-data closed-loop simulation (SPEC §6).
 //!
-//! The controller runs at the control rate `f_c` (period `T_c = 1/f_c`) with zero-order
-//! hold; between samples the nonlinear plant of SPEC §4 is integrated by RK4 at a step
-//! that divides `T_c`. Steps are split at `t_e` so that the residual integrals start
-//! exactly there and, with `brake`, the hub locks exactly at `t_e` (impulsive lock,
-//! `q'⁺ = q'⁻ + m_θqᵀ θ'⁻`, then θ' = 0 and θ fixed).
+//! The controller runs at the control rate `f_c` (period `T_c = 1/f_c`). Each sample is
+//! four separable stages: (1) observe the plant ([`observe`]), (2) the controller's
+//! [`Command`], (3) the actuator stage ([`Actuator`]; [`Saturation`] with zero-order hold
+//! by default, `|τ| ≤ τ_max`, `|U_i| ≤ U_max`), (4) integrate the nonlinear plant over the
+//! period with the applied input held per sub-step.
 //!
-//! The driver saturates the controller's command (`|τ| ≤ τ_max`, `|U_i| ≤ U_max`),
-//! records saturation and sign changes of τ, and detects blow-up (non-finite state, tip
-//! deflection beyond `r + L`, |θ'| > 1e4 rad/s) as [`Error::SimulationDiverged`].
+//! Two integrators ([`Integration`], study key `simulation.integrator`):
+//! - `rk4` (default): classical RK4 at `simulation.step` (dividing `T_c`);
+//! - `etdrk4` (opt-in): the exponential RK4 of [`Etdrk4`], [`ETDRK4_STEPS_PER_PERIOD`]
+//!   steps per control period;
+//!   the linear part at rest (modal oscillator and hub coupling of the mass matrix at
+//!   rest) and the held input are integrated exactly, the small nonlinear remainder at
+//!   order four. It is not the default: on the two-pair 5 mm sweep the switching loops
+//!   (`smc`, `smc-pzt`, chattering) amplify its small per-step differences to the fine
+//!   RK4 into J_res differences of up to ≈ 20 % on some rows (J_vib ≈ 6 %); the
+//!   step-doubling estimate on the reference layout is 3e-5 … 3.5e-3 relative.
+//!
+//! Steps are split at `t_e` so that the residual integrals start exactly there and, with
+//! `brake`, the hub locks exactly at `t_e` (impulsive lock, `q'⁺ = q'⁻ + m_θqᵀ θ'⁻`, then
+//! θ' = 0 and θ fixed).
+//!
+//! The driver records saturation and sign changes of τ, and detects blow-up (non-finite
+//! state, tip deflection beyond `r + L`, |θ'| > 1e4 rad/s) as [`Error::SimulationDiverged`].
 
+use super::actuator::{observe, Actuator, Applied, Saturation};
+use super::exponential::Etdrk4;
 use super::integrator::Rk4;
 use super::metrics::{Metrics, TimeHistory};
 use super::system::{Kernel, LoopRhs, PlantRhs, INTEGRALS};
@@ -17,7 +33,7 @@ use super::trajectory::Quintic;
 use crate::control::{Command, Controller, Observation};
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
-use crate::model::Study;
+use crate::model::{IntegratorKind, Study};
 use nalgebra::DMatrix;
 
 /// Appends the row of time `t` to `h` (columns as [`TimeHistory::columns`]): desired angle
@@ -55,6 +71,23 @@ fn record(
     );
 }
 
+/// ETDRK4 steps per control period of a study run (`simulation.integrator = "etdrk4"`):
+/// two, h = T_c/2 = 2.5e-4 s at 2 kHz (one step per period leaves the step-doubling
+/// estimate of J_res at 3e-3 on the reference layout with `smc`; two bring it to 1e-3).
+pub const ETDRK4_STEPS_PER_PERIOD: usize = 2;
+
+/// How the plant is integrated over a control period.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Integration {
+    /// Classical RK4 at [`RunSettings::step`] (which must divide the period).
+    Rk4,
+    /// ETDRK4 ([`Etdrk4`]) with `per_period` equal steps per control period (≥ 1).
+    Etdrk4 {
+        /// Steps per control period ([`ETDRK4_STEPS_PER_PERIOD`] in studies).
+        per_period: usize,
+    },
+}
+
 /// Settings of one closed-loop run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSettings {
@@ -62,8 +95,10 @@ pub struct RunSettings {
     pub trajectory: Quintic,
     /// Simulated time T (s).
     pub duration: f64,
-    /// RK4 step (s), dividing the control period.
+    /// RK4 step (s), dividing the control period (used by [`Integration::Rk4`]).
     pub step: f64,
+    /// Plant integrator between samples.
+    pub integration: Integration,
     /// Control rate (Hz).
     pub control_rate: f64,
     /// Initial modal coordinates (plant modes; missing entries 0, extra entries ignored).
@@ -85,6 +120,12 @@ impl RunSettings {
             trajectory: study.trajectory.into(),
             duration: study.simulation.duration,
             step: study.simulation.step,
+            integration: match study.simulation.integrator {
+                IntegratorKind::Rk4 => Integration::Rk4,
+                IntegratorKind::Etdrk4 => Integration::Etdrk4 {
+                    per_period: ETDRK4_STEPS_PER_PERIOD,
+                },
+            },
             control_rate: study.simulation.control_rate,
             initial_q: study.simulation.initial_q.clone(),
             initial_rate: study.simulation.initial_rate,
@@ -146,6 +187,25 @@ impl RunSettings {
         Ok(n as usize)
     }
 
+    /// Largest integrator sub-step (s): [`RunSettings::step`] for RK4, the period over
+    /// `per_period` for ETDRK4.
+    pub fn max_step(&self) -> f64 {
+        match self.integration {
+            Integration::Rk4 => self.step,
+            Integration::Etdrk4 { per_period } => self.period() / per_period.max(1) as f64,
+        }
+    }
+
+    /// Equal sub-steps `(count, length)` covering `[ta, tb]` with lengths at most
+    /// [`RunSettings::max_step`]; `None` for an empty interval.
+    pub(crate) fn segment_steps(&self, ta: f64, tb: f64) -> Option<(usize, f64)> {
+        if tb - ta <= TIME_TOL * self.duration {
+            return None;
+        }
+        let steps = ((tb - ta) / self.max_step() - 1e-9).ceil().max(1.0) as usize;
+        Some((steps, (tb - ta) / steps as f64))
+    }
+
     /// Number of control samples `⌈T f_c⌉`.
     pub fn samples(&self) -> usize {
         (self.duration * self.control_rate - 1e-9).ceil().max(1.0) as usize
@@ -156,9 +216,11 @@ impl RunSettings {
 #[derive(Debug, Clone, Default)]
 pub struct Simulator {
     rk: Rk4,
+    etd: Etdrk4,
     x: Vec<f64>,
     cmd: Command,
     u: Vec<f64>,
+    applied: Applied,
     envelope: Vec<(f64, f64)>,
     za: Vec<f64>,
     zb: Vec<f64>,
@@ -200,7 +262,10 @@ impl Simulator {
         }
         self.u.clear();
         self.u.resize(p, 0.0);
+        self.applied.u.clear();
+        self.applied.u.resize(p, 0.0);
         self.kernel.load(plant);
+        self.etd.load(plant, INTEGRALS);
     }
 
     /// Saturates `cmd` into (τ, self.u); returns (τ, saturated?).
@@ -223,34 +288,41 @@ impl Simulator {
         (tau, sat)
     }
 
-    /// Integrates `[ta, tb]` with equal RK4 sub-steps of at most `s.step`, updating the
-    /// extremes after each sub-step.
+    /// Integrates `[ta, tb]` with equal sub-steps of at most [`RunSettings::max_step`]
+    /// (RK4 or ETDRK4), the applied input held over each sub-step (evolved by `actuator`
+    /// before each one unless it holds), updating the extremes after each sub-step.
     #[allow(clippy::too_many_arguments)]
     fn segment(
         &mut self,
         s: &RunSettings,
-        tau: f64,
+        actuator: &mut dyn Actuator,
         braked: bool,
         ta: f64,
         tb: f64,
         tr: &mut Tracker,
     ) {
-        if tb - ta <= TIME_TOL * s.duration {
+        let Some((steps, h)) = s.segment_steps(ta, tb) else {
             return;
-        }
+        };
         let te = s.trajectory.t_end;
         let residual = ta >= te - TIME_TOL * te;
-        let steps = ((tb - ta) / s.step - 1e-9).ceil().max(1.0) as usize;
-        let h = (tb - ta) / steps as f64;
-        self.kernel.hold(tau, &self.u, braked);
-        let rhs = LoopRhs {
-            kernel: &self.kernel,
-            trajectory: &s.trajectory,
-            residual,
-        };
+        let holds = actuator.holds();
+        self.kernel.hold(self.applied.tau, &self.applied.u, braked);
         for k in 0..steps {
             let t = ta + k as f64 * h;
-            self.rk.step(&rhs, t, &mut self.x, h);
+            if !holds {
+                actuator.advance(t, h, &mut self.applied);
+                self.kernel.hold(self.applied.tau, &self.applied.u, braked);
+            }
+            let rhs = LoopRhs {
+                kernel: &self.kernel,
+                trajectory: &s.trajectory,
+                residual,
+            };
+            match s.integration {
+                Integration::Rk4 => self.rk.step(&rhs, t, &mut self.x, h),
+                Integration::Etdrk4 { .. } => self.etd.step(&rhs, t, &mut self.x, h, braked),
+            }
             let t1 = if k + 1 == steps { tb } else { t + h };
             let e = (s.trajectory.angle(t1) - self.x[0]).abs();
             tr.max_error = tr.max_error.max(e);
@@ -259,6 +331,42 @@ impl Simulator {
             if residual {
                 tr.residual_tip = tr.residual_tip.max(w);
                 self.envelope.push((t1, w));
+            }
+        }
+    }
+
+    /// Computes the ETDRK4 coefficients of every sub-step length of the run before the
+    /// sample loop (the loop itself then allocates nothing).
+    fn prepare_exponential(&mut self, s: &RunSettings) {
+        if !matches!(s.integration, Integration::Etdrk4 { .. }) {
+            return;
+        }
+        let te = s.trajectory.t_end;
+        let period = s.period();
+        let samples = s.samples();
+        let lengths = |ta: f64, tb: f64, etd: &mut Etdrk4| {
+            if let Some((_, h)) = s.segment_steps(ta, tb) {
+                let after = ta >= te - TIME_TOL * te;
+                etd.prepare(h, false);
+                if s.brake && after {
+                    etd.prepare(h, true);
+                }
+            }
+        };
+        // Regular periods, the period split at t_e and the last (possibly short) period.
+        lengths(0.0, period.min(s.duration), &mut self.etd);
+        let k_e = (te / period).floor() as usize;
+        for k in [k_e, k_e + 1, samples.saturating_sub(1)] {
+            if k >= samples {
+                continue;
+            }
+            let t0 = k as f64 * period;
+            let t1 = ((k + 1) as f64 * period).min(s.duration);
+            if t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te {
+                lengths(t0, te, &mut self.etd);
+                lengths(te, t1, &mut self.etd);
+            } else {
+                lengths(t0, t1, &mut self.etd);
             }
         }
     }
@@ -298,11 +406,35 @@ impl Simulator {
         plant: &ReducedModel,
         controller: &mut dyn Controller,
         s: &RunSettings,
+        history: Option<&mut TimeHistory>,
+    ) -> Result<Metrics> {
+        let mut actuator = Saturation {
+            max_torque: s.max_torque,
+            max_voltage: s.max_voltage,
+        };
+        self.run_with(plant, controller, &mut actuator, s, history)
+    }
+
+    /// [`Simulator::run`] with another actuator stage between the controller and the
+    /// plant (the loop spectral radius still uses the saturation of `s`).
+    pub fn run_with(
+        &mut self,
+        plant: &ReducedModel,
+        controller: &mut dyn Controller,
+        actuator: &mut dyn Actuator,
+        s: &RunSettings,
         mut history: Option<&mut TimeHistory>,
     ) -> Result<Metrics> {
         plant.validate()?;
         let _ = s.substeps()?;
+        if let Integration::Etdrk4 { per_period: 0 } = s.integration {
+            return Err(Error::invalid(
+                "simulation.integrator",
+                "etdrk4 needs at least one step per control period".to_string(),
+            ));
+        }
         self.size(plant);
+        self.prepare_exponential(s);
         controller.reset();
         let n = plant.modes();
         let ns = plant.state_len();
@@ -337,14 +469,12 @@ impl Simulator {
                 plant.lock_hub(&mut self.x);
                 braked = true;
             }
-            let obs = Observation {
-                t: t0,
-                reference: s.trajectory.at(t0),
-                state: &self.x[..ns],
-                braked,
-            };
+            // (1) observe, (2) command, (3) actuator, (4) integrate (below).
+            let obs = observe(t0, s.trajectory.at(t0), &self.x[..ns], braked);
             controller.command(&obs, &mut self.cmd);
-            let (tau, sat) = Self::saturate(&self.cmd, &mut self.u, s, braked);
+            let sat = actuator.sample(&self.cmd, braked, &mut self.applied);
+            let tau = self.applied.tau;
+            self.u.copy_from_slice(&self.applied.u);
             n_sat += sat as usize;
             if let Some(pt) = prev_tau {
                 if pt * tau < 0.0 && (pt.abs() > quiet || tau.abs() > quiet) {
@@ -388,14 +518,15 @@ impl Simulator {
             }
             // Integrate the period, split at t_e.
             if t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te {
-                self.segment(s, tau, braked, t0, te, &mut tr);
+                self.segment(s, actuator, braked, t0, te, &mut tr);
                 if s.brake {
                     plant.lock_hub(&mut self.x);
                     braked = true;
+                    self.applied.tau = 0.0;
                 }
-                self.segment(s, tau, braked, te, t1, &mut tr);
+                self.segment(s, actuator, braked, te, t1, &mut tr);
             } else {
-                self.segment(s, tau, braked, t0, t1, &mut tr);
+                self.segment(s, actuator, braked, t0, t1, &mut tr);
             }
             Self::check(plant, &self.x, t1)?;
         }

@@ -1,0 +1,543 @@
+//! Exponential fourth-order Runge–Kutta (ETDRK4, Cox–Matthews) for the plant with its
+//! linear part at rest solved exactly.
+//!
+//! # Splitting
+//!
+//! The plant state `x = [θ, q, θ', q']` (length `2n + 2`) obeys `x' = f(x)`. Around the
+//! rest state the equations of motion are linear with the mass matrix at rest
+//! `M_0 = [[J_0, m_θqᵀ], [m_θq, I]]`:
+//!
+//! ```text
+//! x' = A x + N(t, x),   A = [[0, I], [−M_0⁻¹ [0 0; 0 K], −M_0⁻¹ [0 0; 0 D]]]
+//! ```
+//!
+//! and `N = f − A x` holds everything else: the held inputs (constant over a control
+//! period under the zero-order hold) and the small nonlinear hub coupling (`θ'² q`,
+//! `2 θ' qᵀq'`, the `qᵀq` inertia). With the hub locked the plant is exactly linear
+//! (`q'' = g_q U − D q' − K q`), `A` is the modal oscillator and `N` is the constant
+//! input, so a braked step is exact up to round-off. The run integrals appended to the
+//! state have no linear part: on them the scheme is the classical RK4 quadrature.
+//!
+//! # Scheme
+//!
+//! With `φ_0(Z) = e^Z`, `φ_{k+1}(Z) = Z⁻¹(φ_k(Z) − 1/k!)`, `Z = hA`, one step from `u` is
+//!
+//! ```text
+//! a  = e^{Z/2} u + (h/2) φ_1(Z/2) N(u)
+//! b  = e^{Z/2} u + (h/2) φ_1(Z/2) N(a)
+//! c  = e^{Z/2} a + (h/2) φ_1(Z/2) (2 N(b) − N(u))
+//! u⁺ = e^Z u + h [(φ_1 − 3φ_2 + 4φ_3) N(u) + 2 (φ_2 − 2φ_3)(N(a) + N(b)) + (4φ_3 − φ_2) N(c)]
+//! ```
+//!
+//! (stage times t, t + h/2, t + h/2, t + h). The φ-functions are read off one matrix
+//! exponential of the block matrix `[[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], 0]`, whose
+//! first block row is `[e^Z, φ_1, φ_2, φ_3]` (and of `[[Z/2, I], 0]` for the half step);
+//! they depend only on the plant and `h`, so [`Etdrk4::prepare`] computes them once per
+//! run and step length and the step itself is a few small matrix–vector products and
+//! four evaluations of `f`.
+//!
+//! # Accuracy
+//!
+//! For non-stiff `hA` (here `‖hA‖ ≲ 1`) the scheme has classical order four: local error
+//! `O(h⁵)`, global error `O(h⁴)`, with the error constant set by the derivatives of `N`
+//! only (the linear oscillator and the held input are integrated exactly, whatever
+//! `ω h`). Because `N` is small (the nonlinear terms are of relative size `θ'²/ω²`,
+//! `|q|²/J_0`), a step of half a control period is accurate on a single smooth run:
+//! the a-posteriori step-doubling check of the test suite finds J_vib, J_res changes of
+//! 3e-5 … 3.5e-3 relative on the reference layout, consistent with the difference to
+//! the fine RK4. With `J_0 − |m_θq|²` small the hub-free part of `hA` is stiff-ish
+//! (free frequencies well above the clamped ones), and the Cox–Matthews scheme then
+//! loses order (stiff order two): halving the step divides the closed-loop J_res
+//! differences by ≈ 3, not 16. The switching closed loops amplify these differences
+//! (see [`crate::sim::Simulator`]), which is why the scheme is opt-in.
+//!
+//! # References
+//! S. M. Cox, P. C. Matthews, *Exponential time differencing for stiff systems*,
+//! J. Comput. Phys. 176 (2002) 430–455. M. Hochbruck, A. Ostermann, *Exponential
+//! integrators*, Acta Numerica 19 (2010) 209–286, §2 (the block-matrix formula for φ_k).
+
+// Numeric kernel: small dense matrices as row-major slices, indexed in parallel.
+#![allow(clippy::needless_range_loop)]
+
+use super::integrator::Rhs;
+use crate::dynamics::ReducedModel;
+use nalgebra::DMatrix;
+
+/// Coefficient matrices of one step length and one hub mode (row-major `ns × ns`).
+#[derive(Debug, Clone, Default)]
+struct Coefficients {
+    h: f64,
+    braked: bool,
+    /// `e^{hA}`.
+    e: Vec<f64>,
+    /// `e^{hA/2}`.
+    e2: Vec<f64>,
+    /// `(h/2) φ_1(hA/2)`; this and `f1`, `f2`, `f3` keep only the columns of the rates
+    /// half (`ns × ns/2`): they act on `N`, whose position half vanishes.
+    p: Vec<f64>,
+    /// `h (φ_1 − 3φ_2 + 4φ_3)`.
+    f1: Vec<f64>,
+    /// `2 h (φ_2 − 2φ_3)`.
+    f2: Vec<f64>,
+    /// `h (4φ_3 − φ_2)`.
+    f3: Vec<f64>,
+}
+
+/// The ETDRK4 integrator of the plant: linear parts, cached coefficients and stage
+/// buffers. Allocates only in [`Etdrk4::load`] and [`Etdrk4::prepare`].
+#[derive(Debug, Clone, Default)]
+pub struct Etdrk4 {
+    /// Plant state length `2n + 2`.
+    ns: usize,
+    /// `A` with the hub free (row-major).
+    a_free: Vec<f64>,
+    /// `A` with the hub locked.
+    a_braked: Vec<f64>,
+    cache: Vec<Coefficients>,
+    nu: Vec<f64>,
+    na: Vec<f64>,
+    nb: Vec<f64>,
+    nc: Vec<f64>,
+    sa: Vec<f64>,
+    sb: Vec<f64>,
+    sc: Vec<f64>,
+}
+
+/// Relative tolerance under which two step lengths share coefficients.
+const H_TOL: f64 = 1e-12;
+
+/// `y = M x` for a row-major `rows × cols` matrix (inlined so that the constant sizes
+/// of [`Etdrk4::step`]'s instances unroll the loops).
+#[inline(always)]
+fn matvec(m: &[f64], x: &[f64], y: &mut [f64], rows: usize, cols: usize) {
+    let (m, x, y) = (&m[..rows * cols], &x[..cols], &mut y[..rows]);
+    for i in 0..rows {
+        let mut s = 0.0;
+        for j in 0..cols {
+            s += m[i * cols + j] * x[j];
+        }
+        y[i] = s;
+    }
+}
+
+/// `y += M x`.
+#[inline(always)]
+fn matvec_add(m: &[f64], x: &[f64], y: &mut [f64], rows: usize, cols: usize) {
+    let (m, x, y) = (&m[..rows * cols], &x[..cols], &mut y[..rows]);
+    for i in 0..rows {
+        let mut s = 0.0;
+        for j in 0..cols {
+            s += m[i * cols + j] * x[j];
+        }
+        y[i] += s;
+    }
+}
+
+/// `v −= A_v x` on the rates rows (`A_v` the lower half of `A`, `rows × cols`): turns
+/// the rates part of `f` into that of `N = f − A x`. The position rows of `N` vanish
+/// identically (`θ'`, `q'` are both the first half of `f` and of `A x`), so only the
+/// rates half of `N` is formed and multiplied.
+#[inline(always)]
+fn remove_linear(av: &[f64], x: &[f64], v: &mut [f64], rows: usize, cols: usize) {
+    let (av, x, v) = (&av[..rows * cols], &x[..cols], &mut v[..rows]);
+    for i in 0..rows {
+        let mut s = 0.0;
+        for j in 0..cols {
+            s += av[i * cols + j] * x[j];
+        }
+        v[i] -= s;
+    }
+}
+
+impl Etdrk4 {
+    /// An empty integrator ([`Etdrk4::load`] before use).
+    pub fn new() -> Self {
+        Etdrk4::default()
+    }
+
+    /// Sets the linear parts from `model` (hub free: linearisation at rest; hub locked:
+    /// the modal oscillator) and drops the cached coefficients. `extra` states (the run
+    /// integrals) follow the plant state and have no linear part.
+    pub fn load(&mut self, model: &ReducedModel, extra: usize) {
+        model.assert_consistent();
+        let n = model.modes();
+        let ns = 2 * n + 2;
+        self.ns = ns;
+        // M_0⁻¹ by its Schur complement s = J_0 − |m|² (> 0 for a validated model).
+        let m = &model.m_theta_q;
+        let s = model.j0 - m.norm_squared();
+        let minv = |i: usize, j: usize| -> f64 {
+            match (i, j) {
+                (0, 0) => 1.0 / s,
+                (0, j) => -m[j - 1] / s,
+                (i, 0) => -m[i - 1] / s,
+                (i, j) => f64::from(u8::from(i == j)) + m[i - 1] * m[j - 1] / s,
+            }
+        };
+        let fill = |braked: bool| {
+            let mut a = vec![0.0; ns * ns];
+            for i in 0..=n {
+                a[i * ns + n + 1 + i] = 1.0;
+            }
+            for i in 0..=n {
+                if braked && i == 0 {
+                    continue;
+                }
+                let row = n + 1 + i;
+                for k in 0..n {
+                    let w = model.omega[k];
+                    let (stiff, damp) = (w * w, 2.0 * model.zeta[k] * w);
+                    let g = if braked {
+                        f64::from(u8::from(i == k + 1))
+                    } else {
+                        minv(i, k + 1)
+                    };
+                    a[row * ns + 1 + k] = -g * stiff;
+                    a[row * ns + n + 2 + k] = -g * damp;
+                }
+            }
+            if braked {
+                // θ and θ' frozen.
+                for c in 0..ns {
+                    a[c] = 0.0;
+                }
+            }
+            a
+        };
+        self.a_free = fill(false);
+        self.a_braked = fill(true);
+        self.cache.clear();
+        let dim = ns + extra;
+        for v in [
+            &mut self.nu,
+            &mut self.na,
+            &mut self.nb,
+            &mut self.nc,
+            &mut self.sa,
+            &mut self.sb,
+            &mut self.sc,
+        ] {
+            v.clear();
+            v.resize(dim, 0.0);
+        }
+    }
+
+    /// The linear part `A` (row-major `(2n+2)²`) with the hub free or locked.
+    pub fn linear_part(&self, braked: bool) -> &[f64] {
+        if braked {
+            &self.a_braked
+        } else {
+            &self.a_free
+        }
+    }
+
+    /// Computes and caches the coefficients of step length `h` (s) for the hub free or
+    /// locked (no-op if cached).
+    pub fn prepare(&mut self, h: f64, braked: bool) {
+        if self.find(h, braked).is_some() {
+            return;
+        }
+        let ns = self.ns;
+        let a = self.linear_part(braked);
+        // φ_0 … φ_3 of Z = hA from exp of the 4-block matrix.
+        let mut w = DMatrix::<f64>::zeros(4 * ns, 4 * ns);
+        let mut w2 = DMatrix::<f64>::zeros(2 * ns, 2 * ns);
+        for i in 0..ns {
+            for j in 0..ns {
+                w[(i, j)] = h * a[i * ns + j];
+                w2[(i, j)] = 0.5 * h * a[i * ns + j];
+            }
+            for b in 0..3 {
+                w[(b * ns + i, (b + 1) * ns + i)] = 1.0;
+            }
+            w2[(i, ns + i)] = 1.0;
+        }
+        let ew = w.exp();
+        let ew2 = w2.exp();
+        let blk = |m: &DMatrix<f64>, b: usize, i: usize, j: usize| m[(i, b * ns + j)];
+        let mut c = Coefficients {
+            h,
+            braked,
+            ..Default::default()
+        };
+        for i in 0..ns {
+            for j in 0..ns {
+                c.e.push(blk(&ew, 0, i, j));
+                c.e2.push(blk(&ew2, 0, i, j));
+            }
+            for j in ns / 2..ns {
+                let (p1, p2, p3) = (blk(&ew, 1, i, j), blk(&ew, 2, i, j), blk(&ew, 3, i, j));
+                c.p.push(0.5 * h * blk(&ew2, 1, i, j));
+                c.f1.push(h * (p1 - 3.0 * p2 + 4.0 * p3));
+                c.f2.push(2.0 * h * (p2 - 2.0 * p3));
+                c.f3.push(h * (4.0 * p3 - p2));
+            }
+        }
+        self.cache.push(c);
+    }
+
+    fn find(&self, h: f64, braked: bool) -> Option<usize> {
+        self.cache
+            .iter()
+            .position(|c| c.braked == braked && (c.h - h).abs() <= H_TOL * h.abs())
+    }
+
+    /// One step of length `h` from `(t, x)` (`x` overwritten); `rhs` evaluates the full
+    /// `f` of `[plant, extra]`. The coefficients of `(h, braked)` must have been
+    /// [`Etdrk4::prepare`]d (computed here otherwise, which allocates).
+    #[track_caller]
+    pub fn step<R: Rhs + ?Sized>(&mut self, rhs: &R, t: f64, x: &mut [f64], h: f64, braked: bool) {
+        // Constant plant sizes (1 to 4 modes) get unrolled instances.
+        match self.ns {
+            4 => self.step_sized::<4, R>(rhs, t, x, h, braked),
+            6 => self.step_sized::<6, R>(rhs, t, x, h, braked),
+            8 => self.step_sized::<8, R>(rhs, t, x, h, braked),
+            10 => self.step_sized::<10, R>(rhs, t, x, h, braked),
+            _ => self.step_sized::<0, R>(rhs, t, x, h, braked),
+        }
+    }
+
+    /// [`Etdrk4::step`] for plant state length `NS` (0: the runtime length).
+    #[track_caller]
+    #[inline(always)]
+    fn step_sized<const NS: usize, R: Rhs + ?Sized>(
+        &mut self,
+        rhs: &R,
+        t: f64,
+        x: &mut [f64],
+        h: f64,
+        braked: bool,
+    ) {
+        let dim = rhs.dim();
+        assert!(
+            x.len() == dim && self.nu.len() == dim && dim >= self.ns,
+            "ETDRK4 workspace size"
+        );
+        let idx = match self.find(h, braked) {
+            Some(i) => i,
+            None => {
+                self.prepare(h, braked);
+                self.cache.len() - 1
+            }
+        };
+        let ns = if NS == 0 { self.ns } else { NS };
+        let nh = ns / 2;
+        let a = if braked { &self.a_braked } else { &self.a_free };
+        let av = &a[nh * ns..];
+        let c = &self.cache[idx];
+        let (nu, na, nb, nc) = (&mut self.nu, &mut self.na, &mut self.nb, &mut self.nc);
+        let (sa, sb, sc) = (&mut self.sa, &mut self.sb, &mut self.sc);
+        let hh = 0.5 * h;
+        // Stage u: N(u) (rates half in nu[nh..ns], integrands in nu[ns..]).
+        rhs.eval(t, x, nu);
+        remove_linear(av, &x[..ns], &mut nu[nh..ns], nh, ns);
+        // Stage a = e^{Z/2} u + P N(u); sb keeps e^{Z/2} u for stage b.
+        matvec(&c.e2, &x[..ns], &mut sb[..ns], ns, ns);
+        sa[..ns].copy_from_slice(&sb[..ns]);
+        matvec_add(&c.p, &nu[nh..ns], &mut sa[..ns], ns, nh);
+        for i in ns..dim {
+            sa[i] = x[i] + hh * nu[i];
+        }
+        rhs.eval(t + hh, sa, na);
+        remove_linear(av, &sa[..ns], &mut na[nh..ns], nh, ns);
+        // Stage b = e^{Z/2} u + P N(a).
+        matvec_add(&c.p, &na[nh..ns], &mut sb[..ns], ns, nh);
+        for i in ns..dim {
+            sb[i] = x[i] + hh * na[i];
+        }
+        rhs.eval(t + hh, sb, nb);
+        remove_linear(av, &sb[..ns], &mut nb[nh..ns], nh, ns);
+        // Stage c = e^{Z/2} a + P (2 N(b) − N(u)); nc[nh..ns] is scratch for 2N(b) − N(u).
+        for i in nh..ns {
+            nc[i] = 2.0 * nb[i] - nu[i];
+        }
+        matvec(&c.e2, &sa[..ns], &mut sc[..ns], ns, ns);
+        matvec_add(&c.p, &nc[nh..ns], &mut sc[..ns], ns, nh);
+        for i in ns..dim {
+            sc[i] = x[i] + h * nb[i];
+        }
+        rhs.eval(t + h, sc, nc);
+        remove_linear(av, &sc[..ns], &mut nc[nh..ns], nh, ns);
+        // u⁺ = e^Z u + F1 N(u) + F2 (N(a) + N(b)) + F3 N(c); sa[nh..ns] is scratch.
+        for i in nh..ns {
+            sa[i] = na[i] + nb[i];
+        }
+        matvec(&c.e, &x[..ns], &mut sb[..ns], ns, ns);
+        matvec_add(&c.f1, &nu[nh..ns], &mut sb[..ns], ns, nh);
+        matvec_add(&c.f2, &sa[nh..ns], &mut sb[..ns], ns, nh);
+        matvec_add(&c.f3, &nc[nh..ns], &mut sb[..ns], ns, nh);
+        x[..ns].copy_from_slice(&sb[..ns]);
+        let h6 = h / 6.0;
+        for i in ns..dim {
+            x[i] += h6 * (nu[i] + 2.0 * (na[i] + nb[i]) + nc[i]);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::integrator::Rk4;
+    use crate::sim::PlantRhs;
+    use nalgebra::DVector;
+
+    fn model() -> ReducedModel {
+        ReducedModel {
+            zeta: DVector::from_vec(vec![0.01, 0.02]),
+            ..ReducedModel::hand_made()
+        }
+    }
+
+    #[test]
+    fn linear_part_is_the_jacobian_at_rest_works() {
+        // A against central differences of the plant's f at rest (independent code path:
+        // ReducedModel::accelerations). f is linear at rest up to O(δ²) terms.
+        let m = model();
+        let mut e = Etdrk4::new();
+        e.load(&m, 0);
+        let u = [0.0, 0.0];
+        for braked in [false, true] {
+            let rhs = PlantRhs {
+                model: &m,
+                tau: 0.0,
+                u: &u,
+                braked,
+            };
+            let a = e.linear_part(braked);
+            let ns = 6;
+            for j in 0..ns {
+                if braked && (j == 0 || j == 3) {
+                    continue;
+                }
+                let d = 1e-6;
+                let (mut xp, mut xm) = ([0.0; 6], [0.0; 6]);
+                xp[j] = d;
+                xm[j] = -d;
+                let (mut fp, mut fm) = ([0.0; 6], [0.0; 6]);
+                rhs.eval(0.0, &xp, &mut fp);
+                rhs.eval(0.0, &xm, &mut fm);
+                for i in 0..ns {
+                    let fd = (fp[i] - fm[i]) / (2.0 * d);
+                    let scale = a[i * ns + j].abs().max(1.0);
+                    assert!(
+                        (fd - a[i * ns + j]).abs() < 1e-6 * scale,
+                        "{i},{j} {braked}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn phi_functions_satisfy_their_identities_works() {
+        // Independent identities of the stored coefficients: (i) the semigroup
+        // e^{Z/2} e^{Z/2} = e^Z; (ii) the weights are consistent, F1 + 2 F2 + F3 = h φ_1
+        // (exactness for constant N), and Z φ_1(Z) = e^Z − I, so
+        // A (F1 + 2 F2 + F3) = e^Z − I on the rates columns; (iii) likewise
+        // A P = e^{Z/2} − I. Round-off level: entries of size ≤ 1e2, 1e-12 relative.
+        let m = model();
+        let mut e = Etdrk4::new();
+        e.load(&m, 0);
+        let h = 5e-4;
+        let ns = 6;
+        let nh = ns / 2;
+        for braked in [false, true] {
+            e.prepare(h, braked);
+            let c = &e.cache[e.find(h, braked).unwrap()];
+            let a = e.linear_part(braked);
+            for i in 0..ns {
+                for j in 0..ns {
+                    let id = f64::from(u8::from(i == j));
+                    let scale = c.e[i * ns + j].abs().max(1.0);
+                    let ee: f64 = (0..ns).map(|k| c.e2[i * ns + k] * c.e2[k * ns + j]).sum();
+                    assert!((ee - c.e[i * ns + j]).abs() < 1e-12 * scale, "{i},{j}");
+                    if j < nh {
+                        continue;
+                    }
+                    let jj = j - nh;
+                    let za: f64 = (0..ns)
+                        .map(|k| {
+                            let w = c.f1[k * nh + jj] + 2.0 * c.f2[k * nh + jj] + c.f3[k * nh + jj];
+                            a[i * ns + k] * w
+                        })
+                        .sum();
+                    assert!(
+                        (za - (c.e[i * ns + j] - id)).abs() < 1e-12 * scale,
+                        "{i},{j}"
+                    );
+                    let zp: f64 = (0..ns).map(|k| a[i * ns + k] * c.p[k * nh + jj]).sum();
+                    assert!(
+                        (zp - (c.e2[i * ns + j] - id)).abs() < 1e-12 * scale,
+                        "{i},{j}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Integrates the plant from a moving, vibrating state over `t_end` with `steps`
+    /// steps of either scheme; returns the final state.
+    fn run(etd: bool, steps: usize, braked: bool) -> Vec<f64> {
+        let m = model();
+        let u = [40.0, -25.0];
+        let rhs = PlantRhs {
+            model: &m,
+            tau: 0.02,
+            u: &u,
+            braked,
+        };
+        let mut x = vec![
+            0.1,
+            0.002,
+            -0.0003,
+            if braked { 0.0 } else { 2.0 },
+            0.05,
+            -0.1,
+        ];
+        let t_end = 0.05;
+        let h = t_end / steps as f64;
+        let mut e = Etdrk4::new();
+        e.load(&m, 0);
+        let mut rk = Rk4::new(6);
+        for k in 0..steps {
+            if etd {
+                e.step(&rhs, k as f64 * h, &mut x, h, braked);
+            } else {
+                rk.step(&rhs, k as f64 * h, &mut x, h);
+            }
+        }
+        x
+    }
+
+    fn dist(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn etdrk4_fourth_order_works() {
+        // Reference: RK4 with 20 000 steps (error ~1e-15 here). Halving h divides the
+        // ETDRK4 error by ≈ 16 (order four); the hub moves at 2 rad/s, so N is not small.
+        let reference = run(false, 20_000, false);
+        let err = |s| dist(&run(true, s, false), &reference);
+        let (e1, e2) = (err(25), err(50));
+        let ratio = e1 / e2;
+        assert!(
+            ratio > 12.0 && ratio < 20.0,
+            "ratio {ratio} ({e1:e}, {e2:e})"
+        );
+    }
+
+    #[test]
+    fn etdrk4_exact_when_braked_works() {
+        // Hub locked: the plant is linear with constant input, so a single step over
+        // 0.05 s (ω_2 h = 14) is exact up to round-off.
+        let reference = run(false, 20_000, true);
+        let one = run(true, 1, true);
+        let d = dist(&one, &reference);
+        assert!(d < 1e-12, "{d:e}");
+        assert!(one[3].abs() < 1e-300 && (one[0] - 0.1).abs() < 1e-300);
+    }
+}
