@@ -1,11 +1,17 @@
 //! Sampled-data closed-loop simulation, trajectories and metrics (SPEC §6).
 //!
 //! - [`Quintic`]: the desired rest-to-rest motion;
-//! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the integrator and the plant's right-hand side;
+//! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the fine integrator and the plant's right-hand side;
+//! - [`Etdrk4`]: the exponential integrator (linear part at rest exact), two steps per
+//!   control period, opt-in ([`Integration`]);
+//! - [`Actuator`], [`Saturation`], [`observe`]: the measurement and actuator stages of
+//!   the per-sample loop;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
 //! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise.
 
+mod actuator;
+mod exponential;
 mod health;
 mod integrator;
 mod metrics;
@@ -13,9 +19,11 @@ mod sensors;
 mod simulation;
 mod system;
 
+pub use actuator::{observe, Actuator, Applied, Saturation};
+pub use exponential::Etdrk4;
 pub use health::{check_loop, MARGINAL_RADIUS_TOL};
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
 pub use sensors::{NoiseSource, SensorBank};
-pub use simulation::{RunSettings, Simulator};
+pub use simulation::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
 pub use system::PlantRhs;
