@@ -1,4 +1,4 @@
-//! Study files (SPEC §8): a raw [`StudyFile`] read by serde, turned into a checked
+//! Study files (docs/formats.md#study-files): a raw [`StudyFile`] read by serde, turned into a checked
 //! [`Study`] by [`StudyFile::into_study`].
 //!
 //! Precedence: reference defaults < study file < command-line [`Overrides`]. Overrides are
@@ -65,7 +65,7 @@ pub struct Overrides {
     pub modes: Option<usize>,
 }
 
-/// The raw study file: every section of SPEC §8, every key optional.
+/// The raw study file: every table of docs/formats.md#keys, every key optional.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StudyFile {

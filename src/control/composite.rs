@@ -1,5 +1,5 @@
 //! Composite (singular-perturbation) controller: fuzzy sliding-mode slow law plus an LQR
-//! on the fast (flexible) subsystem (SPEC §5).
+//! on the fast (flexible) subsystem (docs/control.md#composite-law).
 //!
 //! ```text
 //! τ_s = J_0 (θ_d'' + λ e' + ψ sat(s/φ) + δ s),   U_s = 0
@@ -36,16 +36,16 @@ use crate::error::{Error, Result};
 use crate::model::{FastDesign, FastState, LqrKind, LqrPreset, LqrSettings, SmcSettings};
 use nalgebra::{DMatrix, DVector};
 
-/// A fast-gain design and what `simulation.json` reports about it (SPEC §8).
+/// A fast-gain design and what `simulation.json` reports about it (docs/formats.md#simulation-summary).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompositeDesign {
     /// ε = 1/√k_c (s).
     pub epsilon: f64,
     /// Separation ratio λ ε of the slow controller (≪ 1 is healthy).
     pub separation_ratio: f64,
-    /// Continuous design matrix A (Â of SPEC §5 for `decoupled`).
+    /// Continuous design matrix A (Â of docs/model.md#fast-subsystem for `decoupled`).
     pub a_f: DMatrix<f64>,
-    /// Continuous input matrix B (B̂ of SPEC §5 for `decoupled`), inputs `[τ_f, U_f]`.
+    /// Continuous input matrix B (B̂ of docs/model.md#fast-subsystem for `decoupled`), inputs `[τ_f, U_f]`.
     pub b_f: DMatrix<f64>,
     /// State weight Q.
     pub q: DMatrix<f64>,

@@ -15,7 +15,7 @@ pub struct Observation<'a> {
     pub reference: Reference,
     /// Plant state `[θ, q_1 … q_N, θ', q_1' … q_N']` (N plant modes).
     pub state: &'a [f64],
-    /// The hub is locked (braked stop, SPEC §6).
+    /// The hub is locked (braked stop, docs/simulation.md#braked-stop).
     pub braked: bool,
 }
 
@@ -82,7 +82,7 @@ impl Command {
     }
 }
 
-/// A sampled-data controller (SPEC §5): one call per control sample.
+/// A sampled-data controller (docs/control.md#sampled-data-loop): one call per control sample.
 ///
 /// Controllers with memory (e.g. the previous sliding variable for the backward
 /// difference `s'`) expose it through [`Controller::memory`] / [`Controller::set_memory`]

@@ -1,4 +1,4 @@
-//! Mamdani fuzzy switching gain of the sliding-mode controller (SPEC §5).
+//! Mamdani fuzzy switching gain of the sliding-mode controller (docs/control.md#fuzzy-switching-gain).
 //!
 //! Inputs `S = clamp(k1 s, −1, 1)`, `DS = clamp(k2 s', −1, 1)`; output `Ψ ∈ [0, 1]`,
 //! `ψ = k3 Ψ`. Seven terms NB NM NS ZO PS PM PB:
@@ -14,7 +14,7 @@
 //!   linear between their pairwise crossings, and the trapezoid rule on each linear piece
 //!   integrates `∫μ` and `∫yμ` exactly.
 //!
-//! Rule table [`RULES`] `Ψ(DS row, S column)` as in SPEC §5.
+//! Rule table [`RULES`] `Ψ(DS row, S column)` as in docs/control.md#fuzzy-switching-gain.
 
 /// Number of linguistic terms (NB NM NS ZO PS PM PB).
 pub const TERMS: usize = 7;

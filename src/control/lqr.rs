@@ -1,4 +1,4 @@
-//! Linear–quadratic regulator gains (SPEC §5, fast subsystem).
+//! Linear–quadratic regulator gains (docs/control.md#fast-lqr, fast subsystem).
 //!
 //! - Discrete ([`dlqr`]): `x_{k+1} = A x_k + B u_k`, `u_k = −K x_k` minimising
 //!   `Σ x_kᵀ Q x_k + u_kᵀ R u_k`: `K = (R + BᵀPB)⁻¹ BᵀPA` with P from the DARE.

@@ -1,4 +1,4 @@
-//! Riccati equations, LQR, fuzzy switching gain, sliding-mode and composite controllers (SPEC §5).
+//! Riccati equations, LQR, fuzzy switching gain, sliding-mode and composite controllers (docs/control.md#controllers).
 //!
 //! - [`Controller`]: the sampled-data controller role; [`NoControl`], [`SmcController`],
 //!   [`SmcPztController`], [`CompositeController`];

@@ -1,4 +1,4 @@
-//! Collocated PZT rate feedback (SPEC §5, active damping, not in the published method).
+//! Collocated PZT rate feedback (docs/control.md#pzt-rate-feedback, active damping, not in the published method).
 //!
 //! `U_i = sat(−k_r ṙ_i)`, `r_i = w'(a_i + L_p) − w'(a_i)` the pair's slope difference,
 //! `ṙ_i = (g_q[:, i]/κ)ᵀ q'` summed over the plant's modes. The saturation is applied by

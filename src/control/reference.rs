@@ -1,4 +1,4 @@
-//! Desired hub motion: the quintic rest-to-rest profile of SPEC §6.
+//! Desired hub motion: the quintic rest-to-rest profile of docs/simulation.md#desired-motion.
 //!
 //! `θ_d = θ_0 + (θ_e − θ_0)(10 τ³ − 15 τ⁴ + 6 τ⁵)`, `τ = min(t/t_e, 1)`; velocity and
 //! acceleration vanish at both ends.

@@ -32,7 +32,7 @@
 //!    `A_cᵀ Δ + Δ A_c + Res = 0`; Hewer for the DARE: `A_cᵀ Δ A_c − Δ + Res = 0`), kept only
 //!    while they reduce the residual.
 //! 4. Acceptance: relative residual `‖Res‖_F / Σ‖term‖_F` below [`RESIDUAL_TOL`] (= 1e-9,
-//!    SPEC §5) and a strictly stable closed loop; else [`Error::RiccatiNoConvergence`] /
+//!    docs/control.md#riccati-equation-and-gain) and a strictly stable closed loop; else [`Error::RiccatiNoConvergence`] /
 //!    [`Error::NotStabilisable`].
 //!
 //! # References
@@ -50,7 +50,7 @@ use super::gramian::{solve_stein, solve_sylvester_transposed, symmetrised};
 use super::spectrum::{check_stabilisable, eigenvalues, Domain, STAB_MARGIN};
 use crate::{Error, Result};
 
-/// Largest accepted relative residual of a Riccati solution (SPEC §5).
+/// Largest accepted relative residual of a Riccati solution (docs/control.md#riccati-equation-and-gain).
 pub const RESIDUAL_TOL: f64 = 1e-9;
 /// Maximum number of doubling steps (each squares the error factor: 60 steps cover a
 /// closed-loop spectral radius up to 1 − 1e-16).

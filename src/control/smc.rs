@@ -1,4 +1,4 @@
-//! Fuzzy sliding-mode slow controller (SPEC §5).
+//! Fuzzy sliding-mode slow controller (docs/control.md#sliding-mode-slow-law).
 //!
 //! ```text
 //! e = θ_d − θ,   s = e' + λ e,   s' = (s_k − s_{k−1}) / T_c   (0 at the first sample)

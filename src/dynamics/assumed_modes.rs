@@ -1,4 +1,4 @@
-//! Building the reduced model from the finite-element clamped modes (SPEC §3, §4).
+//! Building the reduced model from the finite-element clamped modes (docs/model.md#modal-input-of-a-pair, docs/model.md#assumed-modes).
 //!
 //! - `J_0 = M_θθ`, `m_θq = M_θw Φ` from [`super::hub_coupling`];
 //! - `K_qq = diag(ω_k²)`, `D_qq = diag(2 ζ ω_k)`, `M_qq = I` (mass-normalised modes);

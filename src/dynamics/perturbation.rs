@@ -1,4 +1,4 @@
-//! Singular-perturbation split of the reduced model (SPEC §5).
+//! Singular-perturbation split of the reduced model (docs/model.md#singular-perturbation-split).
 //!
 //! With `N = M(q = 0)⁻¹` partitioned as `N_θθ, N_θq, N_qθ, N_qq` (constants):
 //!
@@ -16,7 +16,7 @@ use super::ReducedModel;
 use crate::model::FastState;
 use nalgebra::{DMatrix, DVector};
 
-/// Constants of the slow/fast split of a [`ReducedModel`] (SPEC §5).
+/// Constants of the slow/fast split of a [`ReducedModel`] (docs/model.md#singular-perturbation-split).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SlowFastSplit {
     /// `N_θθ` (1/(kg m²)).
@@ -112,7 +112,7 @@ mod tests {
 
     #[test]
     fn quasi_static_deflection_closed_form_works() {
-        // SPEC §5: for U_s = 0, g_θ = 0, q̄ = −K⁻¹ m_θqᵀ τ_s / J_0.
+        // docs/model.md#quasi-static-deflection: for U_s = 0, g_θ = 0, q̄ = −K⁻¹ m_θqᵀ τ_s / J_0.
         let m = ReducedModel::hand_made();
         let split = SlowFastSplit::new(&m);
         for k in 0..2 {

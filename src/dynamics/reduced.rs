@@ -1,4 +1,4 @@
-//! The reduced rigid–flexible model of SPEC §4 as plain data.
+//! The reduced rigid–flexible model of docs/model.md#reduced-rigid-flexible-model as plain data.
 //!
 //! With the first n clamped modes φ_k of the patched beam as assumed modes,
 //! `w(x,t) = Σ φ_k(x) q_k(t)`, the equations of motion are
@@ -12,7 +12,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-/// Data of the reduced model (SPEC §4). Vectors indexed by mode k have length n, by pair i
+/// Data of the reduced model (docs/model.md#assumed-modes). Vectors indexed by mode k have length n, by pair i
 /// length p.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReducedModel {

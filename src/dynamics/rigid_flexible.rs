@@ -1,4 +1,4 @@
-//! The nonlinear rigid–flexible equations of motion of SPEC §4 on a [`ReducedModel`].
+//! The nonlinear rigid–flexible equations of motion of docs/model.md#equations-of-motion on a [`ReducedModel`].
 //!
 //! State layout used throughout the crate (plant with n modes), `x` of length `2n + 2`:
 //!
@@ -24,7 +24,7 @@
 //! which needs no heap allocation. The energy
 //! `E = ½ [θ' q']ᵀ M(q) [θ' q'] + ½ qᵀ K q` is conserved for τ = U = 0 and ζ = 0.
 //!
-//! Braked hub (SPEC §6): θ' = 0 and θ fixed, `q'' + D q' + K q = g_q U`; the lock itself is
+//! Braked hub (docs/model.md#hub-lock): θ' = 0 and θ fixed, `q'' + D q' + K q = g_q U`; the lock itself is
 //! impulsive with the flexible momentum continuous, `q'⁺ = q'⁻ + m_θqᵀ θ'⁻`.
 
 // Numeric kernel: several arrays indexed in parallel by mode/pair.

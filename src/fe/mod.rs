@@ -1,4 +1,4 @@
-//! Euler–Bernoulli beam finite elements with PZT pair sections, modal solution (SPEC §2).
+//! Euler–Bernoulli beam finite elements with PZT pair sections, modal solution (docs/model.md#beam-finite-elements).
 //!
 //! # Model
 //! Hermite cubic elements (DOFs `w, w'` per node), consistent mass; each element is bare

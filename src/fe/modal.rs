@@ -1,4 +1,4 @@
-//! Modal solution: natural frequencies and mass-normalised mode shapes (SPEC §2).
+//! Modal solution: natural frequencies and mass-normalised mode shapes (docs/model.md#modal-solution).
 
 use super::assembly::Assembled;
 use super::eigen::{dot, Lanczos};

@@ -3,7 +3,7 @@
 //! All quantities are SI. Positions are measured along the beam from its root (x = 0 at
 //! the hub's rim) to the tip (x = L).
 //!
-//! Section properties (SPEC §2): the bare beam has `EI_b = E_b b_b h_b³/12` and
+//! Section properties (docs/model.md#sections): the bare beam has `EI_b = E_b b_b h_b³/12` and
 //! `m_b = ρ_b b_b h_b`; over a pair's span
 //! `EI = EI_b + 2 E_p (b_p h_p³/12 + b_p h_p d²)` with `d = (h_b + h_p)/2`, and
 //! `m = m_b + 2 ρ_p b_p h_p`.
@@ -237,7 +237,7 @@ impl Arm {
     }
 }
 
-/// Boundary condition at the root (SPEC §2).
+/// Boundary condition at the root (docs/model.md#boundary-conditions).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Boundary {

@@ -1,4 +1,4 @@
-//! Checked settings of a study besides the arm itself (SPEC §8). Every `Default` is the
+//! Checked settings of a study besides the arm itself (docs/formats.md#keys). Every `Default` is the
 //! reference study's value; the study file parser (`io::study`) fills these structs.
 
 use super::{Arm, Boundary, Layout};
@@ -71,7 +71,7 @@ pub struct SimulationSettings {
     pub initial_q: Vec<f64>,
     /// Initial hub rate θ'(0) (rad/s). Defaults to 0.
     pub initial_rate: f64,
-    /// Hub locks at t_e (SPEC §6 braked stop). Defaults to false.
+    /// Hub locks at t_e (docs/simulation.md#braked-stop). Defaults to false.
     pub brake: bool,
     /// Plant integrator between control samples. Defaults to [`IntegratorKind::Rk4`].
     pub integrator: IntegratorKind,
@@ -104,7 +104,7 @@ impl Default for SimulationSettings {
     }
 }
 
-/// Input of the PZT pairs on the hub equation (SPEC §3).
+/// Input of the PZT pairs on the hub equation (docs/model.md#input-on-the-hub-equation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PiezoHubCoupling {
@@ -144,7 +144,7 @@ impl Default for SmcSettings {
     }
 }
 
-/// LQR weight preset (SPEC §5).
+/// LQR weight preset (docs/control.md#weights-and-presets).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LqrPreset {
@@ -270,7 +270,7 @@ impl Default for ControlSettings {
     }
 }
 
-/// Which controller a simulation runs (SPEC §5).
+/// Which controller a simulation runs (docs/control.md#controllers).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ControllerKind {
@@ -295,7 +295,7 @@ impl std::fmt::Display for ControllerKind {
     }
 }
 
-/// A checked study: everything a command needs (SPEC §8). Built from a study file by
+/// A checked study: everything a command needs (docs/formats.md#study-files). Built from a study file by
 /// `io::study`; `Study::default()` is the embedded reference study.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Study {

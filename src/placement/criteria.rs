@@ -1,4 +1,4 @@
-//! Placement criteria of SPEC §7 as functions of a candidate layout.
+//! Placement criteria of docs/simulation.md#placement-criteria as functions of a candidate layout.
 //!
 //! - `max-freq` (column `max_freq`, maximise): `Σ_k w_k f_k / f_k⁰` over the first m
 //!   modes, f⁰ the bare beam (see [`FrequencyEvaluator`]);
@@ -6,7 +6,7 @@
 //!   `(Σ λ_i(W_c)) · (Π λ_i(W_c))^(1/(2n))` of the damped modal model of the
 //!   `modes.count` clamped modes with the pairs' modal inputs `g_q` (needs ζ > 0);
 //! - `vibration-energy` (column `j_vib`, minimise) and `residual-vibration` (column
-//!   `j_res`, minimise): the closed-loop run of SPEC §6 with the chosen controller
+//!   `j_res`, minimise): the closed-loop run of docs/simulation.md#scenario with the chosen controller
 //!   ([`crate::workflow::evaluate`]).
 //!
 //! Loop health ([`check_loop`]): a closed-loop candidate whose linearised sampled loop is
@@ -38,7 +38,7 @@ use crate::sim::Metrics;
 use crate::workflow::{evaluate, EvalWorkspace};
 use nalgebra::DMatrix;
 
-/// A placement criterion (SPEC §7).
+/// A placement criterion (docs/simulation.md#placement-criteria).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Criterion {
     /// Weighted, normalised frequencies (maximise).
@@ -163,7 +163,7 @@ impl CriteriaEvaluator {
     ///
     /// Errors (bad input): no mode; `controllability` with ζ = 0 (key `damping.ratio`).
     /// The frequency columns follow `mesh.boundary`; the reduced model of the closed-loop
-    /// and controllability criteria is always built on the clamped modes (SPEC §4).
+    /// and controllability criteria is always built on the clamped modes (docs/model.md#assumed-modes).
     pub fn new(
         study: &Study,
         modes: usize,

@@ -1,4 +1,4 @@
-//! Placement: layout grids, criteria, sweeps and optimisers (SPEC §7).
+//! Placement: layout grids, criteria, sweeps and optimisers (docs/simulation.md#placement).
 //!
 //! The exhaustive sweep: a [`Grid`] of ordered, non-overlapping layouts (the one
 //! enumeration, with the one [`Feasibility`] rule) is evaluated by an [`Evaluator`] in

@@ -1,4 +1,4 @@
-//! Reading a sweep's CSV back and summarising it into `sweep.json` (SPEC §8).
+//! Reading a sweep's CSV back and summarising it into `sweep.json` (docs/formats.md#sweep-summary).
 //!
 //! The summary holds, per value column, the best candidate (max for frequencies,
 //! `max_freq`, `controllability`; min for `j_vib`, `j_res`); for one pair every local
@@ -241,7 +241,7 @@ pub struct ModeIdentity {
     pub flags: Vec<MacFlag>,
 }
 
-/// The reference study's rule read off a one-pair sweep (SPEC §7): the first pair where f1
+/// The reference study's rule read off a one-pair sweep (docs/simulation.md#placement-rule): the first pair where f1
 /// peaks (its largest value on the grid), the second pair at the largest interior local
 /// maximum of f2.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

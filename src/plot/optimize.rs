@@ -1,4 +1,4 @@
-//! Plots of a placement search (`sfm-place optimize`, SPEC §8).
+//! Plots of a placement search (`sfm-place optimize`, docs/formats.md#optimize-files).
 //!
 //! - [`plot_convergence`]: `optimize.png`, the best criterion value found so far against the
 //!   number of evaluations, one line per start (grid method: the grid points, then the

@@ -1,4 +1,4 @@
-//! `simulation.png`: the time history of a `simulate` run (SPEC §8) in nine panels —
+//! `simulation.png`: the time history of a `simulate` run (docs/formats.md#simulation-files) in nine panels —
 //! switching gain ψ; torque τ with τ_s and τ_f; pair voltages; hub angle θ with θ_d and
 //! the tip angle; tracking error θ_d − θ; modal coordinates; tip deflection; mechanical
 //! energy; and the surface strain along the beam over time as an x–t heat map with a

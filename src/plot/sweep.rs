@@ -1,4 +1,4 @@
-//! Plots of a placement sweep (SPEC §8).
+//! Plots of a placement sweep (docs/formats.md#sweep-plots).
 //!
 //! - One pair: `sweep.png`, one panel per frequency column f_k and per criterion column
 //!   (`max_freq`, `controllability`, `j_vib`, `j_res`) against the pair start a, with the

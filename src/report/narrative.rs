@@ -321,7 +321,7 @@ pub fn document(s: &StudySummary) -> Document {
         ("tip mass", p.tip_mass_kg.to_string(), "kg", ""),
         ("modal damping ζ", p.damping_ratio.to_string(), "–", "every mode, closed-loop runs"),
         ("ζ of the controllability index", p.controllability_zeta.to_string(), "–", zeta_note),
-        ("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped modes (SPEC §4)"),
+        ("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped modes (docs/model.md#assumed-modes)"),
         ("FE mesh", p.elements.to_string(), "elements", "target count"),
         ("modes (controller, criteria)", p.modes.to_string(), "–", ""),
         ("modes (simulated plant)", p.plant_modes.to_string(), "–", ""),
@@ -340,7 +340,7 @@ pub fn document(s: &StudySummary) -> Document {
             .collect(),
     );
     d.paragraph(
-        "Criteria (SPEC §7): `max_freq` = Σ_k w_k f_k / f_k⁰ with equal weights (maximise); \
+        "Criteria (docs/simulation.md#placement-criteria): `max_freq` = Σ_k w_k f_k / f_k⁰ with equal weights (maximise); \
          `controllability` = Hac–Liu index of the modal Gramian (maximise); `J_vib` = ∫ ½ (q'ᵀq' + qᵀKq) dt \
          over the closed-loop run of the composite controller (minimise); `J_res` the same \
          integral after the move (minimise). A layout whose sampled closed loop is unstable is \
@@ -566,7 +566,7 @@ pub fn document(s: &StudySummary) -> Document {
     d.paragraph(format!(
         "Each criterion is searched again by the optimiser of `sfm-place optimize --method grid`: \
          a coarse {} mm grid, then Nelder–Mead from its best layout on the feasible \
-         reparametrisation of two pairs (SPEC §7; placement resolution 0.1 mm, so the refined \
+         reparametrisation of two pairs (docs/simulation.md#optimisers; placement resolution 0.1 mm, so the refined \
          layout may lie between grid points). Its result is compared with the best of the {} mm \
          sweep above.",
         mm(s.plan.optimise_grid_step_m),

@@ -1,8 +1,8 @@
-//! Metrics of a closed-loop run (SPEC §6) and its optional time history (SPEC §8).
+//! Metrics of a closed-loop run (docs/simulation.md#metrics) and its optional time history (docs/formats.md#time-history).
 
 use serde::Serialize;
 
-/// Metrics of one run (SPEC §6; keys of `simulation.json` `metrics`, SPEC §8).
+/// Metrics of one run (docs/simulation.md#metrics; keys of `simulation.json` `metrics`, docs/formats.md#simulation-summary).
 ///
 /// Integrals are carried as extra RK4 states (`j_vib`, `j_res`, the RMS integrands) or are
 /// exact sums where the integrand is piecewise constant under the zero-order hold
@@ -52,7 +52,7 @@ pub struct Metrics {
 /// Decimated time history of a run: one row per recorded control sample (the state at
 /// the sample time and the command applied from it), plus a last row with the final
 /// state at T, columns as
-/// [`TimeHistory::columns`] (SPEC §8 `simulation.csv`).
+/// [`TimeHistory::columns`] (docs/formats.md#time-history `simulation.csv`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct TimeHistory {
     /// Record every `every`-th control sample (≥ 1).

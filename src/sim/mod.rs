@@ -1,4 +1,4 @@
-//! Sampled-data closed-loop simulation, trajectories and metrics (SPEC §6).
+//! Sampled-data closed-loop simulation, trajectories and metrics (docs/simulation.md#scenario).
 //!
 //! - [`Quintic`]: the desired rest-to-rest motion;
 //! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the fine integrator and the plant's right-hand side;

@@ -1,4 +1,4 @@
-//! Sampled-data closed-loop simulation (SPEC §6).
+//! Sampled-data closed-loop simulation (docs/simulation.md#scenario).
 //!
 //! The controller runs at the control rate `f_c` (period `T_c = 1/f_c`). Each sample is
 //! four separable stages: (1) observe the plant ([`observe`]), (2) the controller's
@@ -114,7 +114,7 @@ pub struct RunSettings {
 }
 
 impl RunSettings {
-    /// The run settings of a study (SPEC §6, §8).
+    /// The run settings of a study (docs/simulation.md#scenario, docs/formats.md#keys).
     pub fn from_study(study: &Study) -> Self {
         RunSettings {
             trajectory: study.trajectory.into(),
@@ -490,7 +490,7 @@ impl Simulator {
                 peak_u = peak_u.max(ui.abs());
             }
             u2 += uu * dt;
-            // Quasi-static floor: q̄ = c τ_s, c_k = −m_k/(J_0 ω_k²) (SPEC §5, U_s = 0).
+            // Quasi-static floor: q̄ = c τ_s, c_k = −m_k/(J_0 ω_k²) (docs/model.md#quasi-static-deflection, U_s = 0).
             let ts = self.cmd.tau_s;
             let tsd = prev_tau_s.map_or(0.0, |p| (ts - p) / period);
             prev_tau_s = Some(ts);

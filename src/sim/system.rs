@@ -1,4 +1,4 @@
-//! Right-hand sides of the simulated plant (SPEC §4, §6).
+//! Right-hand sides of the simulated plant (docs/model.md#equations-of-motion, docs/simulation.md#sampling-and-integration).
 
 use super::integrator::Rhs;
 use crate::control::Quintic;
@@ -141,7 +141,7 @@ impl Kernel {
     }
 }
 
-/// The plant plus the run integrals as extra states (SPEC §6):
+/// The plant plus the run integrals as extra states (docs/simulation.md#sampling-and-integration):
 /// `[x, J_vib, J_res, ∫e² dt, ∫w_L² dt]` with integrands `½(q'ᵀq' + qᵀKq)`,
 /// the same when `residual` is set (the step lies in t ≥ t_e), `(θ_d − θ)²`, `w_L²`.
 ///

@@ -309,7 +309,7 @@ impl ModesReport {
 mod tests {
     use super::*;
 
-    /// βL of a clamped-free uniform beam (SPEC §2 verification data).
+    /// βL of a clamped-free uniform beam (docs/model.md#verification-data).
     const BETA_L: [f64; 3] = [1.875104, 4.694091, 7.854757];
 
     /// Analytic cantilever shape and curvature at x for β (1/m), beam length l.

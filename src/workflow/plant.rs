@@ -120,7 +120,7 @@ pub fn plant_and_modes(
 }
 
 /// Closed-loop metrics of `controller` on `study` with the pairs at `layout`: FE modes,
-/// reduced model, controller design and the sampled-data run of SPEC §6. No file output;
+/// reduced model, controller design and the sampled-data run of docs/simulation.md#scenario. No file output;
 /// `ws` is reused across calls (sweeps).
 ///
 /// # Examples

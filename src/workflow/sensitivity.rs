@@ -12,7 +12,7 @@
 //! - the `vibration-energy` (J_vib) optimum of two pairs: grid search on the plan's
 //!   sensitivity grid, refined by Nelder–Mead.
 //!
-//! The closed-loop model is always built on the clamped modes (SPEC §4), so the boundary
+//! The closed-loop model is always built on the clamped modes (docs/model.md#assumed-modes), so the boundary
 //! variant changes the frequency-based choices only. Variants run in parallel, each search
 //! inside sequentially (one level of parallelism).
 

@@ -1,4 +1,4 @@
-//! The `simulate` report (SPEC §8): one closed-loop run of SPEC §6 (optionally a second
+//! The `simulate` report (docs/formats.md#simulation-files): one closed-loop run of docs/simulation.md#scenario (optionally a second
 //! controller for comparison), with `simulation.csv`, `simulation_compare.csv`,
 //! `simulation.json`, `simulation.png` and a metrics table.
 //!
@@ -7,12 +7,12 @@
 //!   w_tip_m, energy_j`), one row every [`SimulationReport::history_every`]-th control
 //!   sample (at most `max_rows`, default [`MAX_ROWS`]) plus the final state;
 //! - `simulation.json`: `epsilon` (s), `kappa` (N m/V), `g_q`, `g_theta`, `a_f`, `b_f`
-//!   (the continuous design model: Â, B̂ of SPEC §5 on the physical tip-scaled state for
+//!   (the continuous design model: Â, B̂ of docs/model.md#fast-subsystem on the physical tip-scaled state for
 //!   every controller, the coupled model for `fast_design = "coupled"`), `lqr`,
 //!   `control_rate_hz`, `preset`, `fast_design`, `q`, `r`, `k_f`, `riccati_residual`
 //!   (of the composite run's fast design, main or comparison; null when neither run is
 //!   composite), `loop_spectral_radius` (of the main run), `separation_ratio` (λ ε), `warnings`, `metrics`
-//!   (all SPEC §8 keys), and `compare` (controller and metrics) with `--compare`.
+//!   (all keys of docs/formats.md#simulation-summary), and `compare` (controller and metrics) with `--compare`.
 //!   Matrices are arrays of rows.
 //! - the surface strain along the beam for the plot:
 //!   `ε(x, t) = (h_b/2) Σ_k φ_k''(x) q_k(t)` on [`STRAIN_POINTS`] points over the beam,
@@ -61,7 +61,7 @@ pub const STRAIN_POINTS: usize = 101;
 pub struct SimRun {
     /// The controller.
     pub controller: ControllerKind,
-    /// Metrics of the run (SPEC §6).
+    /// Metrics of the run (docs/simulation.md#metrics).
     pub metrics: Metrics,
     /// Decimated time history.
     pub history: TimeHistory,
@@ -90,7 +90,7 @@ pub struct SimulationReport {
     pub g_q: DMatrix<f64>,
     /// `g_θ` (p).
     pub g_theta: DVector<f64>,
-    /// Continuous design model A (Â of SPEC §5 unless the coupled design is used).
+    /// Continuous design model A (Â of docs/model.md#fast-subsystem unless the coupled design is used).
     pub a_f: DMatrix<f64>,
     /// Continuous design input matrix B (inputs `[τ_f, U_f]`).
     pub b_f: DMatrix<f64>,
@@ -296,7 +296,7 @@ impl SimulationReport {
         self.main.history.every * self.csv_every
     }
 
-    /// The time history of `run` as a CSV table (SPEC §8 columns): every
+    /// The time history of `run` as a CSV table (docs/formats.md#time-history columns): every
     /// [`Self::csv_every`]-th recorded row and the final state.
     pub fn history_csv(&self, run: &SimRun) -> CsvTable {
         let mut t = CsvTable::new(run.history.columns());

@@ -1,5 +1,5 @@
-//! `sfm-place optimize`: search the pair layout that optimises one criterion (SPEC §7,
-//! §8). Writes `optimize.json` (best layout, settings, counts, timing, the whole history),
+//! `sfm-place optimize`: search the pair layout that optimises one criterion (docs/simulation.md#optimisers,
+//! docs/formats.md#optimize-files). Writes `optimize.json` (best layout, settings, counts, timing, the whole history),
 //! `optimize.journal.csv` (every computed evaluation, for `--resume`), `optimize.png`
 //! (convergence), `optimize_map.png` (one or two pairs: the criterion over a scan with the
 //! search's points and its best layout) and `study.resolved.toml`.

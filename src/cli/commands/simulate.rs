@@ -1,4 +1,4 @@
-//! `sfm-place simulate`: one closed-loop run of SPEC §6 on the study's arm and layout
+//! `sfm-place simulate`: one closed-loop run of docs/simulation.md#scenario on the study's arm and layout
 //! (optionally a second controller overlaid). Writes `simulation.csv`,
 //! `simulation_compare.csv` (with `--compare`), `simulation.json`, `simulation.png` and
 //! `study.resolved.toml`, and prints a metrics table.

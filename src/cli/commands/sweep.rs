@@ -1,4 +1,4 @@
-//! `sfm-place sweep`: the exhaustive placement sweep (SPEC §7, §8).
+//! `sfm-place sweep`: the exhaustive placement sweep (docs/simulation.md#grid-sweep, docs/formats.md#sweep-files).
 //!
 //! Every ordered, non-overlapping layout of `--pairs P` pairs with starts on the grid
 //! `a = i·Δx` is evaluated by the library's [`CriteriaEvaluator`] (frequencies, the

@@ -1,5 +1,5 @@
 //! Search over pair layouts: argmin optimisers (Nelder–Mead, particle swarm, simulated
-//! annealing) and a grid search with Nelder–Mead refinement (SPEC §7 "Search").
+//! annealing) and a grid search with Nelder–Mead refinement (docs/simulation.md#optimisers).
 //!
 //! # Feasible reparametrisation
 //! The decision variables are the starts `0 ≤ a_1`, `a_{i+1} ≥ a_i + L_p + g`,
