@@ -25,6 +25,8 @@ const ABS_FLOOR: f64 = 1e-12;
 
 fn study(brake: bool, integrator: IntegratorKind) -> Study {
     let mut s = Study::default();
+    // The bounds below were measured on the reference arm with the published κ.
+    s.arm.actuator.kappa_model = sfm_place::model::KappaModel::Paper;
     if brake {
         s.simulation.brake = true;
         s.control.lqr.preset = LqrPreset::Bryson;
@@ -37,7 +39,7 @@ fn study(brake: bool, integrator: IntegratorKind) -> Study {
 /// every controller and brake setting; asserts the tolerances and the same best layout
 /// (smallest J_res; it agrees on the subset despite the row differences).
 fn compare(ranks: &[u64]) -> (f64, f64) {
-    let base = Study::default();
+    let base = study(false, IntegratorKind::Rk4);
     let grid = Grid::new(&base.arm, 0.005, 2, base.min_gap).unwrap();
     assert_eq!(grid.count(), 2145);
     let mut ws = EvalWorkspace::new();

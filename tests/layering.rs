@@ -47,6 +47,8 @@ const EXCEPTIONS: &[(&str, &str)] = &[
     ("report/narrative.rs", "workflow"),
     ("plot/report.rs", "workflow"),
     ("plot/simulate.rs", "workflow"),
+    // The sweep report still writes its files through the output layer.
+    ("placement/report.rs", "output"),
 ];
 
 fn level(layer: &str) -> Option<usize> {

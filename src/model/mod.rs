@@ -110,7 +110,7 @@ impl Actuator {
     /// published method) and `Value` (a κ given directly acts on the geometric span).
     ///
     /// Not applied by default: pass it to [`Arm::active_span`] /
-    /// [`crate::dynamics::ReducedModel::from_fe_with_end_loss`].
+    /// `dynamics::ReducedModel::from_fe_with_end_loss`.
     pub fn reference_end_loss(&self) -> f64 {
         match self.kappa_model {
             KappaModel::BlockForce => END_LOSS_PER_THICKNESS * self.thickness,
