@@ -30,25 +30,6 @@ const LEVELS: &[(&str, usize)] = &[
 /// Layers every module may use.
 const EVERYWHERE: &[&str] = &["error", "linalg"];
 
-/// Known upward uses, as (file under `src/`, layer it names), to be removed as the code
-/// moves:
-///
-/// - `placement/criteria.rs` → `workflow`: the closed-loop criteria run the study →
-///   plant → controller factory (`workflow::evaluate`); the factory (or the criteria's
-///   use of it) has to move below placement.
-/// - `report/narrative.rs` → `workflow`: the report reads the study summary types, which
-///   are built in `workflow/study/`; they belong in a lower layer (with the sensitivity
-///   rows).
-/// - `plot/report.rs` → `workflow`: the Pareto figure reads the summary's `ParetoFront`
-///   and `find_row` (same cause).
-/// - `plot/simulate.rs` → `workflow`: the time-history figure reads `SimulationReport`.
-const EXCEPTIONS: &[(&str, &str)] = &[
-    ("placement/criteria.rs", "workflow"),
-    ("report/narrative.rs", "workflow"),
-    ("plot/report.rs", "workflow"),
-    ("plot/simulate.rs", "workflow"),
-];
-
 fn level(layer: &str) -> Option<usize> {
     LEVELS.iter().find(|(n, _)| *n == layer).map(|(_, l)| *l)
 }
@@ -93,7 +74,7 @@ fn own_layer(rel: &Path) -> Option<String> {
     level(name).map(|_| name.to_string())
 }
 
-/// Every use of a layer above the file's own is an explicit exception.
+/// No file uses a layer above its own.
 #[test]
 fn layers_only_depend_downwards() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
@@ -101,7 +82,6 @@ fn layers_only_depend_downwards() {
     rust_files(&src, &mut files);
     assert!(files.len() > 50, "found only {} files", files.len());
     let mut violations = Vec::new();
-    let mut used_exceptions = Vec::new();
     for file in &files {
         let rel = file.strip_prefix(&src).unwrap();
         let rel_text = rel.to_string_lossy().replace('\\', "/");
@@ -119,11 +99,7 @@ fn layers_only_depend_downwards() {
             if l <= own_level {
                 continue;
             }
-            if EXCEPTIONS.contains(&(rel_text.as_str(), layer.as_str())) {
-                used_exceptions.push((rel_text.clone(), layer.clone()));
-            } else {
-                violations.push(format!("{rel_text} ({own}) uses crate::{layer}"));
-            }
+            violations.push(format!("{rel_text} ({own}) uses crate::{layer}"));
         }
     }
     assert!(
@@ -131,13 +107,6 @@ fn layers_only_depend_downwards() {
         "upward uses:\n{}",
         violations.join("\n")
     );
-    // An exception that no longer happens is to be removed from the list.
-    for (file, layer) in EXCEPTIONS {
-        assert!(
-            used_exceptions.iter().any(|(f, l)| f == file && l == layer),
-            "exception {file} -> {layer} is no longer needed"
-        );
-    }
 }
 
 /// The scanner itself: it finds `crate::` paths in uses, paths and doc links, and skips

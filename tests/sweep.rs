@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use sfm_place::model::{Layout, Study};
-use sfm_place::output::{merge_shards, run_sweep, SweepOptions};
-use sfm_place::placement::{Evaluator, Grid, MaximumKind, SweepSpec};
+use sfm_place::output::{merge_shards, run_sweep, MaximumKind, SweepOptions};
+use sfm_place::placement::{Evaluator, Grid, SweepSpec};
 use sfm_place::{Error, Result};
 
 /// Closed-form "frequencies" `f_k = f_k⁰ (1 + 0.1 Σ_i sin(k π (a_i + 0.02)/L))`, k = 1, 2,
@@ -442,7 +442,7 @@ fn one_pair_local_maxima_works() {
     assert!((s.report.best["f1_hz"].placement[0] - 0.18).abs() < 1e-12);
     assert!((s.report.baseline["f1_hz"] - 10.0).abs() < 1e-12);
     // The JSON on disk reads back to the same report.
-    let back = sfm_place::placement::SweepReport::read(&s.json_path).unwrap();
+    let back = sfm_place::output::SweepReport::read(&s.json_path).unwrap();
     assert_eq!(back, s.report);
 }
 

@@ -109,8 +109,8 @@ impl Actuator {
     /// [`END_LOSS_PER_THICKNESS`]` · h_p` (3 mm on the reference arm); 0 for `Paper` (the
     /// published method) and `Value` (a κ given directly acts on the geometric span).
     ///
-    /// Not applied by default: pass it to [`Arm::active_span`] /
-    /// [`crate::dynamics::ReducedModel::from_fe_with_end_loss`].
+    /// Not applied by default: pass it to [`Arm::active_span`] / the dynamics layer's
+    /// `ReducedModel::from_fe_with_end_loss`.
     pub fn reference_end_loss(&self) -> f64 {
         match self.kappa_model {
             KappaModel::BlockForce => END_LOSS_PER_THICKNESS * self.thickness,

@@ -1,8 +1,8 @@
 //! The rig's instruments and drives: sensors (hub encoder, strain gauges, tip
 //! accelerometer) with their noise levels, the estimator's process-noise levels, and the
 //! actuator dynamics (PZT amplifier and motor current loop). Data and invariants only; the
-//! measurement is [`crate::sim::SensorBank`], the output matrix
-//! [`crate::control::OutputModel`], the lags [`crate::control::ActuatorBank`].
+//! measurement is the simulation layer's `SensorBank`, the output matrix the control
+//! layer's `OutputModel`, the lags its `ActuatorBank` (the layers above this one).
 //!
 //! Noise levels are one standard deviation of white Gaussian noise per sample. The
 //! encoder's quantisation step is `q = 2π / counts` (rad); rounding to the nearest count

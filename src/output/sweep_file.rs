@@ -21,7 +21,6 @@
 //! [`merge_shards`]: super::merge_shards
 //! [`sweep_rows`]: crate::placement::sweep_rows
 
-use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -29,11 +28,11 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use super::sweep_report::{GridInfo, ReportContext, ShardInfo, SweepReport, Timing};
 use crate::error::{Error, Result};
 use crate::model::Study;
 use crate::placement::{
-    shard_range, sweep_rows, Evaluator, Grid, GridInfo, Observer, ReportContext, RowSink,
-    ShardInfo, Silent, SweepReport, SweepSpec, SweepTable, Timing,
+    shard_range, sweep_rows, Evaluator, Grid, Observer, RowSink, Silent, SweepSpec, SweepTable,
 };
 
 /// How to run a sweep.
@@ -96,9 +95,7 @@ pub fn run_sweep<E: Evaluator>(
     let stem = sweep_stem(opts.shard);
     let csv_path = opts.out_dir.join(format!("{stem}.csv"));
     let json_path = opts.out_dir.join(format!("{stem}.json"));
-    let point_text: Vec<String> = (0..grid.points())
-        .map(|i| format_sweep_f64(grid.position(i)))
-        .collect();
+    let point_text = point_text(&grid);
 
     let (file, done) = open_csv(
         &csv_path,
@@ -142,27 +139,11 @@ pub fn run_sweep<E: Evaluator>(
     run?;
     let wall = t0.elapsed().as_secs_f64();
     let evaluated = total - done;
-    let timing = Timing {
-        wall_s: wall,
-        evaluated,
-        resumed_rows: done,
-        layouts_per_s: if wall > 0.0 {
-            evaluated as f64 / wall
-        } else {
-            0.0
-        },
-        threads,
-    };
-    let baseline: BTreeMap<String, f64> = columns
-        .values
-        .iter()
-        .zip(evaluator.baseline())
-        .filter_map(|(c, b)| b.map(|b| (c.clone(), b)))
-        .collect();
+    let timing = Timing::new(wall, evaluated, done, threads);
     let ctx = ReportContext {
         study: study.name.clone(),
         grid: GridInfo::new(&grid, study.min_gap),
-        baseline,
+        baseline: columns.baseline(evaluator),
         shape_points,
         timing: Some(timing),
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
@@ -176,6 +157,11 @@ pub fn run_sweep<E: Evaluator>(
         json_path,
         table,
     })
+}
+
+/// The grid's pair-start positions as sweep cells (the `a*_m` fields of every row).
+pub(super) fn point_text(grid: &Grid) -> Vec<String> {
+    grid.positions().into_iter().map(format_sweep_f64).collect()
 }
 
 /// The CSV sink: rows formatted into a buffer, written and flushed at each chunk end.

@@ -9,9 +9,10 @@
 
 use std::path::{Path, PathBuf};
 
-use super::sweep_file::{check_candidate_rows, format_sweep_f64, RowMismatch, SweepSummary};
+use super::sweep_file::{check_candidate_rows, point_text, RowMismatch, SweepSummary};
+use super::sweep_report::{ReportContext, SweepReport, Timing};
 use crate::error::{Error, Result};
-use crate::placement::{ReportContext, SweepReport, SweepTable, Timing};
+use crate::placement::SweepTable;
 
 /// Merges shard CSVs (any order; each with its `.json` beside it) into `out_dir/sweep.csv`
 /// and `out_dir/sweep.json`, byte-identical in the CSV to an unsharded run.
@@ -97,9 +98,7 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
         ));
     }
 
-    let point_text: Vec<String> = (0..grid.points())
-        .map(|i| format_sweep_f64(grid.position(i)))
-        .collect();
+    let point_text = point_text(&grid);
     let mut out = first.columns.join(",");
     out.push('\n');
     let header_len = out.len();
@@ -161,17 +160,7 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
         grid: first.grid.clone(),
         baseline: first.baseline.clone(),
         shape_points: first.shape_points,
-        timing: Some(Timing {
-            wall_s: wall,
-            evaluated,
-            resumed_rows: 0,
-            layouts_per_s: if wall > 0.0 {
-                evaluated as f64 / wall
-            } else {
-                0.0
-            },
-            threads,
-        }),
+        timing: Some(Timing::new(wall, evaluated, 0, threads)),
         shard: None,
     };
     let report = SweepReport::from_table(&table, ctx)?;

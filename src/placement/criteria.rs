@@ -7,7 +7,7 @@
 //!   `modes.count` clamped modes with the pairs' modal inputs `g_q` (needs ζ > 0);
 //! - `vibration-energy` (column `j_vib`, minimise) and `residual-vibration` (column
 //!   `j_res`, minimise): the closed-loop run of docs/simulation.md#scenario with the chosen controller
-//!   ([`crate::workflow::evaluate`]).
+//!   ([`crate::sim::evaluate`]).
 //!
 //! Loop health ([`check_loop`]): a closed-loop candidate whose linearised sampled loop is
 //! unstable is not ranked: its evaluation is an error ("sampled closed loop unstable",
@@ -34,8 +34,7 @@ use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::model::{Boundary, ControllerKind, Layout, Study};
-use crate::sim::Metrics;
-use crate::workflow::{evaluate, EvalWorkspace};
+use crate::sim::{evaluate, EvalWorkspace, Metrics};
 use nalgebra::DMatrix;
 
 /// A placement criterion (docs/simulation.md#placement-criteria).

@@ -13,8 +13,8 @@ mod frequency;
 mod optimise;
 mod pareto;
 mod progress;
-mod report;
 mod sweep;
+mod table;
 
 pub use criteria::{
     check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, MARGINAL_RADIUS_TOL,
@@ -28,9 +28,5 @@ pub use optimise::{
 };
 pub use pareto::{dominates, pareto_front};
 pub use progress::{Observer, Silent};
-pub use report::{
-    local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
-    MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport, SweepTable,
-    Timing, MAC_THRESHOLD,
-};
 pub use sweep::{sweep_rows, RowSink, SweepColumns, SweepSpec, TableSink};
+pub use table::SweepTable;

@@ -19,6 +19,7 @@
 //! [`SweepTable`] is the in-memory sink; the CSV file with resume lives in the output
 //! layer.
 
+use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
 
@@ -27,7 +28,7 @@ use rayon::prelude::*;
 use super::enumerate::Grid;
 use super::evaluator::{is_frequency_column, mac, Evaluator};
 use super::progress::Observer;
-use super::report::SweepTable;
+use super::table::SweepTable;
 use crate::error::{Error, Result};
 use crate::model::{Layout, Study};
 
@@ -127,6 +128,16 @@ pub struct SweepColumns {
 }
 
 impl SweepColumns {
+    /// The evaluator's reference values by column name (`sweep.json`'s `baseline`): the
+    /// columns for which `evaluator.baseline()` has a value.
+    pub fn baseline<E: Evaluator>(&self, evaluator: &E) -> BTreeMap<String, f64> {
+        self.values
+            .iter()
+            .zip(evaluator.baseline())
+            .filter_map(|(c, b)| b.map(|b| (c.clone(), b)))
+            .collect()
+    }
+
     /// Number of values in a row (evaluator columns + MAC columns).
     pub fn len(&self) -> usize {
         self.values.len() + self.mac.len()

@@ -14,8 +14,8 @@ use super::common::{
     draw_colour_bar, draw_err, draw_legend, render_png, tick_text, ColourBar, FONT,
 };
 use crate::error::{Error, Result};
+use crate::output::ParetoFront;
 use crate::placement::SweepTable;
-use crate::workflow::study::ParetoFront;
 
 /// `(lo, hi)` of the finite values, `None` when there are none.
 fn finite_range(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
@@ -139,7 +139,7 @@ pub fn plot_pareto(
                 .map_err(draw_err)?;
         }
         for (i, (name, layout)) in marks.iter().enumerate() {
-            let Some(r) = crate::workflow::study::find_row(table, layout) else {
+            let Some(r) = crate::output::find_row(table, layout) else {
                 continue;
             };
             let p = (x(r), y(r));

@@ -11,7 +11,7 @@ use plotters::prelude::*;
 
 use super::common::{draw_colour_bar, init_fonts, ColourBar, FONT};
 use crate::error::{Error, Result};
-use crate::workflow::{SimRun, SimulationReport};
+use crate::output::{SimRun, SimulationReport};
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
 

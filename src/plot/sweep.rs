@@ -21,9 +21,8 @@ use super::common::{
     draw_err, draw_legend, init_fonts, pair_heat_map, tick_text, DrawResult, FONT, PALETTE,
 };
 use crate::error::{Error, Result};
-use crate::placement::{
-    column_sense, is_frequency_column, MaximumKind, Sense, SweepReport, SweepTable,
-};
+use crate::output::{MaximumKind, SweepReport};
+use crate::placement::{column_sense, is_frequency_column, Sense, SweepTable};
 
 /// Draws the plots of a sweep into `out_dir` (PNG; also SVG if `svg`) and returns the
 /// files written. Sweeps of three or more pairs have no plot (empty list).

@@ -4,7 +4,7 @@
 //! sensitivity of the choice, and how the folder was made.
 
 use super::document::Document;
-use crate::workflow::study::{ClosedLoopRun, StudySummary, Tradeoff};
+use crate::output::{ClosedLoopRun, StudySummary, Tradeoff};
 
 /// `(a1, a2) m` with millimetre resolution.
 fn layout(p: &[f64]) -> String {
@@ -275,7 +275,7 @@ pub fn document(s: &StudySummary) -> Document {
             .iter()
             .skip(1)
             .filter(|r| match (&r.rule, &s.sensitivity[0].rule) {
-                (Some(a), Some(b)) => crate::workflow::study::distance(a, b) >= 5e-4,
+                (Some(a), Some(b)) => crate::output::distance(a, b) >= 5e-4,
                 (a, b) => a.is_some() != b.is_some(),
             })
             .map(|r| {

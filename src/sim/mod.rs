@@ -8,9 +8,12 @@
 //!   the per-sample loop;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
-//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise.
+//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise;
+//! - [`plant_model`], [`build_controller`], [`evaluate`], [`EvalWorkspace`]: the study →
+//!   FE modes → reduced model → controller factory and one closed-loop evaluation.
 
 mod actuator;
+mod evaluation;
 mod exponential;
 mod health;
 mod integrator;
@@ -20,6 +23,10 @@ mod simulation;
 mod system;
 
 pub use actuator::{observe, Actuator, Applied, Saturation};
+pub use evaluation::{
+    build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
+    EvalWorkspace,
+};
 pub use exponential::Etdrk4;
 pub use health::{check_loop, MARGINAL_RADIUS_TOL};
 pub use integrator::{Rhs, Rk4};

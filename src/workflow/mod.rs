@@ -2,24 +2,25 @@
 //! factory, the `modes` and `simulate` runs, the study pipeline and its sensitivity stage.
 //!
 //! - [`plant_model`], [`build_controller`], [`evaluate`]: study → FE → reduced model →
-//!   controller, and one closed-loop evaluation;
+//!   controller, and one closed-loop evaluation (defined in [`crate::sim`], re-exported
+//!   here);
 //! - [`ModesReport`]: the `modes` command's table, CSV files and plot;
 //! - [`SimulationReport`]: the `simulate` command's runs, files, table and plot;
 //! - [`run_study`]: the whole chain on one study with its report.
 
 mod modes;
-mod plant;
 pub(crate) mod sensitivity;
 mod simulate;
 pub(crate) mod study;
 
-pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
-pub use plant::{
+pub use crate::output::{SensitivityRow, SimRun, SimulationReport};
+pub use crate::sim::{
     build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
     EvalWorkspace,
 };
-pub use sensitivity::{sensitivity, variants, SensitivityRow};
-pub use simulate::{SimRun, SimulationReport, MAX_ROWS, STRAIN_POINTS};
+pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
+pub use sensitivity::{sensitivity, variants};
+pub use simulate::{MAX_ROWS, STRAIN_POINTS};
 pub use study::{
     controllability_zeta, run_study, spearman, ClosedLoopRun, FrontPoint, ModesSummary, NoProgress,
     OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,

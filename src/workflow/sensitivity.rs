@@ -16,45 +16,18 @@
 //! variant changes the frequency-based choices only. Variants run in parallel, each search
 //! inside sequentially (one level of parallelism).
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use rayon::prelude::*;
-use serde::Serialize;
 
 use crate::error::Result;
 use crate::model::{Boundary, ControllerKind, Layout, Study};
-use crate::output::{format_f64, CsvTable};
+use crate::output::{format_f64, CsvTable, GridInfo, ReportContext, SensitivityRow, SweepReport};
 use crate::placement::{
-    CriteriaEvaluator, Criterion, Evaluator, FrequencyEvaluator, Grid, GridInfo, ReportContext,
-    SweepReport, SweepTable,
+    sweep_rows, CriteriaEvaluator, Criterion, FrequencyEvaluator, Grid, Silent, SweepSpec,
+    TableSink,
 };
 use crate::workflow::study::{distance, grid_search, Point, StudyPlan, StudyProgress, STAGES};
-
-/// One variant of the study and its chosen layouts.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct SensitivityRow {
-    /// Short name (`d31 −20 %`).
-    pub variant: String,
-    /// The changed key and its value (`actuator.d31 = -2.192e-10`).
-    pub change: String,
-    /// The placement rule's layout (None if the rule does not apply).
-    pub rule: Option<Vec<f64>>,
-    /// Whether the rule's two pairs fit side by side.
-    pub rule_feasible: bool,
-    /// The `max-freq` optimum and its value.
-    pub max_freq_best: Point,
-    /// The J_vib optimum and its value (J s).
-    pub j_vib_best: Point,
-    /// J_vib of the `max-freq` optimum (J s).
-    pub j_vib_at_max_freq_best: f64,
-    /// J_vib of the rule's layout (J s), when feasible and stable.
-    pub j_vib_at_rule: Option<f64>,
-    /// Largest start difference of the J_vib optimum from the study's own (m).
-    pub j_vib_best_shift_m: f64,
-    /// Largest start difference of the `max-freq` optimum from the study's own (m).
-    pub max_freq_best_shift_m: f64,
-}
 
 /// The variants of `study` (the study itself first, named `as given`).
 pub fn variants(study: &Study) -> Vec<(String, String, Study)> {
@@ -107,44 +80,26 @@ pub fn variants(study: &Study) -> Vec<(String, String, Study)> {
 fn rule_of(study: &Study, step: f64) -> Result<(Option<Vec<f64>>, bool)> {
     let grid = Grid::new(&study.arm, step, 1, study.min_gap)?;
     let eval = FrequencyEvaluator::new(study, study.modes.count)?;
-    let columns = eval.columns();
-    let mut ws = eval.workspace();
-    let mut table = SweepTable {
-        header: std::iter::once("a1_m".to_string())
-            .chain(columns.iter().cloned())
-            .chain(std::iter::once("status".to_string()))
-            .collect(),
-        pairs: 1,
-        columns: columns.clone(),
-        starts: Vec::new(),
-        values: Vec::new(),
-        status: Vec::new(),
-    };
-    let mut row = vec![0.0; columns.len()];
-    for i in 0..grid.points() {
-        let a = grid.position(i);
-        let status = match eval.evaluate(&mut ws, &Layout::new(vec![a]), &mut row, &mut []) {
-            Ok(()) => "ok".to_string(),
-            Err(e) => {
-                row.fill(f64::NAN);
-                e.to_string()
-            }
-        };
-        table.starts.push(a);
-        table.values.extend_from_slice(&row);
-        table.status.push(status);
-    }
-    let baseline: BTreeMap<String, f64> = columns
-        .iter()
-        .zip(eval.baseline())
-        .filter_map(|(c, b)| b.map(|b| (c.clone(), b)))
-        .collect();
+    let spec = SweepSpec::new(1, step);
+    let columns = spec.columns(&eval)?;
+    let mut sink = TableSink::new(&grid, &columns);
+    sweep_rows(
+        &grid,
+        (0, grid.count()),
+        0,
+        &spec,
+        &eval,
+        &mut sink,
+        &Silent,
+        None,
+    )?;
+    let table = sink.into_table();
     let report = SweepReport::from_table(
         &table,
         ReportContext {
             study: study.name.clone(),
             grid: GridInfo::new(&grid, study.min_gap),
-            baseline,
+            baseline: columns.baseline(&eval),
             shape_points: 0,
             timing: None,
             shard: None,

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use clap::Args;
 use sfm_place::output::merge_shards;
 use sfm_place::output::write_atomic;
-use sfm_place::placement::SweepReport;
+use sfm_place::output::SweepReport;
 
 use super::sweep::{print_summary, print_written, write_plots};
 use crate::cli::args::GlobalArgs;

@@ -15,10 +15,10 @@ use super::modes::MethodArg;
 use anyhow::Context as _;
 use clap::Args;
 use sfm_place::config::{study_to_toml, Needs, Overrides};
-use sfm_place::output::{run_sweep, sweep_stem, SweepOptions, SweepSummary};
+use sfm_place::output::{run_sweep, sweep_stem, MaximumKind, SweepOptions, SweepSummary};
 use sfm_place::placement::{
     column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, FrequencySolver,
-    MaximumKind, Sense, SweepSpec,
+    Sense, SweepSpec,
 };
 
 use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};

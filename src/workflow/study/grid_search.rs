@@ -50,7 +50,7 @@ pub(crate) fn grid_search(
     let space =
         PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)?.with_resolution(1e-4)?;
     let line = Grid::new(&study.arm, step, 1, study.min_gap)?;
-    let values: Vec<f64> = (0..line.points()).map(|i| line.position(i)).collect();
+    let values = line.positions();
     let grid_layouts = Grid::new(&study.arm, step, pairs, study.min_gap)?.count() as usize;
     let budget = grid_layouts + refine;
     let params = OptimiseParams::new(Method::Grid(values))

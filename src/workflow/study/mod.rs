@@ -32,7 +32,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use rayon::prelude::*;
-use serde::Serialize;
 
 use crate::config::study_to_toml;
 use crate::error::{Error, Result};
@@ -50,46 +49,51 @@ mod correlation;
 mod evaluators;
 mod grid_search;
 mod pareto_front;
-mod summary;
 
+pub(crate) use crate::output::{distance, find_row};
+pub use crate::output::{
+    ClosedLoopRun, FrontPoint, ModesSummary, OnePairSummary, OptimiseSummary, Parameters,
+    ParetoFront, Point, Software, StudyPlan, StudySummary, Tradeoff, TwoPairSummary,
+};
 pub use correlation::spearman;
 use evaluators::WithControllability;
 pub(crate) use evaluators::{damped, Counted};
 pub(crate) use grid_search::grid_search;
 use pareto_front::{best_points, front, ok_rows, row_values};
-pub(crate) use pareto_front::{distance, find_row};
-pub use summary::{
-    ClosedLoopRun, FrontPoint, ModesSummary, OnePairSummary, OptimiseSummary, Parameters,
-    ParetoFront, Point, Software, StudySummary, Tradeoff, TwoPairSummary,
-};
+
+/// The summary's parameters of `study` under `plan`.
+fn parameters_of(study: &Study, plan: &StudyPlan) -> Parameters {
+    {
+        Parameters {
+            beam_length_m: study.arm.beam.length,
+            patch_length_m: study.arm.actuator.length,
+            d31_m_per_v: study.arm.actuator.d31,
+            max_voltage_v: study.arm.actuator.max_voltage,
+            max_torque_nm: study.control.max_torque,
+            tip_mass_kg: study.arm.tip.mass,
+            damping_ratio: study.damping_ratio,
+            controllability_zeta: plan.controllability_zeta,
+            boundary: study.mesh.boundary.to_string(),
+            elements: study.mesh.elements,
+            modes: study.modes.count,
+            plant_modes: study.modes.plant.max(study.modes.count),
+            theta0_rad: study.trajectory.theta0,
+            theta_end_rad: study.trajectory.theta_end,
+            t_end_s: study.trajectory.t_end,
+            duration_s: study.simulation.duration,
+            step_s: study.simulation.step,
+            control_rate_hz: study.simulation.control_rate,
+            min_gap_m: study.min_gap,
+            reference_placement: study.layout.starts().to_vec(),
+        }
+    }
+}
 
 /// Damping ratio of the controllability column when the study itself is undamped.
 pub const CONTROLLABILITY_ZETA: f64 = 0.01;
 
 /// Number of stages reported to a [`StudyProgress`].
 pub const STAGES: usize = 7;
-
-/// Grid steps and search budgets of a study run. [`StudyPlan::full`] is the committed
-/// reference run; [`StudyPlan::quick`] a coarse version for tests and a first look.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct StudyPlan {
-    /// True for the quick plan.
-    pub quick: bool,
-    /// Grid step of the one-pair sweep (m).
-    pub one_pair_step_m: f64,
-    /// Grid step of the two-pair sweep (m).
-    pub two_pair_step_m: f64,
-    /// Grid step of the closed-loop searches of the sensitivity study (m), each refined by
-    /// Nelder–Mead from its best grid point.
-    pub sensitivity_step_m: f64,
-    /// Grid step of the optimisers' coarse grid search (m), before their Nelder–Mead
-    /// refinement.
-    pub optimise_grid_step_m: f64,
-    /// Evaluations per pair of the Nelder–Mead refinement after a grid search.
-    pub refine_budget_per_pair: usize,
-    /// Damping ratio of the controllability column.
-    pub controllability_zeta: f64,
-}
 
 impl StudyPlan {
     /// The reference plan: one pair on 1 mm, two pairs on 5 mm, sensitivity on 10 mm,
@@ -130,25 +134,14 @@ pub fn controllability_zeta(study: &Study) -> f64 {
     }
 }
 
-/// What a caller sees of a running study (progress bars). Called from worker threads.
-pub trait StudyProgress: Sync {
-    /// Stage `index` (1-based) of `count` begins: `name`, with `work` units to do (0 if
-    /// unknown).
-    fn stage(&self, index: usize, count: usize, name: &str, work: u64) {
-        let _ = (index, count, name, work);
-    }
-
-    /// `n` more units of the current stage are done.
-    fn advance(&self, n: u64) {
-        let _ = n;
-    }
-}
+/// What a caller sees of a running study (progress bars): the placement layer's
+/// progress observer, which announces the study's stages
+/// ([`crate::placement::Observer::stage`]) and counts their units. Called from worker
+/// threads.
+pub use crate::placement::Observer as StudyProgress;
 
 /// The progress observer that shows nothing.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NoProgress;
-
-impl StudyProgress for NoProgress {}
+pub use crate::placement::Silent as NoProgress;
 
 /// Runs the optimiser (Nelder–Mead, `plan`'s starts and budget) on one criterion.
 fn run_optimise(
@@ -512,7 +505,7 @@ pub fn run_study(
         },
         study: study.name.clone(),
         plan: plan.clone(),
-        parameters: Parameters::of(study, plan),
+        parameters: parameters_of(study, plan),
         wall_s: clock.elapsed().as_secs_f64(),
         stage_seconds,
         threads: rayon::current_num_threads(),

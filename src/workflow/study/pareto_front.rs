@@ -30,19 +30,6 @@ pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize
     Ok((rows, values))
 }
 
-/// The row of `table` whose starts equal `placement` (to 1e-9 m).
-pub(crate) fn find_row(table: &SweepTable, placement: &[f64]) -> Option<usize> {
-    (0..table.rows()).find(|&r| {
-        table.status[r] == "ok"
-            && table.start(r).len() == placement.len()
-            && table
-                .start(r)
-                .iter()
-                .zip(placement)
-                .all(|(a, b)| (a - b).abs() < 1e-9)
-    })
-}
-
 pub(super) fn row_values(table: &SweepTable, r: usize) -> BTreeMap<String, f64> {
     table
         .columns
@@ -68,14 +55,6 @@ pub(super) fn best_points(summary: &SweepSummary) -> BTreeMap<String, Point> {
             )
         })
         .collect()
-}
-
-/// The largest start difference between two layouts (m).
-pub(crate) fn distance(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
 }
 
 /// Pareto sets of the two-pair table over `objectives` (columns with their senses).

@@ -1,4 +1,7 @@
-//! Controller construction from a study, and the sweep-friendly [`evaluate`].
+//! The study → plant → controller factory and the sweep-friendly [`evaluate`]: the FE
+//! clamped modes of a layout projected into a [`ReducedModel`], the controller of a
+//! [`ControllerKind`] designed for it, and one closed-loop run. It sits in the simulation
+//! layer so that the placement criteria (one layer up) can call it.
 
 use crate::control::{
     CompositeController, CompositeDesign, Controller, NoControl, PztRateFeedback, SlidingMode,
@@ -126,7 +129,7 @@ pub fn plant_and_modes(
 /// # Examples
 /// ```no_run
 /// # use sfm_place::model::{ControllerKind, Study};
-/// # use sfm_place::workflow::{evaluate, EvalWorkspace};
+/// # use sfm_place::sim::{evaluate, EvalWorkspace};
 /// let study = Study::default();
 /// let mut ws = EvalWorkspace::new();
 /// let m = evaluate(&study, &study.layout, ControllerKind::Smc, &mut ws)?;

@@ -1,14 +1,36 @@
-//! The study summary (`summary.json`): the data the report is written from.
+//! The study summary (`summary.json`): the data the report is written from. The types
+//! are filled by the study pipeline (`workflow`) and read by the report and the figures,
+//! so they live here, below both.
 
 use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::StudyPlan;
-use crate::model::Study;
-use crate::placement::PlacementRule;
+use super::sweep_report::PlacementRule;
+use crate::placement::SweepTable;
 use crate::sim::Metrics;
-use crate::workflow::sensitivity::SensitivityRow;
+
+/// Grid steps and search budgets of a study run. The study pipeline's `StudyPlan::full` is the
+/// committed reference run; `StudyPlan::quick` a coarse version for tests and a first look.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyPlan {
+    /// True for the quick plan.
+    pub quick: bool,
+    /// Grid step of the one-pair sweep (m).
+    pub one_pair_step_m: f64,
+    /// Grid step of the two-pair sweep (m).
+    pub two_pair_step_m: f64,
+    /// Grid step of the closed-loop searches of the sensitivity study (m), each refined by
+    /// Nelder–Mead from its best grid point.
+    pub sensitivity_step_m: f64,
+    /// Grid step of the optimisers' coarse grid search (m), before their Nelder–Mead
+    /// refinement.
+    pub optimise_grid_step_m: f64,
+    /// Evaluations per pair of the Nelder–Mead refinement after a grid search.
+    pub refine_budget_per_pair: usize,
+    /// Damping ratio of the controllability column.
+    pub controllability_zeta: f64,
+}
 
 /// Name and version of the software that wrote a summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -62,33 +84,6 @@ pub struct Parameters {
     pub min_gap_m: f64,
     /// The study's own layout (m).
     pub reference_placement: Vec<f64>,
-}
-
-impl Parameters {
-    pub(super) fn of(study: &Study, plan: &StudyPlan) -> Self {
-        Parameters {
-            beam_length_m: study.arm.beam.length,
-            patch_length_m: study.arm.actuator.length,
-            d31_m_per_v: study.arm.actuator.d31,
-            max_voltage_v: study.arm.actuator.max_voltage,
-            max_torque_nm: study.control.max_torque,
-            tip_mass_kg: study.arm.tip.mass,
-            damping_ratio: study.damping_ratio,
-            controllability_zeta: plan.controllability_zeta,
-            boundary: study.mesh.boundary.to_string(),
-            elements: study.mesh.elements,
-            modes: study.modes.count,
-            plant_modes: study.modes.plant.max(study.modes.count),
-            theta0_rad: study.trajectory.theta0,
-            theta_end_rad: study.trajectory.theta_end,
-            t_end_s: study.trajectory.t_end,
-            duration_s: study.simulation.duration,
-            step_s: study.simulation.step,
-            control_rate_hz: study.simulation.control_rate,
-            min_gap_m: study.min_gap,
-            reference_placement: study.layout.starts().to_vec(),
-        }
-    }
 }
 
 /// A layout and one value.
@@ -262,4 +257,50 @@ pub struct StudySummary {
     pub closed_loop: Vec<ClosedLoopRun>,
     /// The chosen layouts under changed inputs.
     pub sensitivity: Vec<SensitivityRow>,
+}
+
+/// One variant of the study and its chosen layouts.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensitivityRow {
+    /// Short name (`d31 −20 %`).
+    pub variant: String,
+    /// The changed key and its value (`actuator.d31 = -2.192e-10`).
+    pub change: String,
+    /// The placement rule's layout (None if the rule does not apply).
+    pub rule: Option<Vec<f64>>,
+    /// Whether the rule's two pairs fit side by side.
+    pub rule_feasible: bool,
+    /// The `max-freq` optimum and its value.
+    pub max_freq_best: Point,
+    /// The J_vib optimum and its value (J s).
+    pub j_vib_best: Point,
+    /// J_vib of the `max-freq` optimum (J s).
+    pub j_vib_at_max_freq_best: f64,
+    /// J_vib of the rule's layout (J s), when feasible and stable.
+    pub j_vib_at_rule: Option<f64>,
+    /// Largest start difference of the J_vib optimum from the study's own (m).
+    pub j_vib_best_shift_m: f64,
+    /// Largest start difference of the `max-freq` optimum from the study's own (m).
+    pub max_freq_best_shift_m: f64,
+}
+
+/// The row of `table` whose starts equal `placement` (to 1e-9 m).
+pub fn find_row(table: &SweepTable, placement: &[f64]) -> Option<usize> {
+    (0..table.rows()).find(|&r| {
+        table.status[r] == "ok"
+            && table.start(r).len() == placement.len()
+            && table
+                .start(r)
+                .iter()
+                .zip(placement)
+                .all(|(a, b)| (a - b).abs() < 1e-9)
+    })
+}
+
+/// The largest start difference between two layouts (m).
+pub fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }

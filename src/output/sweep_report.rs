@@ -1,4 +1,5 @@
-//! Reading a sweep's CSV back and summarising it into `sweep.json` (docs/formats.md#sweep-summary).
+//! The sweep's file formats: reading its CSV back ([`SweepTable::read`]) and summarising
+//! it into `sweep.json` (docs/formats.md#sweep-summary).
 //!
 //! The summary holds, per value column, the best candidate (max for frequencies,
 //! `max_freq`, `controllability`; min for `j_vib`, `j_res`); for one pair every local
@@ -7,33 +8,16 @@
 //! start) drops below [`MAC_THRESHOLD`] (mode veering or swapping).
 
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::enumerate::Grid;
-use super::evaluator::{column_sense, is_frequency_column, Sense};
+use super::files::write_atomic;
 use crate::error::{Error, Result};
+use crate::placement::{column_sense, is_frequency_column, Grid, Sense, SweepTable};
 
 /// Below this MAC a mode is flagged as not the same mode as at the neighbouring candidate.
 pub const MAC_THRESHOLD: f64 = 0.9;
-
-/// A sweep CSV in memory: `a1_m … aP_m`, value columns, `status`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SweepTable {
-    /// The header fields.
-    pub header: Vec<String>,
-    /// Number of pairs P (the `a*_m` columns).
-    pub pairs: usize,
-    /// Names of the value columns (between the starts and `status`).
-    pub columns: Vec<String>,
-    /// Pair starts (m), row-major `rows × pairs`.
-    pub starts: Vec<f64>,
-    /// Values, row-major `rows × columns`; NaN where empty (failed candidates).
-    pub values: Vec<f64>,
-    /// Status of each row: `ok` or the error message.
-    pub status: Vec<String>,
-}
 
 impl SweepTable {
     /// Reads a sweep CSV. Errors ([`Error::SweepFile`]) name the line.
@@ -102,26 +86,6 @@ impl SweepTable {
         }
         Ok(table)
     }
-
-    /// Number of rows.
-    pub fn rows(&self) -> usize {
-        self.status.len()
-    }
-
-    /// Pair starts of row `r` (m).
-    pub fn start(&self, r: usize) -> &[f64] {
-        &self.starts[r * self.pairs..(r + 1) * self.pairs]
-    }
-
-    /// Value of column `c` in row `r`.
-    pub fn value(&self, r: usize, c: usize) -> f64 {
-        self.values[r * self.columns.len() + c]
-    }
-
-    /// Index of the value column `name`.
-    pub fn column(&self, name: &str) -> Option<usize> {
-        self.columns.iter().position(|c| c == name)
-    }
 }
 
 /// Grid metadata in `sweep.json`; enough to rebuild the [`Grid`].
@@ -179,6 +143,24 @@ pub struct Timing {
     pub layouts_per_s: f64,
     /// Worker threads (for a merge: the largest shard's).
     pub threads: usize,
+}
+
+impl Timing {
+    /// The timing of `evaluated` candidates in `wall_s` seconds on `threads` threads, after
+    /// `resumed_rows` rows found in the file; the throughput is 0 for a zero wall time.
+    pub fn new(wall_s: f64, evaluated: u64, resumed_rows: u64, threads: usize) -> Self {
+        Timing {
+            wall_s,
+            evaluated,
+            resumed_rows,
+            layouts_per_s: if wall_s > 0.0 {
+                evaluated as f64 / wall_s
+            } else {
+                0.0
+            },
+            threads,
+        }
+    }
 }
 
 /// The best candidate of a column.
@@ -539,23 +521,6 @@ pub fn local_maxima_of(f: &[f64]) -> Vec<(usize, MaximumKind)> {
         }
     }
     out
-}
-
-/// Writes `bytes` to `path` atomically and durably (the output layer's write: temporary
-/// sibling, fsync, rename).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    crate::output::write_atomic(path, bytes)
-}
-
-/// A temporary sibling of `path` with the same extension, e.g. `.sweep.tmp-123.png`.
-pub fn temp_path(path: &Path) -> PathBuf {
-    let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("out");
-    let ext = path.extension().and_then(|s| s.to_str());
-    let name = match ext {
-        Some(e) => format!(".{stem}.tmp-{}.{e}", std::process::id()),
-        None => format!(".{stem}.tmp-{}", std::process::id()),
-    };
-    path.with_file_name(name)
 }
 
 #[cfg(test)]
