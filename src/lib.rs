@@ -17,14 +17,16 @@
 //! - [`control`]: the desired motion, Riccati/LQR, fuzzy switching gain, sliding mode,
 //!   composite controller; sensor output model, steady-state Kalman estimator, drive lags
 //!   and the sampled-loop radius with the estimator;
-//! - [`sim`]: sampled-data closed-loop simulation and its metrics;
+//! - [`sim`]: sampled-data closed-loop simulation and its metrics; the study → plant →
+//!   controller factory and one closed-loop evaluation ([`sim::evaluate`]);
 //! - [`placement`]: grid sweeps, criteria and optimisers over pair layouts;
 //! - [`config`]: the study file (parse, overrides, validation, resolved study);
-//! - [`output`]: result files written atomically, CSV tables, the number format;
+//! - [`output`]: result files written atomically, CSV tables, the number format; the
+//!   sweep file and `sweep.json`; the result data of a study and of a `simulate` run;
 //! - [`report`]: the study report (Markdown and self-contained HTML);
 //! - `plot` (feature `plot`): every figure;
-//! - [`workflow`]: what each command does — the study → plant → controller factory,
-//!   `modes`, `simulate`, the study pipeline and its sensitivity stage.
+//! - [`workflow`]: what each command does — `modes`, `simulate`, the study pipeline and
+//!   its sensitivity stage.
 //!
 //! The binary (`src/main.rs`, `src/cli/`) parses flags, calls one workflow function per
 //! command and prints.
