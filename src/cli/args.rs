@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use sfm_place::config::Overrides;
-use sfm_place::model::{Boundary, ControllerKind};
+use sfm_place::model::{Boundary, ControllerKind, FeedbackKind};
 
 use super::commands;
 
@@ -164,6 +164,28 @@ pub struct StudyOverrideArgs {
     /// Number of modes (overrides modes.count; modes.plant is raised to at least N).
     #[arg(long, value_name = "N", allow_hyphen_values = true)]
     pub modes: Option<usize>,
+    /// What the controller reads: the plant state or the sensors' estimates (overrides
+    /// control.feedback).
+    #[arg(long, value_enum)]
+    pub feedback: Option<FeedbackArg>,
+}
+
+/// What the controller reads (`--feedback`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FeedbackArg {
+    /// The exact plant state.
+    State,
+    /// Encoder angle and Kalman estimates from the [sensors].
+    Output,
+}
+
+impl From<FeedbackArg> for FeedbackKind {
+    fn from(f: FeedbackArg) -> Self {
+        match f {
+            FeedbackArg::State => FeedbackKind::State,
+            FeedbackArg::Output => FeedbackKind::Output,
+        }
+    }
 }
 
 impl StudyOverrideArgs {
@@ -174,6 +196,7 @@ impl StudyOverrideArgs {
             elements: self.elements,
             boundary: self.boundary.map(Boundary::from),
             modes: self.modes,
+            feedback: self.feedback.map(FeedbackKind::from),
         }
     }
 }

@@ -9,6 +9,7 @@ mod study;
 pub use study::{
     load_raw_study, load_study, load_study_for, mesh_warnings, parse_study, study_to_toml,
     ActuatorFile, BeamFile, ControlFile, DampingFile, HubFile, KappaFile, LqrFile, MeshFile,
-    ModesFile, Needs, Overrides, PlacementFile, PztFile, SimulationFile, SmcFile, StudyFile,
-    TipFile, TrajectoryFile, COMMAND_LINE, EMBEDDED_STUDY, EMBEDDED_STUDY_NAME, MAX_ELEMENTS,
+    ModesFile, Needs, Overrides, PlacementFile, PztFile, SensorsFile, SimulationFile, SmcFile,
+    StudyFile, TipFile, TrajectoryFile, COMMAND_LINE, EMBEDDED_STUDY, EMBEDDED_STUDY_NAME,
+    MAX_ELEMENTS,
 };

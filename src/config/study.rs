@@ -32,9 +32,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::model::{
-    Actuator, Arm, Beam, Boundary, BrysonScales, ControlSettings, FastDesign, FastState, Hub,
-    IntegratorKind, KappaModel, Layout, LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts,
-    PiezoHubCoupling, PztSettings, SimulationSettings, SmcSettings, Study, Tip, TrajectorySettings,
+    Actuator, ActuatorDynamics, Arm, Beam, Boundary, BrysonScales, ControlSettings, Encoder,
+    FastDesign, FastState, FeedbackKind, Hub, IntegratorKind, KappaModel, Layout, LqrKind,
+    LqrPreset, LqrSettings, MeshSettings, ModeCounts, PiezoHubCoupling, PztSettings,
+    SensorSettings, SimulationSettings, SmcSettings, StrainGauges, Study, Tip, TipAccelerometer,
+    TrajectorySettings,
 };
 
 /// Text of the reference study `studies/paper.toml`, used when no `--study` is given.
@@ -63,6 +65,8 @@ pub struct Overrides {
     pub boundary: Option<Boundary>,
     /// `--modes N` → `modes.count` (as the key: `modes.plant` follows unless set).
     pub modes: Option<usize>,
+    /// `--feedback state|output` → `control.feedback`.
+    pub feedback: Option<FeedbackKind>,
 }
 
 /// The raw study file: every table of docs/formats.md#keys, every key optional.
@@ -94,6 +98,8 @@ pub struct StudyFile {
     pub simulation: SimulationFile,
     /// `[control]` with `[control.smc]`, `[control.lqr]`, `[control.pzt]`.
     pub control: ControlFile,
+    /// `[sensors]` (output feedback).
+    pub sensors: SensorsFile,
     /// TOML keys set by command-line overrides, with the flag that set them.
     #[serde(skip)]
     overridden: Vec<(&'static str, &'static str)>,
@@ -145,6 +151,44 @@ pub struct ActuatorFile {
     pub d31: f64,
     pub max_voltage: f64,
     pub kappa_model: KappaFile,
+    /// Motor torque (current-loop) bandwidth (Hz); 0 = ideal.
+    pub motor_bandwidth: f64,
+    /// PZT amplifier bandwidth (Hz); 0 = ideal.
+    pub amplifier_bandwidth: f64,
+    /// PZT amplifier slew-rate limit (V/s); 0 = none.
+    pub slew_rate: f64,
+}
+
+/// `[sensors]` keys (used with `control.feedback = "output"`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct SensorsFile {
+    /// Encoder counts per revolution (0 = no quantisation).
+    pub encoder_counts: f64,
+    /// Extra white noise on the encoder angle (rad, 1σ).
+    pub encoder_noise: f64,
+    /// Unset: one gauge under the centre of each pair.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gauge_positions: Option<Vec<f64>>,
+    /// Gauge noise (strain, 1σ).
+    pub gauge_noise: f64,
+    /// A tip accelerometer.
+    pub accelerometer: bool,
+    /// Accelerometer noise (m/s², 1σ).
+    pub accelerometer_noise: f64,
+    /// Estimator process noise on the hub torque (N m, 1σ).
+    pub torque_disturbance: f64,
+    /// Estimator process noise on each pair voltage (V, 1σ).
+    pub voltage_disturbance: f64,
+    /// Seed of the measurement noise.
+    pub seed: u64,
+}
+
+impl Default for SensorsFile {
+    fn default() -> Self {
+        StudyFile::default().sensors
+    }
 }
 
 /// `actuator.kappa_model`: `"paper"`, `"block-force"` or a number (N m/V).
@@ -272,6 +316,7 @@ pub struct ControlFile {
     pub smc: SmcFile,
     pub lqr: LqrFile,
     pub pzt: PztFile,
+    pub feedback: FeedbackKind,
 }
 
 /// `[control.smc]` keys.
@@ -361,6 +406,9 @@ impl From<&Study> for StudyFile {
                     KappaModel::BlockForce => KappaFile::BlockForce,
                     KappaModel::Value(v) => KappaFile::Value(v),
                 },
+                motor_bandwidth: s.drives.motor_bandwidth_hz,
+                amplifier_bandwidth: s.drives.pzt_bandwidth_hz,
+                slew_rate: s.drives.pzt_slew_rate,
             },
             placement: PlacementFile {
                 pairs: Some(s.layout.starts().to_vec()),
@@ -418,6 +466,18 @@ impl From<&Study> for StudyFile {
                 pzt: PztFile {
                     rate_gain: c.pzt.rate_gain,
                 },
+                feedback: c.feedback,
+            },
+            sensors: SensorsFile {
+                encoder_counts: s.sensors.encoder.map_or(0.0, |e| e.counts_per_rev),
+                encoder_noise: s.sensors.encoder.map_or(0.0, |e| e.noise),
+                gauge_positions: s.sensors.gauges.as_ref().and_then(|g| g.positions.clone()),
+                gauge_noise: s.sensors.gauges.as_ref().map_or(0.0, |g| g.noise),
+                accelerometer: s.sensors.accelerometer.is_some(),
+                accelerometer_noise: s.sensors.accelerometer.map_or(0.0, |a| a.noise),
+                torque_disturbance: s.sensors.torque_disturbance,
+                voltage_disturbance: s.sensors.voltage_disturbance,
+                seed: s.sensor_seed,
             },
             overridden: Vec::new(),
             set_keys: BTreeSet::new(),
@@ -702,6 +762,10 @@ impl StudyFile {
         if let Some(n) = o.modes {
             self.modes.count = n;
             self.set_by_flag("modes.count", "--modes");
+        }
+        if let Some(f) = o.feedback {
+            self.control.feedback = f;
+            self.set_by_flag("control.feedback", "--feedback");
         }
     }
 
@@ -1059,7 +1123,48 @@ impl StudyFile {
             pzt: PztSettings {
                 rate_gain: c.non_negative("control.pzt.rate_gain", k.pzt.rate_gain),
             },
+            feedback: k.feedback,
         };
+
+        let a = &self.actuator;
+        let drives = ActuatorDynamics {
+            motor_bandwidth_hz: c.non_negative("actuator.motor_bandwidth", a.motor_bandwidth),
+            pzt_bandwidth_hz: c.non_negative("actuator.amplifier_bandwidth", a.amplifier_bandwidth),
+            pzt_slew_rate: c.non_negative("actuator.slew_rate", a.slew_rate),
+        };
+        let sf = &self.sensors;
+        let sensors = SensorSettings {
+            encoder: Some(Encoder {
+                counts_per_rev: c.non_negative("sensors.encoder_counts", sf.encoder_counts),
+                noise: c.non_negative("sensors.encoder_noise", sf.encoder_noise),
+            }),
+            gauges: Some(StrainGauges {
+                positions: sf.gauge_positions.clone(),
+                noise: c.non_negative("sensors.gauge_noise", sf.gauge_noise),
+            }),
+            accelerometer: sf.accelerometer.then(|| TipAccelerometer {
+                noise: sf.accelerometer_noise,
+            }),
+            torque_disturbance: c.non_negative("sensors.torque_disturbance", sf.torque_disturbance),
+            voltage_disturbance: c
+                .non_negative("sensors.voltage_disturbance", sf.voltage_disturbance),
+        };
+        c.non_negative("sensors.accelerometer_noise", sf.accelerometer_noise);
+        if let Some(x) = &sf.gauge_positions {
+            for (i, &v) in x.iter().enumerate() {
+                let v = c.finite_at("sensors.gauge_positions", i, v);
+                if v.is_finite() && !(0.0..=arm.beam.length).contains(&v) {
+                    c.push(
+                        "sensors.gauge_positions",
+                        format!(
+                            "entry {} ({v} m) is not on the beam [0, {}] m",
+                            i + 1,
+                            arm.beam.length
+                        ),
+                    );
+                }
+            }
+        }
 
         c.finish()?;
         Ok(Study {
@@ -1073,6 +1178,9 @@ impl StudyFile {
             trajectory,
             simulation,
             control,
+            sensors,
+            sensor_seed: sf.seed,
+            drives,
         })
     }
 }

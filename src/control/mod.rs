@@ -10,10 +10,10 @@
 //! - [`sampled_loop`]: spectral radius of the linearised sampled loop with estimator,
 //!   spillover modes and drive lags.
 
-mod actuator;
 mod composite;
 mod controller;
 mod discretise;
+mod drive_lag;
 mod estimator;
 mod fuzzy;
 mod gramian;
@@ -26,10 +26,10 @@ mod sampled_loop;
 mod smc;
 mod spectrum;
 
-pub use actuator::{ActuatorBank, Lag};
 pub use composite::{CompositeController, CompositeDesign};
 pub use controller::{Command, Controller, NoControl, Observation};
 pub use discretise::{expm, zoh};
+pub use drive_lag::{ActuatorBank, Lag};
 pub use estimator::{Estimator, EstimatorForm};
 pub use fuzzy::{aggregated_membership, clip_levels, fuzzy_gain, input_membership, RULES, TERMS};
 pub use gramian::{

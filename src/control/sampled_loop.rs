@@ -22,8 +22,8 @@
 //! `[[Φ + Γ F_x, Γ F_m], [G_x, G_m]]`, the period map that the simulation driver
 //! differentiates numerically.
 
-use super::actuator::ActuatorBank;
 use super::controller::{Command, Controller, Observation};
+use super::drive_lag::ActuatorBank;
 use super::estimator::Estimator;
 use super::output::OutputModel;
 use super::spectrum::spectral_radius;

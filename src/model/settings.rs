@@ -1,7 +1,7 @@
 //! Checked settings of a study besides the arm itself (docs/formats.md#keys). Every `Default` is the
 //! reference study's value; the study file parser (`io::study`) fills these structs.
 
-use super::{Arm, Boundary, Layout};
+use super::{ActuatorDynamics, Arm, Boundary, Layout, SensorSettings};
 use serde::{Deserialize, Serialize};
 
 /// Finite-element mesh settings (`[mesh]`).
@@ -256,6 +256,28 @@ pub struct ControlSettings {
     pub lqr: LqrSettings,
     /// PZT rate feedback.
     pub pzt: PztSettings,
+    /// What the controller reads (`control.feedback`). Defaults to the plant state.
+    pub feedback: FeedbackKind,
+}
+
+/// What the controller reads at a sample (`control.feedback`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FeedbackKind {
+    /// The exact plant state (default).
+    #[default]
+    State,
+    /// The encoder angle and the Kalman filter's estimates from the `[sensors]`.
+    Output,
+}
+
+impl std::fmt::Display for FeedbackKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            FeedbackKind::State => "state",
+            FeedbackKind::Output => "output",
+        })
+    }
 }
 
 impl Default for ControlSettings {
@@ -266,6 +288,7 @@ impl Default for ControlSettings {
             smc: SmcSettings::default(),
             lqr: LqrSettings::default(),
             pzt: PztSettings::default(),
+            feedback: FeedbackKind::State,
         }
     }
 }
@@ -319,6 +342,14 @@ pub struct Study {
     pub simulation: SimulationSettings,
     /// Controller settings.
     pub control: ControlSettings,
+    /// The rig's sensors (`[sensors]`), used with `control.feedback = "output"`.
+    pub sensors: SensorSettings,
+    /// Seed of the sensor noise (`sensors.seed`); each run's generator is seeded from it
+    /// and the candidate's index.
+    pub sensor_seed: u64,
+    /// Drive dynamics (`[actuator]` `motor_bandwidth`, `amplifier_bandwidth`,
+    /// `slew_rate`); ideal by default.
+    pub drives: ActuatorDynamics,
 }
 
 impl Default for Study {
@@ -334,6 +365,9 @@ impl Default for Study {
             trajectory: TrajectorySettings::default(),
             simulation: SimulationSettings::default(),
             control: ControlSettings::default(),
+            sensors: SensorSettings::default(),
+            sensor_seed: 0,
+            drives: ActuatorDynamics::default(),
         }
     }
 }

@@ -8,22 +8,26 @@
 //!   the per-sample loop;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
-//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise.
+//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise;
+//! - [`OutputFeedback`]: sensors plus Kalman filter as the measurement stage (output
+//!   feedback), [`Drives`]: saturation plus drive lags as the actuator stage.
 
-mod actuator;
+mod actuator_stage;
 mod exponential;
 mod health;
 mod integrator;
 mod metrics;
+mod output_feedback;
 mod sensors;
 mod simulation;
 mod system;
 
-pub use actuator::{observe, Actuator, Applied, Saturation};
+pub use actuator_stage::{observe, Actuator, Applied, Drives, Saturation};
 pub use exponential::Etdrk4;
 pub use health::{check_loop, MARGINAL_RADIUS_TOL};
 pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
+pub use output_feedback::{EstimationError, OutputFeedback};
 pub use sensors::{NoiseSource, SensorBank};
 pub use simulation::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
 pub use system::PlantRhs;

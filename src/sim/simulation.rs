@@ -24,10 +24,11 @@
 //! The driver records saturation and sign changes of τ, and detects blow-up (non-finite
 //! state, tip deflection beyond `r + L`, |θ'| > 1e4 rad/s) as [`Error::SimulationDiverged`].
 
-use super::actuator::{observe, Actuator, Applied, Saturation};
+use super::actuator_stage::{observe, Actuator, Applied, Saturation};
 use super::exponential::Etdrk4;
 use super::integrator::Rk4;
 use super::metrics::{Metrics, TimeHistory};
+use super::output_feedback::OutputFeedback;
 use super::system::{Kernel, LoopRhs, PlantRhs, INTEGRALS};
 use crate::control::Quintic;
 use crate::control::{Command, Controller, Observation};
@@ -262,6 +263,7 @@ impl Simulator {
         }
         self.u.clear();
         self.u.resize(p, 0.0);
+        self.applied.tau = 0.0;
         self.applied.u.clear();
         self.applied.u.resize(p, 0.0);
         self.kernel.load(plant);
@@ -423,6 +425,23 @@ impl Simulator {
         controller: &mut dyn Controller,
         actuator: &mut dyn Actuator,
         s: &RunSettings,
+        history: Option<&mut TimeHistory>,
+    ) -> Result<Metrics> {
+        self.run_observed(plant, controller, actuator, None, s, history)
+    }
+
+    /// [`Simulator::run_with`] with an optional measurement stage: with `feedback`, the
+    /// controller reads the fed state of [`OutputFeedback::observe`] (sensors and Kalman
+    /// filter) instead of the plant state. The loop spectral radius in the metrics is then
+    /// left to the caller ([`crate::control::sampled_loop`] with the estimator); this
+    /// function still fills it with the full-state radius.
+    pub fn run_observed(
+        &mut self,
+        plant: &ReducedModel,
+        controller: &mut dyn Controller,
+        actuator: &mut dyn Actuator,
+        mut feedback: Option<&mut OutputFeedback>,
+        s: &RunSettings,
         mut history: Option<&mut TimeHistory>,
     ) -> Result<Metrics> {
         plant.validate()?;
@@ -447,6 +466,9 @@ impl Simulator {
             self.x[1 + k] = v;
         }
         self.x[n + 1] = s.initial_rate;
+        if let Some(f) = feedback.as_deref_mut() {
+            f.start(&self.x[..ns]);
+        }
         self.envelope.clear();
         if let Some(h) = history.as_deref_mut() {
             h.start(plant.pairs(), n);
@@ -470,8 +492,24 @@ impl Simulator {
                 braked = true;
             }
             // (1) observe, (2) command, (3) actuator, (4) integrate (below).
-            let obs = observe(t0, s.trajectory.at(t0), &self.x[..ns], braked);
-            controller.command(&obs, &mut self.cmd);
+            let reference = s.trajectory.at(t0);
+            match feedback.as_deref_mut() {
+                Some(f) => {
+                    let fed = f.observe(
+                        plant,
+                        &self.x[..ns],
+                        self.applied.tau,
+                        &self.applied.u,
+                        braked,
+                    );
+                    controller.command(&observe(t0, reference, fed, braked), &mut self.cmd);
+                    f.commanded(&self.cmd, braked);
+                }
+                None => {
+                    let obs = observe(t0, reference, &self.x[..ns], braked);
+                    controller.command(&obs, &mut self.cmd);
+                }
+            }
             let sat = actuator.sample(&self.cmd, braked, &mut self.applied);
             let tau = self.applied.tau;
             self.u.copy_from_slice(&self.applied.u);
@@ -504,16 +542,7 @@ impl Simulator {
             if let Some(h) = history.as_deref_mut() {
                 if k % h.every == 0 {
                     let x = &self.x[..ns];
-                    record(
-                        h,
-                        plant,
-                        t0,
-                        obs.reference.angle,
-                        x,
-                        &self.cmd,
-                        tau,
-                        &self.u,
-                    );
+                    record(h, plant, t0, reference.angle, x, &self.cmd, tau, &self.u);
                 }
             }
             // Integrate the period, split at t_e.

@@ -1,14 +1,18 @@
 //! Controller construction from a study, and the sweep-friendly [`evaluate`].
 
 use crate::control::{
-    CompositeController, CompositeDesign, Controller, NoControl, PztRateFeedback, SlidingMode,
-    SmcController, SmcPztController,
+    sampled_loop, spectral_radius, CompositeController, CompositeDesign, Controller, Estimator,
+    Feedback, NoControl, OutputModel, PztRateFeedback, Reference, SlidingMode, SmcController,
+    SmcPztController,
 };
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
 use crate::fe::{ModalSolver, Modes};
-use crate::model::{Boundary, ControllerKind, Layout, Study};
-use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory};
+use crate::model::{Boundary, ControllerKind, FeedbackKind, Layout, Study};
+use crate::sim::{
+    Actuator, Drives, EstimationError, Metrics, OutputFeedback, RunSettings, Saturation,
+    SensorBank, Simulator, TimeHistory,
+};
 
 /// The fast design of the composite controller of `study` for the plant `plant` (on its
 /// first `study.modes.count` modes).
@@ -55,7 +59,9 @@ pub fn build_controller(
     })
 }
 
-/// Runs `kind` on `plant` with the study's run settings (optionally recording).
+/// Runs `kind` on `plant` with the study's run settings (optionally recording), with
+/// full-state feedback and the study's drives (use [`closed_loop`] for output feedback:
+/// it needs the FE modes for the gauges).
 pub fn simulate_model(
     study: &Study,
     plant: &ReducedModel,
@@ -63,8 +69,148 @@ pub fn simulate_model(
     sim: &mut Simulator,
     history: Option<&mut TimeHistory>,
 ) -> Result<Metrics> {
+    let state = Study {
+        control: crate::model::ControlSettings {
+            feedback: FeedbackKind::State,
+            ..study.control.clone()
+        },
+        ..study.clone()
+    };
+    closed_loop(&state, plant, None, kind, sim, history, 0).map(|r| r.metrics)
+}
+
+/// One closed-loop run and, with output feedback, its observer.
+#[derive(Debug, Clone)]
+pub struct LoopRun {
+    /// The run's metrics; the loop radius is the one of the loop the run closes
+    /// (with the estimator and the drive lags when present).
+    pub metrics: Metrics,
+    /// The observer (output feedback only).
+    pub observer: Option<ObserverRun>,
+}
+
+/// The estimator of an output-feedback run and its estimation errors.
+#[derive(Debug, Clone)]
+pub struct ObserverRun {
+    /// The free-hub Kalman filter.
+    pub estimator: Estimator,
+    /// RMS estimation errors over the run.
+    pub error: EstimationError,
+    /// Spectral radius of the estimation-error transition `A − L C A`.
+    pub error_radius: f64,
+}
+
+/// Runs `kind` on `plant` (its pairs at `sensing.0`, projected from the FE modes
+/// `sensing.1`; both needed with `control.feedback = "output"`: the gauges sit under the
+/// pairs) with the study's feedback, sensors and drives.
+/// `candidate` seeds the sensor noise with `study.sensor_seed` (one generator per run:
+/// the noise does not depend on threads or evaluation order).
+///
+/// With output feedback the loop spectral radius is [`sampled_loop`] with the estimator
+/// (controller, filter on the controller's modes, plant on all its modes: spillover) and
+/// the drive lags; with full-state feedback and lagged drives, [`sampled_loop`] with the
+/// drives; otherwise the driver's own radius.
+#[allow(clippy::too_many_arguments)]
+pub fn closed_loop(
+    study: &Study,
+    plant: &ReducedModel,
+    sensing: Option<(&Layout, &Modes)>,
+    kind: ControllerKind,
+    sim: &mut Simulator,
+    history: Option<&mut TimeHistory>,
+    candidate: u64,
+) -> Result<LoopRun> {
     let mut c = build_controller(kind, study, plant)?;
-    sim.run(plant, c.as_mut(), &RunSettings::from_study(study), history)
+    let settings = RunSettings::from_study(study);
+    let limits = Saturation {
+        max_torque: settings.max_torque,
+        max_voltage: settings.max_voltage,
+    };
+    let mut drives = Drives::new(limits, &study.drives, plant.pairs());
+    let ideal = drives.holds();
+    let t_e = study.trajectory.t_end;
+    let rest = Reference {
+        angle: study.trajectory.theta_end,
+        rate: 0.0,
+        accel: 0.0,
+    };
+    let period = settings.period();
+    match study.control.feedback {
+        FeedbackKind::State => {
+            let mut m =
+                sim.run_observed(plant, c.as_mut(), &mut drives, None, &settings, history)?;
+            if !ideal {
+                let t = t_e.max(0.0) + period;
+                m.loop_spectral_radius = sampled_loop(
+                    plant,
+                    c.as_mut(),
+                    rest,
+                    t,
+                    period,
+                    &study.drives,
+                    Feedback::State,
+                )?
+                .radius;
+            }
+            Ok(LoopRun {
+                metrics: m,
+                observer: None,
+            })
+        }
+        FeedbackKind::Output => {
+            let (layout, modes) = sensing.ok_or_else(|| {
+                Error::invalid(
+                    "control.feedback",
+                    "output feedback needs the FE mode shapes of the plant",
+                )
+            })?;
+            let n = study.modes.count.min(plant.modes());
+            let model = plant.truncated(n);
+            let on_plant = OutputModel::new(&study.sensors, &study.arm, layout, plant, modes)?;
+            let on_model = OutputModel::new(&study.sensors, &study.arm, layout, &model, modes)?;
+            let bank = SensorBank::new(on_plant.clone(), study.sensor_seed, candidate, true);
+            let mut fb = OutputFeedback::new(
+                bank,
+                &model,
+                &on_model,
+                &study.sensors,
+                period,
+                settings.max_torque,
+                settings.max_voltage,
+            )?;
+            let mut m = sim.run_observed(
+                plant,
+                c.as_mut(),
+                &mut drives,
+                Some(&mut fb),
+                &settings,
+                history,
+            )?;
+            let t = t_e.max(0.0) + period;
+            m.loop_spectral_radius = sampled_loop(
+                plant,
+                c.as_mut(),
+                rest,
+                t,
+                period,
+                &study.drives,
+                Feedback::Estimated {
+                    sensors: &on_plant,
+                    estimator: fb.estimator(),
+                },
+            )?
+            .radius;
+            let error_radius = spectral_radius(&fb.estimator().error_transition());
+            Ok(LoopRun {
+                metrics: m,
+                observer: Some(ObserverRun {
+                    estimator: fb.estimator().clone(),
+                    error: fb.error(),
+                    error_radius,
+                }),
+            })
+        }
+    }
 }
 
 /// Reusable buffers of [`evaluate`] (modal solver and simulator). One per thread.
@@ -139,6 +285,30 @@ pub fn evaluate(
     controller: ControllerKind,
     ws: &mut EvalWorkspace,
 ) -> Result<Metrics> {
-    let plant = plant_model(study, layout, &mut ws.solver)?;
-    simulate_model(study, &plant, controller, &mut ws.sim, None)
+    let (plant, modes) = plant_and_modes(study, layout, &mut ws.solver)?;
+    let candidate = layout_index(layout);
+    closed_loop(
+        study,
+        &plant,
+        Some((layout, &modes)),
+        controller,
+        &mut ws.sim,
+        None,
+        candidate,
+    )
+    .map(|r| r.metrics)
+}
+
+/// The candidate index of a layout for the noise seed: a hash of its pair starts (bit
+/// patterns, FNV-1a), so that the same layout gets the same noise in any sweep, shard,
+/// thread count or evaluation order.
+pub fn layout_index(layout: &Layout) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for a in layout.starts() {
+        for b in a.to_bits().to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
 }

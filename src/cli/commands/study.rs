@@ -15,7 +15,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sfm_place::config::{Needs, Overrides};
 use sfm_place::workflow::{run_study, StudyOptions, StudyPlan, StudyProgress};
 
-use crate::cli::args::GlobalArgs;
+use crate::cli::args::{FeedbackArg, GlobalArgs};
 use crate::cli::Context;
 
 /// Flags of `study`.
@@ -25,6 +25,9 @@ pub struct StudyArgs {
     /// in seconds, and what the regression test runs.
     #[arg(long)]
     pub quick: bool,
+    /// What the controller reads (overrides control.feedback).
+    #[arg(long, value_enum)]
+    pub feedback: Option<FeedbackArg>,
 }
 
 /// The progress bar of a study: one bar per stage, drawn on stderr when it is a terminal.
@@ -46,7 +49,14 @@ impl StudyProgress for Bar {
 
 /// Runs `study`.
 pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
-    let mut ctx = Context::new(global, &Overrides::default(), Needs::ALL)?;
+    let mut ctx = Context::new(
+        global,
+        &Overrides {
+            feedback: args.feedback.map(Into::into),
+            ..Overrides::default()
+        },
+        Needs::ALL,
+    )?;
     if global.out.is_none() {
         ctx.out = PathBuf::from("results").join(&ctx.study.name).join("study");
     }

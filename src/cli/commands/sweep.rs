@@ -21,7 +21,7 @@ use sfm_place::placement::{
     MaximumKind, Sense, SweepSpec,
 };
 
-use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
+use crate::cli::args::{BoundaryArg, ControllerArg, FeedbackArg, GlobalArgs};
 use crate::cli::Context;
 
 /// Set by Ctrl-C; the sweep checks it between chunks.
@@ -73,6 +73,9 @@ pub struct SweepArgs {
     /// Root boundary condition of the frequency columns (overrides mesh.boundary).
     #[arg(long, value_enum)]
     pub boundary: Option<BoundaryArg>,
+    /// What the controller of closed-loop criteria reads (overrides control.feedback).
+    #[arg(long, value_enum)]
+    pub feedback: Option<FeedbackArg>,
 }
 
 /// Parses a length in m, optionally with a unit `m` or `mm` (`0.005`, `5mm`).
@@ -120,6 +123,7 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         elements: args.elements,
         boundary: args.boundary.map(Into::into),
         modes: args.modes,
+        feedback: args.feedback.map(Into::into),
     };
     let closed_loop = args.criteria.iter().any(|c| c.is_closed_loop());
     let ctx = Context::new(global, &overrides, Needs::for_criteria(closed_loop))?;

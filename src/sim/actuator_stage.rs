@@ -13,7 +13,8 @@
 //! several steps per period, to resolve a lag). The integrators need no change: they see
 //! a held input per step either way.
 
-use crate::control::{Command, Observation};
+use crate::control::{ActuatorBank, Command, Observation};
+use crate::model::ActuatorDynamics;
 
 /// Input applied to the plant.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -87,6 +88,55 @@ pub fn observe<'a>(
     }
 }
 
+/// The rig's drives as an actuator stage: [`Saturation`] of the command, then the drive
+/// lags and the amplifiers' slew limit ([`ActuatorBank`]). Not holding: the driver calls
+/// [`Actuator::advance`] before every integrator sub-step, which applies the mean output
+/// of each lag over the sub-step (exact for a held command, see [`ActuatorBank`]).
+/// With the hub locked the motor command is 0 (and the locked hub ignores τ anyway).
+#[derive(Debug, Clone)]
+pub struct Drives {
+    /// Limits applied to the command.
+    pub limits: Saturation,
+    /// The lags (state carried across samples).
+    pub bank: ActuatorBank,
+    clamped: Applied,
+}
+
+impl Drives {
+    /// Saturation `limits` followed by the lags of `dynamics` for `pairs` pairs, at rest.
+    pub fn new(limits: Saturation, dynamics: &ActuatorDynamics, pairs: usize) -> Self {
+        Drives {
+            limits,
+            bank: ActuatorBank::new(dynamics, pairs),
+            clamped: Applied {
+                tau: 0.0,
+                u: vec![0.0; pairs],
+            },
+        }
+    }
+}
+
+impl Actuator for Drives {
+    fn sample(&mut self, cmd: &Command, braked: bool, out: &mut Applied) -> bool {
+        let sat = self.limits.sample(cmd, braked, &mut self.clamped);
+        self.bank.set_command(self.clamped.tau, &self.clamped.u);
+        // The applied input at the sample is the lags' present output.
+        out.tau = self.bank.motor.value();
+        for (o, lag) in out.u.iter_mut().zip(&self.bank.pzt) {
+            *o = lag.value();
+        }
+        sat
+    }
+
+    fn holds(&self) -> bool {
+        self.bank.motor.is_ideal() && self.bank.pzt.iter().all(|l| l.is_ideal())
+    }
+
+    fn advance(&mut self, _t: f64, h: f64, out: &mut Applied) {
+        self.bank.advance(h, &mut out.tau, &mut out.u);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -116,5 +166,41 @@ mod tests {
         };
         assert!(!a.sample(&calm, true, &mut out));
         assert!(out.tau.abs() < 1e-300 && (out.u[1] + 10.0).abs() < 1e-15);
+    }
+
+    /// A 100 Hz PZT lag driven by a held 10 V step: after the sub-steps covering 1 ms the
+    /// output is `10 (1 − e^{−2π·100·0.001})` (exact solution of the first-order lag; the
+    /// lag's own piecewise formula is exact, tolerance 1e-12 V for rounding).
+    #[test]
+    fn drives_follow_the_lag_works() {
+        let dyn_ = ActuatorDynamics {
+            motor_bandwidth_hz: 0.0,
+            pzt_bandwidth_hz: 100.0,
+            pzt_slew_rate: 0.0,
+        };
+        let lim = Saturation {
+            max_torque: 5.0,
+            max_voltage: 200.0,
+        };
+        let mut d = Drives::new(lim, &dyn_, 1);
+        assert!(!d.holds());
+        let mut out = Applied {
+            tau: 0.0,
+            u: vec![0.0],
+        };
+        let cmd = Command {
+            tau: 1.0,
+            u: vec![10.0],
+            ..Default::default()
+        };
+        d.sample(&cmd, false, &mut out);
+        assert!(out.u[0].abs() < 1e-300 && (out.tau - 1.0).abs() < 1e-15);
+        for k in 0..10 {
+            d.advance(k as f64 * 1e-4, 1e-4, &mut out);
+        }
+        let expected = 10.0 * (1.0 - (-std::f64::consts::TAU * 0.1).exp());
+        assert!((d.bank.pzt[0].value() - expected).abs() < 1e-12);
+        let ideal = Drives::new(lim, &ActuatorDynamics::default(), 1);
+        assert!(ideal.holds());
     }
 }
