@@ -309,6 +309,7 @@ fn overrides() -> impl Strategy<Value = Overrides> {
             elements,
             boundary,
             modes,
+            feedback: None,
         })
 }
 

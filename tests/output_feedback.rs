@@ -10,11 +10,13 @@ use sfm_place::workflow::{build_controller, closed_loop, plant_and_modes};
 /// Exact sensors for the estimator's design: no quantisation; the design noise levels
 /// (encoder 1e-6 rad, gauges 1e-7) only shape the gain — the measurements are exact.
 fn exact_sensors() -> SensorSettings {
-    let mut s = SensorSettings::default();
-    s.encoder = Some(Encoder {
-        counts_per_rev: 0.0,
-        noise: 1e-6,
-    });
+    let mut s = SensorSettings {
+        encoder: Some(Encoder {
+            counts_per_rev: 0.0,
+            noise: 1e-6,
+        }),
+        ..SensorSettings::default()
+    };
     if let Some(g) = s.gauges.as_mut() {
         g.noise = 1e-7;
     }

@@ -135,9 +135,11 @@ fn overrides_work() {
         elements: Some(40),
         boundary: Some(Boundary::Hub),
         modes: Some(4),
+        feedback: Some(sfm_place::model::FeedbackKind::Output),
     };
     let mut raw = parse_study(EMBEDDED_STUDY, EMBEDDED_STUDY_NAME).unwrap();
     raw.apply(&o);
+    assert_eq!(raw.control.feedback, sfm_place::model::FeedbackKind::Output);
     // `modes` uses no controller: the reference study's 2-mode paper Q does not matter.
     let s = raw
         .clone()

@@ -1142,7 +1142,7 @@ impl StudyFile {
                 positions: sf.gauge_positions.clone(),
                 noise: c.non_negative("sensors.gauge_noise", sf.gauge_noise),
             }),
-            accelerometer: sf.accelerometer.then(|| TipAccelerometer {
+            accelerometer: sf.accelerometer.then_some(TipAccelerometer {
                 noise: sf.accelerometer_noise,
             }),
             torque_disturbance: c.non_negative("sensors.torque_disturbance", sf.torque_disturbance),

@@ -212,8 +212,7 @@ impl OutputFeedback {
         let nn = plant.modes();
         self.fed.iter_mut().for_each(|v| *v = 0.0);
         let encoder = self.encoder_row.map(|i| self.y[i]);
-        if braked && self.locked.is_some() {
-            let locked = self.locked.as_mut().expect("checked");
+        if let (true, Some(locked)) = (braked, self.locked.as_mut()) {
             if !self.was_braked {
                 // Predict the free filter to this sample, lock it like the plant.
                 let a = self.free.a_d() * self.free.estimate()

@@ -31,7 +31,9 @@ use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
 use crate::output::{write_atomic, CsvTable};
 use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory, MARGINAL_RADIUS_TOL};
-use crate::workflow::{build_controller, composite_design, plant_and_modes};
+use crate::workflow::{
+    build_controller, closed_loop, composite_design, layout_index, plant_and_modes, ObserverRun,
+};
 
 /// Default for the most rows of `simulation.csv` (besides the final state): the history
 /// records every `⌈samples / max_rows⌉`-th control sample.
@@ -57,7 +59,7 @@ fn radius_text(rho: f64) -> String {
 pub const STRAIN_POINTS: usize = 101;
 
 /// One recorded closed-loop run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SimRun {
     /// The controller.
     pub controller: ControllerKind,
@@ -65,6 +67,8 @@ pub struct SimRun {
     pub metrics: Metrics,
     /// Decimated time history.
     pub history: TimeHistory,
+    /// The observer of an output-feedback run.
+    pub observer: Option<ObserverRun>,
 }
 
 /// Everything `simulate` writes and prints.
@@ -160,6 +164,38 @@ fn layout_error(e: Error, study: &Study) -> Error {
     }
 }
 
+/// The observer block of simulation.json: the sampled model and noise covariances the
+/// gain was computed from (`a_d`, `b_d`, `c_d`, `d_d`, `w`, `v`), the gain `l`, its form,
+/// the Riccati residual, the error poles' radius and the RMS estimation errors — enough to
+/// recompute the gain from the file.
+fn observer_json(o: &ObserverRun) -> serde_json::Value {
+    let m = |a: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..a.nrows())
+            .map(|i| a.row(i).iter().copied().collect())
+            .collect()
+    };
+    let e = &o.estimator;
+    json!({
+        "form": e.form().to_string(),
+        "form_note": "current: x̄ = A x̂⁻ + B u⁻, x̂ = x̄ + L (y − C x̄ − D u⁻); L = P Cᵀ (C P Cᵀ + V)⁻¹, P from the filter DARE",
+        "state": "[theta, q_1..q_n, theta', q_1'..q_n'] of the controller's model",
+        "inputs": "[tau, U_1..U_p]",
+        "a_d": m(e.a_d()),
+        "b_d": m(e.b_d()),
+        "c_d": m(e.c_d()),
+        "d_d": m(e.d_d()),
+        "w": m(e.w()),
+        "v": m(e.v()),
+        "l": m(e.l()),
+        "p": m(e.covariance()),
+        "riccati_residual": e.riccati_residual(),
+        "error_poles_radius": o.error_radius,
+        "rms_tip_estimation_error_m": o.error.rms_tip_m,
+        "rms_angle_estimation_error_rad": o.error.rms_angle_rad,
+        "rms_rate_estimation_error_rad_s": o.error.rms_rate_rad_s,
+    })
+}
+
 impl SimulationReport {
     /// Runs `controller` (and `compare`, if any) on the study's arm and layout, recording
     /// at most `max_rows` control samples (evenly spaced; at least 1) plus the final state.
@@ -195,14 +231,22 @@ impl SimulationReport {
         let csv_every = samples.div_ceil(max_rows.max(1)).max(1).div_ceil(every);
         let mut sim = Simulator::new();
         let mut one = |kind: ControllerKind| -> Result<SimRun> {
-            let mut c =
-                build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
+            build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
             let mut history = TimeHistory::new(every);
-            let metrics = sim.run(&plant, c.as_mut(), &settings, Some(&mut history))?;
+            let run = closed_loop(
+                study,
+                &plant,
+                Some((&study.layout, &modes)),
+                kind,
+                &mut sim,
+                Some(&mut history),
+                layout_index(&study.layout),
+            )?;
             Ok(SimRun {
                 controller: kind,
-                metrics,
+                metrics: run.metrics,
                 history,
+                observer: run.observer,
             })
         };
         let main = one(controller)?;
@@ -358,12 +402,15 @@ impl SimulationReport {
             "brake": self.brake,
             "warnings": self.warnings,
             "metrics": metrics(&self.main.metrics),
+            "feedback": if self.main.observer.is_some() { "output" } else { "state" },
+            "observer": self.main.observer.as_ref().map(observer_json),
         });
         if let Some(c) = &self.compare {
             v["compare"] = json!({
                 "controller": c.controller.to_string(),
                 "loop_spectral_radius": c.metrics.loop_spectral_radius,
                 "metrics": metrics(&c.metrics),
+                "observer": c.observer.as_ref().map(observer_json),
             });
         }
         v
