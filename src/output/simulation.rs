@@ -6,10 +6,10 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::control::CompositeDesign;
 use crate::model::{ControllerKind, LqrKind};
-use crate::sim::{Metrics, TimeHistory};
+use crate::sim::{Metrics, ObserverRun, TimeHistory};
 
 /// One recorded closed-loop run.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SimRun {
     /// The controller.
     pub controller: ControllerKind,
@@ -17,6 +17,8 @@ pub struct SimRun {
     pub metrics: Metrics,
     /// Decimated time history.
     pub history: TimeHistory,
+    /// The observer of an output-feedback run.
+    pub observer: Option<ObserverRun>,
 }
 
 /// Everything `simulate` writes and prints.
