@@ -36,6 +36,16 @@ pub enum Error {
         /// Why the value is rejected.
         reason: String,
     },
+    /// A logical parameter of a library function is invalid. The message names the
+    /// parameter logically; a front end words it with its own name for it (the command
+    /// line's flag, through [`crate::config::param_name`]).
+    #[error("invalid {param}: {reason}")]
+    Parameter {
+        /// Which parameter.
+        param: Param,
+        /// Why the value is rejected.
+        reason: String,
+    },
     /// A matrix that must be positive definite is not (factorisation broke down).
     #[error("{what} is not positive definite (pivot {pivot} = {value:e})")]
     NotPositiveDefinite {
@@ -121,7 +131,109 @@ pub enum Error {
     },
 }
 
+/// A logical parameter of the library's functions: what a value means, independent of
+/// how a front end spells it (a command-line flag, a study key). The one table mapping
+/// each to its study key and its flag is [`crate::config::PARAMS`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Param {
+    /// The study file read.
+    StudyFile,
+    /// Number of actuator pairs placed by a sweep or a search.
+    Pairs,
+    /// Step of the grid of pair starts (m).
+    GridStep,
+    /// The list of criteria evaluated.
+    Criteria,
+    /// Number of sample points of the mode shapes for the MAC.
+    MacPoints,
+    /// Whether the mode-identity (MAC) check is done.
+    Mac,
+    /// Weights of the max-freq criterion.
+    Weights,
+    /// The slice `K/N` of a sharded sweep.
+    Shard,
+    /// Continuing an interrupted run from its files.
+    Resume,
+    /// Candidates per flush of a sweep file.
+    Chunk,
+    /// Placement resolution of a search (m).
+    Resolution,
+    /// Independent starts of a search.
+    Starts,
+    /// Evaluation budget of a search.
+    Budget,
+    /// Step of the map scan of a search (m).
+    MapStep,
+    /// The study's own layout (pair starts).
+    Placement,
+    /// Target number of beam elements.
+    Elements,
+    /// Root boundary condition of the frequency columns.
+    Boundary,
+    /// Number of modes (frequency columns, controller design).
+    Modes,
+    /// Simulated plant modes.
+    PlantModes,
+    /// LQR weight preset.
+    LqrPreset,
+    /// Model of the fast (vibration) design.
+    FastDesign,
+    /// Locking the hub at the end of the move.
+    Brake,
+    /// Simulated time (s).
+    Duration,
+    /// PZT rate-feedback gain (V s/rad).
+    RateGain,
+}
+
+impl Param {
+    /// The logical name (`pairs`, `grid step`, …), used when no front end words it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Param::StudyFile => "study file",
+            Param::Pairs => "pairs",
+            Param::GridStep => "grid step",
+            Param::Criteria => "criteria",
+            Param::MacPoints => "MAC points",
+            Param::Mac => "MAC check",
+            Param::Weights => "max-freq weights",
+            Param::Shard => "shard",
+            Param::Resume => "resume",
+            Param::Chunk => "chunk",
+            Param::Resolution => "placement resolution",
+            Param::Starts => "starts",
+            Param::Budget => "budget",
+            Param::MapStep => "map step",
+            Param::Placement => "placement",
+            Param::Elements => "elements",
+            Param::Boundary => "boundary",
+            Param::Modes => "modes",
+            Param::PlantModes => "plant modes",
+            Param::LqrPreset => "LQR preset",
+            Param::FastDesign => "fast design",
+            Param::Brake => "brake",
+            Param::Duration => "duration",
+            Param::RateGain => "rate gain",
+        }
+    }
+}
+
+impl std::fmt::Display for Param {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.name())
+    }
+}
+
 impl Error {
+    /// Shorthand for [`Error::Parameter`].
+    pub fn param(param: Param, reason: impl Into<String>) -> Self {
+        Error::Parameter {
+            param,
+            reason: reason.into(),
+        }
+    }
+
     /// Shorthand for [`Error::InvalidParameter`].
     pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
         Error::InvalidParameter {
@@ -145,6 +257,7 @@ impl Error {
             Error::Study { .. }
                 | Error::StudyErrors(_)
                 | Error::InvalidParameter { .. }
+                | Error::Parameter { .. }
                 | Error::SweepFile { .. }
         )
     }

@@ -48,4 +48,4 @@ pub mod report;
 pub mod sim;
 pub mod workflow;
 
-pub use error::{Error, Result};
+pub use error::{Error, Param, Result};

@@ -63,7 +63,11 @@ pub fn exit_status(err: &anyhow::Error) -> u8 {
 pub fn message(err: &anyhow::Error) -> String {
     let mut msg = String::new();
     for cause in err.chain() {
-        let text = cause.to_string();
+        // Library errors name parameters logically; the command line names the flag.
+        let text = match cause.downcast_ref::<sfm_place::Error>() {
+            Some(e) => sfm_place::config::describe(e),
+            None => cause.to_string(),
+        };
         if msg.contains(&text) {
             continue;
         }

@@ -4,7 +4,10 @@
 //! - [`StudyFile`] → [`crate::model::Study`]: [`parse_study`], [`load_study`],
 //!   [`Overrides`], [`study_to_toml`].
 
+mod params;
 mod study;
+
+pub use params::{describe, flag, param_name, ParamName, PARAMS};
 
 pub use study::{
     load_raw_study, load_study, load_study_for, mesh_warnings, parse_study, study_to_toml,

@@ -30,7 +30,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::model::{
     Actuator, Arm, Beam, Boundary, BrysonScales, ControlSettings, FastDesign, FastState, Hub,
     IntegratorKind, KappaModel, Layout, LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts,
@@ -536,7 +536,7 @@ pub fn load_raw_study(path: Option<&Path>, overrides: &Overrides) -> Result<(Stu
             let file = p.display().to_string();
             let text = std::fs::read_to_string(p).map_err(|e| Error::Study {
                 file: file.clone(),
-                key: "--study".into(),
+                key: super::params::flag(Param::StudyFile).into(),
                 reason: format!("cannot read the study file: {e}"),
             })?;
             (text, file)
@@ -689,27 +689,35 @@ impl StudyFile {
     pub fn apply(&mut self, o: &Overrides) {
         if let Some(p) = &o.placement {
             self.placement.pairs = Some(p.clone());
-            self.set_by_flag("placement.pairs", "--placement");
+            self.set_by(Param::Placement);
         }
         if let Some(n) = o.elements {
             self.mesh.elements = n;
-            self.set_by_flag("mesh.elements", "--elements");
+            self.set_by(Param::Elements);
         }
         if let Some(b) = o.boundary {
             self.mesh.boundary = b;
-            self.set_by_flag("mesh.boundary", "--boundary");
+            self.set_by(Param::Boundary);
         }
         if let Some(n) = o.modes {
             self.modes.count = n;
-            self.set_by_flag("modes.count", "--modes");
+            self.set_by(Param::Modes);
         }
     }
 
-    /// Records that the command-line `flag` set the key `key`: errors on that key name the
-    /// flag. For command-specific flags that write into the raw study.
-    pub fn set_by_flag(&mut self, key: &'static str, flag: &'static str) {
+    /// Records that the command-line flag of `param` set its study key: errors on that key
+    /// name the flag (both from [`crate::config::PARAMS`]). For command-specific flags
+    /// that write into the raw study.
+    ///
+    /// Panics if `param` has no study key (a programming error: such a flag writes nothing
+    /// into the study).
+    pub fn set_by(&mut self, param: Param) {
+        let name = super::params::param_name(param);
+        let key = name
+            .key
+            .unwrap_or_else(|| panic!("parameter {param:?} has no study key"));
         self.overridden.retain(|(k, _)| *k != key);
-        self.overridden.push((key, flag));
+        self.overridden.push((key, name.flag));
     }
 
     /// [`StudyFile::resolve`] with everything needed ([`Needs::ALL`]).

@@ -5,7 +5,7 @@ use std::sync::Mutex;
 
 use crate::model::Layout;
 use crate::placement::{Evaluation, SearchObserver};
-use crate::{Error, Result};
+use crate::{Error, Param, Result};
 
 /// Outcomes by layout key (bit patterns of the starts): value and error message.
 type JournalCache = std::collections::HashMap<Vec<u64>, (f64, Option<String>)>;
@@ -65,7 +65,7 @@ impl Journal {
     /// Reopens the journal at `path` to continue the search: loads its rows as the cache
     /// and appends after them. A missing file starts a new journal.
     ///
-    /// Errors: [`Error::InvalidParameter`] (key `--resume`) if the file is not a journal,
+    /// Errors: [`Error::InvalidParameter`] (parameter [`Param::Resume`]) if the file is not a journal,
     /// was written by a search with another fingerprint, or a complete row does not parse;
     /// [`Error::Io`] on file errors.
     pub fn resume(path: &std::path::Path, pairs: usize, fingerprint: &str) -> Result<Self> {
@@ -74,7 +74,10 @@ impl Journal {
         }
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let bad = |reason: String| {
-            Error::invalid("--resume", format!("journal {}: {reason}", path.display()))
+            Error::param(
+                Param::Resume,
+                format!("journal {}: {reason}", path.display()),
+            )
         };
         // Complete lines only: a row cut by the kill is dropped (and cut off the file).
         let valid = text.rfind('\n').map_or(0, |i| i + 1);

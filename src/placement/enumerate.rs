@@ -25,7 +25,7 @@
 //! and a layout's rank in lexicographic order is the rank of its combination. The grid is
 //! therefore counted, sliced (shards, resume) and walked without materialising it.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::model::{Arm, Layout};
 
 /// Relative round-off slack (of the beam length) of the feasibility rule.
@@ -158,13 +158,16 @@ impl Grid {
     /// the gap is negative, the count overflows u64, or no layout fits.
     pub fn new(arm: &Arm, step: f64, pairs: usize, min_gap: f64) -> Result<Self> {
         if !(step.is_finite() && step > 0.0) {
-            return Err(Error::invalid(
-                "--step",
+            return Err(Error::param(
+                Param::GridStep,
                 format!("step {step} m must be positive"),
             ));
         }
         if pairs == 0 {
-            return Err(Error::invalid("--pairs", "a sweep needs at least one pair"));
+            return Err(Error::param(
+                Param::Pairs,
+                "a sweep needs at least one pair",
+            ));
         }
         if !(min_gap.is_finite() && min_gap >= 0.0) {
             return Err(Error::invalid(
@@ -188,8 +191,8 @@ impl Grid {
         let separation = (sep_steps.ceil() as usize).max(1);
         let grid = Self::from_parts(step, pairs, points, separation)?;
         if grid.count == 0 {
-            return Err(Error::invalid(
-                "--pairs",
+            return Err(Error::param(
+                Param::Pairs,
                 format!(
                     "no layout of {pairs} pairs of length {} m with gap {min_gap} m fits on the {} m beam at step {step} m",
                     arm.actuator.length, arm.beam.length
@@ -215,8 +218,8 @@ impl Grid {
             0
         } else {
             binomial(reduced as u64, pairs as u64).ok_or_else(|| {
-                Error::invalid(
-                    "--step",
+                Error::param(
+                    Param::GridStep,
                     format!("the grid of {pairs} pairs on {points} points is too large to count"),
                 )
             })?
@@ -356,8 +359,8 @@ pub fn shard_range(count: u64, shard: Option<(usize, usize)>) -> Result<(u64, u6
         None => Ok((0, count)),
         Some((k, n)) => {
             if n == 0 || k == 0 || k > n {
-                return Err(Error::invalid(
-                    "--shard",
+                return Err(Error::param(
+                    Param::Shard,
                     format!("shard {k}/{n}: need 1 ≤ K ≤ N"),
                 ));
             }

@@ -71,15 +71,14 @@ impl Sense {
     }
 }
 
-/// The sense of a known column name: `f<k>_hz`, `max_freq`, `controllability` → max;
-/// `j_vib`, `j_res` → min; anything else (e.g. `mac_f1`) → `None`.
+/// The sense of a known column name: `f<k>_hz` → max; a criterion's column → its sense
+/// (from the criteria registry: `max_freq`, `controllability` → max; `j_vib`, `j_res` →
+/// min); anything else (e.g. `mac_f1`) → `None`.
 pub fn column_sense(name: &str) -> Option<Sense> {
-    if is_frequency_column(name) || name == "max_freq" || name == "controllability" {
+    if is_frequency_column(name) {
         Some(Sense::Max)
-    } else if name == "j_vib" || name == "j_res" {
-        Some(Sense::Min)
     } else {
-        None
+        super::criteria::Criterion::from_column(name).map(|c| c.sense())
     }
 }
 

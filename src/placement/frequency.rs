@@ -22,7 +22,7 @@
 //! `x_j = (j + ½) L / n_s`, j = 0 … n_s − 1 (n_s = 20 by default), from the same method.
 
 use super::evaluator::Evaluator;
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::fe::ModalSolver;
 use crate::model::{Arm, Boundary, Layout, Study};
 
@@ -118,8 +118,8 @@ impl FrequencyEvaluator {
                 || w.iter().any(|v| !(v.is_finite() && *v >= 0.0))
                 || w.iter().sum::<f64>() <= 0.0
             {
-                return Err(Error::invalid(
-                    "--weights",
+                return Err(Error::param(
+                    Param::Weights,
                     format!(
                         "need {} finite weights ≥ 0, not all zero; got {w:?}",
                         self.bare_hz.len()
@@ -134,7 +134,7 @@ impl FrequencyEvaluator {
     /// Number of shape sample points for the MAC (≥ 2). Defaults to 20.
     pub fn with_shape_points(mut self, points: usize) -> Result<Self> {
         if points < 2 {
-            return Err(Error::invalid("--mac-points", "need at least 2 points"));
+            return Err(Error::param(Param::MacPoints, "need at least 2 points"));
         }
         let l = self.arm.beam.length;
         self.shape_x = (0..points)

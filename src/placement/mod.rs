@@ -17,7 +17,8 @@ mod report;
 mod sweep;
 
 pub use criteria::{
-    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, MARGINAL_RADIUS_TOL,
+    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, Descriptor, MARGINAL_RADIUS_TOL,
+    REGISTRY,
 };
 pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};

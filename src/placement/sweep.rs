@@ -28,7 +28,7 @@ use super::enumerate::Grid;
 use super::evaluator::{is_frequency_column, mac, Evaluator};
 use super::progress::Observer;
 use super::report::SweepTable;
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::model::{Layout, Study};
 
 /// Most candidates evaluated by one worker in a row (the MAC of the first one costs one
@@ -84,7 +84,7 @@ impl SweepSpec {
     /// The columns of a row of this sweep with `evaluator`: the evaluator's, then the
     /// `mac_fk` columns.
     ///
-    /// Errors (`InvalidParameter`, key `--mac`) if MAC is asked of an evaluator that does
+    /// Errors (`InvalidParameter`, parameter [`Param::Mac`]) if MAC is asked of an evaluator that does
     /// not sample mode shapes.
     pub fn columns<E: Evaluator>(&self, evaluator: &E) -> Result<SweepColumns> {
         let values = evaluator.columns();
@@ -95,8 +95,8 @@ impl SweepSpec {
             0
         };
         if self.mac && (modes == 0 || shape_points == 0) {
-            return Err(Error::invalid(
-                "--mac",
+            return Err(Error::param(
+                Param::Mac,
                 "this evaluator does not sample mode shapes",
             ));
         }

@@ -24,10 +24,10 @@ use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::output::Journal;
 use sfm_place::placement::{
     optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method,
-    OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver, Sense,
+    OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver, Sense, REGISTRY,
 };
 use sfm_place::sim::Metrics;
-use sfm_place::Error;
+use sfm_place::{Error, Param};
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
@@ -42,8 +42,8 @@ pub struct OptimizeArgs {
     #[command(flatten)]
     pub overrides: StudyOverrideArgs,
     /// The criterion to optimise.
-    #[arg(long, value_enum)]
-    pub criterion: CriterionArg,
+    #[arg(long, value_parser = criterion_parser())]
+    pub criterion: Criterion,
     /// Number of pairs P (1 … 4); default: the study's placement's (2 for a bare beam).
     #[arg(long, value_name = "P", allow_hyphen_values = true)]
     pub pairs: Option<usize>,
@@ -100,28 +100,18 @@ pub struct OptimizeArgs {
     pub resume: bool,
 }
 
-/// `--criterion`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum CriterionArg {
-    /// Weighted normalised frequencies Σ w_k f_k / f_k⁰ (maximised).
-    MaxFreq,
-    /// Hac–Liu controllability index (maximised; needs damping.ratio > 0).
-    Controllability,
-    /// Closed-loop vibration energy J_vib (minimised).
-    VibrationEnergy,
-    /// Closed-loop residual vibration energy J_res after the move (minimised).
-    ResidualVibration,
-}
-
-impl From<CriterionArg> for Criterion {
-    fn from(c: CriterionArg) -> Self {
-        match c {
-            CriterionArg::MaxFreq => Criterion::MaxFreq,
-            CriterionArg::Controllability => Criterion::Controllability,
-            CriterionArg::VibrationEnergy => Criterion::VibrationEnergy,
-            CriterionArg::ResidualVibration => Criterion::ResidualVibration,
-        }
-    }
+/// `--criterion`: the names and descriptions of the criteria registry.
+fn criterion_parser() -> impl clap::builder::TypedValueParser<Value = Criterion> {
+    use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+    PossibleValuesParser::new(
+        REGISTRY
+            .iter()
+            .map(|d| PossibleValue::new(d.name).help(d.help)),
+    )
+    .map(|name| {
+        name.parse::<Criterion>()
+            .expect("the parser accepts registered names only")
+    })
 }
 
 /// `--method`.
@@ -255,7 +245,7 @@ fn fnv1a(text: &str) -> u64 {
 /// Runs `optimize`.
 pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let clock = Instant::now();
-    let criterion = Criterion::from(args.criterion);
+    let criterion = args.criterion;
     let needs = Needs::for_criteria(criterion.is_closed_loop());
     let ctx = Context::new(global, &args.overrides.overrides(), needs)?;
     let study = &ctx.study;
@@ -267,21 +257,19 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         _ => 2,
     });
     if !(1..=MAX_PAIRS).contains(&pairs) {
-        return Err(Error::invalid(
-            "--pairs",
+        return Err(Error::param(
+            Param::Pairs,
             format!("{pairs} pairs: the search takes 1 to {MAX_PAIRS} pairs"),
         )
         .into());
     }
-    let space = PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)
-        .map_err(|e| rename_key(e, "placement.pairs", "--pairs"))?
-        .with_resolution(args.resolution)
-        .map_err(|e| rename_key(e, "optimise.resolution", "--resolution"))?;
+    let space = PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)?
+        .with_resolution(args.resolution)?;
     let mut evaluator = CriteriaEvaluator::new(study, study.modes.count, &[criterion], controller)?;
     if let Some(w) = &args.weights {
         if criterion != Criterion::MaxFreq {
-            return Err(Error::invalid(
-                "--weights",
+            return Err(Error::param(
+                Param::Weights,
                 format!("weights apply to max-freq only, not to {criterion}"),
             )
             .into());
@@ -289,12 +277,14 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         evaluator = evaluator.with_weights(w.clone())?;
     }
     if args.starts == 0 {
-        return Err(Error::invalid("--starts", "need at least one start").into());
+        return Err(Error::param(Param::Starts, "need at least one start").into());
     }
     if !(args.step.is_finite() && args.step > 0.0) {
-        return Err(
-            Error::invalid("--step", format!("step {} m must be positive", args.step)).into(),
-        );
+        return Err(Error::param(
+            Param::GridStep,
+            format!("step {} m must be positive", args.step),
+        )
+        .into());
     }
     let (method, grid_points) = match args.method {
         MethodArg::Grid => {
@@ -312,8 +302,8 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| method.default_budget(pairs, args.starts, grid_points.unwrap_or(0)));
     if let Some(n) = grid_points {
         if budget <= n {
-            return Err(Error::invalid(
-                "--budget",
+            return Err(Error::param(
+                Param::Budget,
                 format!("{budget} evaluations do not cover the {n} grid layouts plus a refinement"),
             )
             .into());
@@ -321,7 +311,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     }
     let map_step = match args.map_step {
         Some(s) if !(s.is_finite() && s >= 0.0) => {
-            return Err(Error::invalid("--map-step", format!("{s} m must be ≥ 0")).into())
+            return Err(Error::param(Param::MapStep, format!("{s} m must be ≥ 0")).into())
         }
         Some(s) => s,
         None if args.method == MethodArg::Grid => args.step,
@@ -342,10 +332,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         .with_tolerance(tolerance)?;
     let settings = Settings {
         criterion: criterion.name().to_string(),
-        sense: match criterion.sense() {
-            Sense::Max => "max",
-            Sense::Min => "min",
-        },
+        sense: criterion.sense().as_str(),
         pairs,
         method: args.method.name(),
         seed: args.seed,
@@ -525,15 +512,6 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Replaces the key of a bad-input error (the engine names study keys; the flag is what
-/// the user typed here).
-fn rename_key(e: Error, from: &str, to: &str) -> Error {
-    match e {
-        Error::InvalidParameter { key, reason } if key == from => Error::invalid(to, reason),
-        other => other,
-    }
-}
-
 /// The map's data: the grid evaluations of a grid search at its own step, or a scan of
 /// the `step` grid (through the journal's cache, in parallel).
 #[derive(Debug)]
@@ -628,7 +606,7 @@ fn plots(
     map: Option<&MapData>,
 ) -> anyhow::Result<()> {
     use sfm_place::plot::optimize::{plot_convergence, plot_map, ConvergenceLine, SearchMap};
-    let label = value_label(settings);
+    let label = criterion_of(settings).value_label().to_string();
     let mut lines = Vec::new();
     for k in 0..result.start_best.len() {
         let mut best = f64::INFINITY;
@@ -696,13 +674,13 @@ fn plots(
     Ok(())
 }
 
-fn value_label(settings: &Settings) -> String {
-    match settings.criterion.as_str() {
-        "max-freq" => "max_freq = Σ w_k f_k/f_k⁰".to_string(),
-        "controllability" => "Hac–Liu index".to_string(),
-        "vibration-energy" => "J_vib (J s)".to_string(),
-        _ => "J_res (J s)".to_string(),
-    }
+/// The criterion of `settings` (written from a [`Criterion`], so it parses).
+#[cfg(feature = "plot")]
+fn criterion_of(settings: &Settings) -> Criterion {
+    settings
+        .criterion
+        .parse()
+        .expect("the settings name a registered criterion")
 }
 
 /// The printed summary.

@@ -10,6 +10,7 @@ use std::path::Path;
 use sfm_place::config::{load_raw_study, Needs, Overrides, StudyFile};
 use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
 use sfm_place::workflow::{SimulationReport, MAX_ROWS};
+use sfm_place::Param;
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
@@ -86,39 +87,39 @@ pub enum FastDesignArg {
 }
 
 impl SimulateArgs {
-    /// Writes the simulate-specific overrides into the raw study; returns the keys set,
-    /// with their flags (to name the flag in validation errors).
-    fn apply(&self, raw: &mut StudyFile) -> Vec<(&'static str, &'static str)> {
+    /// Writes the simulate-specific overrides into the raw study; returns the parameters
+    /// set (to name their flags in validation errors).
+    fn apply(&self, raw: &mut StudyFile) -> Vec<Param> {
         let mut set = Vec::new();
         if let Some(p) = self.preset {
             raw.control.lqr.preset = Some(match p {
                 PresetArg::Paper => LqrPreset::Paper,
                 PresetArg::Bryson => LqrPreset::Bryson,
             });
-            set.push(("control.lqr.preset", "--preset"));
+            set.push(Param::LqrPreset);
         }
         if let Some(d) = self.fast_design {
             raw.control.lqr.fast_design = match d {
                 FastDesignArg::Decoupled => FastDesign::Decoupled,
                 FastDesignArg::Coupled => FastDesign::Coupled,
             };
-            set.push(("control.lqr.fast_design", "--fast-design"));
+            set.push(Param::FastDesign);
         }
         if let Some(n) = self.plant_modes {
             raw.modes.plant = Some(n);
-            set.push(("modes.plant", "--plant-modes"));
+            set.push(Param::PlantModes);
         }
         if self.brake {
             raw.simulation.brake = true;
-            set.push(("simulation.brake", "--brake"));
+            set.push(Param::Brake);
         }
         if let Some(t) = self.duration {
             raw.simulation.duration = t;
-            set.push(("simulation.duration", "--duration"));
+            set.push(Param::Duration);
         }
         if let Some(k) = self.rate_gain {
             raw.control.pzt.rate_gain = k;
-            set.push(("control.pzt.rate_gain", "--rate-gain"));
+            set.push(Param::RateGain);
         }
         set
     }
@@ -158,8 +159,8 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
 /// error on a key a flag set names the flag).
 fn load(path: Option<&Path>, overrides: &Overrides, args: &SimulateArgs) -> anyhow::Result<Study> {
     let (mut raw, file) = load_raw_study(path, overrides)?;
-    for (key, flag) in args.apply(&mut raw) {
-        raw.set_by_flag(key, flag);
+    for param in args.apply(&mut raw) {
+        raw.set_by(param);
     }
     Ok(raw.resolve(&file, Needs::ALL)?)
 }

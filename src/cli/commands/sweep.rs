@@ -20,6 +20,7 @@ use sfm_place::placement::{
     column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, FrequencySolver,
     MaximumKind, Sense, SweepSpec,
 };
+use sfm_place::Param;
 
 use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
 use crate::cli::Context;
@@ -96,7 +97,7 @@ pub fn parse_length(s: &str) -> Result<f64, String> {
 /// Parses a criterion name (`max-freq`, …).
 pub fn parse_criterion(s: &str) -> Result<Criterion, String> {
     s.trim().parse::<Criterion>().map_err(|e| match e {
-        sfm_place::Error::InvalidParameter { reason, .. } => reason,
+        sfm_place::Error::Parameter { reason, .. } => reason,
         other => other.to_string(),
     })
 }
@@ -138,8 +139,8 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     let mut spec = SweepSpec::new(args.pairs, args.step).with_mac(!args.no_mac);
     if let Some(c) = args.chunk {
         if c == 0 {
-            return Err(sfm_place::Error::invalid(
-                "--chunk",
+            return Err(sfm_place::Error::param(
+                Param::Chunk,
                 "need at least 1 candidate per chunk",
             )
             .into());
@@ -213,8 +214,8 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
 fn check_resume(out: &Path, resolved: &str) -> anyhow::Result<()> {
     let path = out.join("study.resolved.toml");
     match std::fs::read_to_string(&path) {
-        Ok(old) if old != resolved => Err(sfm_place::Error::invalid(
-            "--resume",
+        Ok(old) if old != resolved => Err(sfm_place::Error::param(
+            Param::Resume,
             format!(
                 "{} differs from the study of this run (other study file or flags); run without --resume to start afresh",
                 path.display()
@@ -333,10 +334,7 @@ pub fn print_summary(summary: &SweepSummary) {
     outln!("best layout per column:");
     for name in r.columns.iter().filter(|c| r.best.contains_key(*c)) {
         let b = &r.best[name];
-        let sense = match column_sense(name) {
-            Some(Sense::Min) => "min",
-            _ => "max",
-        };
+        let sense = column_sense(name).unwrap_or(Sense::Max).as_str();
         outln!(
             "  {name:<width$}  {sense} {:>16}  at {}",
             value_text(name, b.value),

@@ -3,7 +3,7 @@
 
 use crate::model::{Arm, Layout};
 use crate::placement::Feasibility;
-use crate::{Error, Result};
+use crate::{Error, Param, Result};
 
 /// The feasible set of p-pair layouts on a beam, with its reparametrisation (module docs).
 #[derive(Clone, Debug)]
@@ -20,7 +20,7 @@ impl PlacementSpace {
     /// `pairs` pairs of length `patch_length` (m) on a beam of `beam_length` (m), neighbours
     /// at least `min_gap` (m) apart.
     ///
-    /// Errors: [`Error::InvalidParameter`] (key `placement.pairs`) if `pairs = 0` or the
+    /// Errors: [`Error::InvalidParameter`] (parameter [`Param::Pairs`]) if `pairs = 0` or the
     /// pairs do not fit (`S < 0`); key `placement.min_gap` if the gap is negative; key
     /// `beam.length` / `actuator.length` for non-positive lengths.
     pub fn new(beam_length: f64, patch_length: f64, pairs: usize, min_gap: f64) -> Result<Self> {
@@ -43,16 +43,13 @@ impl PlacementSpace {
             ));
         }
         if pairs == 0 {
-            return Err(Error::invalid(
-                "placement.pairs",
-                "at least one pair is needed",
-            ));
+            return Err(Error::param(Param::Pairs, "at least one pair is needed"));
         }
         let p = pairs as f64;
         let slack = beam_length - p * patch_length - (p - 1.0) * min_gap;
         if slack < -1e-12 * beam_length {
-            return Err(Error::invalid(
-                "placement.pairs",
+            return Err(Error::param(
+                Param::Pairs,
                 format!(
                     "{pairs} pairs of {patch_length} m with gaps of {min_gap} m do not fit on \
                      {beam_length} m"
@@ -78,8 +75,8 @@ impl PlacementSpace {
     /// failed eigen-solves). 0: no rounding. Defaults to 0.
     pub fn with_resolution(mut self, resolution: f64) -> Result<Self> {
         if !(resolution.is_finite() && resolution >= 0.0) {
-            return Err(Error::invalid(
-                "optimise.resolution",
+            return Err(Error::param(
+                Param::Resolution,
                 format!("{resolution} m must be ≥ 0"),
             ));
         }

@@ -1,13 +1,15 @@
-//! Placement criteria of docs/simulation.md#placement-criteria as functions of a candidate layout.
+//! Placement criteria (docs/simulation.md#placement-criteria) as functions of a candidate
+//! layout, one file per criterion, collected in one registry.
 //!
-//! - `max-freq` (column `max_freq`, maximise): `Σ_k w_k f_k / f_k⁰` over the first m
-//!   modes, f⁰ the bare beam (see [`FrequencyEvaluator`]);
-//! - `controllability` (column `controllability`, maximise): the Hac–Liu index
-//!   `(Σ λ_i(W_c)) · (Π λ_i(W_c))^(1/(2n))` of the damped modal model of the
-//!   `modes.count` clamped modes with the pairs' modal inputs `g_q` (needs ζ > 0);
-//! - `vibration-energy` (column `j_vib`, minimise) and `residual-vibration` (column
-//!   `j_res`, minimise): the closed-loop run of docs/simulation.md#scenario with the chosen controller
-//!   ([`crate::workflow::evaluate`]).
+//! - [`max_freq`]: `max-freq`, column `max_freq`, maximised;
+//! - [`controllability`]: `controllability`, column `controllability`, maximised;
+//! - [`vibration_energy`]: `vibration-energy`, column `j_vib`, minimised;
+//! - [`residual_vibration`]: `residual-vibration`, column `j_res`, minimised.
+//!
+//! Each file holds its criterion's [`Descriptor`] (command-line name, result column,
+//! sense, what it needs computed) and its computation; [`REGISTRY`] lists them in the
+//! column order of a sweep. Names, columns, senses and the closed-loop property are read
+//! from the registry only ([`Criterion::descriptor`]).
 //!
 //! Loop health ([`check_loop`]): a closed-loop candidate whose linearised sampled loop is
 //! unstable is not ranked: its evaluation is an error ("sampled closed loop unstable",
@@ -27,18 +29,21 @@
 //! [`CriteriaEvaluator`] is the sweep's [`Evaluator`]; [`CriteriaEvaluator::value`] is the
 //! optimisers' objective.
 
+mod controllability;
+mod max_freq;
+mod residual_vibration;
+mod vibration_energy;
+
 use super::evaluator::{Evaluator, Sense};
 use super::frequency::{FrequencyEvaluator, FrequencySolver};
-use crate::control::ModalGramian;
-use crate::dynamics::ReducedModel;
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::fe::ModalSolver;
-use crate::model::{Boundary, ControllerKind, Layout, Study};
+use crate::model::{ControllerKind, Layout, Study};
 use crate::sim::Metrics;
 use crate::workflow::{evaluate, EvalWorkspace};
-use nalgebra::DMatrix;
 
-/// A placement criterion (docs/simulation.md#placement-criteria).
+/// A placement criterion (docs/simulation.md#placement-criteria); its properties are in
+/// its [`Descriptor`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Criterion {
     /// Weighted, normalised frequencies (maximise).
@@ -51,50 +56,96 @@ pub enum Criterion {
     ResidualVibration,
 }
 
+/// What a criterion needs computed.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Kind {
+    /// The frequency columns (the criterion is computed with them).
+    Frequencies,
+    /// The controllability Gramian of the clamped modal model.
+    Gramian,
+    /// A closed-loop run; the value is read from its metrics.
+    ClosedLoop(fn(&Metrics) -> f64),
+}
+
+/// A criterion's entry in the registry.
+#[derive(Debug, Clone, Copy)]
+pub struct Descriptor {
+    /// The criterion.
+    pub criterion: Criterion,
+    /// Command-line name (`max-freq`).
+    pub name: &'static str,
+    /// Result column (`max_freq`).
+    pub column: &'static str,
+    /// Whether larger or smaller is better.
+    pub sense: Sense,
+    /// One-line description (the command line's help).
+    pub help: &'static str,
+    /// Axis label of the criterion's value in plots.
+    pub value_label: &'static str,
+    kind: Kind,
+}
+
+/// Every criterion, in the column order of a sweep: the one list to extend.
+pub const REGISTRY: [&Descriptor; 4] = [
+    &max_freq::DESCRIPTOR,
+    &controllability::DESCRIPTOR,
+    &vibration_energy::DESCRIPTOR,
+    &residual_vibration::DESCRIPTOR,
+];
+
 impl Criterion {
-    /// Every criterion, in the column order of a sweep.
-    pub const ALL: [Criterion; 4] = [
-        Criterion::MaxFreq,
-        Criterion::Controllability,
-        Criterion::VibrationEnergy,
-        Criterion::ResidualVibration,
-    ];
+    /// Every criterion, in the column order of a sweep (from [`REGISTRY`]).
+    pub const ALL: [Criterion; REGISTRY.len()] = {
+        let mut all = [Criterion::MaxFreq; REGISTRY.len()];
+        let mut i = 0;
+        while i < REGISTRY.len() {
+            all[i] = REGISTRY[i].criterion;
+            i += 1;
+        }
+        all
+    };
+
+    /// The registry entry of this criterion.
+    pub fn descriptor(self) -> &'static Descriptor {
+        REGISTRY
+            .iter()
+            .copied()
+            .find(|d| d.criterion == self)
+            .unwrap_or_else(|| panic!("criterion {self:?} is not in the registry"))
+    }
 
     /// The command-line name (`max-freq`, `controllability`, `vibration-energy`,
     /// `residual-vibration`).
     pub fn name(self) -> &'static str {
-        match self {
-            Criterion::MaxFreq => "max-freq",
-            Criterion::Controllability => "controllability",
-            Criterion::VibrationEnergy => "vibration-energy",
-            Criterion::ResidualVibration => "residual-vibration",
-        }
+        self.descriptor().name
     }
 
     /// The result column (`max_freq`, `controllability`, `j_vib`, `j_res`).
     pub fn column(self) -> &'static str {
-        match self {
-            Criterion::MaxFreq => "max_freq",
-            Criterion::Controllability => "controllability",
-            Criterion::VibrationEnergy => "j_vib",
-            Criterion::ResidualVibration => "j_res",
-        }
+        self.descriptor().column
     }
 
     /// Whether larger or smaller is better.
     pub fn sense(self) -> Sense {
-        match self {
-            Criterion::MaxFreq | Criterion::Controllability => Sense::Max,
-            Criterion::VibrationEnergy | Criterion::ResidualVibration => Sense::Min,
-        }
+        self.descriptor().sense
+    }
+
+    /// Axis label of the criterion's value in plots.
+    pub fn value_label(self) -> &'static str {
+        self.descriptor().value_label
     }
 
     /// True for the criteria that need a closed-loop simulation.
     pub fn is_closed_loop(self) -> bool {
-        matches!(
-            self,
-            Criterion::VibrationEnergy | Criterion::ResidualVibration
-        )
+        matches!(self.descriptor().kind, Kind::ClosedLoop(_))
+    }
+
+    /// The criterion whose result column is `column`, if any.
+    pub fn from_column(column: &str) -> Option<Criterion> {
+        REGISTRY
+            .iter()
+            .find(|d| d.column == column)
+            .map(|d| d.criterion)
     }
 }
 
@@ -109,14 +160,17 @@ impl std::str::FromStr for Criterion {
 
     /// Parses a command-line name or a column name.
     fn from_str(s: &str) -> Result<Self> {
-        Criterion::ALL
-            .into_iter()
-            .find(|c| c.name() == s || c.column() == s)
+        REGISTRY
+            .iter()
+            .find(|d| d.name == s || d.column == s)
+            .map(|d| d.criterion)
             .ok_or_else(|| {
-                Error::invalid(
-                    "--criteria",
+                let names: Vec<&str> = REGISTRY.iter().map(|d| d.name).collect();
+                Error::param(
+                    Param::Criteria,
                     format!(
-                        "unknown criterion `{s}`; expected one of max-freq, controllability, vibration-energy, residual-vibration"
+                        "unknown criterion `{s}`; expected one of {}",
+                        names.join(", ")
                     ),
                 )
             })
@@ -143,6 +197,7 @@ pub struct CriteriaEvaluator {
     gramian: Option<ModalGramianSetup>,
 }
 
+/// The Gramian's damping ratios, checked once.
 #[derive(Debug, Clone)]
 struct ModalGramianSetup {
     zeta: Vec<f64>,
@@ -176,24 +231,16 @@ impl CriteriaEvaluator {
                 unique.push(c);
             }
         }
-        let with_max_freq = unique.contains(&Criterion::MaxFreq);
+        let needs = |kind: fn(&Kind) -> bool| unique.iter().any(|c| kind(&c.descriptor().kind));
+        let with_max_freq = needs(|k| matches!(k, Kind::Frequencies));
         let freq = FrequencyEvaluator::new(study, modes)?.with_max_freq(if with_max_freq {
-            Some(vec![1.0 / modes as f64; modes])
+            Some(max_freq::equal_weights(modes))
         } else {
             None
         })?;
-        let gramian = if unique.contains(&Criterion::Controllability) {
-            if study.damping_ratio.is_nan() || study.damping_ratio <= 0.0 {
-                return Err(Error::invalid(
-                    "damping.ratio",
-                    format!(
-                        "the controllability criterion needs modal damping ζ > 0 (the Gramian of an undamped model is unbounded); got {}",
-                        study.damping_ratio
-                    ),
-                ));
-            }
+        let gramian = if needs(|k| matches!(k, Kind::Gramian)) {
             Some(ModalGramianSetup {
-                zeta: vec![study.damping_ratio; study.modes.count],
+                zeta: controllability::damping(study)?,
             })
         } else {
             None
@@ -248,51 +295,28 @@ impl CriteriaEvaluator {
         let setup = self
             .gramian
             .as_ref()
-            .ok_or_else(|| Error::invalid("--criteria", "controllability was not requested"))?;
-        let n = self.study.modes.count;
-        layout.validate(&self.study.arm, self.study.min_gap)?;
-        let modes = solver.solve(
-            &self.study.arm,
-            layout,
-            Boundary::Clamped,
-            self.study.mesh.elements,
-            n,
-        )?;
-        let model = ReducedModel::from_fe(
-            &self.study.arm,
-            layout,
-            &modes,
-            self.study.control.piezo_hub_coupling,
-            self.study.damping_ratio,
-        )?;
-        let omega: Vec<f64> = model.omega.iter().copied().collect();
-        let g_q: DMatrix<f64> = model.g_q.clone();
-        Ok(ModalGramian::new(&omega, &setup.zeta)?.hac_liu_index(&g_q))
+            .ok_or_else(|| Error::param(Param::Criteria, "controllability was not requested"))?;
+        controllability::hac_liu(&self.study, &setup.zeta, solver, layout)
     }
 
     /// The value of one criterion at `layout` (a fresh workspace per call: the objective
     /// of the optimisers, `Fn(&Layout) -> Result<f64> + Sync`).
     pub fn value(&self, criterion: Criterion, layout: &Layout) -> Result<f64> {
-        match criterion {
-            Criterion::MaxFreq => {
-                let freq = if self.criteria.contains(&Criterion::MaxFreq) {
+        match criterion.descriptor().kind {
+            Kind::Frequencies => {
+                let freq = if self.criteria.contains(&criterion) {
                     self.freq.clone()
                 } else {
                     self.freq
                         .clone()
-                        .with_max_freq(Some(vec![1.0 / self.modes as f64; self.modes]))?
+                        .with_max_freq(Some(max_freq::equal_weights(self.modes)))?
                 };
                 let mut values = vec![0.0; self.modes + 1];
                 freq.evaluate(&mut ModalSolver::new(), layout, &mut values, &mut [])?;
                 Ok(values[self.modes])
             }
-            Criterion::Controllability => self.controllability(&mut ModalSolver::new(), layout),
-            Criterion::VibrationEnergy => {
-                Ok(self.metrics(&mut EvalWorkspace::new(), layout)?.j_vib)
-            }
-            Criterion::ResidualVibration => {
-                Ok(self.metrics(&mut EvalWorkspace::new(), layout)?.j_res)
-            }
+            Kind::Gramian => self.controllability(&mut ModalSolver::new(), layout),
+            Kind::ClosedLoop(read) => Ok(read(&self.metrics(&mut EvalWorkspace::new(), layout)?)),
         }
     }
 }
@@ -310,7 +334,7 @@ impl Evaluator for CriteriaEvaluator {
     fn columns(&self) -> Vec<String> {
         let mut c = self.freq.columns();
         for crit in &self.criteria {
-            if *crit != Criterion::MaxFreq {
+            if !matches!(crit.descriptor().kind, Kind::Frequencies) {
                 c.push(crit.column().to_string());
             }
         }
@@ -350,10 +374,10 @@ impl Evaluator for CriteriaEvaluator {
         let mut col = nf;
         let mut metrics: Option<Metrics> = None;
         for crit in &self.criteria {
-            let v = match crit {
-                Criterion::MaxFreq => continue,
-                Criterion::Controllability => self.controllability(&mut ws.solver, layout)?,
-                Criterion::VibrationEnergy | Criterion::ResidualVibration => {
+            let v = match crit.descriptor().kind {
+                Kind::Frequencies => continue,
+                Kind::Gramian => self.controllability(&mut ws.solver, layout)?,
+                Kind::ClosedLoop(read) => {
                     if metrics.is_none() {
                         let m = evaluate(&self.study, layout, self.controller, &mut ws.eval)?;
                         check_loop(&m)?;
@@ -367,12 +391,7 @@ impl Evaluator for CriteriaEvaluator {
                         }
                         metrics = Some(m);
                     }
-                    let m = metrics.as_ref().expect("metrics computed above");
-                    if *crit == Criterion::VibrationEnergy {
-                        m.j_vib
-                    } else {
-                        m.j_res
-                    }
+                    read(metrics.as_ref().expect("metrics computed above"))
                 }
             };
             values[col] = v;
@@ -385,6 +404,34 @@ impl Evaluator for CriteriaEvaluator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::Boundary;
+
+    /// The registry lists every criterion once, with distinct names and columns.
+    #[test]
+    fn registry_is_consistent_works() {
+        use std::collections::HashSet;
+        assert_eq!(
+            Criterion::ALL,
+            [
+                Criterion::MaxFreq,
+                Criterion::Controllability,
+                Criterion::VibrationEnergy,
+                Criterion::ResidualVibration
+            ]
+        );
+        let names: HashSet<_> = REGISTRY.iter().map(|d| d.name).collect();
+        let columns: HashSet<_> = REGISTRY.iter().map(|d| d.column).collect();
+        assert_eq!(names.len(), REGISTRY.len());
+        assert_eq!(columns.len(), REGISTRY.len());
+        for c in Criterion::ALL {
+            assert_eq!(c.descriptor().criterion, c);
+            assert_eq!(Criterion::from_column(c.column()), Some(c));
+        }
+        assert_eq!(Criterion::VibrationEnergy.column(), "j_vib");
+        assert_eq!(Criterion::ResidualVibration.sense(), Sense::Min);
+        assert!(Criterion::ResidualVibration.is_closed_loop());
+        assert!(!Criterion::Controllability.is_closed_loop());
+    }
 
     #[test]
     fn criterion_names_work() {
