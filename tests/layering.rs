@@ -33,7 +33,7 @@ const EVERYWHERE: &[&str] = &["error", "linalg"];
 /// Known upward uses, as (file under `src/`, layer it names), to be removed as the code
 /// moves:
 ///
-/// - `placement/criteria.rs` → `workflow`: the closed-loop criteria run the study →
+/// - `placement/criteria/mod.rs` → `workflow`: the closed-loop criteria run the study →
 ///   plant → controller factory (`workflow::evaluate`); the factory (or the criteria's
 ///   use of it) has to move below placement.
 /// - `report/narrative.rs` → `workflow`: the report reads the study summary types, which
@@ -43,7 +43,7 @@ const EVERYWHERE: &[&str] = &["error", "linalg"];
 ///   and `find_row` (same cause).
 /// - `plot/simulate.rs` → `workflow`: the time-history figure reads `SimulationReport`.
 const EXCEPTIONS: &[(&str, &str)] = &[
-    ("placement/criteria.rs", "workflow"),
+    ("placement/criteria/mod.rs", "workflow"),
     ("report/narrative.rs", "workflow"),
     ("plot/report.rs", "workflow"),
     ("plot/simulate.rs", "workflow"),

@@ -5,13 +5,19 @@
 //!   controller, and one closed-loop evaluation;
 //! - [`ModesReport`]: the `modes` command's table, CSV files and plot;
 //! - [`SimulationReport`]: the `simulate` command's runs, files, table and plot;
+//! - [`optimize`]: the `optimize` command's `optimize.json` schema, fingerprint, map scan
+//!   and plots;
+//! - [`SweepPlan`]: the `sweep` command's checked plan, resume check and run;
+//!   [`write_sweep_plots`] its plots (also the merge's);
 //! - [`run_study`]: the whole chain on one study with its report.
 
 mod modes;
+pub mod optimize;
 mod plant;
 pub(crate) mod sensitivity;
 mod simulate;
 pub(crate) mod study;
+mod sweep;
 
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use plant::{
@@ -25,3 +31,4 @@ pub use study::{
     OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,
     StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary, CONTROLLABILITY_ZETA, STAGES,
 };
+pub use sweep::{write_plots as write_sweep_plots, SweepPlan, SweepRequest};

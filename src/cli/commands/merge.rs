@@ -11,8 +11,9 @@ use sfm_place::output::merge_shards;
 use sfm_place::output::write_atomic;
 use sfm_place::placement::SweepReport;
 
-use super::sweep::{print_summary, print_written, write_plots};
+use super::sweep::{print_summary, print_written};
 use crate::cli::args::GlobalArgs;
+use sfm_place::workflow::write_sweep_plots;
 
 /// Flags of `merge`.
 #[derive(Debug, Args)]
@@ -41,7 +42,7 @@ pub fn run(global: &GlobalArgs, args: &MergeArgs) -> anyhow::Result<()> {
     if let Some(text) = &resolved {
         write_atomic(&out.join("study.resolved.toml"), text.as_bytes())?;
     }
-    let plots = write_plots(&summary, &out, args.svg)?;
+    let plots = write_sweep_plots(&summary, &out, args.svg)?;
     if !global.quiet {
         outln!("merged {} shards", files.len());
         print_summary(&summary);

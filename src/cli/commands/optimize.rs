@@ -12,28 +12,24 @@
 //! `elapsed` of each history entry).
 
 use std::io::IsTerminal;
-use std::path::Path;
 use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
-use rayon::prelude::*;
-use serde::Serialize;
-use sfm_place::config::{study_to_toml, Needs};
+use sfm_place::config::Needs;
 use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::output::Journal;
 use sfm_place::placement::{
     optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method,
-    OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver, Sense, REGISTRY,
+    OptimiseParams, PlacementSpace, SearchObserver, Sense, REGISTRY,
 };
-use sfm_place::sim::Metrics;
+use sfm_place::workflow::optimize::{
+    self, finite, Best, Counts, HistoryEntry, OptimizeReport, Settings, Timing, MAX_PAIRS,
+};
 use sfm_place::{Error, Param};
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
-
-/// Largest number of pairs searched.
-const MAX_PAIRS: usize = 4;
 
 /// Flags of `optimize`.
 #[derive(Debug, Args)]
@@ -138,80 +134,6 @@ impl MethodArg {
     }
 }
 
-/// Settings of the search as written to optimize.json (and, with the study, the
-/// journal's fingerprint).
-#[derive(Debug, Clone, Serialize)]
-struct Settings {
-    criterion: String,
-    sense: &'static str,
-    pairs: usize,
-    method: &'static str,
-    seed: u64,
-    starts: usize,
-    budget: usize,
-    step_m: Option<f64>,
-    grid_points: Option<usize>,
-    weights: Option<Vec<f64>>,
-    controller: Option<String>,
-    nelder_mead_tolerance: f64,
-    resolution_m: f64,
-    min_gap_m: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct Best {
-    placement: Vec<f64>,
-    value: f64,
-    frequencies_hz: Vec<f64>,
-    bare_frequencies_hz: Vec<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    metrics: Option<Metrics>,
-}
-
-#[derive(Debug, Serialize)]
-struct Counts {
-    evaluations: usize,
-    failed: usize,
-    distinct_layouts: usize,
-    per_start: Vec<usize>,
-    start_best: Vec<Option<f64>>,
-    grid_points: Option<usize>,
-    map_points: usize,
-}
-
-#[derive(Debug, Serialize)]
-struct Timing {
-    seconds: f64,
-    search_seconds: f64,
-    evaluated: usize,
-    replayed: usize,
-    journal_rows_loaded: usize,
-    threads: usize,
-}
-
-#[derive(Debug, Serialize)]
-struct HistoryEntry {
-    index: usize,
-    start: usize,
-    placement: Vec<f64>,
-    value: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    error: Option<String>,
-    best_so_far: Option<f64>,
-    seconds: f64,
-    elapsed: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct Report {
-    study: String,
-    settings: Settings,
-    best: Best,
-    counts: Counts,
-    timing: Timing,
-    history: Vec<HistoryEntry>,
-}
-
 /// The observer of the command: journal (cache and record) plus the progress bar.
 struct Observer<'a> {
     journal: &'a Journal,
@@ -229,17 +151,6 @@ impl SearchObserver for Observer<'_> {
             bar.inc(1);
         }
     }
-}
-
-fn finite(v: f64) -> Option<f64> {
-    v.is_finite().then_some(v)
-}
-
-/// FNV-1a hash (64 bit) of a text: a short fingerprint of the resolved study.
-fn fnv1a(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
 }
 
 /// Runs `optimize`.
@@ -315,14 +226,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         }
         Some(s) => s,
         None if args.method == MethodArg::Grid => args.step,
-        None => {
-            let base = if pairs == 1 { 0.005 } else { 0.01 };
-            if criterion.is_closed_loop() {
-                2.0 * base
-            } else {
-                base
-            }
-        }
+        None => optimize::default_map_step(pairs, criterion),
     };
     let tolerance = 1e-10;
     let params = OptimiseParams::new(method)
@@ -350,11 +254,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         resolution_m: args.resolution,
         min_gap_m: study.min_gap,
     };
-    let fingerprint = format!(
-        "{} study-fnv1a={:016x}",
-        serde_json::to_string(&settings).expect("settings serialise"),
-        fnv1a(&study_to_toml(study))
-    );
+    let fingerprint = optimize::fingerprint(&settings, study);
 
     // --- Search. ---
     ctx.prepare_output()?;
@@ -419,13 +319,13 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
 
     // --- Map (one or two pairs). ---
     let map = if pairs <= 2 && map_step > 0.0 {
-        Some(scan(
+        Some(optimize::scan(
             study,
             pairs,
             map_step,
-            args.method,
+            args.method == MethodArg::Grid,
             &result,
-            &observer,
+            &journal,
             &objective,
             sign,
         )?)
@@ -448,7 +348,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         per_start[e.start] += 1;
     }
     let replayed = result.history.iter().filter(|e| e.replayed).count();
-    let report = Report {
+    let report = OptimizeReport {
         study: study.name.clone(),
         settings: settings.clone(),
         best: Best {
@@ -495,7 +395,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let mut written = vec!["optimize.json", "optimize.journal.csv"];
     #[cfg(feature = "plot")]
     {
-        plots(&ctx.out, study, &settings, &result, sign, map.as_ref())?;
+        optimize::write_plots(&ctx.out, study, &settings, &result, sign, map.as_ref())?;
         written.push("optimize.png");
         if map.is_some() {
             written.push("optimize_map.png");
@@ -512,179 +412,8 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The map's data: the grid evaluations of a grid search at its own step, or a scan of
-/// the `step` grid (through the journal's cache, in parallel).
-#[derive(Debug)]
-struct MapData {
-    step: f64,
-    scan: Vec<(Vec<f64>, f64)>,
-}
-
-#[allow(clippy::too_many_arguments)]
-fn scan<F>(
-    study: &Study,
-    pairs: usize,
-    step: f64,
-    method: MethodArg,
-    result: &OptimiseResult,
-    observer: &Observer<'_>,
-    objective: &F,
-    sign: f64,
-) -> anyhow::Result<MapData>
-where
-    F: Fn(&Layout) -> sfm_place::Result<f64> + Sync,
-{
-    let grid_step = matches!(method, MethodArg::Grid);
-    let grid = Grid::new(&study.arm, step, pairs, study.min_gap)?;
-    let layouts = grid.layouts();
-    let scan: Vec<(Vec<f64>, f64)> = if grid_step {
-        // The grid search's own points (start 0) when they are this grid.
-        let pts: Vec<(Vec<f64>, f64)> = result
-            .history
-            .iter()
-            .filter(|e| e.start == 0)
-            .map(|e| (e.layout.starts().to_vec(), sign * e.value))
-            .collect();
-        if pts.len() == layouts.len() {
-            pts
-        } else {
-            evaluate_all(&layouts, observer, objective, sign)
-        }
-    } else {
-        evaluate_all(&layouts, observer, objective, sign)
-    };
-    Ok(MapData { step, scan })
-}
-
-fn evaluate_all<F>(
-    layouts: &[Layout],
-    observer: &Observer<'_>,
-    objective: &F,
-    sign: f64,
-) -> Vec<(Vec<f64>, f64)>
-where
-    F: Fn(&Layout) -> sfm_place::Result<f64> + Sync,
-{
-    layouts
-        .par_iter()
-        .map(|l| {
-            let v = match observer.journal.cached(l) {
-                Some((v, _)) => v,
-                None => {
-                    let t = Instant::now();
-                    let (v, error) = match objective(l) {
-                        Ok(v) if !v.is_nan() => (v, None),
-                        Ok(_) => (f64::INFINITY, Some("objective returned NaN".to_string())),
-                        Err(e) => (f64::INFINITY, Some(e.to_string())),
-                    };
-                    observer.journal.evaluated(&Evaluation {
-                        index: 0,
-                        start: 0,
-                        layout: l.clone(),
-                        value: v,
-                        error,
-                        seconds: t.elapsed().as_secs_f64(),
-                        elapsed: 0.0,
-                        best_so_far: f64::INFINITY,
-                        replayed: false,
-                    });
-                    v
-                }
-            };
-            (l.starts().to_vec(), sign * v)
-        })
-        .collect()
-}
-
-#[cfg(feature = "plot")]
-fn plots(
-    out: &Path,
-    study: &Study,
-    settings: &Settings,
-    result: &OptimiseResult,
-    sign: f64,
-    map: Option<&MapData>,
-) -> anyhow::Result<()> {
-    use sfm_place::plot::optimize::{plot_convergence, plot_map, ConvergenceLine, SearchMap};
-    let label = criterion_of(settings).value_label().to_string();
-    let mut lines = Vec::new();
-    for k in 0..result.start_best.len() {
-        let mut best = f64::INFINITY;
-        let points = result
-            .history
-            .iter()
-            .filter(|e| e.start == k)
-            .enumerate()
-            .map(|(n, e)| {
-                best = best.min(e.value);
-                ((n + 1) as f64, sign * best)
-            })
-            .collect();
-        let name = if settings.method == "grid" {
-            if k == 0 {
-                "grid points".to_string()
-            } else {
-                "Nelder–Mead refinement".to_string()
-            }
-        } else {
-            format!("start {k}")
-        };
-        lines.push(ConvergenceLine {
-            label: name,
-            points,
-        });
-    }
-    let title = format!(
-        "{}: {} of {} pair(s), {} (seed {}), {} evaluations",
-        study.name,
-        settings.criterion,
-        settings.pairs,
-        settings.method,
-        settings.seed,
-        result.evaluations()
-    );
-    plot_convergence(
-        &out.join("optimize.png"),
-        &title,
-        &label,
-        &lines,
-        sign * result.best_value,
-    )?;
-    if let Some(m) = map {
-        let map = SearchMap {
-            title: format!(
-                "{}: {} over the layouts (scan step {} mm)",
-                study.name,
-                settings.criterion,
-                m.step * 1e3
-            ),
-            value_label: label,
-            step: m.step,
-            a_max: study.arm.beam.length - study.arm.actuator.length,
-            scan: m.scan.clone(),
-            evaluated: result
-                .history
-                .iter()
-                .map(|e| (e.layout.starts().to_vec(), sign * e.value))
-                .collect(),
-            best: (result.best.starts().to_vec(), sign * result.best_value),
-        };
-        plot_map(&out.join("optimize_map.png"), &map)?;
-    }
-    Ok(())
-}
-
-/// The criterion of `settings` (written from a [`Criterion`], so it parses).
-#[cfg(feature = "plot")]
-fn criterion_of(settings: &Settings) -> Criterion {
-    settings
-        .criterion
-        .parse()
-        .expect("the settings name a registered criterion")
-}
-
 /// The printed summary.
-fn table(r: &Report, study: &Study, criterion: Criterion) -> String {
+fn table(r: &OptimizeReport, study: &Study, criterion: Criterion) -> String {
     use std::fmt::Write;
     let s = &r.settings;
     let mut t = String::new();

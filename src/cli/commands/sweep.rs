@@ -1,8 +1,8 @@
 //! `sfm-place sweep`: the exhaustive placement sweep (docs/simulation.md#grid-sweep, docs/formats.md#sweep-files).
 //!
 //! Every ordered, non-overlapping layout of `--pairs P` pairs with starts on the grid
-//! `a = i·Δx` is evaluated by the library's [`CriteriaEvaluator`] (frequencies, the
-//! requested criteria) in parallel, and written to `sweep.csv` (in candidate order, flushed
+//! `a = i·Δx` is evaluated by the library's [`SweepPlan`] (frequencies, the requested
+//! criteria) in parallel, and written to `sweep.csv` (in candidate order, flushed
 //! chunk by chunk), `sweep.json` (best layouts, local maxima, mode identity), plots and
 //! `study.resolved.toml`. Ctrl-C stops the run between chunks with the finished rows saved
 //! (exit status 130); `--resume` continues it. `--shard K/N` runs one slice of the
@@ -14,13 +14,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::modes::MethodArg;
 use anyhow::Context as _;
 use clap::Args;
-use sfm_place::config::{study_to_toml, Needs, Overrides};
-use sfm_place::output::{run_sweep, sweep_stem, SweepOptions, SweepSummary};
+use sfm_place::config::{Needs, Overrides};
+use sfm_place::output::{sweep_stem, SweepSummary};
 use sfm_place::placement::{
-    column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, FrequencySolver,
-    MaximumKind, Sense, SweepSpec,
+    column_sense, is_frequency_column, Criterion, FrequencySolver, MaximumKind, Sense,
 };
-use sfm_place::Param;
+use sfm_place::workflow::{write_sweep_plots, SweepPlan, SweepRequest};
 
 use crate::cli::args::{BoundaryArg, ControllerArg, GlobalArgs};
 use crate::cli::Context;
@@ -126,32 +125,22 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     let ctx = Context::new(global, &overrides, Needs::for_criteria(closed_loop))?;
     let study = &ctx.study;
     // Check everything before writing anything: bad input leaves no output behind.
-    let evaluator = CriteriaEvaluator::new(
-        study,
-        study.modes.count,
-        &args.criteria,
-        args.controller.into(),
-    )?
-    .with_frequency_solver(match args.method {
-        MethodArg::Fe => FrequencySolver::Fe,
-        MethodArg::Exact => FrequencySolver::Exact,
-    })?;
-    let mut spec = SweepSpec::new(args.pairs, args.step).with_mac(!args.no_mac);
-    if let Some(c) = args.chunk {
-        if c == 0 {
-            return Err(sfm_place::Error::param(
-                Param::Chunk,
-                "need at least 1 candidate per chunk",
-            )
-            .into());
-        }
-        spec = spec.with_chunk(c);
-    }
-    let grid = spec.grid(study)?;
-    let (start, end) = shard_range(grid.count(), args.shard)?;
-    if args.resume {
-        check_resume(&ctx.out, &study_to_toml(&ctx.study))?;
-    }
+    let request = SweepRequest {
+        pairs: args.pairs,
+        step: args.step,
+        criteria: args.criteria.clone(),
+        controller: args.controller.into(),
+        method: match args.method {
+            MethodArg::Fe => FrequencySolver::Fe,
+            MethodArg::Exact => FrequencySolver::Exact,
+        },
+        mac: !args.no_mac,
+        chunk: args.chunk,
+        resume: args.resume,
+        shard: args.shard,
+    };
+    let plan = SweepPlan::new(study, &request)?;
+    plan.check_resume(study, &ctx.out)?;
     ctx.prepare_output()?;
 
     install_ctrlc()?;
@@ -159,20 +148,14 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         !ctx.quiet,
         "{bar:40} {pos}/{len} layouts  {per_sec}  ETA {eta}",
     );
-    let opts = SweepOptions {
-        out_dir: ctx.out.clone(),
-        resume: args.resume,
-        shard: args.shard,
-        observer: Some(&bar),
-        cancel: Some(&CANCEL),
-    };
+    let grid = plan.grid();
     ctx.say(format!(
         "sweep of {} pair{} at step {} mm on study `{}`: {} layouts{}, {} thread{}",
         grid.pairs(),
         if grid.pairs() == 1 { "" } else { "s" },
         grid.step() * 1e3,
         study.name,
-        end - start,
+        plan.layouts(),
         match args.shard {
             Some((k, n)) => format!(" (shard {k}/{n} of {})", grid.count()),
             None => String::new(),
@@ -184,7 +167,7 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
             "s"
         },
     ));
-    let summary = match run_sweep(study, &spec, &evaluator, &opts) {
+    let summary = match plan.run(study, &ctx.out, Some(&bar), Some(&CANCEL)) {
         Ok(s) => s,
         Err(sfm_place::Error::Interrupted) => {
             let csv = ctx.out.join(format!("{}.csv", sweep_stem(args.shard)));
@@ -193,7 +176,7 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
                 .unwrap_or(0);
             eprintln!(
                 "interrupted: {rows} of {} layouts are saved in {}",
-                end - start,
+                plan.layouts(),
                 csv.display()
             );
             eprintln!("resume with: {}", resume_command());
@@ -201,29 +184,12 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
-    let plots = write_plots(&summary, &ctx.out, args.svg)?;
+    let plots = write_sweep_plots(&summary, &ctx.out, args.svg)?;
     if !ctx.quiet {
         print_summary(&summary);
         print_written(&summary, &plots, &ctx.out, true);
     }
     Ok(())
-}
-
-/// With `--resume`, the study of the run being continued (its `study.resolved.toml`) must
-/// be the one now resolved: rows of two different studies must not be mixed.
-fn check_resume(out: &Path, resolved: &str) -> anyhow::Result<()> {
-    let path = out.join("study.resolved.toml");
-    match std::fs::read_to_string(&path) {
-        Ok(old) if old != resolved => Err(sfm_place::Error::param(
-            Param::Resume,
-            format!(
-                "{} differs from the study of this run (other study file or flags); run without --resume to start afresh",
-                path.display()
-            ),
-        )
-        .into()),
-        _ => Ok(()),
-    }
 }
 
 /// Ctrl-C once: stop between chunks with the rows saved. Twice: exit at once (the CSV
@@ -258,31 +224,6 @@ fn resume_command() -> String {
         })
         .collect::<Vec<_>>()
         .join(" ")
-}
-
-/// Draws the sweep's plots (not for shards: their slices are partial; merge draws them).
-pub fn write_plots(
-    summary: &SweepSummary,
-    out: &Path,
-    svg: bool,
-) -> anyhow::Result<Vec<std::path::PathBuf>> {
-    if summary.report.shard.is_some() {
-        return Ok(Vec::new());
-    }
-    #[cfg(feature = "plot")]
-    {
-        Ok(sfm_place::plot::sweep::plot_sweep(
-            &summary.table,
-            &summary.report,
-            out,
-            svg,
-        )?)
-    }
-    #[cfg(not(feature = "plot"))]
-    {
-        let _ = (out, svg);
-        Ok(Vec::new())
-    }
 }
 
 /// Formats a value of column `name` with its unit.

@@ -1,6 +1,6 @@
 //! `residual-vibration` (column `j_res`, minimised): the vibration energy `J_res` (J s)
 //! left after the end of the move, integrated over the rest of the closed-loop run with
-//! the chosen controller ([`crate::workflow::evaluate`]).
+//! the chosen controller (the closed-loop evaluation of the workflow layer).
 
 use super::{Descriptor, Kind};
 use crate::placement::Sense;

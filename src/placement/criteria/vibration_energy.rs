@@ -1,6 +1,6 @@
 //! `vibration-energy` (column `j_vib`, minimised): the vibration energy `J_vib` (J s)
 //! integrated over the whole closed-loop run of the reference manoeuvre with the chosen
-//! controller ([`crate::workflow::evaluate`]).
+//! controller (the closed-loop evaluation of the workflow layer).
 
 use super::{Descriptor, Kind};
 use crate::placement::Sense;
