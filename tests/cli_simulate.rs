@@ -316,7 +316,12 @@ fn simulate_bad_input_captures_errors() {
         "u.toml",
         "[control.lqr]\npresett = \"bryson\"\n",
     );
-    let short_q = study_file(dir.path(), "q.toml", "[control.lqr]\nq = [1.0, 2.0]\n");
+    // q is used (and checked) by the paper preset only; Bryson's rule is the default.
+    let short_q = study_file(
+        dir.path(),
+        "q.toml",
+        "[control.lqr]\npreset = \"paper\"\nq = [1.0, 2.0]\n",
+    );
     let u = unknown.display().to_string();
     let q = short_q.display().to_string();
     let cases: Vec<(Vec<&str>, &str)> = vec![
