@@ -316,6 +316,7 @@ fn simulate_bad_input_captures_errors() {
         "u.toml",
         "[control.lqr]\npresett = \"bryson\"\n",
     );
+    // q is used (and checked) by the paper preset only; Bryson's rule is the default.
     let short_q = study_file(
         dir.path(),
         "q.toml",
