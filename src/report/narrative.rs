@@ -4,6 +4,7 @@
 //! sensitivity of the choice, and how the folder was made.
 
 use super::document::Document;
+use crate::sim::check_loop;
 use crate::workflow::study::{ClosedLoopRun, StudySummary, Tradeoff};
 
 /// `(a1, a2) m` with millimetre resolution.
@@ -27,16 +28,46 @@ fn cols(names: &[&str]) -> Vec<String> {
     names.iter().map(|n| n.to_string()).collect()
 }
 
-/// The cells f1, f2 (Hz), `max_freq`, controllability and J_vib of one layout, `g` giving a
+/// The frequency columns of a study with `n` modes: `f1_hz` … `fn_hz`.
+fn mode_columns(n: usize) -> Vec<String> {
+    (1..=n).map(|k| format!("f{k}_hz")).collect()
+}
+
+/// The header cells `f1 (Hz)` … `fn (Hz)`.
+fn mode_headers(n: usize) -> Vec<String> {
+    (1..=n).map(|k| format!("f{k} (Hz)")).collect()
+}
+
+/// `f1 = 6.4 Hz, f2 = 47 Hz, …` for every value of `hz` (`sup` after each `f`).
+fn list_hz(hz: &[f64], sup: &str) -> String {
+    hz.iter()
+        .enumerate()
+        .map(|(k, v)| format!("f{}{sup} = {v:.4} Hz", k + 1))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The cells f1 … fn (Hz), `max_freq`, controllability and J_vib of one layout, `g` giving a
 /// column's value.
-fn grid_cells(g: impl Fn(&str) -> f64) -> Vec<String> {
-    vec![
-        format!("{:.4}", g("f1_hz")),
-        format!("{:.4}", g("f2_hz")),
-        format!("{:.5}", g("max_freq")),
-        sci(g("controllability")),
-        sci(g("j_vib")),
-    ]
+fn grid_cells(n: usize, g: impl Fn(&str) -> f64) -> Vec<String> {
+    mode_columns(n)
+        .iter()
+        .map(|c| format!("{:.4}", g(c)))
+        .chain([
+            format!("{:.5}", g("max_freq")),
+            sci(g("controllability")),
+            sci(g("j_vib")),
+        ])
+        .collect()
+}
+
+/// Header of [`grid_cells`] after `first`, then `last`.
+fn grid_headers(first: &str, n: usize, last: &[&str]) -> Vec<String> {
+    std::iter::once(first.to_string())
+        .chain(mode_headers(n))
+        .chain(["max_freq", "controllability", "J_vib (J s)"].map(String::from))
+        .chain(last.iter().map(|s| s.to_string()))
+        .collect()
 }
 
 fn sci(v: f64) -> String {
@@ -109,9 +140,30 @@ fn verdict(t: &Tradeoff) -> String {
     s
 }
 
-/// Composite against SMC over the chosen layouts, in words.
+/// Whether one closed-loop run may be ranked in the text.
+#[derive(Debug, Clone, PartialEq)]
+enum RunStatus {
+    /// The run may be compared.
+    Valid,
+    /// The run is not to be ranked, with the reason.
+    Invalid(String),
+}
+
+/// The status of one run: the single place where the narrative reads per-run validity.
+/// Today this is the loop-health check of the sampled closed loop ([`check_loop`]); a
+/// fuller per-run validity record (limits, saturation, …) is to be read here when the
+/// summary carries one, and every comparison in the text follows it.
+fn run_status(r: &ClosedLoopRun) -> RunStatus {
+    match check_loop(&r.metrics) {
+        Ok(()) => RunStatus::Valid,
+        Err(e) => RunStatus::Invalid(e.to_string()),
+    }
+}
+
+/// Composite against SMC over the chosen layouts, in words; only layouts where both runs
+/// are valid ([`run_status`]) are compared, the others are named as left out.
 fn controller_verdict(s: &StudySummary) -> Option<String> {
-    let pairs: Vec<(&ClosedLoopRun, &ClosedLoopRun)> = s
+    let all: Vec<(&ClosedLoopRun, &ClosedLoopRun)> = s
         .closed_loop
         .iter()
         .filter(|r| r.controller == "composite")
@@ -122,8 +174,35 @@ fn controller_verdict(s: &StudySummary) -> Option<String> {
                 .map(|m| (c, m))
         })
         .collect();
+    let (pairs, invalid): (Vec<_>, Vec<_>) = all
+        .into_iter()
+        .partition(|(c, m)| run_status(c) == RunStatus::Valid && run_status(m) == RunStatus::Valid);
+    let left_out = if invalid.is_empty() {
+        String::new()
+    } else {
+        format!(
+            " Left out of the comparison (a run is not valid): {}.",
+            invalid
+                .iter()
+                .map(|(c, m)| {
+                    let why = [run_status(c), run_status(m)]
+                        .into_iter()
+                        .zip(["composite", "smc"])
+                        .filter_map(|(st, n)| match st {
+                            RunStatus::Invalid(e) => Some(format!("{n}: {e}")),
+                            RunStatus::Valid => None,
+                        })
+                        .collect::<Vec<_>>()
+                        .join("; ");
+                    format!("{} ({why})", c.layout)
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    };
     if pairs.is_empty() {
-        return None;
+        return (!left_out.is_empty())
+            .then(|| format!("No layout has two valid runs to compare.{left_out}"));
     }
     let better = pairs
         .iter()
@@ -150,6 +229,7 @@ fn controller_verdict(s: &StudySummary) -> Option<String> {
             " Its PZT voltages peak at {peak_u:.1} V (limit {limit} V)."
         ));
     }
+    t.push_str(&left_out);
     Some(t)
 }
 
@@ -174,13 +254,13 @@ pub fn document(s: &StudySummary) -> Document {
     // --- Headline. ---
     d.heading(2, "Findings");
     let mut items = Vec::new();
-    if let (Some(b1), Some(f1)) = (s.modes.bare_hz.first(), s.modes.patched_hz.first()) {
+    if !s.modes.patched_hz.is_empty() {
         items.push(format!(
-            "Bare beam ({} root): f1⁰ = {b1:.4} Hz{}. With the study's pairs at a = {}: f1 = {f1:.4} Hz{}.",
+            "Bare beam ({} root): {}. With the study's pairs at a = {}: {}.",
             s.modes.boundary,
-            s.modes.bare_hz.get(1).map_or(String::new(), |v| format!(", f2⁰ = {v:.4} Hz")),
+            list_hz(&s.modes.bare_hz, "⁰"),
             layout(&s.modes.placement),
-            s.modes.patched_hz.get(1).map_or(String::new(), |v| format!(", f2 = {v:.4} Hz")),
+            list_hz(&s.modes.patched_hz, ""),
         ));
     }
     if let Some(r) = &s.one_pair.rule {
@@ -193,6 +273,23 @@ pub fn document(s: &StudySummary) -> Document {
             r.f2_hz,
             layout(&r.placement),
             if r.feasible { "" } else { " (not feasible: the pairs overlap)" }
+        ));
+    }
+    let higher: Vec<String> = (3..=s.parameters.modes)
+        .filter_map(|k| {
+            s.one_pair.best.get(&format!("f{k}_hz")).map(|b| {
+                format!(
+                    "f{k} is highest at a = {} ({:.4} Hz)",
+                    layout(&b.placement),
+                    b.value
+                )
+            })
+        })
+        .collect();
+    if !higher.is_empty() {
+        items.push(format!(
+            "One pair, the higher modes of the study: {}.",
+            higher.join("; ")
         ));
     }
     let t = &s.tradeoff;
@@ -217,16 +314,21 @@ pub fn document(s: &StudySummary) -> Document {
         ));
     }
     if let Some(rho) = s.two_pair.rank_correlation.get("max_freq/j_vib").copied() {
+        let per_mode: Vec<String> = (1..=s.parameters.modes)
+            .filter_map(|k| {
+                s.two_pair
+                    .rank_correlation
+                    .get(&format!("f{k}_hz/j_vib"))
+                    .map(|r| format!("f{k} and J_vib {r:.3}"))
+            })
+            .collect();
         items.push(format!(
-            "Over the grid, `max_freq` and J_vib have Spearman rank correlation {rho:.3}{}{}.",
-            s.two_pair
-                .rank_correlation
-                .get("f1_hz/j_vib")
-                .map_or(String::new(), |r| format!("; f1 and J_vib {r:.3}")),
-            s.two_pair
-                .rank_correlation
-                .get("f2_hz/j_vib")
-                .map_or(String::new(), |r| format!(", f2 and J_vib {r:.3}")),
+            "Over the grid, `max_freq` and J_vib have Spearman rank correlation {rho:.3}{}.",
+            if per_mode.is_empty() {
+                String::new()
+            } else {
+                format!("; {}", per_mode.join(", "))
+            }
         ));
     }
     let comp = s.closed_loop.iter().find(|r| {
@@ -321,7 +423,7 @@ pub fn document(s: &StudySummary) -> Document {
         ("tip mass", p.tip_mass_kg.to_string(), "kg", ""),
         ("modal damping ζ", p.damping_ratio.to_string(), "–", "every mode, closed-loop runs"),
         ("ζ of the controllability index", p.controllability_zeta.to_string(), "–", zeta_note),
-        ("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped modes (docs/model.md#assumed-modes)"),
+        ("root boundary (frequencies)", p.boundary.clone(), "–", "closed-loop model: clamped assumed modes with the hub angle as a coordinate, i.e. the free hub in the dynamics, whatever this key (docs/model.md#assumed-modes)"),
         ("FE mesh", p.elements.to_string(), "elements", "target count"),
         ("modes (controller, criteria)", p.modes.to_string(), "–", ""),
         ("modes (simulated plant)", p.plant_modes.to_string(), "–", ""),
@@ -424,17 +526,18 @@ pub fn document(s: &StudySummary) -> Document {
         s.two_pair.rows,
         s.two_pair.wall_s
     ));
-    let order = [
-        "f1_hz",
-        "f2_hz",
-        "max_freq",
-        "controllability",
-        "j_vib",
-        "j_res",
-    ];
+    let n_modes = s.parameters.modes;
+    let order: Vec<String> = mode_columns(n_modes)
+        .into_iter()
+        .chain(
+            ["max_freq", "controllability", "j_vib", "j_res"]
+                .iter()
+                .map(|c| c.to_string()),
+        )
+        .collect();
     let brows: Vec<Vec<String>> = order
         .iter()
-        .filter_map(|c| s.two_pair.best.get(*c).map(|b| (c, b)))
+        .filter_map(|c| s.two_pair.best.get(c).map(|b| (c, b)))
         .map(|(c, b)| {
             vec![
                 format!("`{c}`"),
@@ -442,7 +545,7 @@ pub fn document(s: &StudySummary) -> Document {
                 layout_bare(&b.placement),
                 if c.ends_with("_hz") {
                     format!("{:.4}", b.value)
-                } else if *c == "max_freq" {
+                } else if c == "max_freq" {
                     format!("{:.5}", b.value)
                 } else {
                     sci(b.value)
@@ -464,27 +567,27 @@ pub fn document(s: &StudySummary) -> Document {
                 "placement rule"
             };
             let mut row = vec![name.to_string()];
-            row.extend(grid_cells(g));
+            row.extend(grid_cells(n_modes, g));
             row.push(sci(g("j_res")));
             row
         });
         d.table(
             "The study's layout and the placement rule's on the same grid.",
-            cols(&[
-                "layout",
-                "f1 (Hz)",
-                "f2 (Hz)",
-                "max_freq",
-                "controllability",
-                "J_vib (J s)",
-                "J_res (J s)",
-            ]),
+            grid_headers("layout", n_modes, &["J_res (J s)"]),
             nrows,
         );
     }
+    for k in 1..=n_modes {
+        d.figure(
+            format!("sweep-2pair/sweep_f{k}.png"),
+            if k == 1 {
+                "f1 over the two pair starts (blank: the pairs overlap).".to_string()
+            } else {
+                format!("f{k} over the two pair starts.")
+            },
+        );
+    }
     for (file, caption) in [
-        ("sweep_f1.png", "f1 over the two pair starts (blank: the pairs overlap)."),
-        ("sweep_f2.png", "f2 over the two pair starts."),
         ("sweep_j_vib.png", "Closed-loop vibration energy J_vib of the composite controller over the two pair starts."),
         ("sweep_controllability.png", "Hac–Liu controllability index over the two pair starts."),
     ] {
@@ -498,17 +601,25 @@ pub fn document(s: &StudySummary) -> Document {
     );
     d.paragraph(verdict(t));
     let rc = &s.two_pair.rank_correlation;
-    if let (Some(r1), Some(r2)) = (rc.get("f1_hz/j_vib"), rc.get("f2_hz/j_vib")) {
-        let (closer, c, other, o) = if r1.abs() >= r2.abs() {
-            ("f1", r1, "f2", r2)
-        } else {
-            ("f2", r2, "f1", r1)
-        };
+    let per_mode: Vec<(usize, f64)> = (1..=n_modes)
+        .filter_map(|k| rc.get(&format!("f{k}_hz/j_vib")).map(|r| (k, *r)))
+        .collect();
+    if per_mode.len() >= 2 {
+        let &(closer, c) = per_mode
+            .iter()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .expect("two or more modes");
+        let others: Vec<String> = per_mode
+            .iter()
+            .filter(|(k, _)| *k != closer)
+            .map(|(k, r)| format!("f{k} (ρ = {r:.3})"))
+            .collect();
         d.paragraph(format!(
-            "Why: over the grid, J_vib follows {closer} (Spearman ρ = {c:.3}) much more \
-             closely than {other} (ρ = {o:.3}). A layout that stiffens the {closer} mode \
-             lowers the vibration energy of the move.{}",
-            if closer == "f1" {
+            "Why: over the grid, J_vib follows f{closer} (Spearman ρ = {c:.3}) more closely \
+             than {}. A layout that stiffens the f{closer} mode lowers the vibration energy of \
+             the move.{}",
+            others.join(", "),
+            if closer == 1 {
                 " The placement rule puts the second pair at the interior maximum of f2, \
                  which costs f1 and therefore J_vib."
             } else {
@@ -524,7 +635,7 @@ pub fn document(s: &StudySummary) -> Document {
         let frows = rows(&f.layouts, |l| {
             let g = |c: &str| l.values.get(c).copied().unwrap_or(f64::NAN);
             let mut row = vec![layout_bare(&l.placement)];
-            row.extend(grid_cells(g));
+            row.extend(grid_cells(n_modes, g));
             row
         });
         d.table(
@@ -538,14 +649,7 @@ pub fn document(s: &StudySummary) -> Document {
                 f.layouts.len(),
                 if f.layouts.len() == 1 { "" } else { "s" }
             ),
-            cols(&[
-                "a1, a2 (m)",
-                "f1 (Hz)",
-                "f2 (Hz)",
-                "max_freq",
-                "controllability",
-                "J_vib (J s)",
-            ]),
+            grid_headers("a1, a2 (m)", n_modes, &[]),
             frows,
         );
     }
@@ -692,14 +796,7 @@ pub fn document(s: &StudySummary) -> Document {
 
     // --- Reproduction. ---
     d.heading(2, "How this folder was made");
-    d.code(if s.plan.quick {
-        "cargo run --release -- --out <folder> study --quick".to_string()
-    } else {
-        format!(
-            "cargo run --release -- --out results/{}/study study",
-            s.study
-        )
-    });
+    d.code(s.command.clone());
     let trows: Vec<Vec<String>> = s
         .stage_seconds
         .iter()

@@ -15,7 +15,7 @@ pub(crate) mod study;
 
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use plant::{
-    build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
+    boundary_note, build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
     EvalWorkspace,
 };
 pub use sensitivity::{sensitivity, variants, SensitivityRow};

@@ -1,9 +1,10 @@
 //! Sensitivity of the chosen layouts to the uncertain inputs (part of `sfm-place study`).
 //!
-//! The study is changed one input at a time — d31 by ±20 %, the tip mass to 0 and
-//! 0.06 kg, the modal damping ratio to 0, 1 % and 2 %, the root boundary of the frequency
-//! model to the other of clamped/hub (values equal to the study's own are skipped) — and
-//! for each variant the three choices of a layout are made again:
+//! The study is changed one input at a time, relative to the study's own values — d31 by
+//! ±20 %, the tip mass ×0 (no tip) and ×2, the modal damping ratio to 0, 1 % and 2 %, the
+//! root boundary of the frequency model to the other of clamped/hub (a variant equal to the
+//! study itself is skipped: for an arm without a tip mass both tip variants are) — and for
+//! each variant the three choices of a layout are made again:
 //!
 //! - the placement rule, from a one-pair frequency scan on the study plan's one-pair grid
 //!   (read off by [`SweepReport::from_table`], the sweep's own rule);
@@ -12,8 +13,10 @@
 //! - the `vibration-energy` (J_vib) optimum of two pairs: grid search on the plan's
 //!   sensitivity grid, refined by Nelder–Mead.
 //!
-//! The closed-loop model is always built on the clamped modes (docs/model.md#assumed-modes), so the boundary
-//! variant changes the frequency-based choices only. Variants run in parallel, each search
+//! The closed-loop model is always built on the clamped modes with the hub angle as
+//! its own coordinate (docs/model.md#assumed-modes): the free hub is in its dynamics
+//! whatever `mesh.boundary` says, so the boundary variant changes the frequency-based
+//! choices only. Variants run in parallel, each search
 //! inside sequentially (one level of parallelism).
 
 use std::collections::BTreeMap;
@@ -69,11 +72,17 @@ pub fn variants(study: &Study) -> Vec<(String, String, Study)> {
             s,
         ));
     }
-    for m in [0.0, 0.06] {
-        if (study.arm.tip.mass - m).abs() > 1e-12 {
+    let tip = study.arm.tip.mass;
+    for f in [0.0, 2.0] {
+        let m = tip * f;
+        if (m - tip).abs() > 1e-12 * tip.max(1e-3) {
             let mut s = study.clone();
             s.arm.tip.mass = m;
-            v.push((format!("tip mass {m} kg"), format!("tip.mass = {m} kg"), s));
+            v.push((
+                format!("tip mass ×{f}"),
+                format!("tip.mass = {} kg", format_f64(m)),
+                s,
+            ));
         }
     }
     for z in [0.0, 0.01, 0.02] {
@@ -303,8 +312,8 @@ mod tests {
                 "as given",
                 "d31 −20 %",
                 "d31 +20 %",
-                "tip mass 0 kg",
-                "tip mass 0.06 kg",
+                "tip mass ×0",
+                "tip mass ×2",
                 "damping 1 %",
                 "damping 2 %",
                 "hub boundary"
@@ -313,9 +322,34 @@ mod tests {
         assert!((v[1].2.arm.actuator.d31 / study.arm.actuator.d31 - 0.8).abs() < 1e-12);
         assert!((v[2].2.arm.actuator.d31 / study.arm.actuator.d31 - 1.2).abs() < 1e-12);
         assert_eq!(v[7].2.mesh.boundary, Boundary::Hub);
+        assert!(v[3].2.arm.tip.mass.abs() < 1e-15);
+        assert!((v[4].2.arm.tip.mass / study.arm.tip.mass - 2.0).abs() < 1e-12);
         // Every variant changes exactly one thing.
         for (_, _, s) in &v[1..] {
             assert_ne!(s, &study);
         }
+    }
+
+    #[test]
+    fn tip_variants_follow_the_study() {
+        // A 0.1 kg tip: the heavier variant is 0.2 kg, not a fixed value below the study's.
+        let mut heavy = Study::default();
+        heavy.arm.tip.mass = 0.1;
+        let v = variants(&heavy);
+        let tips: Vec<f64> = v
+            .iter()
+            .filter(|(n, _, _)| n.starts_with("tip mass"))
+            .map(|(_, _, s)| s.arm.tip.mass)
+            .collect();
+        assert_eq!(tips.len(), 2);
+        assert!(tips[0].abs() < 1e-15);
+        assert!((tips[1] - 0.2).abs() < 1e-12);
+        assert!(v.iter().any(|(_, c, _)| c == "tip.mass = 0.2 kg"));
+        // No tip mass: ×0 and ×2 are the study itself, both skipped.
+        let mut bare = Study::default();
+        bare.arm.tip.mass = 0.0;
+        assert!(variants(&bare)
+            .iter()
+            .all(|(n, _, _)| !n.starts_with("tip mass")));
     }
 }

@@ -211,6 +211,7 @@ impl SimulationReport {
             .as_ref()
             .map(|d| d.warnings.clone())
             .unwrap_or_default();
+        warnings.extend(crate::workflow::boundary_note(study));
         for r in std::iter::once(&main).chain(compare.as_ref()) {
             let rho = r.metrics.loop_spectral_radius;
             // Radii up to 1 + MARGINAL_RADIUS_TOL are marginal, not unstable (an undamped arm

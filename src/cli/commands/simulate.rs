@@ -130,6 +130,9 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
     let ctx = Context::from_study(global, study, Needs::ALL)?;
     let controller = ControllerKind::from(args.controller);
     let compare = args.compare.map(ControllerKind::from);
+    if let Some(note) = sfm_place::workflow::boundary_note(&ctx.study) {
+        eprintln!("note: {note}");
+    }
     // Compute first: a failure leaves no output folder behind.
     let report = SimulationReport::run(&ctx.study, controller, compare, args.rows)
         .with_context(|| format!("simulating `{controller}`"))?;

@@ -51,6 +51,9 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
         ctx.out = PathBuf::from("results").join(&ctx.study.name).join("study");
     }
     let study = &ctx.study;
+    if let Some(note) = sfm_place::workflow::boundary_note(study) {
+        eprintln!("note: {note}");
+    }
     let plan = if args.quick {
         StudyPlan::quick(study)
     } else {
@@ -86,6 +89,7 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
         &StudyOptions {
             out_dir: ctx.out.clone(),
             plan,
+            study_file: global.study.clone(),
         },
         &progress,
     )?;

@@ -231,6 +231,33 @@ pub struct StudyOptions {
     pub out_dir: PathBuf,
     /// Grids and budgets.
     pub plan: StudyPlan,
+    /// The study file the run was started with (`--study`); `None` for the embedded
+    /// reference study. Goes into the report's rerun command.
+    pub study_file: Option<PathBuf>,
+}
+
+/// The command that writes `out_dir` again: `--study` (when a file was given), `--out` and
+/// `--quick` (for the quick plan), in the binary's flag order (global flags first).
+pub fn rerun_command(study_file: Option<&Path>, out_dir: &Path, quick: bool) -> String {
+    let quote = |p: &Path| {
+        let s = p.display().to_string();
+        if s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,".contains(c))
+        {
+            s
+        } else {
+            format!("'{}'", s.replace('\'', "'\\''"))
+        }
+    };
+    let mut c = "cargo run --release --".to_string();
+    if let Some(f) = study_file {
+        c.push_str(&format!(" --study {}", quote(f)));
+    }
+    c.push_str(&format!(" --out {} study", quote(out_dir)));
+    if quick {
+        c.push_str(" --quick");
+    }
+    c
 }
 
 fn plot_sweep_files(summary: &SweepSummary, dir: &Path) -> Result<()> {
@@ -354,14 +381,16 @@ pub fn run_study(
     )?;
     plot_sweep_files(&two, &two_dir)?;
     let table = &two.table;
-    let pairs_of_columns = [
-        ("max_freq", "j_vib"),
-        ("f1_hz", "j_vib"),
-        ("f2_hz", "j_vib"),
-        ("controllability", "j_vib"),
-        ("j_vib", "j_res"),
-        ("max_freq", "controllability"),
-    ];
+    // Every mode of the study against J_vib, then the criteria among themselves.
+    let mode_columns: Vec<String> = (1..=study.modes.count).map(|k| format!("f{k}_hz")).collect();
+    let pairs_of_columns: Vec<(&str, &str)> = std::iter::once(("max_freq", "j_vib"))
+        .chain(mode_columns.iter().map(|c| (c.as_str(), "j_vib")))
+        .chain([
+            ("controllability", "j_vib"),
+            ("j_vib", "j_res"),
+            ("max_freq", "controllability"),
+        ])
+        .collect();
     let mut rank_correlation = BTreeMap::new();
     for (a, b) in pairs_of_columns {
         if let (Ok((_, v)), true) = (
@@ -511,6 +540,7 @@ pub fn run_study(
             version: env!("CARGO_PKG_VERSION").to_string(),
         },
         study: study.name.clone(),
+        command: rerun_command(opts.study_file.as_deref(), out, plan.quick),
         plan: plan.clone(),
         parameters: Parameters::of(study, plan),
         wall_s: clock.elapsed().as_secs_f64(),
@@ -678,6 +708,24 @@ mod tests {
         let y: Vec<f64> = x.iter().map(|v: &f64| v.exp()).collect();
         assert!((spearman(&x, &y) - 1.0).abs() < 1e-12);
         assert!(spearman(&[1.0, 1.0], &[1.0, 2.0]).is_nan());
+    }
+
+    #[test]
+    fn rerun_command_works() {
+        let out = Path::new("results/steel-long/study");
+        assert_eq!(
+            rerun_command(Some(Path::new("studies/steel-long.toml")), out, false),
+            "cargo run --release -- --study studies/steel-long.toml --out results/steel-long/study study"
+        );
+        assert_eq!(
+            rerun_command(None, Path::new("/tmp/q"), true),
+            "cargo run --release -- --out /tmp/q study --quick"
+        );
+        // A path with a space or a quote is quoted for a POSIX shell.
+        assert_eq!(
+            rerun_command(Some(Path::new("my arm's.toml")), out, false),
+            "cargo run --release -- --study 'my arm'\\''s.toml' --out results/steel-long/study study"
+        );
     }
 
     #[test]

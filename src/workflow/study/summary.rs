@@ -236,6 +236,8 @@ pub struct StudySummary {
     pub software: Software,
     /// Study name.
     pub study: String,
+    /// The command that writes this folder again (study file, output folder, plan).
+    pub command: String,
     /// The plan (grids, budgets).
     pub plan: StudyPlan,
     /// Parameters and assumptions.
