@@ -120,12 +120,18 @@ fn linearised_free_hub_is_the_hub_boundary_works() {
                     lin[j] / std::f64::consts::TAU,
                     hub[j] / std::f64::consts::TAU
                 );
-                assert!(e > -1e-9, "{name}: n = {n}, mode {j}: not an upper bound ({e:e})");
+                assert!(
+                    e > -1e-9,
+                    "{name}: n = {n}, mode {j}: not an upper bound ({e:e})"
+                );
                 assert!(
                     e <= 1.5 * bound + 1e-9,
                     "{name}: n = {n}, mode {j}: error {e:e} above the bound {bound:e}"
                 );
-                assert!(e <= last[j] + 1e-12, "{name}: n = {n}, mode {j}: error grew");
+                assert!(
+                    e <= last[j] + 1e-12,
+                    "{name}: n = {n}, mode {j}: error grew"
+                );
                 last[j] = e;
             }
         }

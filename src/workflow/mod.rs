@@ -15,8 +15,8 @@ pub(crate) mod study;
 
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use plant::{
-    boundary_note, build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
-    EvalWorkspace,
+    boundary_note, build_controller, composite_design, evaluate, plant_and_modes, plant_model,
+    simulate_model, EvalWorkspace,
 };
 pub use sensitivity::{sensitivity, variants, SensitivityRow};
 pub use simulate::{SimRun, SimulationReport, MAX_ROWS, STRAIN_POINTS};

@@ -382,7 +382,9 @@ pub fn run_study(
     plot_sweep_files(&two, &two_dir)?;
     let table = &two.table;
     // Every mode of the study against J_vib, then the criteria among themselves.
-    let mode_columns: Vec<String> = (1..=study.modes.count).map(|k| format!("f{k}_hz")).collect();
+    let mode_columns: Vec<String> = (1..=study.modes.count)
+        .map(|k| format!("f{k}_hz"))
+        .collect();
     let pairs_of_columns: Vec<(&str, &str)> = std::iter::once(("max_freq", "j_vib"))
         .chain(mode_columns.iter().map(|c| (c.as_str(), "j_vib")))
         .chain([
