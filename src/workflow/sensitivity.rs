@@ -78,11 +78,8 @@ pub fn variants(study: &Study) -> Vec<(String, String, Study)> {
         if (m - tip).abs() > 1e-12 * tip.max(1e-3) {
             let mut s = study.clone();
             s.arm.tip.mass = m;
-            v.push((
-                format!("tip mass ×{f}"),
-                format!("tip.mass = {} kg", format_f64(m)),
-                s,
-            ));
+            // Named by the value (×0 and ×2 of the study's own).
+            v.push((format!("tip mass {m} kg"), format!("tip.mass = {m} kg"), s));
         }
     }
     for z in [0.0, 0.01, 0.02] {
@@ -312,8 +309,8 @@ mod tests {
                 "as given",
                 "d31 −20 %",
                 "d31 +20 %",
-                "tip mass ×0",
-                "tip mass ×2",
+                "tip mass 0 kg",
+                "tip mass 0.06 kg",
                 "damping 1 %",
                 "damping 2 %",
                 "hub boundary"
