@@ -12,6 +12,7 @@
 //!   [`write_sweep_plots`] its plots (also the merge's);
 //! - [`run_study`]: the whole chain on one study with its report.
 
+mod boundary;
 mod modes;
 pub mod optimize;
 pub(crate) mod sensitivity;
@@ -24,6 +25,7 @@ pub use crate::sim::{
     build_controller, closed_loop, composite_design, evaluate, layout_index, plant_and_modes,
     plant_model, simulate_model, EvalWorkspace, LoopRun, ObserverRun,
 };
+pub use boundary::boundary_note;
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use sensitivity::{sensitivity, variants};
 pub use simulate::{MAX_ROWS, STRAIN_POINTS};
