@@ -8,8 +8,10 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use sfm_place::model::{Layout, Study};
-use sfm_place::output::{merge_shards, run_sweep, SweepOptions};
-use sfm_place::placement::{Evaluator, Grid, MaximumKind, SweepSpec};
+use sfm_place::output::{
+    merge_digests, merge_shards, run_sweep, run_sweep_digest, SweepDigest, SweepOptions,
+};
+use sfm_place::placement::{Evaluator, Grid, MaximumKind, SweepSpec, SweepTable};
 use sfm_place::{Error, Result};
 
 /// Closed-form "frequencies" `f_k = f_k⁰ (1 + 0.1 Σ_i sin(k π (a_i + 0.02)/L))`, k = 1, 2,
@@ -588,4 +590,207 @@ fn reference_sweep_timing() {
         }
         assert_eq!(csv[0], csv[1]);
     }
+}
+
+/// Digest tests: a 3-pair grid at 20 mm on the default arm (680 layouts), the
+/// synthetic evaluator with a failing band (failed rows are counted, not kept) and a mode
+/// swap (NaN MAC where undefined).
+fn digest_case() -> (Study, SweepSpec, Synthetic) {
+    let study = Study::default();
+    let spec = SweepSpec::new(3, 0.02).with_mac(true).with_chunk(97);
+    let e = Synthetic {
+        fail: (0.1, 0.12),
+        swap_at: 0.3,
+        ..Synthetic::new()
+    };
+    (study, spec, e)
+}
+
+#[test]
+fn digest_matches_full_table_works() {
+    let (study, spec, e) = digest_case();
+    let full = tempfile::tempdir().unwrap();
+    let table = run_sweep(&study, &spec, &e, &opts(full.path()))
+        .unwrap()
+        .table;
+    // The in-memory table of a fresh run is the CSV read back, bit for bit.
+    let reread = SweepTable::read(&full.path().join("sweep.csv")).unwrap();
+    assert_eq!(reread.header, table.header);
+    assert_eq!(reread.starts, table.starts);
+    assert_eq!(reread.status, table.status);
+    let bits = |t: &SweepTable| {
+        t.values
+            .iter()
+            .map(|v| if v.is_nan() { u64::MAX } else { v.to_bits() })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&reread), bits(&table));
+    let d = run_sweep_digest(&study, &spec, &e, 7, &opts(full.path()))
+        .unwrap()
+        .digest;
+    let rows = table.rows();
+    assert!(rows > 500, "{rows} rows");
+    assert_eq!(d.done as usize, rows);
+    assert_eq!(
+        d.failed as usize,
+        table.status.iter().filter(|s| *s != "ok").count()
+    );
+    assert!(d.failed > 0);
+    for (c, cd) in d.columns.iter().enumerate() {
+        assert_eq!(cd.name, table.columns[c]);
+        // Independent reference: the finite values of the column in rank order.
+        let vals: Vec<(usize, f64)> = (0..rows)
+            .map(|r| (r, table.value(r, c)))
+            .filter(|(_, v)| v.is_finite())
+            .collect();
+        assert_eq!(cd.count as usize, vals.len());
+        let lo = vals.iter().map(|v| v.1).fold(f64::INFINITY, f64::min);
+        let hi = vals.iter().map(|v| v.1).fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(cd.min, Some(lo));
+        assert_eq!(cd.max, Some(hi));
+        // Mean: the naive sum differs from the exact one only by rounding (n·ε relative).
+        let naive = vals.iter().map(|v| v.1).sum::<f64>() / vals.len() as f64;
+        let mean = cd.mean.unwrap();
+        assert!(
+            (mean - naive).abs() <= 1e-12 * naive.abs().max(1.0),
+            "{mean} vs {naive}"
+        );
+        if cd.sense == "none" {
+            assert!(cd.best.is_empty() && cd.marginal.is_empty());
+            continue;
+        }
+        // Best K: sort (value, rank) by the sense, rank breaking ties.
+        let mut sorted = vals.clone();
+        if cd.sense == "max" {
+            sorted.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        } else {
+            sorted.sort_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)));
+        }
+        assert_eq!(cd.best.len(), 7);
+        for (b, (r, v)) in cd.best.iter().zip(&sorted) {
+            assert_eq!(b.rank as usize, *r);
+            assert_eq!(b.value, *v);
+            assert_eq!(b.placement, table.start(*r));
+        }
+        // Marginal best: brute force over the rows with pair p at a.
+        for p in 0..3 {
+            for (i, cell) in cd.marginal[p].iter().enumerate() {
+                let a = d.grid.grid().unwrap().position(i);
+                let mut want: Option<(usize, f64)> = None;
+                for &(r, v) in &vals {
+                    if (table.start(r)[p] - a).abs() > 1e-12 {
+                        continue;
+                    }
+                    let take = match want {
+                        None => true,
+                        Some((_, w)) => {
+                            if cd.sense == "max" {
+                                v > w
+                            } else {
+                                v < w
+                            }
+                        }
+                    };
+                    if take {
+                        want = Some((r, v));
+                    }
+                }
+                match (cell, want) {
+                    (None, None) => {}
+                    (Some(c), Some((r, v))) => {
+                        assert_eq!((c.rank as usize, c.value), (r, v), "pair {p} at {a}")
+                    }
+                    (c, w) => panic!("pair {p} at {a}: {c:?} vs {w:?}"),
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn digest_shards_threads_and_resume_equal_single_run_works() {
+    let (study, spec, e) = digest_case();
+    let one = tempfile::tempdir().unwrap();
+    let d1 = in_pool(1, || {
+        run_sweep_digest(&study, &spec, &e, 5, &opts(one.path())).unwrap()
+    });
+    let two = tempfile::tempdir().unwrap();
+    let d2 = in_pool(2, || {
+        run_sweep_digest(&study, &spec, &e, 5, &opts(two.path())).unwrap()
+    });
+    let reference = d1.digest.without_timing();
+    assert_eq!(d2.digest.without_timing(), reference);
+    assert_eq!(read(&d1.best_path), read(&d2.best_path));
+    assert_eq!(read(&d1.marginal_path), read(&d2.marginal_path));
+
+    // Shards (uneven, any order) merged: the same digest, bit for bit.
+    let sh = tempfile::tempdir().unwrap();
+    let mut files: Vec<PathBuf> = Vec::new();
+    for k in [4, 2, 1, 3] {
+        let o = SweepOptions {
+            shard: Some((k, 4)),
+            ..opts(sh.path())
+        };
+        files.push(
+            run_sweep_digest(&study, &spec, &e, 5, &o)
+                .unwrap()
+                .json_path,
+        );
+    }
+    let out = tempfile::tempdir().unwrap();
+    let m = merge_digests(&files, out.path()).unwrap();
+    assert_eq!(m.digest, reference);
+    assert_eq!(read(&m.best_path), read(&d1.best_path));
+    assert_eq!(read(&m.marginal_path), read(&d1.marginal_path));
+    assert_eq!(
+        SweepDigest::read(&m.json_path).unwrap(),
+        SweepDigest::read(&d1.json_path).unwrap().without_timing()
+    );
+    // A missing shard, a shard of another K: errors.
+    assert!(merge_digests(&files[..3], out.path()).is_err());
+    let other = tempfile::tempdir().unwrap();
+    let o = SweepOptions {
+        shard: Some((2, 4)),
+        ..opts(other.path())
+    };
+    let f2 = run_sweep_digest(&study, &spec, &e, 6, &o)
+        .unwrap()
+        .json_path;
+    let mixed = vec![files[2].clone(), f2, files[3].clone(), files[0].clone()];
+    assert!(matches!(
+        merge_digests(&mixed, out.path()).unwrap_err(),
+        Error::SweepFile { .. }
+    ));
+
+    // Interrupted after about two chunks (97 candidates each), resumed on 2 threads.
+    static CANCEL: AtomicBool = AtomicBool::new(false);
+    let ec = Synthetic {
+        cancel_after: 2 * 97 + 10,
+        cancel: Some(&CANCEL),
+        ..digest_case().2
+    };
+    let d = tempfile::tempdir().unwrap();
+    let o = SweepOptions {
+        cancel: Some(&CANCEL),
+        ..opts(d.path())
+    };
+    let err = in_pool(1, || {
+        run_sweep_digest(&study, &spec, &ec, 5, &o).unwrap_err()
+    });
+    assert!(matches!(err, Error::Interrupted));
+    // Stopped at a chunk end, every finished chunk folded in (the count of evaluations
+    // includes the MAC predecessors, so the chunk of the stop is not fixed here).
+    let saved = SweepDigest::read(&d.path().join("sweep.digest.json")).unwrap();
+    assert!(saved.done > 0 && saved.done % 97 == 0, "{}", saved.done);
+    assert!(saved.done < reference.done);
+    CANCEL.store(false, Ordering::SeqCst);
+    let o = SweepOptions {
+        resume: true,
+        ..opts(d.path())
+    };
+    let r = in_pool(2, || run_sweep_digest(&study, &spec, &e, 5, &o).unwrap());
+    assert_eq!(r.digest.timing.as_ref().unwrap().resumed_rows, saved.done);
+    assert_eq!(r.digest.without_timing(), reference);
+    // Resume with another K: refused.
+    assert!(run_sweep_digest(&study, &spec, &e, 9, &o).is_err());
 }

@@ -11,10 +11,14 @@
 
 mod files;
 mod journal;
+mod sweep_digest;
 mod sweep_file;
 mod sweep_merge;
 
 pub use files::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
 pub use journal::Journal;
+pub use sweep_digest::{
+    merge_digests, run_sweep_digest, ColumnDigest, DigestSummary, Ranked, SweepDigest,
+};
 pub use sweep_file::{format_sweep_f64, run_sweep, sweep_stem, SweepOptions, SweepSummary};
 pub use sweep_merge::merge_shards;

@@ -33,7 +33,7 @@ use crate::error::{Error, Result};
 use crate::model::Study;
 use crate::placement::{
     shard_range, sweep_rows, Evaluator, Grid, GridInfo, Observer, ReportContext, RowSink,
-    ShardInfo, Silent, SweepReport, SweepSpec, SweepTable, Timing,
+    ShardInfo, Silent, SweepReport, SweepSpec, SweepTable, TableSink, Timing,
 };
 
 /// How to run a sweep.
@@ -120,11 +120,14 @@ pub fn run_sweep<E: Evaluator>(
 
     let threads = rayon::current_num_threads();
     let total = end - start;
+    // A fresh run keeps its rows in memory as well (the values the CSV's round-trip text
+    // parses back to), so the summary needs no second pass over the file.
     let mut sink = CsvSink {
         file,
         path: &csv_path,
         point_text: &point_text,
         text: String::new(),
+        table: (done == 0).then(|| TableSink::new(&grid, &columns)),
     };
     let t0 = Instant::now();
     let run = sweep_rows(
@@ -138,6 +141,7 @@ pub fn run_sweep<E: Evaluator>(
         opts.cancel,
     );
     sink.file.sync_data().map_err(|e| Error::io(&csv_path, e))?;
+    let kept = sink.table.take();
     drop(sink);
     run?;
     let wall = t0.elapsed().as_secs_f64();
@@ -167,7 +171,10 @@ pub fn run_sweep<E: Evaluator>(
         timing: Some(timing),
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
     };
-    let table = SweepTable::read(&csv_path)?;
+    let table = match kept {
+        Some(t) => t.into_table(),
+        None => SweepTable::read(&csv_path)?,
+    };
     let report = SweepReport::from_table(&table, ctx)?;
     report.write(&json_path)?;
     Ok(SweepSummary {
@@ -184,17 +191,23 @@ struct CsvSink<'a> {
     path: &'a Path,
     point_text: &'a [String],
     text: String,
+    table: Option<TableSink<'a>>,
 }
 
 impl RowSink for CsvSink<'_> {
     fn accept(
         &mut self,
-        _rank: u64,
+        rank: u64,
         idx: &[usize],
         values: &[f64],
         status: Option<&str>,
     ) -> Result<()> {
         format_row(&mut self.text, idx, self.point_text, values, status);
+        if let Some(t) = &mut self.table {
+            // The status as the CSV holds it (one line).
+            let line = status.map(|m| m.replace(['\n', '\r'], " "));
+            t.accept(rank, idx, values, line.as_deref())?;
+        }
         Ok(())
     }
 

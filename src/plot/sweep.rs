@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use rayon::iter::{IntoParallelIterator, ParallelIterator};
 
 use super::common::{
     draw_err, draw_legend, init_fonts, pair_heat_map, tick_text, DrawResult, FONT, PALETTE,
@@ -47,14 +48,29 @@ pub fn plot_sweep(
             }
         }
         2 => {
-            for (c, name) in &freq {
-                let stem = name.strip_suffix("_hz").unwrap_or(name);
-                for ext in exts {
-                    let path = out_dir.join(format!("sweep_{stem}.{ext}"));
-                    render(&path, (900, 780), Figure::Map(table, report, *c, name))?;
-                    files.push(path);
-                }
-            }
+            // One map per column and format, rendered in parallel (each file is
+            // independent); the list keeps the column order.
+            let jobs: Vec<(PathBuf, usize, &str)> = freq
+                .iter()
+                .flat_map(|(c, name)| {
+                    let stem = name.strip_suffix("_hz").unwrap_or(name);
+                    exts.iter().map(move |ext| {
+                        (
+                            out_dir.join(format!("sweep_{stem}.{ext}")),
+                            *c,
+                            name.as_str(),
+                        )
+                    })
+                })
+                .collect();
+            let drawn: Result<Vec<PathBuf>> = jobs
+                .into_par_iter()
+                .map(|(path, c, name)| {
+                    render(&path, (900, 780), Figure::Map(table, report, c, name))?;
+                    Ok(path)
+                })
+                .collect();
+            files.extend(drawn?);
         }
         _ => {}
     }

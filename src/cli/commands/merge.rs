@@ -7,17 +7,18 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
-use sfm_place::output::merge_shards;
 use sfm_place::output::write_atomic;
+use sfm_place::output::{merge_digests, merge_shards, SweepDigest};
 use sfm_place::placement::SweepReport;
 
-use super::sweep::{print_summary, print_written, write_plots};
+use super::sweep::{print_digest, print_summary, print_written, write_plots};
 use crate::cli::args::GlobalArgs;
 
 /// Flags of `merge`.
 #[derive(Debug, Args)]
 pub struct MergeArgs {
-    /// The shard CSVs (`sweep.shard-K-of-N.csv`, any order), each with its `.json` beside it.
+    /// The shard CSVs (`sweep.shard-K-of-N.csv`, any order), each with its `.json` beside it;
+    /// or the shard digests (`sweep.shard-K-of-N.digest.json`) of `sweep --keep best:K`.
     #[arg(value_name = "FILES", required = true)]
     pub files: Vec<PathBuf>,
     /// Also write the plots as SVG.
@@ -27,6 +28,13 @@ pub struct MergeArgs {
 
 /// Runs `merge`.
 pub fn run(global: &GlobalArgs, args: &MergeArgs) -> anyhow::Result<()> {
+    if args
+        .files
+        .iter()
+        .all(|f| f.to_string_lossy().ends_with(".digest.json"))
+    {
+        return run_digests(global, args);
+    }
     let files: Vec<PathBuf> = args.files.iter().map(|f| f.with_extension("csv")).collect();
     let out = match &global.out {
         Some(o) => o.clone(),
@@ -46,6 +54,31 @@ pub fn run(global: &GlobalArgs, args: &MergeArgs) -> anyhow::Result<()> {
         outln!("merged {} shards", files.len());
         print_summary(&summary);
         print_written(&summary, &plots, &out, resolved.is_some());
+    }
+    Ok(())
+}
+
+/// Merges shard digests (`sweep --keep best:K --shard K/N`) into the unsharded digest.
+fn run_digests(global: &GlobalArgs, args: &MergeArgs) -> anyhow::Result<()> {
+    let out = match &global.out {
+        Some(o) => o.clone(),
+        None => {
+            let first = SweepDigest::read(&args.files[0])?;
+            PathBuf::from("results").join(first.study)
+        }
+    };
+    let resolved = resolved_study(&args.files)?;
+    let summary = merge_digests(&args.files, &out)?;
+    if let Some(text) = &resolved {
+        write_atomic(&out.join("study.resolved.toml"), text.as_bytes())?;
+    }
+    if !global.quiet {
+        outln!("merged {} shard digests", args.files.len());
+        print_digest(&summary);
+        outln!(
+            "wrote sweep.digest.json, sweep.best.csv, sweep.marginal.csv to {}",
+            out.display()
+        );
     }
     Ok(())
 }

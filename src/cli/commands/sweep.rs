@@ -15,7 +15,9 @@ use super::modes::MethodArg;
 use anyhow::Context as _;
 use clap::Args;
 use sfm_place::config::{study_to_toml, Needs, Overrides};
-use sfm_place::output::{run_sweep, sweep_stem, SweepOptions, SweepSummary};
+use sfm_place::output::{
+    run_sweep, run_sweep_digest, sweep_stem, DigestSummary, SweepDigest, SweepOptions, SweepSummary,
+};
 use sfm_place::placement::{
     column_sense, is_frequency_column, shard_range, CriteriaEvaluator, Criterion, FrequencySolver,
     MaximumKind, Sense, SweepSpec,
@@ -64,6 +66,12 @@ pub struct SweepArgs {
     /// automatic.
     #[arg(long, value_name = "N")]
     pub chunk: Option<usize>,
+    /// What to keep of the rows: `all` (the full `sweep.csv`, the default) or `best:K`
+    /// (the digest: the K best layouts per column, column statistics and the best value per
+    /// pair position, in `sweep.digest.json`, `sweep.best.csv`, `sweep.marginal.csv`; no
+    /// full CSV, no plots). Use `best:K` from three pairs at 1 mm on (millions of rows).
+    #[arg(long, value_name = "all|best:K", value_parser = parse_keep, default_value = "all")]
+    pub keep: Keep,
     /// Number of modes, i.e. frequency columns (overrides modes.count).
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub modes: Option<usize>,
@@ -89,6 +97,29 @@ pub fn parse_length(s: &str) -> Result<f64, String> {
         Ok(v) if v.is_finite() => Ok(v * scale),
         _ => Err(format!(
             "`{s}` is not a length; expected a number in m (e.g. 0.005) or with mm (5mm)"
+        )),
+    }
+}
+
+/// What a sweep keeps of its rows (`--keep`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Keep {
+    /// Every row, in `sweep.csv`.
+    All,
+    /// The digest with the K best rows per column.
+    Best(usize),
+}
+
+/// Parses `all` or `best:K` (K ≥ 1).
+pub fn parse_keep(s: &str) -> Result<Keep, String> {
+    let t = s.trim();
+    if t == "all" {
+        return Ok(Keep::All);
+    }
+    match t.strip_prefix("best:").map(|k| k.trim().parse::<usize>()) {
+        Some(Ok(k)) if k >= 1 => Ok(Keep::Best(k)),
+        _ => Err(format!(
+            "`{s}` is not a keep mode; expected `all` or `best:K` with K ≥ 1, e.g. best:100"
         )),
     }
 }
@@ -183,6 +214,37 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
             "s"
         },
     ));
+    if let Keep::Best(k) = args.keep {
+        return match run_sweep_digest(study, &spec, &evaluator, k, &opts) {
+            Ok(d) => {
+                if !ctx.quiet {
+                    print_digest(&d);
+                    outln!(
+                        "wrote {}, {}, {}, study.resolved.toml to {}",
+                        file_name(&d.json_path),
+                        file_name(&d.best_path),
+                        file_name(&d.marginal_path),
+                        ctx.out.display()
+                    );
+                }
+                Ok(())
+            }
+            Err(sfm_place::Error::Interrupted) => {
+                let json = ctx
+                    .out
+                    .join(format!("{}.digest.json", sweep_stem(args.shard)));
+                let done = SweepDigest::read(&json).map(|d| d.done).unwrap_or(0);
+                eprintln!(
+                    "interrupted: {done} of {} layouts are folded into {}",
+                    end - start,
+                    json.display()
+                );
+                eprintln!("resume with: {}", resume_command());
+                Err(sfm_place::Error::Interrupted.into())
+            }
+            Err(e) => Err(e.into()),
+        };
+    }
     let summary = match run_sweep(study, &spec, &evaluator, &opts) {
         Ok(s) => s,
         Err(sfm_place::Error::Interrupted) => {
@@ -423,6 +485,59 @@ pub fn print_summary(summary: &SweepSummary) {
     }
 }
 
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// Prints a digest: count, time, and per column its statistics and best layout.
+pub fn print_digest(summary: &DigestSummary) {
+    let d = &summary.digest;
+    match &d.timing {
+        Some(t) => outln!(
+            "{} layouts ({} evaluated{}) in {:.2} s: {:.0} layouts/s on {} thread{}; {} failed",
+            d.done,
+            t.evaluated,
+            if t.resumed_rows > 0 {
+                format!(", {} resumed", t.resumed_rows)
+            } else {
+                String::new()
+            },
+            t.wall_s,
+            t.layouts_per_s,
+            t.threads,
+            if t.threads == 1 { "" } else { "s" },
+            d.failed
+        ),
+        None => outln!("{} layouts; {} failed", d.done, d.failed),
+    }
+    let width = d.columns.iter().map(|c| c.name.len()).max().unwrap_or(0);
+    outln!("per column: range, mean, best layout:");
+    for c in &d.columns {
+        let (Some(lo), Some(hi), Some(mean)) = (c.min, c.max, c.mean) else {
+            outln!("  {:<width$}  no finite values", c.name);
+            continue;
+        };
+        let best = match c.best.first() {
+            Some(b) => format!(
+                "  {} {} at {}",
+                c.sense,
+                value_text(&c.name, b.value),
+                starts_text(&b.placement)
+            ),
+            None => String::new(),
+        };
+        outln!(
+            "  {:<width$}  [{}, {}] mean {}{best}",
+            c.name,
+            value_text(&c.name, lo),
+            value_text(&c.name, hi),
+            value_text(&c.name, mean)
+        );
+    }
+}
+
 /// Prints the files written.
 pub fn print_written(
     summary: &SweepSummary,
@@ -463,6 +578,15 @@ mod tests {
         assert!(parse_shard("0/2").is_err());
         assert!(parse_shard("2").is_err());
         assert!(parse_shard("a/b").is_err());
+    }
+
+    #[test]
+    fn parse_keep_works() {
+        assert_eq!(parse_keep("all"), Ok(Keep::All));
+        assert_eq!(parse_keep("best:100"), Ok(Keep::Best(100)));
+        assert!(parse_keep("best:0").is_err());
+        assert!(parse_keep("best").is_err());
+        assert!(parse_keep("top:3").is_err());
     }
 
     #[test]
