@@ -14,6 +14,10 @@
 #     OUT     output folder         (default: results/<study file name or paper>/sweep-slurm)
 #     PAIRS   pairs per layout      (default 2)
 #     STEP    grid step             (default 1mm)
+#     KEEP    `best:K` for large sweeps (three pairs and more at 1 mm): every task keeps the
+#             digest (K best layouts per column, statistics, best per pair position) in
+#             sweep.shard-K-of-N.digest.json instead of the full CSV; the merge joins the
+#             digests (default: empty, the full CSV)
 #     EXTRA   further sweep flags   (e.g. "--criteria max-freq,controllability")
 #     BIN     the binary            (default target/release/sfm-place)
 # A task that was killed (time limit, pre-emption) is rerun with --resume: it keeps its
@@ -40,10 +44,17 @@ if [[ -n "${STUDY:-}" ]]; then
 fi
 OUT=${OUT:-results/$name/sweep-slurm}
 export RAYON_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
+KEEP=${KEEP:-}
+keep_args=()
+shard_files=csv
+if [[ -n "$KEEP" ]]; then
+    keep_args=(--keep "$KEEP")
+    shard_files=digest.json
+fi
 
 if [[ "${1:-}" == "merge" ]]; then
     n=$SLURM_ARRAY_TASK_COUNT
-    "$BIN" "${study_args[@]}" --out "$OUT" merge "$OUT"/sweep.shard-*-of-"$n".csv
+    "$BIN" "${study_args[@]}" --out "$OUT" merge "$OUT"/sweep.shard-*-of-"$n".$shard_files
     exit 0
 fi
 
@@ -52,7 +63,7 @@ k=$((SLURM_ARRAY_TASK_ID + 1))
 n=$SLURM_ARRAY_TASK_COUNT
 # shellcheck disable=SC2086 # EXTRA is a list of flags
 "$BIN" "${study_args[@]}" --out "$OUT" --quiet sweep --pairs "$PAIRS" --step "$STEP" \
-    --shard "$k/$n" --resume $EXTRA
+    --shard "$k/$n" --resume "${keep_args[@]}" $EXTRA
 
 # The first task submits the merge, to run once every task of the array has succeeded.
 if [[ "$SLURM_ARRAY_TASK_ID" == "0" ]]; then
