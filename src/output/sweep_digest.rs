@@ -172,8 +172,8 @@ fn round_exact(partials: &[f64]) -> f64 {
     if n > 0 && ((lo < 0.0 && partials[n - 1] < 0.0) || (lo > 0.0 && partials[n - 1] > 0.0)) {
         let y = lo * 2.0;
         let x = hi + y;
-        // Exact comparison: does hi + 2·lo round back to the same double?
-        if y == x - hi {
+        // Exact comparison (bit equality; y ≠ 0 here): does hi + 2·lo round back to y?
+        if y.to_bits() == (x - hi).to_bits() {
             hi = x;
         }
     }
@@ -673,13 +673,14 @@ mod tests {
     #[test]
     fn exact_sum_matches_closed_forms_works() {
         // 1 + 1e100 + 1 − 1e100 = 2 exactly (naive summation gives 0).
-        assert_eq!(exact_sum(&[1.0, 1e100, 1.0, -1e100]), 2.0);
+        let same = |a: f64, b: f64| assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b}");
+        same(exact_sum(&[1.0, 1e100, 1.0, -1e100]), 2.0);
         // Σ 0.1 (ten times): the exact sum of the ten doubles 0.1 rounds to 1.0.
-        assert_eq!(exact_sum(&[0.1; 10]), 1.0);
+        same(exact_sum(&[0.1; 10]), 1.0);
         // 2⁵³ + 1 + 2⁻⁵⁰: half-way case decided by the tail (rounds up to 2⁵³ + 2).
         let t = 2f64.powi(53);
-        assert_eq!(exact_sum(&[t, 1.0, 2f64.powi(-50)]), t + 2.0);
-        assert_eq!(exact_sum(&[t, 1.0]), t);
+        same(exact_sum(&[t, 1.0, 2f64.powi(-50)]), t + 2.0);
+        same(exact_sum(&[t, 1.0]), t);
     }
 
     #[test]
@@ -698,7 +699,7 @@ mod tests {
         let ca = canonical(&a.iter().rev().copied().collect::<Vec<_>>());
         let cb = canonical(&b.iter().rev().copied().collect::<Vec<_>>());
         assert_eq!(ca, cb);
-        assert_eq!(round_exact(&a), round_exact(&b));
+        assert_eq!(round_exact(&a).to_bits(), round_exact(&b).to_bits());
         // Split in two halves, canonical of the concatenation: the same terms.
         let (l, r) = v.split_at(213);
         let (mut pl, mut pr) = (Vec::new(), Vec::new());
