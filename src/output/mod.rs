@@ -18,6 +18,7 @@ mod files;
 mod journal;
 mod simulation;
 mod summary;
+mod sweep_digest;
 mod sweep_file;
 mod sweep_merge;
 mod sweep_report;
@@ -29,6 +30,9 @@ pub use summary::{
     distance, find_row, ClosedLoopRun, FrontPoint, ModesSummary, OnePairSummary, OptimiseSummary,
     Parameters, ParetoFront, Point, SensitivityRow, Software, StudyPlan, StudySummary, Tradeoff,
     TwoPairSummary,
+};
+pub use sweep_digest::{
+    merge_digests, run_sweep_digest, ColumnDigest, DigestSummary, Ranked, SweepDigest,
 };
 pub use sweep_file::{format_sweep_f64, run_sweep, sweep_stem, SweepOptions, SweepSummary};
 pub use sweep_merge::merge_shards;

@@ -14,7 +14,7 @@ use std::sync::atomic::AtomicBool;
 use crate::config::study_to_toml;
 use crate::error::{Error, Param, Result};
 use crate::model::{ControllerKind, Study};
-use crate::output::{run_sweep, SweepOptions, SweepSummary};
+use crate::output::{run_sweep, run_sweep_digest, DigestSummary, SweepOptions, SweepSummary};
 use crate::placement::{
     shard_range, CriteriaEvaluator, Criterion, FrequencySolver, Grid, Observer, SweepSpec,
 };
@@ -140,6 +140,26 @@ impl SweepPlan {
             cancel,
         };
         run_sweep(study, &self.spec, &self.evaluator, &opts)
+    }
+
+    /// Runs the sweep into `out` keeping only its digest, the `keep` best layouts per
+    /// column (see [`run_sweep_digest`]); progress and cancellation as [`SweepPlan::run`].
+    pub fn run_digest(
+        &self,
+        study: &Study,
+        out: &Path,
+        keep: usize,
+        observer: Option<&dyn Observer>,
+        cancel: Option<&AtomicBool>,
+    ) -> Result<DigestSummary> {
+        let opts = SweepOptions {
+            out_dir: out.to_path_buf(),
+            resume: self.resume,
+            shard: self.shard,
+            observer,
+            cancel,
+        };
+        run_sweep_digest(study, &self.spec, &self.evaluator, keep, &opts)
     }
 }
 
