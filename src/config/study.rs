@@ -33,8 +33,9 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::model::{
     Actuator, Arm, Beam, Boundary, BrysonScales, ControlSettings, FastDesign, FastState, Hub,
-    IntegratorKind, KappaModel, Layout, LqrKind, LqrPreset, LqrSettings, MeshSettings, ModeCounts,
-    PiezoHubCoupling, PztSettings, SimulationSettings, SmcSettings, Study, Tip, TrajectorySettings,
+    IntegratorKind, KappaModel, Layout, Limits, LqrKind, LqrPreset, LqrSettings, MeshSettings,
+    ModeCounts, PiezoHubCoupling, PztSettings, SimulationSettings, SmcSettings, Study, Tip,
+    TrajectorySettings,
 };
 
 /// Text of the reference study `studies/paper.toml`, used when no `--study` is given.
@@ -94,6 +95,8 @@ pub struct StudyFile {
     pub simulation: SimulationFile,
     /// `[control]` with `[control.smc]`, `[control.lqr]`, `[control.pzt]`.
     pub control: ControlFile,
+    /// `[limits]`: bounds of a physically valid closed-loop run.
+    pub limits: Limits,
     /// TOML keys set by command-line overrides, with the flag that set them.
     #[serde(skip)]
     overridden: Vec<(&'static str, &'static str)>,
@@ -419,6 +422,7 @@ impl From<&Study> for StudyFile {
                     rate_gain: c.pzt.rate_gain,
                 },
             },
+            limits: s.limits,
             overridden: Vec::new(),
             set_keys: BTreeSet::new(),
         }
@@ -1061,6 +1065,9 @@ impl StudyFile {
             },
         };
 
+        for (key, reason) in self.limits.problems() {
+            c.push(key, reason);
+        }
         c.finish()?;
         Ok(Study {
             name,
@@ -1073,6 +1080,7 @@ impl StudyFile {
             trajectory,
             simulation,
             control,
+            limits: self.limits,
         })
     }
 }

@@ -10,8 +10,10 @@
 
 use crate::error::{Error, Result};
 
+mod limits;
 mod rig;
 mod settings;
+pub use limits::Limits;
 pub use rig::*;
 pub use settings::*;
 

@@ -1,7 +1,7 @@
 //! Checked settings of a study besides the arm itself (docs/formats.md#keys). Every `Default` is the
 //! reference study's value; the study file parser (`io::study`) fills these structs.
 
-use super::{Arm, Boundary, Layout};
+use super::{Arm, Boundary, Layout, Limits};
 use serde::{Deserialize, Serialize};
 
 /// Finite-element mesh settings (`[mesh]`).
@@ -319,6 +319,8 @@ pub struct Study {
     pub simulation: SimulationSettings,
     /// Controller settings.
     pub control: ControlSettings,
+    /// Bounds of a physically valid run (`[limits]`).
+    pub limits: Limits,
 }
 
 impl Default for Study {
@@ -334,6 +336,7 @@ impl Default for Study {
             trajectory: TrajectorySettings::default(),
             simulation: SimulationSettings::default(),
             control: ControlSettings::default(),
+            limits: Limits::default(),
         }
     }
 }

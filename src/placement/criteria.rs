@@ -34,8 +34,8 @@ use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::model::{Boundary, ControllerKind, Layout, Study};
-use crate::sim::Metrics;
-use crate::workflow::{evaluate, EvalWorkspace};
+use crate::sim::{Metrics, Validity};
+use crate::workflow::{evaluate_checked, EvalWorkspace};
 use nalgebra::DMatrix;
 
 /// A placement criterion (docs/simulation.md#placement-criteria).
@@ -130,7 +130,17 @@ pub struct CriteriaWorkspace {
     pub solver: ModalSolver,
     /// FE solver and simulator of the closed-loop and controllability criteria.
     pub eval: EvalWorkspace,
+    /// Status of the last row when it is kept but not `ok` (closed loop failed, invalid).
+    pub note: Option<String>,
 }
+
+/// Status prefix of a row whose closed-loop evaluation failed (its frequency,
+/// `max_freq` and controllability columns are kept, the closed-loop columns are empty).
+pub const CLOSED_LOOP_FAILED_PREFIX: &str = "closed loop failed: ";
+
+/// Status prefix of a row whose closed-loop run is outside the physical limits (its
+/// numbers are kept but never ranked as best).
+pub const INVALID_PREFIX: &str = "invalid: ";
 
 /// Frequencies plus any set of criteria of a layout (see the module docs).
 #[derive(Debug, Clone)]
@@ -236,11 +246,26 @@ impl CriteriaEvaluator {
     }
 
     /// The closed-loop metrics of `layout` with this evaluator's controller, or an error
-    /// when the sampled loop is unstable (see the module docs).
+    /// when the sampled loop is unstable (see the module docs) or the run is physically
+    /// invalid (`invalid: …`, see `sim::Validity`): such a layout is never ranked.
     pub fn metrics(&self, ws: &mut EvalWorkspace, layout: &Layout) -> Result<Metrics> {
-        let m = evaluate(&self.study, layout, self.controller, ws)?;
-        check_loop(&m)?;
+        let (m, v) = self.checked_metrics(ws, layout)?;
+        if !v.valid {
+            return Err(Error::Numerical(format!("{INVALID_PREFIX}{}", v.summary())));
+        }
         Ok(m)
+    }
+
+    /// The closed-loop metrics of `layout` and the run's physical validity, or an error
+    /// when the run fails or its sampled loop is unstable.
+    pub fn checked_metrics(
+        &self,
+        ws: &mut EvalWorkspace,
+        layout: &Layout,
+    ) -> Result<(Metrics, Validity)> {
+        let (m, v) = evaluate_checked(&self.study, layout, self.controller, ws)?;
+        check_loop(&m)?;
+        Ok((m, v))
     }
 
     /// The Hac–Liu index of `layout` (errors as [`CriteriaEvaluator::new`]).
@@ -337,6 +362,10 @@ impl Evaluator for CriteriaEvaluator {
         self.freq.shape_points()
     }
 
+    fn note(&self, ws: &mut CriteriaWorkspace) -> Option<String> {
+        ws.note.take()
+    }
+
     fn evaluate(
         &self,
         ws: &mut CriteriaWorkspace,
@@ -344,34 +373,50 @@ impl Evaluator for CriteriaEvaluator {
         values: &mut [f64],
         shapes: &mut [f64],
     ) -> Result<()> {
+        ws.note = None;
         let nf = self.freq.columns().len();
         self.freq
             .evaluate(&mut ws.solver, layout, &mut values[..nf], shapes)?;
+        ws.note = None;
         let mut col = nf;
         let mut metrics: Option<Metrics> = None;
+        let mut failed = false;
         for crit in &self.criteria {
             let v = match crit {
                 Criterion::MaxFreq => continue,
                 Criterion::Controllability => self.controllability(&mut ws.solver, layout)?,
                 Criterion::VibrationEnergy | Criterion::ResidualVibration => {
-                    if metrics.is_none() {
-                        let m = evaluate(&self.study, layout, self.controller, &mut ws.eval)?;
-                        check_loop(&m)?;
+                    if metrics.is_none() && !failed {
                         let nv = values.len();
-                        match m.loop_spectral_radius_after_stop {
-                            Some(after) if self.study.simulation.brake => {
-                                values[nv - 2] = m.loop_spectral_radius;
-                                values[nv - 1] = after;
+                        match self.checked_metrics(&mut ws.eval, layout) {
+                            Ok((m, validity)) => {
+                                match m.loop_spectral_radius_after_stop {
+                                    Some(after) if self.study.simulation.brake => {
+                                        values[nv - 2] = m.loop_spectral_radius;
+                                        values[nv - 1] = after;
+                                    }
+                                    _ => values[nv - 1] = m.loop_spectral_radius,
+                                }
+                                if !validity.valid {
+                                    ws.note =
+                                        Some(format!("{INVALID_PREFIX}{}", validity.summary()));
+                                }
+                                metrics = Some(m);
                             }
-                            _ => values[nv - 1] = m.loop_spectral_radius,
+                            Err(e) => {
+                                // Confined to the closed-loop columns: frequencies,
+                                // max_freq and controllability stay.
+                                let radii = if self.study.simulation.brake { 2 } else { 1 };
+                                values[nv - radii..].fill(f64::NAN);
+                                ws.note = Some(format!("{CLOSED_LOOP_FAILED_PREFIX}{e}"));
+                                failed = true;
+                            }
                         }
-                        metrics = Some(m);
                     }
-                    let m = metrics.as_ref().expect("metrics computed above");
-                    if *crit == Criterion::VibrationEnergy {
-                        m.j_vib
-                    } else {
-                        m.j_res
+                    match &metrics {
+                        None => f64::NAN,
+                        Some(m) if *crit == Criterion::VibrationEnergy => m.j_vib,
+                        Some(m) => m.j_res,
                     }
                 }
             };
@@ -385,6 +430,7 @@ impl Evaluator for CriteriaEvaluator {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::workflow::evaluate;
 
     #[test]
     fn criterion_names_work() {

@@ -39,6 +39,13 @@ pub trait Evaluator: Sync {
         0
     }
 
+    /// The status of the row just evaluated when [`Evaluator::evaluate`] returned `Ok`
+    /// but the row is not `ok` (e.g. its closed-loop columns failed, or its run is
+    /// physically invalid); `None`: `ok`. Taken from the workspace. Defaults to `None`.
+    fn note(&self, _ws: &mut Self::Workspace) -> Option<String> {
+        None
+    }
+
     /// Evaluates `layout` into `values` (len = number of columns). When `shapes` is not
     /// empty (len = `shape_modes · shape_points`), also writes mode k's sampled shape to
     /// `shapes[k·points .. (k+1)·points]`. An `Err` marks this candidate failed; the sweep

@@ -371,7 +371,7 @@ impl<W> Worker<W> {
             let shapes: &mut [f64] = &mut self.shape;
             match e.evaluate(&mut self.ws, &self.layout, vals, shapes) {
                 Ok(()) => {
-                    status[r] = None;
+                    status[r] = e.note(&mut self.ws);
                     for (k, m) in macs.iter_mut().enumerate() {
                         let cur = &self.shape[k * points..(k + 1) * points];
                         let old = &self.prev_shape[k * points..(k + 1) * points];

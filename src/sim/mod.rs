@@ -8,7 +8,9 @@
 //!   the per-sample loop;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
-//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise.
+//! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise;
+//! - [`Validity`], [`MoveCheck`], [`StrainProbes`]: the physical validity of a run (saturation,
+//!   tracking, small deflections, strain) and the feasibility of the move before it.
 
 mod actuator;
 mod exponential;
@@ -18,6 +20,7 @@ mod metrics;
 mod sensors;
 mod simulation;
 mod system;
+mod validity;
 
 pub use actuator::{observe, Actuator, Applied, Saturation};
 pub use exponential::Etdrk4;
@@ -27,3 +30,4 @@ pub use metrics::{Metrics, TimeHistory};
 pub use sensors::{NoiseSource, SensorBank};
 pub use simulation::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
 pub use system::PlantRhs;
+pub use validity::{Check, MoveCheck, RunExtremes, StrainProbes, Validity};

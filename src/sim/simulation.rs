@@ -29,6 +29,7 @@ use super::exponential::Etdrk4;
 use super::integrator::Rk4;
 use super::metrics::{Metrics, TimeHistory};
 use super::system::{Kernel, LoopRhs, PlantRhs, INTEGRALS};
+use super::validity::{RunExtremes, StrainProbes};
 use crate::control::Quintic;
 use crate::control::{Command, Controller, Observation};
 use crate::dynamics::ReducedModel;
@@ -227,6 +228,8 @@ pub struct Simulator {
     zc: Vec<f64>,
     mem: Vec<f64>,
     kernel: Kernel,
+    probes: Option<StrainProbes>,
+    extremes: RunExtremes,
 }
 
 /// Running extremes and sums of a run.
@@ -235,6 +238,8 @@ struct Tracker {
     max_error: f64,
     peak_tip: f64,
     residual_tip: f64,
+    peak_beam_strain: f64,
+    peak_patch_strain: f64,
 }
 
 const TIME_TOL: f64 = 1e-12;
@@ -243,6 +248,17 @@ impl Simulator {
     /// An empty simulator (buffers grow on first use).
     pub fn new() -> Self {
         Simulator::default()
+    }
+
+    /// Sets the strain probes whose peaks the next runs track (`None`: no strain).
+    pub fn set_strain_probes(&mut self, probes: Option<StrainProbes>) {
+        self.probes = probes;
+    }
+
+    /// The extremes of the last run beyond its [`Metrics`] (peak tip deflection, peak
+    /// strains when probes are set, torque and voltage saturation apart).
+    pub fn extremes(&self) -> RunExtremes {
+        self.extremes
     }
 
     /// Plant state `[θ, q, θ', q']` at the end of the last [`Simulator::run`].
@@ -328,6 +344,11 @@ impl Simulator {
             tr.max_error = tr.max_error.max(e);
             let w = self.kernel.tip(&self.x).abs();
             tr.peak_tip = tr.peak_tip.max(w);
+            if let Some(p) = &self.probes {
+                let (b, pz) = p.peaks(&self.x[1..]);
+                tr.peak_beam_strain = tr.peak_beam_strain.max(b);
+                tr.peak_patch_strain = tr.peak_patch_strain.max(pz);
+            }
             if residual {
                 tr.residual_tip = tr.residual_tip.max(w);
                 self.envelope.push((t1, w));
@@ -433,6 +454,9 @@ impl Simulator {
                 "etdrk4 needs at least one step per control period".to_string(),
             ));
         }
+        if let Some(p) = &self.probes {
+            assert_eq!(p.modes(), plant.modes(), "strain probes of another plant");
+        }
         self.size(plant);
         self.prepare_exponential(s);
         controller.reset();
@@ -455,7 +479,12 @@ impl Simulator {
             max_error: (s.trajectory.at(0.0).angle - self.x[0]).abs(),
             peak_tip: plant.tip_deflection(&self.x).abs(),
             residual_tip: 0.0,
+            ..Tracker::default()
         };
+        if let Some(p) = &self.probes {
+            (tr.peak_beam_strain, tr.peak_patch_strain) = p.peaks(&self.x[1..=n]);
+        }
+        let (mut n_sat_tau, mut n_sat_u) = (0usize, 0usize);
         let mut braked = false;
         let (mut j_qs, mut u2, mut peak_tau, mut peak_u) = (0.0, 0.0, 0.0f64, 0.0f64);
         let (mut n_sat, mut n_chatter) = (0usize, 0usize);
@@ -476,6 +505,8 @@ impl Simulator {
             let tau = self.applied.tau;
             self.u.copy_from_slice(&self.applied.u);
             n_sat += sat as usize;
+            n_sat_tau += (!braked && self.cmd.tau.abs() > s.max_torque) as usize;
+            n_sat_u += self.cmd.u.iter().any(|c| c.abs() > s.max_voltage) as usize;
             if let Some(pt) = prev_tau {
                 if pt * tau < 0.0 && (pt.abs() > quiet || tau.abs() > quiet) {
                     n_chatter += 1;
@@ -542,6 +573,14 @@ impl Simulator {
         let settling = match self.envelope.iter().rev().find(|(_, w)| *w > band) {
             Some(&(t, _)) => (t - te).max(0.0),
             None => 0.0,
+        };
+        self.extremes = RunExtremes {
+            peak_tip_m: tr.peak_tip,
+            peak_beam_strain: tr.peak_beam_strain,
+            peak_patch_strain: tr.peak_patch_strain,
+            torque_saturation: n_sat_tau as f64 / samples as f64,
+            voltage_saturation: n_sat_u as f64 / samples as f64,
+            strain_tracked: self.probes.is_some(),
         };
         let xi = &self.x[ns..];
         let mut m = Metrics {

@@ -15,8 +15,9 @@ pub(crate) mod study;
 
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use plant::{
-    build_controller, composite_design, evaluate, plant_and_modes, plant_model, simulate_model,
-    EvalWorkspace,
+    build_controller, composite_design, evaluate, evaluate_checked, move_check, plant_and_modes,
+    plant_model, simulate_checked, simulate_model, strain_probes, EvalWorkspace,
+    STRAIN_BEAM_POINTS, STRAIN_PATCH_POINTS,
 };
 pub use sensitivity::{sensitivity, variants, SensitivityRow};
 pub use simulate::{SimRun, SimulationReport, MAX_ROWS, STRAIN_POINTS};

@@ -8,7 +8,7 @@ use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
 use crate::fe::{ModalSolver, Modes};
 use crate::model::{Boundary, ControllerKind, Layout, Study};
-use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory};
+use crate::sim::{Metrics, MoveCheck, RunSettings, Simulator, StrainProbes, TimeHistory, Validity};
 
 /// The fast design of the composite controller of `study` for the plant `plant` (on its
 /// first `study.modes.count` modes).
@@ -65,6 +65,93 @@ pub fn simulate_model(
 ) -> Result<Metrics> {
     let mut c = build_controller(kind, study, plant)?;
     sim.run(plant, c.as_mut(), &RunSettings::from_study(study), history)
+}
+
+/// Points along the beam at which the surface strain is tracked (evenly spaced, ends
+/// included): 41, a 2.5 % pitch, fine enough for the curvature of the first few modes.
+pub const STRAIN_BEAM_POINTS: usize = 41;
+
+/// Points over each patch at which its outer-surface strain is tracked (ends and
+/// interior, evenly spaced): 5.
+pub const STRAIN_PATCH_POINTS: usize = 5;
+
+/// The strain probes of `plant` from its FE `modes` (see `sim::StrainProbes`): the beam
+/// surface `z = h_b/2` at [`STRAIN_BEAM_POINTS`] points, and each patch's outer surface
+/// `z = h_b/2 + h_p` at [`STRAIN_PATCH_POINTS`] points over its span (just inside its
+/// ends, where the curvature of the stiffer patch section applies).
+pub fn strain_probes(
+    study: &Study,
+    layout: &Layout,
+    plant: &ReducedModel,
+    modes: &Modes,
+) -> StrainProbes {
+    let n = plant.modes();
+    let length = study.arm.beam.length;
+    let hb2 = plant.half_thickness;
+    let zp = hb2 + study.arm.actuator.thickness;
+    let lp = study.arm.actuator.length;
+    let mut beam = Vec::with_capacity(STRAIN_BEAM_POINTS * n);
+    for j in 0..STRAIN_BEAM_POINTS {
+        let x = length * j as f64 / (STRAIN_BEAM_POINTS - 1) as f64;
+        beam.extend((0..n).map(|k| hb2 * modes.shape_at(k, x).curvature));
+    }
+    let mut patch = Vec::with_capacity(layout.pairs() * STRAIN_PATCH_POINTS * n);
+    let inset = 1e-6 * lp;
+    for &a in layout.starts() {
+        for j in 0..STRAIN_PATCH_POINTS {
+            let x = a + inset + (lp - 2.0 * inset) * j as f64 / (STRAIN_PATCH_POINTS - 1) as f64;
+            patch.extend((0..n).map(|k| zp * modes.shape_at(k, x).curvature));
+        }
+    }
+    StrainProbes::new(n, beam, patch)
+}
+
+/// The feasibility of the study's move on `plant` (rigid torque `J_0 max|θ̈_d|` against
+/// `control.max_torque`, see `sim::MoveCheck`).
+pub fn move_check(study: &Study, plant: &ReducedModel) -> MoveCheck {
+    let s = RunSettings::from_study(study);
+    MoveCheck::new(
+        plant.j0,
+        &s.trajectory,
+        s.max_torque,
+        study.limits.rigid_torque_fraction,
+    )
+}
+
+/// Runs `kind` on `plant` (projected from `modes` with `layout`) with strain tracking,
+/// and assesses the run's physical validity against `study.limits`.
+pub fn simulate_checked(
+    study: &Study,
+    layout: &Layout,
+    plant: &ReducedModel,
+    modes: &Modes,
+    kind: ControllerKind,
+    sim: &mut Simulator,
+    history: Option<&mut TimeHistory>,
+) -> Result<(Metrics, Validity)> {
+    sim.set_strain_probes(Some(strain_probes(study, layout, plant, modes)));
+    let r = simulate_model(study, plant, kind, sim, history);
+    sim.set_strain_probes(None);
+    let m = r?;
+    let v = Validity::assess(
+        &m,
+        &sim.extremes(),
+        study.arm.beam.length,
+        study.arm.beam.youngs_modulus,
+        &study.limits,
+    );
+    Ok((m, v))
+}
+
+/// [`evaluate`] with the run's physical validity (strain tracked).
+pub fn evaluate_checked(
+    study: &Study,
+    layout: &Layout,
+    controller: ControllerKind,
+    ws: &mut EvalWorkspace,
+) -> Result<(Metrics, Validity)> {
+    let (plant, modes) = plant_and_modes(study, layout, &mut ws.solver)?;
+    simulate_checked(study, layout, &plant, &modes, controller, &mut ws.sim, None)
 }
 
 /// Reusable buffers of [`evaluate`] (modal solver and simulator). One per thread.

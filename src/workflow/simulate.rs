@@ -30,8 +30,12 @@ use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
 use crate::output::{write_atomic, CsvTable};
-use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory, MARGINAL_RADIUS_TOL};
-use crate::workflow::{build_controller, composite_design, plant_and_modes};
+use crate::sim::{
+    Metrics, MoveCheck, RunSettings, Simulator, TimeHistory, Validity, MARGINAL_RADIUS_TOL,
+};
+use crate::workflow::{
+    build_controller, composite_design, move_check, plant_and_modes, strain_probes,
+};
 
 /// Default for the most rows of `simulation.csv` (besides the final state): the history
 /// records every `⌈samples / max_rows⌉`-th control sample.
@@ -65,6 +69,8 @@ pub struct SimRun {
     pub metrics: Metrics,
     /// Decimated time history.
     pub history: TimeHistory,
+    /// Physical validity of the run (`simulation.json` `validity`).
+    pub validity: Validity,
 }
 
 /// Everything `simulate` writes and prints.
@@ -194,15 +200,25 @@ impl SimulationReport {
         let every = samples.div_ceil(PLOT_ROWS).max(1);
         let csv_every = samples.div_ceil(max_rows.max(1)).max(1).div_ceil(every);
         let mut sim = Simulator::new();
+        sim.set_strain_probes(Some(strain_probes(study, &study.layout, &plant, &modes)));
+        let moves: MoveCheck = move_check(study, &plant);
         let mut one = |kind: ControllerKind| -> Result<SimRun> {
             let mut c =
                 build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
             let mut history = TimeHistory::new(every);
             let metrics = sim.run(&plant, c.as_mut(), &settings, Some(&mut history))?;
+            let validity = Validity::assess(
+                &metrics,
+                &sim.extremes(),
+                study.arm.beam.length,
+                study.arm.beam.youngs_modulus,
+                &study.limits,
+            );
             Ok(SimRun {
                 controller: kind,
                 metrics,
                 history,
+                validity,
             })
         };
         let main = one(controller)?;
@@ -211,7 +227,15 @@ impl SimulationReport {
             .as_ref()
             .map(|d| d.warnings.clone())
             .unwrap_or_default();
+        warnings.extend(moves.warning());
         for r in std::iter::once(&main).chain(compare.as_ref()) {
+            if !r.validity.valid {
+                warnings.push(format!(
+                    "{}: run outside the physical limits ([limits]): {}",
+                    r.controller,
+                    r.validity.summary()
+                ));
+            }
             let rho = r.metrics.loop_spectral_radius;
             // Radii up to 1 + MARGINAL_RADIUS_TOL are marginal, not unstable (an undamped arm
             // that no input reaches after a braked stop): the margin of the sweeps' check.
@@ -358,12 +382,14 @@ impl SimulationReport {
             "brake": self.brake,
             "warnings": self.warnings,
             "metrics": metrics(&self.main.metrics),
+            "validity": self.main.validity,
         });
         if let Some(c) = &self.compare {
             v["compare"] = json!({
                 "controller": c.controller.to_string(),
                 "loop_spectral_radius": c.metrics.loop_spectral_radius,
                 "metrics": metrics(&c.metrics),
+                "validity": c.validity,
             });
         }
         v

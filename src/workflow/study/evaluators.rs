@@ -30,6 +30,9 @@ impl<E: Evaluator> Evaluator for Counted<'_, E> {
     fn shape_points(&self) -> usize {
         self.inner.shape_points()
     }
+    fn note(&self, ws: &mut E::Workspace) -> Option<String> {
+        self.inner.note(ws)
+    }
     fn evaluate(
         &self,
         ws: &mut E::Workspace,
@@ -71,6 +74,9 @@ impl Evaluator for WithControllability {
     }
     fn shape_points(&self) -> usize {
         self.main.shape_points()
+    }
+    fn note(&self, ws: &mut CriteriaWorkspace) -> Option<String> {
+        self.main.note(ws)
     }
     fn evaluate(
         &self,

@@ -1,0 +1,376 @@
+//! Physical validity of a closed-loop run, and the feasibility of the move before it.
+//!
+//! A run's numbers only mean something while the arm model holds and the hardware
+//! survives the run. [`Validity::assess`] checks a finished run against
+//! [`Limits`](crate::model::Limits):
+//!
+//! - saturation: the fraction of control samples with the hub torque at `τ_max`, and with
+//!   any PZT voltage at `U_max` (counted by the driver from the controller's command);
+//! - tracking: the final error |e(T)| and the peak error max |e|;
+//! - small deflections: the peak tip deflection max |w_tip| against `ratio · L`;
+//! - strain: the peak surface strain of the beam and at the patches' outer surfaces.
+//!   Bending strain at distance `z` from the neutral axis is `ε = z w''(x)`, and with the
+//!   assumed modes `w(x, t) = Σ_k φ_k(x) q_k(t)`,
+//!
+//!   `ε(x, z, t) = z Σ_k φ_k''(x) q_k(t)`,
+//!
+//!   with `z = h_b/2` on the beam surface and `z = h_b/2 + h_p` on a patch's outer surface
+//!   (the pairs are symmetric about the mid-plane, so the neutral axis stays there).
+//!   [`StrainProbes`] holds `z φ_k''(x_j)` at a set of points (rows) per mode; the driver
+//!   takes the peak of `|Σ_k c_jk q_k|` over the points after every integrator sub-step.
+//!
+//! Before anything is simulated, [`MoveCheck`] bounds the move itself: the rigid-body
+//! torque of the desired motion is `J_0 θ̈_d(t)` (J_0 the arm's total inertia about the
+//! hub), and the quintic `θ_d = θ_0 + Δ (10 s³ − 15 s⁴ + 6 s⁵)`, `s = t/t_e`, has
+//! `θ̈_d = Δ/t_e² (60 s − 180 s² + 120 s³)`, largest in magnitude at `s = 1/2 ∓ √3/6`:
+//! `max|θ̈_d| = (10√3/3) |Δ| / t_e²`. When `J_0 max|θ̈_d|` exceeds
+//! `fraction · τ_max`, the move is flagged, and since that torque scales as `1/t_e²`
+//! the move time that brings it to the bound is
+//! `t_e' = t_e √(J_0 max|θ̈_d| / (fraction · τ_max))`.
+
+use super::Metrics;
+use crate::control::Quintic;
+use crate::model::Limits;
+use serde::Serialize;
+
+/// Strain per unit modal coordinate at a set of points: `c_jk = z_j φ_k''(x_j)`, one row
+/// per point (the beam surface points and the patch surface points apart).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct StrainProbes {
+    modes: usize,
+    beam: Vec<f64>,
+    patch: Vec<f64>,
+}
+
+impl StrainProbes {
+    /// Probes over `modes` modes: `beam` and `patch` hold rows of `modes` coefficients
+    /// (strain per unit q_k) each.
+    #[track_caller]
+    pub fn new(modes: usize, beam: Vec<f64>, patch: Vec<f64>) -> Self {
+        assert!(
+            modes > 0 && beam.len() % modes == 0 && patch.len() % modes == 0,
+            "strain probe rows must have one coefficient per mode"
+        );
+        StrainProbes { modes, beam, patch }
+    }
+
+    /// Number of modes of a row.
+    pub fn modes(&self) -> usize {
+        self.modes
+    }
+
+    /// The peak |strain| over the beam rows and over the patch rows for the modal
+    /// coordinates `q` (the first [`StrainProbes::modes`] are used; missing ones are 0).
+    pub fn peaks(&self, q: &[f64]) -> (f64, f64) {
+        let n = self.modes.min(q.len());
+        let peak = |rows: &[f64]| {
+            rows.chunks_exact(self.modes)
+                .map(|r| r[..n].iter().zip(q).map(|(c, q)| c * q).sum::<f64>().abs())
+                .fold(0.0, f64::max)
+        };
+        (peak(&self.beam), peak(&self.patch))
+    }
+}
+
+/// The extremes of a run that the [`Metrics`] do not carry, for [`Validity::assess`].
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct RunExtremes {
+    /// Peak |w_tip| over the sub-steps (m).
+    pub peak_tip_m: f64,
+    /// Peak |ε| at the beam surface (-); 0 without [`StrainProbes`].
+    pub peak_beam_strain: f64,
+    /// Peak |ε| at a patch's outer surface (-); 0 without [`StrainProbes`].
+    pub peak_patch_strain: f64,
+    /// Fraction of control samples whose commanded |τ| exceeded τ_max.
+    pub torque_saturation: f64,
+    /// Fraction of control samples with some commanded |U_i| above U_max.
+    pub voltage_saturation: f64,
+    /// Whether strain was tracked (probes were set).
+    pub strain_tracked: bool,
+}
+
+/// One checked quantity of a run: its value, its bound, and whether it is inside.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Check {
+    /// What is checked, e.g. `tip deflection`.
+    pub name: &'static str,
+    /// The run's value (unit as `unit`).
+    pub value: f64,
+    /// The bound.
+    pub limit: f64,
+    /// Unit of `value` and `limit` (`m`, `rad`, `-`, `µε`).
+    pub unit: &'static str,
+    /// How the bound was set, e.g. `0.1 L`.
+    pub basis: String,
+    /// `value ≤ limit`.
+    pub ok: bool,
+}
+
+/// The physical validity of one closed-loop run (`simulation.json` `validity`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Validity {
+    /// Every check, in a fixed order (saturation, tracking, deflection, strain).
+    pub checks: Vec<Check>,
+    /// True when every check passed.
+    pub valid: bool,
+}
+
+impl Validity {
+    /// Checks the run with `metrics` and `extremes` on a beam of length `beam_length` (m)
+    /// and Young's modulus `beam_modulus` (Pa) against `limits`.
+    pub fn assess(
+        metrics: &Metrics,
+        extremes: &RunExtremes,
+        beam_length: f64,
+        beam_modulus: f64,
+        limits: &Limits,
+    ) -> Self {
+        let check = |name, value: f64, limit: f64, unit, basis: String| Check {
+            name,
+            value,
+            limit,
+            unit,
+            basis,
+            // NaN values fail.
+            ok: value <= limit,
+        };
+        let mut checks = vec![
+            check(
+                "torque saturation",
+                extremes.torque_saturation,
+                limits.max_torque_saturation,
+                "-",
+                "limits.max_torque_saturation".into(),
+            ),
+            check(
+                "voltage saturation",
+                extremes.voltage_saturation,
+                limits.max_voltage_saturation,
+                "-",
+                "limits.max_voltage_saturation".into(),
+            ),
+            check(
+                "final tracking error",
+                metrics.final_error_rad,
+                limits.max_final_error,
+                "rad",
+                "limits.max_final_error".into(),
+            ),
+            check(
+                "peak tracking error",
+                metrics.max_error_rad,
+                limits.max_peak_error,
+                "rad",
+                "limits.max_peak_error".into(),
+            ),
+            check(
+                "tip deflection",
+                extremes.peak_tip_m,
+                limits.tip_deflection_ratio * beam_length,
+                "m",
+                format!("{} L", limits.tip_deflection_ratio),
+            ),
+        ];
+        if extremes.strain_tracked {
+            checks.push(check(
+                "beam surface strain",
+                extremes.peak_beam_strain * 1e6,
+                limits.beam_strain(beam_modulus) * 1e6,
+                "µε",
+                format!(
+                    "{} σ_y/E_b, σ_y = {:.3e} Pa",
+                    limits.beam_strain_fraction, limits.beam_yield_stress
+                ),
+            ));
+            checks.push(check(
+                "patch surface strain",
+                extremes.peak_patch_strain * 1e6,
+                limits.patch_strain * 1e6,
+                "µε",
+                "limits.patch_strain".into(),
+            ));
+        }
+        let valid = checks.iter().all(|c| c.ok);
+        Validity { checks, valid }
+    }
+
+    /// The failed checks, e.g. `tip deflection 0.26 m > 0.08 m (0.1 L)`, joined by `; `
+    /// (empty when valid).
+    pub fn summary(&self) -> String {
+        self.checks
+            .iter()
+            .filter(|c| !c.ok)
+            .map(|c| {
+                format!(
+                    "{} {:.3} {} > {:.3} {} ({})",
+                    c.name, c.value, c.unit, c.limit, c.unit, c.basis
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    }
+}
+
+/// The move's rigid-body torque against the torque limit, checked before a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MoveCheck {
+    /// `J_0 max|θ̈_d|` (N m).
+    pub rigid_torque_nm: f64,
+    /// `control.max_torque` τ_max (N m).
+    pub max_torque_nm: f64,
+    /// `rigid_torque_nm / max_torque_nm`.
+    pub fraction: f64,
+    /// The allowed fraction (`limits.rigid_torque_fraction`).
+    pub allowed_fraction: f64,
+    /// The move time t_e (s).
+    pub t_end: f64,
+    /// The move time at which the rigid torque equals the allowed fraction of τ_max (s);
+    /// above `t_end` when the move is too fast.
+    pub advised_t_end: f64,
+}
+
+impl MoveCheck {
+    /// The peak acceleration of the quintic `trajectory`: `(10√3/3) |Δθ| / t_e²` (rad/s²).
+    pub fn peak_acceleration(trajectory: &Quintic) -> f64 {
+        10.0 * 3f64.sqrt() / 3.0 * (trajectory.theta_end - trajectory.theta0).abs()
+            / (trajectory.t_end * trajectory.t_end)
+    }
+
+    /// The check of `trajectory` on an arm of total hub inertia `j0` (kg m²) with torque
+    /// limit `max_torque` (N m) and allowed fraction `allowed_fraction`.
+    pub fn new(j0: f64, trajectory: &Quintic, max_torque: f64, allowed_fraction: f64) -> Self {
+        let rigid = j0 * Self::peak_acceleration(trajectory);
+        let fraction = rigid / max_torque;
+        MoveCheck {
+            rigid_torque_nm: rigid,
+            max_torque_nm: max_torque,
+            fraction,
+            allowed_fraction,
+            t_end: trajectory.t_end,
+            advised_t_end: trajectory.t_end * (fraction / allowed_fraction).sqrt(),
+        }
+    }
+
+    /// True when the rigid torque is within the allowed fraction of τ_max.
+    pub fn is_feasible(&self) -> bool {
+        self.fraction <= self.allowed_fraction
+    }
+
+    /// The warning with the advice, or `None` when feasible.
+    pub fn warning(&self) -> Option<String> {
+        (!self.is_feasible()).then(|| {
+            format!(
+                "move too fast for the arm: its rigid-body torque J_0 max|θ̈_d| = {:.3} N m is \
+                 {:.0} % of control.max_torque = {} N m (allowed {:.0} %, \
+                 limits.rigid_torque_fraction); lengthen trajectory.t_end from {} s to at \
+                 least {:.3} s (the torque scales as 1/t_end²)",
+                self.rigid_torque_nm,
+                100.0 * self.fraction,
+                self.max_torque_nm,
+                100.0 * self.allowed_fraction,
+                self.t_end,
+                self.advised_t_end.ceil_to(3),
+            )
+        })
+    }
+}
+
+/// Rounding up to a number of decimals (so that the advised move time clears the flag).
+trait CeilTo {
+    fn ceil_to(self, decimals: i32) -> f64;
+}
+
+impl CeilTo for f64 {
+    fn ceil_to(self, decimals: i32) -> f64 {
+        let s = 10f64.powi(decimals);
+        (self * s).ceil() / s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The closed-form peak acceleration against the quintic's own acceleration sampled on
+    /// 200 001 points: the sampled maximum is below the peak by O(h²) ≈ 1e-9 relative.
+    #[test]
+    fn peak_acceleration_works() {
+        let q = Quintic {
+            theta0: 0.2,
+            theta_end: -1.1,
+            t_end: 1.7,
+        };
+        let n = 200_000;
+        let sampled = (0..=n)
+            .map(|i| q.at(q.t_end * i as f64 / n as f64).accel.abs())
+            .fold(0.0, f64::max);
+        let exact = MoveCheck::peak_acceleration(&q);
+        assert!(
+            (sampled - exact).abs() < 1e-8 * exact,
+            "{sampled} vs {exact}"
+        );
+    }
+
+    /// The advised move time brings the rigid torque to the allowed fraction exactly
+    /// (torque ∝ 1/t_e²), and the rounded-up advice clears the flag.
+    #[test]
+    fn move_check_advice_works() {
+        let q = Quintic {
+            theta0: 0.0,
+            theta_end: 1.0,
+            t_end: 0.5,
+        };
+        let c = MoveCheck::new(0.3, &q, 5.0, 0.5);
+        // 0.3 · 5.7735 · 1 / 0.25 = 6.928 N m > 2.5 N m.
+        assert!(!c.is_feasible());
+        assert!(c.warning().unwrap().contains("trajectory.t_end"));
+        let slower = Quintic {
+            t_end: c.advised_t_end,
+            ..q
+        };
+        let c2 = MoveCheck::new(0.3, &slower, 5.0, 0.5);
+        assert!((c2.fraction - 0.5).abs() < 1e-12);
+        let rounded = Quintic {
+            t_end: c.advised_t_end.ceil_to(3),
+            ..q
+        };
+        assert!(MoveCheck::new(0.3, &rounded, 5.0, 0.5).is_feasible());
+    }
+
+    /// Peaks over rows: |Σ c q| per row, max over rows, beam and patch apart.
+    #[test]
+    fn strain_probe_peaks_work() {
+        let p = StrainProbes::new(2, vec![1.0, 2.0, -3.0, 0.5], vec![0.25, 0.0]);
+        let (b, pt) = p.peaks(&[1.0, -1.0]);
+        assert!((b - 3.5).abs() < 1e-15);
+        assert!((pt - 0.25).abs() < 1e-15);
+    }
+
+    /// A run beyond the deflection bound is invalid and says so in the summary.
+    #[test]
+    fn validity_assess_captures_errors() {
+        let m = Metrics {
+            final_error_rad: 1e-4,
+            max_error_rad: 0.01,
+            ..Metrics::default()
+        };
+        let mut x = RunExtremes {
+            peak_tip_m: 0.26,
+            ..RunExtremes::default()
+        };
+        let v = Validity::assess(&m, &x, 0.8, 25e9, &Limits::default());
+        assert!(!v.valid);
+        let s = v.summary();
+        assert!(
+            s.contains("tip deflection 0.260 m > 0.080 m (0.1 L)"),
+            "{s}"
+        );
+        x.peak_tip_m = 0.01;
+        x.strain_tracked = true;
+        x.peak_patch_strain = 1400e-6;
+        let v = Validity::assess(&m, &x, 0.8, 25e9, &Limits::default());
+        assert!(!v.valid && v.summary().starts_with("patch surface strain 1400.000 µε"));
+        x.peak_patch_strain = 100e-6;
+        assert!(Validity::assess(&m, &x, 0.8, 25e9, &Limits::default()).valid);
+    }
+}
