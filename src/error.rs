@@ -111,6 +111,20 @@ pub enum Error {
         /// What does not fit.
         reason: String,
     },
+    /// No candidate of a sweep or an optimisation has a valid closed-loop run (every
+    /// one failed or is outside the physical limits); the result files are written.
+    /// Exit status 3.
+    #[error("no valid closed-loop run among {candidates} candidates ({failed} failed, {invalid} outside the physical limits); first: {first}")]
+    NoValidClosedLoop {
+        /// Candidates evaluated.
+        candidates: usize,
+        /// Closed-loop evaluations that failed (unstable loop, diverged run, design).
+        failed: usize,
+        /// Runs outside `[limits]`.
+        invalid: usize,
+        /// The first problem's status.
+        first: String,
+    },
     /// Drawing a plot failed.
     #[error("{path}: plot failed: {reason}")]
     Plot {

@@ -38,8 +38,17 @@ pub fn run() -> anyhow::Result<ExitCode> {
 }
 
 /// Exit status for an error: 130 when interrupted (Ctrl-C, work saved), 2 when bad input
-/// caused it (a study value, a flag), else 1.
+/// caused it (a study value, a flag), 3 when no candidate of a sweep or an optimisation has
+/// a valid closed-loop run (the files are written), else 1.
 pub fn exit_status(err: &anyhow::Error) -> u8 {
+    if err.chain().any(|e| {
+        matches!(
+            e.downcast_ref(),
+            Some(sfm_place::Error::NoValidClosedLoop { .. })
+        )
+    }) {
+        return 3;
+    }
     if err
         .chain()
         .any(|e| matches!(e.downcast_ref(), Some(sfm_place::Error::Interrupted)))

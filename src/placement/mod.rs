@@ -17,7 +17,8 @@ mod report;
 mod sweep;
 
 pub use criteria::{
-    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, MARGINAL_RADIUS_TOL,
+    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, CLOSED_LOOP_FAILED_PREFIX,
+    INVALID_PREFIX, MARGINAL_RADIUS_TOL,
 };
 pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
@@ -29,8 +30,8 @@ pub use optimise::{
 pub use pareto::{dominates, pareto_front};
 pub use progress::{Observer, Silent};
 pub use report::{
-    local_maxima_of, temp_path, write_atomic, BestEntry, GridInfo, LocalMaximum, MacFlag,
-    MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport, SweepTable,
-    Timing, MAC_THRESHOLD,
+    is_closed_loop_column, local_maxima_of, temp_path, write_atomic, BestEntry, ClosedLoopSummary,
+    GridInfo, LocalMaximum, MacFlag, MaximumKind, ModeIdentity, PlacementRule, ReportContext,
+    ShardInfo, SweepReport, SweepTable, Timing, MAC_THRESHOLD,
 };
 pub use sweep::{sweep_rows, RowSink, SweepColumns, SweepSpec, TableSink};

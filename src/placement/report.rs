@@ -11,6 +11,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::criteria::INVALID_PREFIX;
 use super::enumerate::Grid;
 use super::evaluator::{column_sense, is_frequency_column, Sense};
 use crate::error::{Error, Result};
@@ -291,6 +292,9 @@ pub struct SweepReport {
     pub rows: usize,
     /// Rows whose status is not `ok`.
     pub failed: usize,
+    /// The closed-loop columns' outcome (when the sweep has closed-loop criteria).
+    #[serde(default)]
+    pub closed_loop: Option<ClosedLoopSummary>,
     /// Timing of the run that wrote the file (absent if unknown).
     pub timing: Option<Timing>,
     /// Best candidate per column with a sense.
@@ -309,6 +313,57 @@ pub struct SweepReport {
     pub mode_identity: Option<ModeIdentity>,
     /// Set for a shard's own summary.
     pub shard: Option<ShardInfo>,
+}
+
+/// How the closed-loop evaluations of a sweep went (`sweep.json` `closed_loop`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClosedLoopSummary {
+    /// Rows whose closed-loop run is `ok` (stable and within the physical limits).
+    pub valid: usize,
+    /// Rows whose closed-loop evaluation failed (status `closed loop failed: …`; their
+    /// frequency columns are kept).
+    pub failed: usize,
+    /// Rows whose run is outside the physical limits (status `invalid: …`; kept, never
+    /// ranked).
+    pub invalid: usize,
+    /// True when no row has a valid closed-loop run: the sweep exits with status 3.
+    pub none_valid: bool,
+    /// The status of the first failed or invalid row (the cause, for the summary).
+    pub first_problem: Option<String>,
+}
+
+impl ClosedLoopSummary {
+    /// The summary of the statuses of a sweep with closed-loop columns.
+    pub fn from_statuses<'a>(status: impl IntoIterator<Item = &'a str>) -> Self {
+        let (mut valid, mut failed, mut invalid) = (0, 0, 0);
+        let mut first_problem = None;
+        for s in status {
+            if s == "ok" {
+                valid += 1;
+                continue;
+            }
+            if s.starts_with(INVALID_PREFIX) {
+                invalid += 1;
+            } else {
+                failed += 1;
+            }
+            if first_problem.is_none() {
+                first_problem = Some(s.to_string());
+            }
+        }
+        ClosedLoopSummary {
+            valid,
+            failed,
+            invalid,
+            none_valid: valid == 0,
+            first_problem,
+        }
+    }
+}
+
+/// True for the columns of the closed-loop run (`j_vib`, `j_res`, `loop_radius*`).
+pub fn is_closed_loop_column(name: &str) -> bool {
+    name == "j_vib" || name == "j_res" || name.starts_with("loop_radius")
 }
 
 /// Everything of a [`SweepReport`] that the table does not hold.
@@ -340,10 +395,12 @@ impl SweepReport {
             let Some(sense) = column_sense(name) else {
                 continue;
             };
+            let closed_loop = is_closed_loop_column(name);
             let mut arg: Option<(usize, f64)> = None;
             for r in 0..rows {
                 let v = table.value(r, c);
-                if v.is_nan() {
+                // A physically invalid run keeps its numbers but is never the best.
+                if v.is_nan() || (closed_loop && table.status[r].starts_with(INVALID_PREFIX)) {
                     continue;
                 }
                 let better = match (arg, sense) {
@@ -464,6 +521,11 @@ impl SweepReport {
             shape_points: ctx.shape_points,
             rows,
             failed,
+            closed_loop: table
+                .header
+                .iter()
+                .any(|c| is_closed_loop_column(c))
+                .then(|| ClosedLoopSummary::from_statuses(table.status.iter().map(String::as_str))),
             timing: ctx.timing,
             best,
             local_maxima,

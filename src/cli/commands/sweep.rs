@@ -205,6 +205,35 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         print_summary(&summary);
         print_written(&summary, &plots, &ctx.out, true);
     }
+    closed_loop_outcome(&summary.report)
+}
+
+/// Says on stderr how the closed-loop evaluations went when some were not valid, and
+/// errors with [`sfm_place::Error::NoValidClosedLoop`] (exit status 3) when none was (not
+/// for a shard, whose slice is partial).
+pub fn closed_loop_outcome(report: &sfm_place::placement::SweepReport) -> anyhow::Result<()> {
+    let Some(c) = &report.closed_loop else {
+        return Ok(());
+    };
+    if c.failed + c.invalid > 0 {
+        eprintln!(
+            "warning: closed loop: {} valid, {} failed, {} outside the physical limits ([limits]) of {} rows; first: {}",
+            c.valid,
+            c.failed,
+            c.invalid,
+            report.rows,
+            c.first_problem.as_deref().unwrap_or("")
+        );
+    }
+    if c.none_valid && report.shard.is_none() {
+        return Err(sfm_place::Error::NoValidClosedLoop {
+            candidates: report.rows,
+            failed: c.failed,
+            invalid: c.invalid,
+            first: c.first_problem.clone().unwrap_or_default(),
+        }
+        .into());
+    }
     Ok(())
 }
 
