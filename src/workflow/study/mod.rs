@@ -538,10 +538,18 @@ pub fn run_study(
 /// Frequency-based against closed-loop placement on the two-pair grid.
 fn tradeoff(table: &SweepTable, two: &TwoPairSummary) -> Result<Tradeoff> {
     let get = |c: &str| {
-        two.best
-            .get(c)
-            .cloned()
-            .ok_or_else(|| Error::Numerical(format!("no layout of the two-pair sweep has `{c}`")))
+        two.best.get(c).cloned().ok_or_else(|| {
+            // Say why: the first row that is not `ok` (e.g. every closed loop failed).
+            let cause = table
+                .status
+                .iter()
+                .find(|s| s.as_str() != "ok")
+                .map(|s| format!("; first row not ok: {s}"))
+                .unwrap_or_default();
+            Error::Numerical(format!(
+                "no valid layout of the two-pair sweep has `{c}`{cause}"
+            ))
+        })
     };
     let mf = get("max_freq")?;
     let jv = get("j_vib")?;
