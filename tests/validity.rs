@@ -198,8 +198,8 @@ fn strain_formula_matches_static_cantilever_works() {
     // modes, whose mass matrix includes the tip mass, which does not matter statically.
     let mut eps = 0.0;
     let hz = modes.frequencies_hz();
-    for k in 0..modes.count() {
-        let w = 2.0 * std::f64::consts::PI * hz[k];
+    for (k, f_hz) in hz.iter().enumerate() {
+        let w = 2.0 * std::f64::consts::PI * f_hz;
         let q = modes.shape_at(k, l).w * f / (w * w);
         eps += 0.5 * h * modes.shape_at(k, 0.0).curvature * q;
     }
