@@ -1,7 +1,7 @@
 //! Checked settings of a study besides the arm itself (docs/formats.md#keys). Every `Default` is the
 //! reference study's value; the study file parser (`io::study`) fills these structs.
 
-use super::{ActuatorDynamics, Arm, Boundary, Layout, SensorSettings};
+use super::{ActuatorDynamics, Arm, Boundary, Layout, Limits, SensorSettings};
 use serde::{Deserialize, Serialize};
 
 /// Finite-element mesh settings (`[mesh]`).
@@ -350,6 +350,8 @@ pub struct Study {
     /// Drive dynamics (`[actuator]` `motor_bandwidth`, `amplifier_bandwidth`,
     /// `slew_rate`); ideal by default.
     pub drives: ActuatorDynamics,
+    /// Bounds of a physically valid run (`[limits]`).
+    pub limits: Limits,
 }
 
 impl Default for Study {
@@ -368,6 +370,7 @@ impl Default for Study {
             sensors: SensorSettings::default(),
             sensor_seed: 0,
             drives: ActuatorDynamics::default(),
+            limits: Limits::default(),
         }
     }
 }

@@ -37,6 +37,7 @@ pub use sweep_digest::{
 pub use sweep_file::{format_sweep_f64, run_sweep, sweep_stem, SweepOptions, SweepSummary};
 pub use sweep_merge::merge_shards;
 pub use sweep_report::{
-    local_maxima_of, BestEntry, GridInfo, LocalMaximum, MacFlag, MaximumKind, ModeIdentity,
-    PlacementRule, ReportContext, ShardInfo, SweepReport, Timing, MAC_THRESHOLD,
+    is_closed_loop_column, local_maxima_of, BestEntry, ClosedLoopSummary, GridInfo, LocalMaximum,
+    MacFlag, MaximumKind, ModeIdentity, PlacementRule, ReportContext, ShardInfo, SweepReport,
+    Timing, MAC_THRESHOLD,
 };

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 
 use crate::control::CompositeDesign;
 use crate::model::{ControllerKind, LqrKind};
-use crate::sim::{Metrics, ObserverRun, TimeHistory};
+use crate::sim::{Metrics, ObserverRun, TimeHistory, Validity};
 
 /// One recorded closed-loop run.
 #[derive(Debug, Clone)]
@@ -19,6 +19,8 @@ pub struct SimRun {
     pub history: TimeHistory,
     /// The observer of an output-feedback run.
     pub observer: Option<ObserverRun>,
+    /// Physical validity of the run (`simulation.json` `validity`).
+    pub validity: Validity,
 }
 
 /// Everything `simulate` writes and prints.

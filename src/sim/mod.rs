@@ -10,9 +10,11 @@
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
 //! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise;
 //! - [`plant_model`], [`build_controller`], [`evaluate`], [`EvalWorkspace`]: the study →
-//!   FE modes → reduced model → controller factory and one closed-loop evaluation.
+//!   FE modes → reduced model → controller factory and one closed-loop evaluation;
 //! - [`OutputFeedback`]: sensors plus Kalman filter as the measurement stage (output
-//!   feedback), [`Drives`]: saturation plus drive lags as the actuator stage.
+//!   feedback), [`Drives`]: saturation plus drive lags as the actuator stage;
+//! - [`Validity`], [`MoveCheck`], [`StrainProbes`]: the physical validity of a run (saturation,
+//!   tracking, small deflections, strain) and the feasibility of the move before it.
 
 mod actuator_stage;
 mod evaluation;
@@ -24,11 +26,13 @@ mod output_feedback;
 mod sensors;
 mod simulation;
 mod system;
+mod validity;
 
 pub use actuator_stage::{observe, Actuator, Applied, Drives, Saturation};
 pub use evaluation::{
-    build_controller, closed_loop, composite_design, evaluate, layout_index, plant_and_modes,
-    plant_model, simulate_model, EvalWorkspace, LoopRun, ObserverRun,
+    assess_run, build_controller, closed_loop, composite_design, evaluate, evaluate_checked,
+    layout_index, move_check, plant_and_modes, plant_model, simulate_checked, simulate_model,
+    strain_probes, EvalWorkspace, LoopRun, ObserverRun, STRAIN_BEAM_POINTS, STRAIN_PATCH_POINTS,
 };
 pub use exponential::Etdrk4;
 pub use health::{check_loop, MARGINAL_RADIUS_TOL};
@@ -38,3 +42,4 @@ pub use output_feedback::{EstimationError, OutputFeedback};
 pub use sensors::{NoiseSource, SensorBank};
 pub use simulation::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
 pub use system::PlantRhs;
+pub use validity::{Check, MoveCheck, RunExtremes, StrainProbes, Validity};

@@ -22,8 +22,9 @@ mod sweep;
 
 pub use crate::output::{SensitivityRow, SimRun, SimulationReport};
 pub use crate::sim::{
-    build_controller, closed_loop, composite_design, evaluate, layout_index, plant_and_modes,
-    plant_model, simulate_model, EvalWorkspace, LoopRun, ObserverRun,
+    assess_run, build_controller, closed_loop, composite_design, evaluate, evaluate_checked,
+    layout_index, move_check, plant_and_modes, plant_model, simulate_checked, simulate_model,
+    strain_probes, EvalWorkspace, LoopRun, ObserverRun, STRAIN_BEAM_POINTS, STRAIN_PATCH_POINTS,
 };
 pub use boundary::boundary_note;
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};

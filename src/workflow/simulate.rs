@@ -29,9 +29,10 @@ use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
 use crate::output::{write_atomic, CsvTable, SimRun, SimulationReport};
-use crate::sim::{Metrics, RunSettings, Simulator, TimeHistory, MARGINAL_RADIUS_TOL};
+use crate::sim::{Metrics, MoveCheck, RunSettings, Simulator, TimeHistory, MARGINAL_RADIUS_TOL};
 use crate::workflow::{
-    build_controller, closed_loop, composite_design, layout_index, plant_and_modes, ObserverRun,
+    assess_run, build_controller, closed_loop, composite_design, layout_index, move_check,
+    plant_and_modes, strain_probes, ObserverRun,
 };
 
 /// Default for the most rows of `simulation.csv` (besides the final state): the history
@@ -157,6 +158,8 @@ impl SimulationReport {
         let every = samples.div_ceil(PLOT_ROWS).max(1);
         let csv_every = samples.div_ceil(max_rows.max(1)).max(1).div_ceil(every);
         let mut sim = Simulator::new();
+        sim.set_strain_probes(Some(strain_probes(study, &study.layout, &plant, &modes)));
+        let moves: MoveCheck = move_check(study, &plant);
         let mut one = |kind: ControllerKind| -> Result<SimRun> {
             build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
             let mut history = TimeHistory::new(every);
@@ -169,11 +172,13 @@ impl SimulationReport {
                 Some(&mut history),
                 layout_index(&study.layout),
             )?;
+            let validity = assess_run(study, &run.metrics, &sim);
             Ok(SimRun {
                 controller: kind,
                 metrics: run.metrics,
                 history,
                 observer: run.observer,
+                validity,
             })
         };
         let main = one(controller)?;
@@ -183,7 +188,15 @@ impl SimulationReport {
             .map(|d| d.warnings.clone())
             .unwrap_or_default();
         warnings.extend(crate::workflow::boundary_note(study));
+        warnings.extend(moves.warning());
         for r in std::iter::once(&main).chain(compare.as_ref()) {
+            if !r.validity.valid {
+                warnings.push(format!(
+                    "{}: run outside the physical limits ([limits]): {}",
+                    r.controller,
+                    r.validity.summary()
+                ));
+            }
             let rho = r.metrics.loop_spectral_radius;
             // Radii up to 1 + MARGINAL_RADIUS_TOL are marginal, not unstable (an undamped arm
             // that no input reaches after a braked stop): the margin of the sweeps' check.
@@ -332,6 +345,7 @@ impl SimulationReport {
             "metrics": metrics(&self.main.metrics),
             "feedback": if self.main.observer.is_some() { "output" } else { "state" },
             "observer": self.main.observer.as_ref().map(observer_json),
+            "validity": self.main.validity,
         });
         if let Some(c) = &self.compare {
             v["compare"] = json!({
@@ -339,6 +353,7 @@ impl SimulationReport {
                 "loop_spectral_radius": c.metrics.loop_spectral_radius,
                 "metrics": metrics(&c.metrics),
                 "observer": c.observer.as_ref().map(observer_json),
+                "validity": c.validity,
             });
         }
         v
