@@ -291,7 +291,14 @@ fn simulate_unstable_loop_warns_works() {
     let v = json(&dir.path().join("r/simulation.json"));
     let rho = v["loop_spectral_radius"].as_f64().unwrap();
     assert!(rho > 1.0, "{rho}");
-    assert!(v["warnings"].as_array().unwrap().len() == 1);
+    // Two warnings: the unstable loop, and the run outside the physical limits (the
+    // amplifiers sit at U_max in most samples, far above limits.max_voltage_saturation).
+    let warnings = v["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
+    let has = |s: &str| warnings.iter().any(|w| w.as_str().unwrap().contains(s));
+    assert!(has("loop spectral radius"), "{warnings:?}");
+    assert!(has("voltage saturation"), "{warnings:?}");
+    assert_eq!(v["validity"]["valid"], false);
     assert!(v["k_f"].is_null(), "no fast design for smc-pzt");
 }
 

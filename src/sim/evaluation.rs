@@ -2,6 +2,12 @@
 //! clamped modes of a layout projected into a [`ReducedModel`], the controller of a
 //! [`ControllerKind`] designed for it, and one closed-loop run. It sits in the simulation
 //! layer so that the placement criteria (one layer up) can call it.
+//!
+//! [`simulate_checked`] and [`evaluate_checked`] are the same run through [`closed_loop`]
+//! (so output feedback and the drives are honoured) with the beam and patch surface
+//! strains tracked by [`strain_probes`] (`ε = z Σ_k φ_k''(x) q_k` at the surface height `z`),
+//! and the run's [`Validity`] against the study's `[limits]`; [`move_check`] is the move's
+//! rigid-torque feasibility before any run.
 
 use crate::control::{
     sampled_loop, spectral_radius, CompositeController, CompositeDesign, Controller, Estimator,
