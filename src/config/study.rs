@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Param, Result};
 use crate::model::{
     Actuator, ActuatorDynamics, Arm, Beam, Boundary, BrysonScales, ControlSettings, Encoder,
-    FastDesign, FastState, FeedbackKind, Hub, IntegratorKind, KappaModel, Layout, LqrKind,
+    FastDesign, FastState, FeedbackKind, Hub, IntegratorKind, KappaModel, Layout, Limits, LqrKind,
     LqrPreset, LqrSettings, MeshSettings, ModeCounts, PiezoHubCoupling, PztSettings,
     SensorSettings, SimulationSettings, SmcSettings, StrainGauges, Study, Tip, TipAccelerometer,
     TrajectorySettings,
@@ -100,6 +100,8 @@ pub struct StudyFile {
     pub control: ControlFile,
     /// `[sensors]` (output feedback).
     pub sensors: SensorsFile,
+    /// `[limits]`: bounds of a physically valid closed-loop run.
+    pub limits: Limits,
     /// TOML keys set by command-line overrides, with the flag that set them.
     #[serde(skip)]
     overridden: Vec<(&'static str, &'static str)>,
@@ -479,6 +481,7 @@ impl From<&Study> for StudyFile {
                 voltage_disturbance: s.sensors.voltage_disturbance,
                 seed: s.sensor_seed,
             },
+            limits: s.limits,
             overridden: Vec::new(),
             set_keys: BTreeSet::new(),
         }
@@ -1174,6 +1177,9 @@ impl StudyFile {
             }
         }
 
+        for (key, reason) in self.limits.problems() {
+            c.push(key, reason);
+        }
         c.finish()?;
         Ok(Study {
             name,
@@ -1189,6 +1195,7 @@ impl StudyFile {
             sensors,
             sensor_seed: sf.seed,
             drives,
+            limits: self.limits,
         })
     }
 }

@@ -17,8 +17,8 @@ mod sweep;
 mod table;
 
 pub use criteria::{
-    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, Descriptor, MARGINAL_RADIUS_TOL,
-    REGISTRY,
+    check_loop, CriteriaEvaluator, CriteriaWorkspace, Criterion, Descriptor,
+    CLOSED_LOOP_FAILED_PREFIX, INVALID_PREFIX, MARGINAL_RADIUS_TOL, REGISTRY,
 };
 pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};

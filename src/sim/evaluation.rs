@@ -2,6 +2,12 @@
 //! clamped modes of a layout projected into a [`ReducedModel`], the controller of a
 //! [`ControllerKind`] designed for it, and one closed-loop run. It sits in the simulation
 //! layer so that the placement criteria (one layer up) can call it.
+//!
+//! [`simulate_checked`] and [`evaluate_checked`] are the same run through [`closed_loop`]
+//! (so output feedback and the drives are honoured) with the beam and patch surface
+//! strains tracked by [`strain_probes`] (`ε = z Σ_k φ_k''(x) q_k` at the surface height `z`),
+//! and the run's [`Validity`] against the study's `[limits]`; [`move_check`] is the move's
+//! rigid-torque feasibility before any run.
 
 use crate::control::{
     sampled_loop, spectral_radius, CompositeController, CompositeDesign, Controller, Estimator,
@@ -13,8 +19,8 @@ use crate::error::{Error, Result};
 use crate::fe::{ModalSolver, Modes};
 use crate::model::{Boundary, ControllerKind, FeedbackKind, Layout, Study};
 use crate::sim::{
-    Actuator, Drives, EstimationError, Metrics, OutputFeedback, RunSettings, Saturation,
-    SensorBank, Simulator, TimeHistory,
+    Actuator, Drives, EstimationError, Metrics, MoveCheck, OutputFeedback, RunSettings, Saturation,
+    SensorBank, Simulator, StrainProbes, TimeHistory, Validity,
 };
 
 /// The fast design of the composite controller of `study` for the plant `plant` (on its
@@ -214,6 +220,128 @@ pub fn closed_loop(
             })
         }
     }
+}
+
+/// Points along the beam at which the surface strain is tracked (evenly spaced, ends
+/// included): 41, a 2.5 % pitch, fine enough for the curvature of the first few modes.
+pub const STRAIN_BEAM_POINTS: usize = 41;
+
+/// Points over each patch at which its outer-surface strain is tracked (ends and
+/// interior, evenly spaced): 5.
+pub const STRAIN_PATCH_POINTS: usize = 5;
+
+/// The strain probes of `plant` from its FE `modes` (see [`StrainProbes`]): the beam
+/// surface `z = h_b/2` at [`STRAIN_BEAM_POINTS`] points, and each patch's outer surface
+/// `z = h_b/2 + h_p` at [`STRAIN_PATCH_POINTS`] points over its span (just inside its
+/// ends, where the curvature of the stiffer patch section applies).
+pub fn strain_probes(
+    study: &Study,
+    layout: &Layout,
+    plant: &ReducedModel,
+    modes: &Modes,
+) -> StrainProbes {
+    let n = plant.modes();
+    let length = study.arm.beam.length;
+    let hb2 = plant.half_thickness;
+    let zp = hb2 + study.arm.actuator.thickness;
+    let lp = study.arm.actuator.length;
+    let mut beam = Vec::with_capacity(STRAIN_BEAM_POINTS * n);
+    for j in 0..STRAIN_BEAM_POINTS {
+        let x = length * j as f64 / (STRAIN_BEAM_POINTS - 1) as f64;
+        beam.extend((0..n).map(|k| hb2 * modes.shape_at(k, x).curvature));
+    }
+    let mut patch = Vec::with_capacity(layout.pairs() * STRAIN_PATCH_POINTS * n);
+    let inset = 1e-6 * lp;
+    for &a in layout.starts() {
+        for j in 0..STRAIN_PATCH_POINTS {
+            let x = a + inset + (lp - 2.0 * inset) * j as f64 / (STRAIN_PATCH_POINTS - 1) as f64;
+            patch.extend((0..n).map(|k| zp * modes.shape_at(k, x).curvature));
+        }
+    }
+    StrainProbes::new(n, beam, patch)
+}
+
+/// The feasibility of the study's move on `plant` (rigid torque `J_0 max|θ̈_d|` against
+/// `control.max_torque`, see [`MoveCheck`]).
+pub fn move_check(study: &Study, plant: &ReducedModel) -> MoveCheck {
+    let s = RunSettings::from_study(study);
+    MoveCheck::new(
+        plant.j0,
+        &s.trajectory,
+        s.max_torque,
+        study.limits.rigid_torque_fraction,
+    )
+}
+
+/// The physical validity of the last run of `sim` against `study.limits` (see
+/// [`Validity::assess`]).
+pub fn assess_run(study: &Study, metrics: &Metrics, sim: &Simulator) -> Validity {
+    Validity::assess(
+        metrics,
+        &sim.extremes(),
+        study.arm.beam.length,
+        study.arm.beam.youngs_modulus,
+        &study.limits,
+    )
+}
+
+/// [`closed_loop`] of `kind` on `plant` (projected from `modes` with `layout`, the
+/// sensing of output feedback) with strain tracking, and the run's physical validity
+/// against `study.limits`.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_checked(
+    study: &Study,
+    layout: &Layout,
+    plant: &ReducedModel,
+    modes: &Modes,
+    kind: ControllerKind,
+    sim: &mut Simulator,
+    history: Option<&mut TimeHistory>,
+    candidate: u64,
+) -> Result<(LoopRun, Validity)> {
+    sim.set_strain_probes(Some(strain_probes(study, layout, plant, modes)));
+    let r = closed_loop(
+        study,
+        plant,
+        Some((layout, modes)),
+        kind,
+        sim,
+        history,
+        candidate,
+    );
+    let run = match r {
+        Ok(run) => run,
+        Err(e) => {
+            sim.set_strain_probes(None);
+            return Err(e);
+        }
+    };
+    let v = assess_run(study, &run.metrics, sim);
+    sim.set_strain_probes(None);
+    Ok((run, v))
+}
+
+/// [`evaluate`] with the run's physical validity (strain tracked; output feedback and
+/// drives as in [`closed_loop`]).
+pub fn evaluate_checked(
+    study: &Study,
+    layout: &Layout,
+    controller: ControllerKind,
+    ws: &mut EvalWorkspace,
+) -> Result<(Metrics, Validity)> {
+    let (plant, modes) = plant_and_modes(study, layout, &mut ws.solver)?;
+    let candidate = layout_index(layout);
+    simulate_checked(
+        study,
+        layout,
+        &plant,
+        &modes,
+        controller,
+        &mut ws.sim,
+        None,
+        candidate,
+    )
+    .map(|(run, v)| (run.metrics, v))
 }
 
 /// Reusable buffers of [`evaluate`] (modal solver and simulator). One per thread.

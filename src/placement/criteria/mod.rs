@@ -39,7 +39,7 @@ use super::frequency::{FrequencyEvaluator, FrequencySolver};
 use crate::error::{Error, Param, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, Layout, Study};
-use crate::sim::{evaluate, EvalWorkspace, Metrics};
+use crate::sim::{evaluate_checked, EvalWorkspace, Metrics, Validity};
 
 /// A placement criterion (docs/simulation.md#placement-criteria); its properties are in
 /// its [`Descriptor`].
@@ -183,7 +183,17 @@ pub struct CriteriaWorkspace {
     pub solver: ModalSolver,
     /// FE solver and simulator of the closed-loop and controllability criteria.
     pub eval: EvalWorkspace,
+    /// Status of the last row when it is kept but not `ok` (closed loop failed, invalid).
+    pub note: Option<String>,
 }
+
+/// Status prefix of a row whose closed-loop evaluation failed (its frequency,
+/// `max_freq` and controllability columns are kept, the closed-loop columns are empty).
+pub const CLOSED_LOOP_FAILED_PREFIX: &str = "closed loop failed: ";
+
+/// Status prefix of a row whose closed-loop run is outside the physical limits (its
+/// numbers are kept but never ranked as best).
+pub const INVALID_PREFIX: &str = "invalid: ";
 
 /// Frequencies plus any set of criteria of a layout (see the module docs).
 #[derive(Debug, Clone)]
@@ -282,11 +292,26 @@ impl CriteriaEvaluator {
     }
 
     /// The closed-loop metrics of `layout` with this evaluator's controller, or an error
-    /// when the sampled loop is unstable (see the module docs).
+    /// when the sampled loop is unstable (see the module docs) or the run is physically
+    /// invalid (`invalid: …`, see `sim::Validity`): such a layout is never ranked.
     pub fn metrics(&self, ws: &mut EvalWorkspace, layout: &Layout) -> Result<Metrics> {
-        let m = evaluate(&self.study, layout, self.controller, ws)?;
-        check_loop(&m)?;
+        let (m, v) = self.checked_metrics(ws, layout)?;
+        if !v.valid {
+            return Err(Error::Numerical(format!("{INVALID_PREFIX}{}", v.summary())));
+        }
         Ok(m)
+    }
+
+    /// The closed-loop metrics of `layout` and the run's physical validity, or an error
+    /// when the run fails or its sampled loop is unstable.
+    pub fn checked_metrics(
+        &self,
+        ws: &mut EvalWorkspace,
+        layout: &Layout,
+    ) -> Result<(Metrics, Validity)> {
+        let (m, v) = evaluate_checked(&self.study, layout, self.controller, ws)?;
+        check_loop(&m)?;
+        Ok((m, v))
     }
 
     /// The Hac–Liu index of `layout` (errors as [`CriteriaEvaluator::new`]).
@@ -360,6 +385,10 @@ impl Evaluator for CriteriaEvaluator {
         self.freq.shape_points()
     }
 
+    fn note(&self, ws: &mut CriteriaWorkspace) -> Option<String> {
+        ws.note.take()
+    }
+
     fn evaluate(
         &self,
         ws: &mut CriteriaWorkspace,
@@ -367,30 +396,47 @@ impl Evaluator for CriteriaEvaluator {
         values: &mut [f64],
         shapes: &mut [f64],
     ) -> Result<()> {
+        ws.note = None;
         let nf = self.freq.columns().len();
         self.freq
             .evaluate(&mut ws.solver, layout, &mut values[..nf], shapes)?;
+        ws.note = None;
         let mut col = nf;
         let mut metrics: Option<Metrics> = None;
+        let mut failed = false;
         for crit in &self.criteria {
             let v = match crit.descriptor().kind {
                 Kind::Frequencies => continue,
                 Kind::Gramian => self.controllability(&mut ws.solver, layout)?,
                 Kind::ClosedLoop(read) => {
-                    if metrics.is_none() {
-                        let m = evaluate(&self.study, layout, self.controller, &mut ws.eval)?;
-                        check_loop(&m)?;
+                    if metrics.is_none() && !failed {
                         let nv = values.len();
-                        match m.loop_spectral_radius_after_stop {
-                            Some(after) if self.study.simulation.brake => {
-                                values[nv - 2] = m.loop_spectral_radius;
-                                values[nv - 1] = after;
+                        match self.checked_metrics(&mut ws.eval, layout) {
+                            Ok((m, validity)) => {
+                                match m.loop_spectral_radius_after_stop {
+                                    Some(after) if self.study.simulation.brake => {
+                                        values[nv - 2] = m.loop_spectral_radius;
+                                        values[nv - 1] = after;
+                                    }
+                                    _ => values[nv - 1] = m.loop_spectral_radius,
+                                }
+                                if !validity.valid {
+                                    ws.note =
+                                        Some(format!("{INVALID_PREFIX}{}", validity.summary()));
+                                }
+                                metrics = Some(m);
                             }
-                            _ => values[nv - 1] = m.loop_spectral_radius,
+                            Err(e) => {
+                                // Confined to the closed-loop columns: frequencies,
+                                // max_freq and controllability stay.
+                                let radii = if self.study.simulation.brake { 2 } else { 1 };
+                                values[nv - radii..].fill(f64::NAN);
+                                ws.note = Some(format!("{CLOSED_LOOP_FAILED_PREFIX}{e}"));
+                                failed = true;
+                            }
                         }
-                        metrics = Some(m);
                     }
-                    read(metrics.as_ref().expect("metrics computed above"))
+                    metrics.as_ref().map_or(f64::NAN, read)
                 }
             };
             values[col] = v;
@@ -431,6 +477,7 @@ mod tests {
         assert!(Criterion::ResidualVibration.is_closed_loop());
         assert!(!Criterion::Controllability.is_closed_loop());
     }
+    use crate::sim::evaluate;
 
     #[test]
     fn criterion_names_work() {
