@@ -132,14 +132,12 @@ impl SweepPlan {
         observer: Option<&dyn Observer>,
         cancel: Option<&AtomicBool>,
     ) -> Result<SweepSummary> {
-        let opts = SweepOptions {
-            out_dir: out.to_path_buf(),
-            resume: self.resume,
-            shard: self.shard,
-            observer,
-            cancel,
-        };
-        run_sweep(study, &self.spec, &self.evaluator, &opts)
+        run_sweep(
+            study,
+            &self.spec,
+            &self.evaluator,
+            &self.options(out, observer, cancel),
+        )
     }
 
     /// Runs the sweep into `out` keeping only its digest, the `keep` best layouts per
@@ -152,14 +150,24 @@ impl SweepPlan {
         observer: Option<&dyn Observer>,
         cancel: Option<&AtomicBool>,
     ) -> Result<DigestSummary> {
-        let opts = SweepOptions {
+        let opts = self.options(out, observer, cancel);
+        run_sweep_digest(study, &self.spec, &self.evaluator, keep, &opts)
+    }
+
+    /// The file options of this plan's run into `out`.
+    fn options<'a>(
+        &self,
+        out: &Path,
+        observer: Option<&'a dyn Observer>,
+        cancel: Option<&'a AtomicBool>,
+    ) -> SweepOptions<'a> {
+        SweepOptions {
             out_dir: out.to_path_buf(),
             resume: self.resume,
             shard: self.shard,
             observer,
             cancel,
-        };
-        run_sweep_digest(study, &self.spec, &self.evaluator, keep, &opts)
+        }
     }
 }
 

@@ -15,7 +15,9 @@ use super::modes::MethodArg;
 use anyhow::Context as _;
 use clap::Args;
 use sfm_place::config::{Needs, Overrides};
-use sfm_place::output::{sweep_stem, DigestSummary, MaximumKind, SweepDigest, SweepSummary};
+use sfm_place::output::{
+    sweep_stem, DigestSummary, MaximumKind, SweepDigest, SweepSummary, Timing,
+};
 use sfm_place::placement::{column_sense, is_frequency_column, Criterion, FrequencySolver, Sense};
 use sfm_place::workflow::{write_sweep_plots, SweepPlan, SweepRequest};
 
@@ -344,21 +346,7 @@ fn starts_text(a: &[f64]) -> String {
 pub fn print_summary(summary: &SweepSummary) {
     let r = &summary.report;
     if let Some(t) = &r.timing {
-        outln!(
-            "{} layouts ({} evaluated{}) in {:.2} s: {:.0} layouts/s on {} thread{}; {} failed",
-            r.rows,
-            t.evaluated,
-            if t.resumed_rows > 0 {
-                format!(", {} resumed", t.resumed_rows)
-            } else {
-                String::new()
-            },
-            t.wall_s,
-            t.layouts_per_s,
-            t.threads,
-            if t.threads == 1 { "" } else { "s" },
-            r.failed
-        );
+        outln!("{}", timing_line(r.rows, t, r.failed));
     } else {
         outln!("{} layouts; {} failed", r.rows, r.failed);
     }
@@ -459,25 +447,28 @@ fn file_name(p: &Path) -> String {
         .unwrap_or_default()
 }
 
+/// `N layouts (E evaluated, R resumed) in T s: X layouts/s on K threads; F failed`.
+fn timing_line(rows: impl std::fmt::Display, t: &Timing, failed: impl std::fmt::Display) -> String {
+    format!(
+        "{rows} layouts ({} evaluated{}) in {:.2} s: {:.0} layouts/s on {} thread{}; {failed} failed",
+        t.evaluated,
+        if t.resumed_rows > 0 {
+            format!(", {} resumed", t.resumed_rows)
+        } else {
+            String::new()
+        },
+        t.wall_s,
+        t.layouts_per_s,
+        t.threads,
+        if t.threads == 1 { "" } else { "s" },
+    )
+}
+
 /// Prints a digest: count, time, and per column its statistics and best layout.
 pub fn print_digest(summary: &DigestSummary) {
     let d = &summary.digest;
     match &d.timing {
-        Some(t) => outln!(
-            "{} layouts ({} evaluated{}) in {:.2} s: {:.0} layouts/s on {} thread{}; {} failed",
-            d.done,
-            t.evaluated,
-            if t.resumed_rows > 0 {
-                format!(", {} resumed", t.resumed_rows)
-            } else {
-                String::new()
-            },
-            t.wall_s,
-            t.layouts_per_s,
-            t.threads,
-            if t.threads == 1 { "" } else { "s" },
-            d.failed
-        ),
+        Some(t) => outln!("{}", timing_line(d.done, t, d.failed)),
         None => outln!("{} layouts; {} failed", d.done, d.failed),
     }
     let width = d.columns.iter().map(|c| c.name.len()).max().unwrap_or(0);
