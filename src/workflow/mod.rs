@@ -5,7 +5,8 @@
 //!   controller, and one closed-loop evaluation (defined in [`crate::sim`], re-exported
 //!   here);
 //! - [`ModesReport`]: the `modes` command's table, CSV files and plot;
-//! - [`SimulationReport`]: the `simulate` command's runs, files, table and plot;
+//! - [`SimulateRequest`], [`SimulationReport`]: the `simulate` command's study keys, runs,
+//!   files, table and plot;
 //! - [`optimize`]: the `optimize` command's `optimize.json` schema, fingerprint, map scan
 //!   and plots;
 //! - [`SweepPlan`]: the `sweep` command's checked plan, resume check and run;
@@ -29,7 +30,7 @@ pub use crate::sim::{
 pub use boundary::boundary_note;
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use sensitivity::{sensitivity, variants};
-pub use simulate::{MAX_ROWS, STRAIN_POINTS};
+pub use simulate::{SimulateRequest, MAX_ROWS, STRAIN_POINTS};
 pub use study::{
     controllability_zeta, run_study, spearman, ClosedLoopRun, FrontPoint, ModesSummary, NoProgress,
     OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,

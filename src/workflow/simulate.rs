@@ -24,8 +24,9 @@ use std::path::Path;
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
 
+use crate::config::{load_raw_study, Needs, Overrides, StudyFile};
 use crate::dynamics::SlowFastSplit;
-use crate::error::{Error, Result};
+use crate::error::{Error, Param, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, Study};
 use crate::output::{write_atomic, CsvTable, SimRun, SimulationReport};
@@ -34,6 +35,71 @@ use crate::workflow::{
     assess_run, build_controller, closed_loop, composite_design, layout_index, move_check,
     plant_and_modes, strain_probes, ObserverRun,
 };
+
+/// The study keys the `simulate` command sets from its own options (each `None`/`false`
+/// leaves the study's value), written into the raw study before validation so that they are
+/// checked like file values and an error on one of them names its flag.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SimulateRequest {
+    /// `control.lqr.preset`.
+    pub preset: Option<LqrPreset>,
+    /// `control.lqr.fast_design`.
+    pub fast_design: Option<FastDesign>,
+    /// `modes.plant`.
+    pub plant_modes: Option<usize>,
+    /// `simulation.brake = true` when set.
+    pub brake: bool,
+    /// `simulation.duration` (s).
+    pub duration: Option<f64>,
+    /// `control.pzt.rate_gain` (V s/rad).
+    pub rate_gain: Option<f64>,
+}
+
+impl SimulateRequest {
+    /// Writes the requested keys into `raw` and records each as set by its flag
+    /// ([`StudyFile::set_by`]).
+    pub fn apply(&self, raw: &mut StudyFile) {
+        let mut set = Vec::new();
+        if let Some(p) = self.preset {
+            raw.control.lqr.preset = Some(p);
+            set.push(Param::LqrPreset);
+        }
+        if let Some(d) = self.fast_design {
+            raw.control.lqr.fast_design = d;
+            set.push(Param::FastDesign);
+        }
+        if let Some(n) = self.plant_modes {
+            raw.modes.plant = Some(n);
+            set.push(Param::PlantModes);
+        }
+        if self.brake {
+            raw.simulation.brake = true;
+            set.push(Param::Brake);
+        }
+        if let Some(t) = self.duration {
+            raw.simulation.duration = t;
+            set.push(Param::Duration);
+        }
+        if let Some(k) = self.rate_gain {
+            raw.control.pzt.rate_gain = k;
+            set.push(Param::RateGain);
+        }
+        for param in set {
+            raw.set_by(param);
+        }
+    }
+
+    /// Loads the study like [`crate::config::load_study`] (the file at `path`, or the
+    /// embedded reference study), with `overrides` and then this request written into the
+    /// raw study before validation of everything a run needs ([`Needs::ALL`]).
+    ///
+    /// Errors (bad input): as [`load_raw_study`] and [`StudyFile::resolve`].
+    pub fn load_study(&self, path: Option<&Path>, overrides: &Overrides) -> Result<Study> {
+        let (mut raw, file) = load_raw_study(path, overrides)?;
+        self.apply(&mut raw);
+        raw.resolve(&file, Needs::ALL)
+    }
+}
 
 /// Default for the most rows of `simulation.csv` (besides the final state): the history
 /// records every `⌈samples / max_rows⌉`-th control sample.
@@ -460,5 +526,49 @@ impl SimulationReport {
         #[cfg(feature = "plot")]
         crate::plot::simulate::plot(self, &dir.join("simulation.png"))?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn simulate_request_works() {
+        let request = SimulateRequest {
+            preset: Some(LqrPreset::Paper),
+            plant_modes: Some(3),
+            brake: true,
+            duration: Some(2.5),
+            ..SimulateRequest::default()
+        };
+        let study = request.load_study(None, &Overrides::default()).unwrap();
+        assert_eq!(study.control.lqr.preset, LqrPreset::Paper);
+        assert_eq!(study.modes.plant, 3);
+        assert!(study.simulation.brake);
+        assert!((study.simulation.duration - 2.5).abs() < 1e-15);
+        // Unset options leave the reference study's values.
+        let reference = SimulateRequest::default()
+            .load_study(None, &Overrides::default())
+            .unwrap();
+        let loaded = crate::config::load_study(None, &Overrides::default()).unwrap();
+        assert_eq!(reference, loaded);
+    }
+
+    #[test]
+    fn simulate_request_captures_errors() {
+        // A bad value set by an option is reported under its flag, not the study key.
+        let request = SimulateRequest {
+            duration: Some(-1.0),
+            plant_modes: Some(1),
+            ..SimulateRequest::default()
+        };
+        let err = request
+            .load_study(None, &Overrides::default())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("--duration"), "{err}");
+        assert!(err.contains("--plant-modes"), "{err}");
+        assert!(!err.contains("simulation.duration"), "{err}");
     }
 }

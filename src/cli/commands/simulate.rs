@@ -5,12 +5,10 @@
 
 use anyhow::Context as _;
 use clap::{Args, ValueEnum};
-use std::path::Path;
 
-use sfm_place::config::{load_raw_study, Needs, Overrides, StudyFile};
-use sfm_place::model::{ControllerKind, FastDesign, LqrPreset, Study};
-use sfm_place::workflow::{SimulationReport, MAX_ROWS};
-use sfm_place::Param;
+use sfm_place::config::Needs;
+use sfm_place::model::{ControllerKind, FastDesign, LqrPreset};
+use sfm_place::workflow::{SimulateRequest, SimulationReport, MAX_ROWS};
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
 use crate::cli::Context;
@@ -87,47 +85,30 @@ pub enum FastDesignArg {
 }
 
 impl SimulateArgs {
-    /// Writes the simulate-specific overrides into the raw study; returns the parameters
-    /// set (to name their flags in validation errors).
-    fn apply(&self, raw: &mut StudyFile) -> Vec<Param> {
-        let mut set = Vec::new();
-        if let Some(p) = self.preset {
-            raw.control.lqr.preset = Some(match p {
+    /// The simulate-specific study keys of the flags.
+    fn request(&self) -> SimulateRequest {
+        SimulateRequest {
+            preset: self.preset.map(|p| match p {
                 PresetArg::Paper => LqrPreset::Paper,
                 PresetArg::Bryson => LqrPreset::Bryson,
-            });
-            set.push(Param::LqrPreset);
-        }
-        if let Some(d) = self.fast_design {
-            raw.control.lqr.fast_design = match d {
+            }),
+            fast_design: self.fast_design.map(|d| match d {
                 FastDesignArg::Decoupled => FastDesign::Decoupled,
                 FastDesignArg::Coupled => FastDesign::Coupled,
-            };
-            set.push(Param::FastDesign);
+            }),
+            plant_modes: self.plant_modes,
+            brake: self.brake,
+            duration: self.duration,
+            rate_gain: self.rate_gain,
         }
-        if let Some(n) = self.plant_modes {
-            raw.modes.plant = Some(n);
-            set.push(Param::PlantModes);
-        }
-        if self.brake {
-            raw.simulation.brake = true;
-            set.push(Param::Brake);
-        }
-        if let Some(t) = self.duration {
-            raw.simulation.duration = t;
-            set.push(Param::Duration);
-        }
-        if let Some(k) = self.rate_gain {
-            raw.control.pzt.rate_gain = k;
-            set.push(Param::RateGain);
-        }
-        set
     }
 }
 
 /// Runs `simulate`.
 pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
-    let study = load(global.study.as_deref(), &args.overrides.overrides(), args)?;
+    let study = args
+        .request()
+        .load_study(global.study.as_deref(), &args.overrides.overrides())?;
     let ctx = Context::from_study(global, study, Needs::ALL)?;
     let controller = ControllerKind::from(args.controller);
     let compare = args.compare.map(ControllerKind::from);
@@ -155,15 +136,4 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
         ctx.out.display()
     ));
     Ok(())
-}
-
-/// Loads the study like [`sfm_place::config::load_study`], with the simulate flags written
-/// into the raw study before validation (so they are checked like file values, and an
-/// error on a key a flag set names the flag).
-fn load(path: Option<&Path>, overrides: &Overrides, args: &SimulateArgs) -> anyhow::Result<Study> {
-    let (mut raw, file) = load_raw_study(path, overrides)?;
-    for param in args.apply(&mut raw) {
-        raw.set_by(param);
-    }
-    Ok(raw.resolve(&file, Needs::ALL)?)
 }
