@@ -11,9 +11,11 @@
 //!   and plots;
 //! - [`SweepPlan`]: the `sweep` command's checked plan, resume check and run;
 //!   [`write_sweep_plots`] its plots (also the merge's);
+//! - [`merge`], [`MergeRequest`]: the `merge` command's join of sweep shards or digests;
 //! - [`run_study`]: the whole chain on one study with its report.
 
 mod boundary;
+mod merge;
 mod modes;
 pub mod optimize;
 pub(crate) mod sensitivity;
@@ -28,6 +30,7 @@ pub use crate::sim::{
     strain_probes, EvalWorkspace, LoopRun, ObserverRun, STRAIN_BEAM_POINTS, STRAIN_PATCH_POINTS,
 };
 pub use boundary::boundary_note;
+pub use merge::{merge, MergeRequest, Merged};
 pub use modes::{shape_grid, FrequencyMethod, ModesReport, SHAPE_GRID_POINTS};
 pub use sensitivity::{sensitivity, variants};
 pub use simulate::{SimulateRequest, MAX_ROWS, STRAIN_POINTS};
