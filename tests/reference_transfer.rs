@@ -223,17 +223,32 @@ fn reference_sweeps_agree_with_exact_and_fe_works() {
 }
 
 #[test]
-fn warm_and_cold_starts_agree_bitwise_works() {
-    // The canonical last stage makes the result independent of the start: a warm solver
-    // along the sweep order and a cold solve per layout give the same bits.
+fn warm_and_cold_starts_agree_works() {
+    // The warm path (Newton from the extrapolated roots, certified by the count) against
+    // the cold canonical-cell search, along the two-pair 5 mm sweep order: frequencies
+    // to 1e-13 relative (both are roots to a few ε of a determinant whose rounding is
+    // ≤ 200 ε, module docs) and shapes to 1e-6 of the largest |φ| (a warm shape is the
+    // null vector at the last Newton iterate, which the quadratic stopping rule leaves
+    // up to 1e-6 relative from the root, in practice ~1e-8; the shape moves by about
+    // that relative amount). A cold solve is the same, bit for
+    // bit, from a reset solver and a fresh one; fallbacks to the cold path are rare
+    // (line starts at most) and the warm path needs far fewer passes.
     let study = Study::default();
     let xs: Vec<f64> = (0..20).map(|j| (j as f64 + 0.5) * 0.02).collect();
+    let rows = layouts(&study, 2, 0.005);
+    let lines = rows
+        .windows(2)
+        .filter(|w| w[1][0].to_bits() != w[0][0].to_bits())
+        .count()
+        + 1;
     for boundary in [Boundary::Clamped, Boundary::Hub] {
         let mut warm = TransferSolver::new();
-        let (mut a, mut b) = ([0.0; 3], [0.0; 3]);
-        let (mut sa, mut sb) = (vec![0.0; 60], vec![0.0; 60]);
+        let mut reset = TransferSolver::new();
+        let (mut a, mut b, mut c) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+        let (mut sa, mut sb, mut sc) = (vec![0.0; 60], vec![0.0; 60], vec![0.0; 60]);
         let (mut pw, mut pc) = (0, 0);
-        for starts in layouts(&study, 2, 0.005).iter().take(400) {
+        let (mut worst_f, mut worst_s) = (0.0f64, 0.0f64);
+        for starts in &rows {
             let layout = Layout::new(starts.clone());
             warm.frequencies_and_shapes(&study.arm, &layout, boundary, &xs, &mut a, &mut sa)
                 .unwrap();
@@ -242,17 +257,35 @@ fn warm_and_cold_starts_agree_bitwise_works() {
             cold.frequencies_and_shapes(&study.arm, &layout, boundary, &xs, &mut b, &mut sb)
                 .unwrap();
             pc += cold.last_passes();
-            for (x, y) in a.iter().zip(&b).chain(sa.iter().zip(&sb)) {
+            reset.reset();
+            reset
+                .frequencies_and_shapes(&study.arm, &layout, boundary, &xs, &mut c, &mut sc)
+                .unwrap();
+            for (x, y) in b.iter().zip(&c).chain(sb.iter().zip(&sc)) {
                 assert_eq!(x.to_bits(), y.to_bits(), "{starts:?} {boundary:?}");
             }
+            for k in 0..3 {
+                let rel = (a[k] - b[k]).abs() / b[k];
+                worst_f = worst_f.max(rel);
+                assert!(rel < 1e-13, "{starts:?} {boundary:?} mode {k}: {rel:e}");
+                let (p, q) = (&sa[k * 20..(k + 1) * 20], &sb[k * 20..(k + 1) * 20]);
+                let scale = q.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                for (u, v) in p.iter().zip(q) {
+                    worst_s = worst_s.max((u - v).abs() / scale);
+                    assert!((u - v).abs() < 1e-6 * scale, "{starts:?} {boundary:?} {k}");
+                }
+            }
         }
+        let n = rows.len();
         println!(
-            "{boundary:?}: passes per layout warm {} cold {}",
-            pw / 400,
-            pc / 400
+            "{boundary:?}: {n} layouts, {lines} lines; passes per layout warm {:.2} cold {:.2}; \
+             fallbacks {}; worst warm/cold {worst_f:.2e} (frequency), {worst_s:.2e} (shape)",
+            pw as f64 / n as f64,
+            pc as f64 / n as f64,
+            warm.fallbacks()
         );
-        // The warm start saves passes.
-        assert!(pw < pc, "warm {pw} vs cold {pc}");
+        assert!(warm.fallbacks() <= lines, "{} fallbacks", warm.fallbacks());
+        assert!(3 * pw < pc, "warm {pw} vs cold {pc}");
     }
 }
 
@@ -316,6 +349,65 @@ fn close_modes_are_not_skipped_works() {
         }
     }
     println!("smallest f_(k+1)/f_k among the cases: {min_ratio:.6}");
+}
+
+#[test]
+fn close_modes_along_a_sweep_are_not_skipped_works() {
+    // The warm path along rows of neighbouring layouts (the last pair moving by 2 mm)
+    // on arms built to have close and crowded modes (heavy tips with rotary inertia, a
+    // heavy hub), six modes: every warm root must be the cold root of the same index,
+    // to 1e-11 relative (the heavy-tip determinants are the worst conditioned; a skipped
+    // or repeated root would differ by at least the gap between modes, printed below).
+    let base = Arm::reference();
+    let s = base.bare_section();
+    let ml = s.m * base.beam.length;
+    let ml3 = s.m * base.beam.length.powi(3);
+    let mut worst = 0.0f64;
+    let mut min_ratio = f64::INFINITY;
+    let (mut solves, mut fallbacks) = (0usize, 0usize);
+    for (tip, rot, hub_j) in [
+        (20.0 * ml, 0.5 * ml3, 0.05 * ml3),
+        (1e3 * ml, 0.0, 1.0 * ml3),
+        (50.0 * ml, 5.0 * ml3, 0.01 * ml3),
+        (1e4 * ml, 1e2 * ml3, 1e3 * ml3),
+    ] {
+        let mut arm = base;
+        arm.tip.mass = tip;
+        arm.tip.rotary_inertia = rot;
+        arm.hub.inertia = hub_j;
+        for first in [vec![], vec![0.0], vec![0.1, 0.2]] {
+            for b in [Boundary::Clamped, Boundary::Hub] {
+                let mut warm = TransferSolver::new();
+                let from = first.last().map_or(0.0, |a| a + 0.04);
+                let mut a = from;
+                while a <= 0.36 + 1e-12 {
+                    let mut starts = first.clone();
+                    starts.push(a);
+                    let layout = Layout::new(starts.clone());
+                    let (mut hw, mut hc) = ([0.0; 6], [0.0; 6]);
+                    warm.frequencies(&arm, &layout, b, &mut hw).unwrap();
+                    TransferSolver::new()
+                        .frequencies(&arm, &layout, b, &mut hc)
+                        .unwrap();
+                    for k in 0..6 {
+                        let rel = (hw[k] - hc[k]).abs() / hc[k];
+                        worst = worst.max(rel);
+                        assert!(rel < 1e-11, "{starts:?} {b:?} tip {tip} mode {k}: {rel:e}");
+                        if k > 0 {
+                            min_ratio = min_ratio.min(hc[k] / hc[k - 1]);
+                        }
+                    }
+                    solves += 1;
+                    a += 0.002;
+                }
+                fallbacks += warm.fallbacks();
+            }
+        }
+    }
+    println!(
+        "{solves} warm solves, {fallbacks} fallbacks, worst warm/cold {worst:.2e}, \
+         smallest f_(k+1)/f_k {min_ratio:.6}"
+    );
 }
 
 /// A seeded xorshift in [0, 1).

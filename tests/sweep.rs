@@ -795,3 +795,64 @@ fn digest_shards_threads_and_resume_equal_single_run_works() {
     // Resume with another K: refused.
     assert!(run_sweep_digest(&study, &spec, &e, 9, &o).is_err());
 }
+
+#[test]
+fn exact_sweep_same_for_threads_chunks_shards_and_resume_works() {
+    // The exact method warm-starts along chains of CHAIN ranks: the CSV must be the same,
+    // byte for byte, for 1 and 2 threads, automatic and odd explicit chunks (blocks
+    // starting inside chains), shards merged, and a cancelled run resumed.
+    use sfm_place::placement::{FrequencyEvaluator, FrequencySolver, CHAIN};
+    let study = Study::default();
+    let e = FrequencyEvaluator::new(&study, 2)
+        .unwrap()
+        .with_solver(FrequencySolver::Exact)
+        .unwrap();
+    assert!(e.warm_starts());
+    let spec = SweepSpec::new(2, 0.005).with_mac(true);
+    let count = Grid::new(&study.arm, 0.005, 2, 0.0).unwrap().count();
+    assert!(count > 10 * CHAIN as u64);
+    let d = tempfile::tempdir().unwrap();
+    let reference = read(
+        &in_pool(1, || run_sweep(&study, &spec, &e, &opts(d.path())).unwrap()).csv_path,
+    );
+    assert_eq!(reference.lines().count() as u64, 1 + count);
+    for (threads, chunk) in [(2, 0), (2, 37), (1, 101)] {
+        let d = tempfile::tempdir().unwrap();
+        let s = spec.clone().with_chunk(chunk);
+        let r = in_pool(threads, || run_sweep(&study, &s, &e, &opts(d.path())).unwrap());
+        assert_eq!(read(&r.csv_path), reference, "threads {threads} chunk {chunk}");
+        assert_eq!(r.report.failed, 0);
+    }
+    let sh = tempfile::tempdir().unwrap();
+    let mut files: Vec<PathBuf> = Vec::new();
+    for k in [2, 1, 3] {
+        let o = SweepOptions {
+            shard: Some((k, 3)),
+            ..opts(sh.path())
+        };
+        files.push(in_pool(2, || run_sweep(&study, &spec, &e, &o).unwrap()).csv_path);
+    }
+    let out = tempfile::tempdir().unwrap();
+    assert_eq!(read(&merge_shards(&files, out.path()).unwrap().csv_path), reference);
+    // Resume from a file cut mid-line.
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("sweep.csv");
+    let cut = reference.len() / 3 + 11;
+    std::fs::write(&path, &reference[..cut]).unwrap();
+    let o = SweepOptions {
+        resume: true,
+        ..opts(d.path())
+    };
+    in_pool(2, || run_sweep(&study, &spec, &e, &o).unwrap());
+    assert_eq!(read(&path), reference);
+    // The MAC of neighbours is defined and close to 1 away from line starts.
+    let macs: Vec<f64> = reference
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split(',').nth(5).and_then(|v| v.parse().ok()))
+        .collect();
+    assert!(macs.len() as u64 > count / 2);
+    assert!(macs.iter().all(|m| *m >= 0.0 && *m <= 1.0 + 1e-12));
+    let high = macs.iter().filter(|m| **m > 0.99).count();
+    assert!(high * 100 > 95 * macs.len(), "{high} of {}", macs.len());
+}

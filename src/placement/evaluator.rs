@@ -46,6 +46,19 @@ pub trait Evaluator: Sync {
         None
     }
 
+    /// True when a row depends on the candidates evaluated before it with the same
+    /// workspace (a warm start: equal to rounding, not bit for bit). The sweep driver then
+    /// evaluates in chains of `CHAIN` ranks ([`crate::placement::sweep_rows`]), calling
+    /// [`Evaluator::restart`] before each, so that a row is a function of its rank alone.
+    /// Defaults to false.
+    fn warm_starts(&self) -> bool {
+        false
+    }
+
+    /// Forgets the warm start: the next evaluation with `ws` starts from scratch.
+    /// Defaults to doing nothing.
+    fn restart(&self, _ws: &mut Self::Workspace) {}
+
     /// Evaluates `layout` into `values` (len = number of columns). When `shapes` is not
     /// empty (len = `shape_modes · shape_points`), also writes mode k's sampled shape to
     /// `shapes[k·points .. (k+1)·points]`. An `Err` marks this candidate failed; the sweep

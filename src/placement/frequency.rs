@@ -12,11 +12,14 @@
 //! equal weights `w_k = 1/m` by default, so the bare beam scores 1.
 //!
 //! Two methods ([`FrequencySolver`]): the exact stepped-beam frequencies of the transfer
-//! solver ([`crate::fe::TransferSolver`]: certified mode count, warm-started from the
-//! worker's previous candidate, results independent of the start), or the FE
-//! model with the study's mesh (`mesh.elements`; the default). Sweep neighbours differ
-//! by one grid step, and the sweep driver evaluates each block's candidates in order with
-//! the worker's own workspace, which is what makes the warm start effective.
+//! solver ([`crate::fe::TransferSolver`]: certified mode count, Newton from the
+//! worker's previous candidates), or the FE model with the study's mesh
+//! (`mesh.elements`; the default). Sweep neighbours differ by one grid step; the exact
+//! method warm-starts ([`Evaluator::warm_starts`]), so the sweep driver evaluates it in
+//! chains of [`crate::placement::CHAIN`] ranks, each started by
+//! [`Evaluator::restart`] (a cold solve, independent of the start): a row is then a
+//! function of its rank alone, whatever the thread count, shards or resumption. Outside
+//! a sweep (a fresh workspace per call, as the optimisers use it) every solve is cold.
 //!
 //! Mode shapes for the MAC are the deflections w(x) of the mass-normalised modes at
 //! `x_j = (j + ½) L / n_s`, j = 0 … n_s − 1 (n_s = 20 by default), from the same method.
@@ -154,6 +157,14 @@ impl Evaluator for FrequencyEvaluator {
 
     fn workspace(&self) -> ModalSolver {
         ModalSolver::new()
+    }
+
+    fn warm_starts(&self) -> bool {
+        self.method == FrequencySolver::Exact
+    }
+
+    fn restart(&self, ws: &mut ModalSolver) {
+        ws.transfer().reset();
     }
 
     fn columns(&self) -> Vec<String> {

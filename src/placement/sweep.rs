@@ -3,7 +3,18 @@
 //! Candidates are the layouts of a [`Grid`] of ranks `start..end` in lexicographic order.
 //! They are evaluated in chunks; inside a chunk, rayon workers take contiguous blocks
 //! (sized so that every thread has several per chunk), each worker with its own
-//! [`Evaluator::Workspace`] (no allocation per candidate). The driving thread then hands
+//! [`Evaluator::Workspace`] (no allocation per candidate).
+//!
+//! An evaluator that warm-starts ([`Evaluator::warm_starts`]: each row depends on the
+//! candidates evaluated before it, to rounding) is run in *chains*: the ranks
+//! `[CHAIN·j, CHAIN·(j+1))` are evaluated in order with one workspace, after
+//! [`Evaluator::restart`] and a silent evaluation of the chain's predecessor
+//! `CHAIN·j − 1` (which seeds the warm start and serves the first MAC). Blocks then
+//! start and end on multiples of [`CHAIN`] (and automatic chunks too); a block that
+//! starts inside a chain (the first chunk of a shard or of a resumed run, or explicit
+//! chunk sizes) first evaluates the chain's earlier members silently. Every row is
+//! thereby a function of its rank alone: the output does not depend on the thread count,
+//! the chunking, shards or resumption, bit for bit. The driving thread then hands
 //! the chunk's rows to a [`RowSink`] in rank order and tells the sink that the chunk is
 //! complete, so what the sink receives is the same for any thread count, and a run
 //! stopped between chunks (cancel flag) has handed over every finished row.
@@ -35,6 +46,8 @@ use crate::model::{Layout, Study};
 /// Most candidates evaluated by one worker in a row (the MAC of the first one costs one
 /// extra evaluation of its predecessor).
 const BLOCK: usize = 128;
+/// Ranks per chain of a warm-starting evaluator (module docs); `BLOCK` is a multiple.
+pub const CHAIN: usize = 64;
 /// Fewest candidates per block: the block size is `chunk / (8 · threads)` within
 /// `MIN_BLOCK ..= BLOCK`, so that a chunk splits into enough blocks to keep every thread
 /// busy to its end (small sweeps included) while the MAC overhead stays ≤ 1/16.
@@ -248,10 +261,16 @@ pub fn sweep_rows<E: Evaluator>(
     let n_cols = columns.len();
     let threads = rayon::current_num_threads();
     let total = end - start;
+    let chained = evaluator.warm_starts();
     let chunk = if spec.chunk > 0 {
         spec.chunk
     } else {
-        (4 * BLOCK * threads).max((total / 100) as usize).min(16384)
+        let c = (4 * BLOCK * threads).max((total / 100) as usize).min(16384);
+        if chained {
+            c.div_ceil(BLOCK) * BLOCK
+        } else {
+            c
+        }
     };
     let workers: Vec<Mutex<Worker<E::Workspace>>> = (0..threads)
         .map(|_| {
@@ -263,6 +282,13 @@ pub fn sweep_rows<E: Evaluator>(
         })
         .collect();
     let block = (chunk / (8 * threads)).clamp(MIN_BLOCK, BLOCK);
+    // Chained: blocks of whole chains, on multiples of the block size.
+    let block = if chained {
+        block.div_ceil(CHAIN) * CHAIN
+    } else {
+        block
+    };
+    let mut blocks: Vec<(u64, usize)> = Vec::new();
     let mut values = vec![0.0; chunk * n_cols];
     let mut status: Vec<Option<String>> = vec![None; chunk];
     let mut idx = vec![0; grid.pairs()];
@@ -275,18 +301,40 @@ pub fn sweep_rows<E: Evaluator>(
             observer.finish();
             return Err(Error::Interrupted);
         }
-        let len = (end - next).min(chunk as u64) as usize;
+        let mut len = (end - next).min(chunk as u64) as usize;
+        if chained && spec.chunk == 0 {
+            // Automatic chunks of a chained sweep end on multiples of the chunk size.
+            len = len.min(chunk - (next % chunk as u64) as usize);
+        }
         let vals = &mut values[..len * n_cols];
         let stat = &mut status[..len];
-        vals.par_chunks_mut(block * n_cols)
-            .zip(stat.par_chunks_mut(block))
-            .enumerate()
-            .for_each(|(b, (v, s))| {
-                let w = rayon::current_thread_index().unwrap_or(0) % workers.len();
-                let mut worker = workers[w].lock().unwrap_or_else(|p| p.into_inner());
-                let first = next + (b * block) as u64;
-                worker.run_block(evaluator, grid, first, n_eval, shape_points, v, s);
-            });
+        // Blocks: from `next`, cut at the multiples of `block` (chained) or every
+        // `block` candidates.
+        blocks.clear();
+        let mut at = next;
+        while at < next + len as u64 {
+            let stop = if chained {
+                (at / block as u64 + 1) * block as u64
+            } else {
+                at + block as u64
+            };
+            let stop = stop.min(next + len as u64);
+            blocks.push((at, (stop - at) as usize));
+            at = stop;
+        }
+        let mut parts = Vec::with_capacity(blocks.len());
+        let (mut v_rest, mut s_rest) = (&mut vals[..], &mut stat[..]);
+        for &(first, n) in &blocks {
+            let (v, vr) = v_rest.split_at_mut(n * n_cols);
+            let (st, sr) = s_rest.split_at_mut(n);
+            parts.push((first, v, st));
+            (v_rest, s_rest) = (vr, sr);
+        }
+        parts.into_par_iter().for_each(|(first, v, s)| {
+            let w = rayon::current_thread_index().unwrap_or(0) % workers.len();
+            let mut worker = workers[w].lock().unwrap_or_else(|p| p.into_inner());
+            worker.run_block(evaluator, grid, first, n_eval, shape_points, v, s);
+        });
         grid.unrank(next, &mut idx);
         for (r, st) in stat.iter().enumerate() {
             if r > 0 {
@@ -331,7 +379,8 @@ impl<W> Worker<W> {
     }
 
     /// Evaluates the candidates of ranks `first ..` into `values` (rows of
-    /// `n_eval + modes` values) and `status` (one per candidate).
+    /// `n_eval + modes` values) and `status` (one per candidate). For a warm-starting
+    /// evaluator, from the start of `first`'s chain (module docs).
     #[allow(clippy::too_many_arguments)]
     fn run_block<E: Evaluator<Workspace = W>>(
         &mut self,
@@ -347,39 +396,43 @@ impl<W> Worker<W> {
         let n_cols = values.len() / n;
         let modes = n_cols - n_eval;
         let last = grid.pairs() - 1;
-        // Predecessor's shapes for the first candidate's MAC.
-        grid.unrank(first, &mut self.idx);
+        let chained = e.warm_starts();
+        let begin = if chained {
+            first - first % CHAIN as u64
+        } else {
+            first
+        };
+        let silent = (first - begin) as usize;
+        grid.unrank(begin, &mut self.idx);
         let mut prev_ok = false;
-        if modes > 0 && self.idx[last] > 0 && first > 0 {
-            let i = self.idx[last];
-            let neighbour = last == 0 || i > self.idx[last - 1] + grid.separation();
-            if neighbour {
-                self.idx[last] -= 1;
-                grid.starts(&self.idx, &mut self.starts);
-                self.layout.set_starts(&self.starts);
-                prev_ok = e
-                    .evaluate(
-                        &mut self.ws,
-                        &self.layout,
-                        &mut self.scratch,
-                        &mut self.prev_shape,
-                    )
-                    .is_ok();
-                self.idx[last] += 1;
-            }
-        }
-        for r in 0..n {
-            if r > 0 {
+        for i in 0..silent + n {
+            let rank = begin + i as u64;
+            if i > 0 {
                 let was = self.idx[last];
                 grid.advance(&mut self.idx);
                 // The previous candidate is the neighbour iff only the last index moved by 1.
                 prev_ok &= self.idx[last] == was + 1;
             }
+            if chained && rank % CHAIN as u64 == 0 {
+                e.restart(&mut self.ws);
+                prev_ok = self.predecessor(e, grid, rank, modes > 0, true);
+            } else if i == 0 {
+                prev_ok = modes > 0 && self.predecessor(e, grid, rank, true, false);
+            }
             grid.starts(&self.idx, &mut self.starts);
             self.layout.set_starts(&self.starts);
+            let shapes: &mut [f64] = if modes > 0 { &mut self.shape } else { &mut [] };
+            if i < silent {
+                // Earlier member of the chain: its row belongs to another block.
+                prev_ok = e
+                    .evaluate(&mut self.ws, &self.layout, &mut self.scratch, shapes)
+                    .is_ok();
+                std::mem::swap(&mut self.shape, &mut self.prev_shape);
+                continue;
+            }
+            let r = i - silent;
             let row = &mut values[r * n_cols..(r + 1) * n_cols];
             let (vals, macs) = row.split_at_mut(n_eval);
-            let shapes: &mut [f64] = &mut self.shape;
             match e.evaluate(&mut self.ws, &self.layout, vals, shapes) {
                 Ok(()) => {
                     status[r] = e.note(&mut self.ws);
@@ -398,5 +451,45 @@ impl<W> Worker<W> {
                 }
             }
         }
+    }
+
+    /// Evaluates the candidate of rank `rank − 1` (the current indices are those of
+    /// `rank`) with its shapes into `prev_shape` when it is the grid neighbour (the last
+    /// pair one step back) and `shapes`; with `always`, also when it is not (without
+    /// shapes: a warm-start seed). True when the neighbour's shapes were sampled.
+    fn predecessor<E: Evaluator<Workspace = W>>(
+        &mut self,
+        e: &E,
+        grid: &Grid,
+        rank: u64,
+        shapes: bool,
+        always: bool,
+    ) -> bool {
+        let last = grid.pairs() - 1;
+        if rank == 0 {
+            return false;
+        }
+        let i = self.idx[last];
+        let neighbour = i > 0 && (last == 0 || i > self.idx[last - 1] + grid.separation());
+        if neighbour {
+            self.idx[last] -= 1;
+            grid.starts(&self.idx, &mut self.starts);
+            self.idx[last] += 1;
+        } else if always {
+            let mut idx = std::mem::take(&mut self.idx);
+            grid.unrank(rank - 1, &mut idx);
+            grid.starts(&idx, &mut self.starts);
+            grid.unrank(rank, &mut idx);
+            self.idx = idx;
+        } else {
+            return false;
+        }
+        self.layout.set_starts(&self.starts);
+        let sample = shapes && neighbour;
+        let out: &mut [f64] = if sample { &mut self.prev_shape } else { &mut [] };
+        let ok = e
+            .evaluate(&mut self.ws, &self.layout, &mut self.scratch, out)
+            .is_ok();
+        ok && sample
     }
 }

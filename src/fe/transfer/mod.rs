@@ -37,13 +37,38 @@
 //! rigid mode (Ω = 0) is among the eigenvalues below any Ω > 0 and is subtracted.
 //!
 //! # Root search
-//! Root k is bracketed by the count alone: a bracket `[a, b]` holds root k and no other
+//! Two paths. The *warm* path, for a solve that follows other solves (sweep
+//! neighbours differ by one grid step):
+//! 1. Newton's method on the determinant from the linear extrapolation
+//!    `2 Ω_k⁽ⁱ⁻¹⁾ − Ω_k⁽ⁱ⁻²⁾` of the two previous roots of mode k, to `|ΔΩ| ≤ 4 ε Ω`
+//!    (2–3 steps). The derivative comes from the same pass in forward mode: each piece
+//!    carries `(y, dy/dΩ)` by `T` and `dT/dΩ` (`piece.rs`: `T = D K D⁻¹`, and `dT/dΩ`
+//!    from `dβ/dΩ = β/(2Ω)` and `S' = V, T' = S, U' = T, V' = U`). This lean pass carries
+//!    no count and re-orthonormalises only after a wavenumber length `Σ z > 6` (the plain
+//!    determinant of columns grown over `z ≤ 6` loses at most `log₁₀ cosh 6 ≈ 2.3`
+//!    digits, a relative error ~200 ε near a root: the two lowest modes of the reference
+//!    arm, `βL < 6`, need no orthonormalisation at all); the derivative columns get the
+//!    same `R⁻¹`, which scales the determinant by the frozen `1/det R` and leaves the
+//!    Newton step that of the plain determinant.
+//! 2. Certification by the count at n points only: `N = k` at the midpoint of roots k
+//!    and k + 1, and `N = n` at `Ω_n (1 + 10⁻⁶)`. With the zeros found in between, the
+//!    k-th zero is the k-th eigenvalue, so no root is skipped or taken twice. If Newton
+//!    fails or a count disagrees (modes closer than the extrapolation's error, a sweep
+//!    jumping to a new line), the solve falls back to the *cold* path below
+//!    ([`TransferSolver::fallbacks`] counts it).
+//!
+//! A warm result depends on the start at the rounding level (~1e-15 relative), so a
+//! sweep makes the start a function of the candidate's rank: the sweep engine solves
+//! chains of 64 consecutive ranks in order, each after [`TransferSolver::reset`] and a
+//! cold solve of its predecessor.
+//!
+//! The *cold* path (the first solve, after [`TransferSolver::reset`], or with the warm
+//! start off) is certified by the count at every step and does not depend on the start:
+//! root k is bracketed by the count alone: a bracket `[a, b]` holds root k and no other
 //! iff `N(a) = k − 1` and `N(b) = k`, so no root is skipped or taken twice, whatever the
 //! determinant does (close modes, heavy tips).
-//! 1. An approximation: the linear extrapolation `2 Ω_k⁽ⁱ⁻¹⁾ − Ω_k⁽ⁱ⁻²⁾` of the two
-//!    previous solves (warm start: sweep neighbours differ by one grid step), or, cold,
-//!    a bracket by doubling, bisection on the count until root k is alone, and Illinois
-//!    steps to 1e-6.
+//! 1. An approximation: a bracket by doubling, bisection on the count until root k is
+//!    alone, and Illinois steps to 1e-6 (for a fallback, the warm extrapolation).
 //! 2. The canonical cell: the floats whose 30 low bits are zero split the line into
 //!    cells of relative width 2.4e-7 to 4.8e-7; the cell `[g_j, g_{j+1}]` with
 //!    `N(g_j) < k ≤ N(g_{j+1})` is found from the cell of the approximation by secant
@@ -58,11 +83,18 @@
 //!    the root inside it, because its pivots (Schur complements of short, stiff pieces)
 //!    carry a rounding of up to ~1e-10 relative in the position of the sign change.
 //!
-//! Steps 2–3 are a function of the cell, so the result is the same, bit for bit, from
-//! any start: warm and cold solves, and sweeps on any number of threads, agree exactly.
+//! Steps 2–3 are a function of the cell, so a cold result is the same, bit for bit, from
+//! any start.
+//!
+//! # Piece functions
+//! The Krylov–Duncan functions of a piece (`z ≤ 3`) come from their power series in
+//! `z⁴`, whose terms are all positive (no cancellation, no transcendental call): 9 terms,
+//! truncation below 4e-25 relative.
 //!
 //! # Mode shapes
-//! At the root, a stored pass keeps each piece's basis and `R`; the null vector of the
+//! The last pass at a root (the last Newton pass, or a stored pass of the cold path)
+//! keeps each piece's basis and `R` (identity where the lean pass did not
+//! re-orthonormalise); the null vector of the
 //! tip residual matrix gives the mode in the tip basis and `c_{p−1} = R_p⁻¹ c_p` carries
 //! it back (the stable direction of the recursion). Deflections at the sample points come
 //! from the piece transfer over the partial length; the modal mass

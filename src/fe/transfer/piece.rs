@@ -30,21 +30,46 @@
 /// keep their independent parts: `e^{z} ≈ 20`, i.e. at most 1.3 digits are lost per piece.
 pub(super) const Z_MAX: f64 = 3.0;
 
+/// Terms of the power series of [`krylov`]: `k = 0 … SERIES_TERMS − 1` in `z⁴`.
+const SERIES_TERMS: usize = 9;
+
+/// `1/(4k + j)!` for `k < SERIES_TERMS`, `j = 0 … 3` (row j).
+const INV_FACT: [[f64; SERIES_TERMS]; 4] = {
+    let mut out = [[0.0; SERIES_TERMS]; 4];
+    let mut f = 1.0;
+    let mut n = 0;
+    while n < 4 * SERIES_TERMS {
+        if n > 0 {
+            f *= n as f64;
+        }
+        out[n % 4][n / 4] = 1.0 / f;
+        n += 1;
+    }
+    out
+};
+
 /// Krylov–Duncan functions `(S, T, U, V)` at `z ≥ 0`: `S = (cosh z + cos z)/2`,
 /// `T = (sinh z + sin z)/2`, `U = (cosh z − cos z)/2`, `V = (sinh z − sin z)/2`.
-/// For `z < 1` the power series (the closed forms of U, V cancel there); the 24 terms
-/// leave a truncation below `1/24! ≈ 1.6e-24`.
+///
+/// For `z ≤ Z_MAX` (every piece, and every partial piece of the shape sampling) the power
+/// series `S = Σ z⁴ᵏ/(4k)!`, `T = z Σ z⁴ᵏ/(4k+1)!`, `U = z² Σ z⁴ᵏ/(4k+2)!`,
+/// `V = z³ Σ z⁴ᵏ/(4k+3)!`: all terms are positive, so Horner's rule in `z⁴` has no
+/// cancellation (relative error ≤ 2·SERIES_TERMS ε), and with 9 terms the first omitted
+/// one is below `81⁹/36! ≈ 4e-25` of the sum at `z = 3`. No transcendental function is
+/// called. Above `Z_MAX` (not used by the solver) the closed forms.
 pub(super) fn krylov(z: f64) -> [f64; 4] {
-    if z < 1.0 {
+    if z <= Z_MAX {
+        let w = z * z * z * z;
         let mut out = [0.0; 4];
-        let mut term = 1.0;
-        for k in 0..24 {
-            if k > 0 {
-                term *= z / k as f64;
+        for (o, c) in out.iter_mut().zip(&INV_FACT) {
+            let mut acc = c[SERIES_TERMS - 1];
+            for k in (0..SERIES_TERMS - 1).rev() {
+                acc = acc * w + c[k];
             }
-            out[k % 4] += term;
+            *o = acc;
         }
-        out
+        let z2 = z * z;
+        [out[0], z * out[1], z2 * out[2], z2 * z * out[3]]
     } else {
         let ez = z.exp();
         let (ch, sh) = (0.5 * (ez + 1.0 / ez), 0.5 * (ez - 1.0 / ez));
@@ -58,12 +83,16 @@ pub(super) fn krylov(z: f64) -> [f64; 4] {
     }
 }
 
-/// `U² − TV = (1 − cosh z cos z)/2`, evaluated without the cancellation of the products.
+/// `U² − TV = (1 − cosh z cos z)/2`. The products of the closed form cancel for small
+/// `z` (the value is `z⁴/12 + …`), so below `z = 1` the Krylov values are used, whose
+/// difference loses only the factor `U²/(U² − TV) ≈ 3` there; above, `cosh z = S + U`,
+/// `cos z = S − U` (rounding of a few ε of `cosh z`, and `1 − cosh z cos z ≥ 0.17`
+/// on `1 ≤ z ≤ 3`).
 fn det_b_numerator(z: f64, k: &[f64; 4]) -> f64 {
     if z < 1.0 {
         k[2] * k[2] - k[1] * k[3]
     } else {
-        0.5 * (1.0 - z.cosh() * z.cos())
+        0.5 * (1.0 - (k[0] + k[2]) * (k[0] - k[2]))
     }
 }
 
@@ -91,6 +120,36 @@ impl Transfer {
             e,
             z,
         }
+    }
+
+    /// Transfer over `len` of a section of stiffness ê with the wavenumber β given.
+    pub fn with_beta(e: f64, beta: f64, len: f64) -> Self {
+        let z = beta * len;
+        Transfer {
+            k: krylov(z),
+            beta,
+            e,
+            z,
+        }
+    }
+
+    /// The transfer with its Ω-derivative at Ω, for the forward-mode passes (module docs
+    /// of the [transfer solver](super)).
+    pub fn dual(&self, omega: f64) -> Dual {
+        let (b, e) = (self.beta, self.e);
+        let d = [1.0, b, e * b * b, e * b * b * b];
+        let f = self.k;
+        let mut km = [[0.0; 4]; 4];
+        let mut gm = [[0.0; 4]; 4];
+        let half = 0.5 / omega;
+        for i in 0..4 {
+            for j in 0..4 {
+                let n = (j + 4 - i) % 4;
+                km[i][j] = f[n];
+                gm[i][j] = half * ((i as f64 - j as f64) * f[n] + self.z * f[(n + 3) % 4]);
+            }
+        }
+        Dual { d, km, gm }
     }
 
     /// `T y`.
@@ -144,6 +203,41 @@ impl Transfer {
     }
 }
 
+/// A piece transfer and its derivative in the factored form `T = D K D⁻¹`,
+/// `dT/dΩ = D G D⁻¹`, with `D = diag(1, β, êβ², êβ³)`, `K_ij = F_{(j−i) mod 4}(z)`
+/// (`F = (S, T, U, V)`) and, from `dβ/dΩ = β/(2Ω)` and `F' = (V, S, T, U)`,
+/// `G_ij = ((i − j) F_{(j−i) mod 4} + z F'_{(j−i) mod 4}) / (2Ω)`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Dual {
+    d: [f64; 4],
+    km: [[f64; 4]; 4],
+    gm: [[f64; 4]; 4],
+}
+
+impl Dual {
+    /// `(T y, T dy + (dT/dΩ) y)`.
+    #[inline]
+    pub fn apply(&self, y: [f64; 4], dy: [f64; 4]) -> ([f64; 4], [f64; 4]) {
+        let d = self.d;
+        let u = [y[0], y[1] / d[1], y[2] / d[2], y[3] / d[3]];
+        let du = [dy[0], dy[1] / d[1], dy[2] / d[2], dy[3] / d[3]];
+        let mut out = [0.0; 4];
+        let mut dout = [0.0; 4];
+        for i in 0..4 {
+            let (k, g) = (&self.km[i], &self.gm[i]);
+            let mut a = 0.0;
+            let mut b = 0.0;
+            for j in 0..4 {
+                a += k[j] * u[j];
+                b += k[j] * du[j] + g[j] * u[j];
+            }
+            out[i] = d[i] * a;
+            dout[i] = d[i] * b;
+        }
+        (out, dout)
+    }
+}
+
 fn mul(a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
     [
         [
@@ -163,17 +257,11 @@ mod tests {
 
     #[test]
     fn krylov_works() {
-        // Series and closed form meet at z = 1: both are accurate there (1e-15).
-        let a = krylov(1.0 - 1e-15);
-        let z: f64 = 1.0;
-        let b = [
-            0.5 * (z.cosh() + z.cos()),
-            0.5 * (z.sinh() + z.sin()),
-            0.5 * (z.cosh() - z.cos()),
-            0.5 * (z.sinh() - z.sin()),
-        ];
+        // Series and closed form meet at z = Z_MAX: both are accurate there (1e-15).
+        let a = krylov(Z_MAX);
+        let b = krylov(Z_MAX * (1.0 + f64::EPSILON));
         for (x, y) in a.iter().zip(b) {
-            assert!((x - y).abs() < 1e-14, "{x} vs {y}");
+            assert!((x - y).abs() < 1e-14 * y, "{x} vs {y}");
         }
     }
 
@@ -208,6 +296,62 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn dual_works() {
+        // T y against `apply`, and the derivative against a central difference
+        // (step h = 1e-5 Ω: truncation ~ h² |T‴|/6 ≈ 1e-10, rounding ~ ε/h ≈ 1e-11,
+        // relative to the largest entry).
+        let (e, m, len) = (1.7, 0.6, 0.35);
+        let y = [0.3, -1.2, 2.0, 0.7];
+        let dy = [0.1, 0.4, -0.3, 0.2];
+        for omega in [0.5, 8.0, 30.0] {
+            let tr = Transfer::new(e, m, omega, len);
+            let (ty, dty) = tr.dual(omega).apply(y, dy);
+            let direct = tr.apply(y);
+            let h = 1e-5 * omega;
+            let up = Transfer::new(e, m, omega + h, len).apply(y);
+            let down = Transfer::new(e, m, omega - h, len).apply(y);
+            let tdy = tr.apply(dy);
+            let scale = direct
+                .iter()
+                .chain(&tdy)
+                .fold(1.0f64, |s, v| s.max(v.abs()));
+            for i in 0..4 {
+                assert!((ty[i] - direct[i]).abs() < 1e-14 * scale, "{omega} {i}");
+                let fd = (up[i] - down[i]) / (2.0 * h) + tdy[i];
+                assert!(
+                    (dty[i] - fd).abs() < 1e-8 * scale,
+                    "{omega} {i}: {} vs {fd}",
+                    dty[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn krylov_series_works() {
+        // The series against the closed forms on 1 ≤ z ≤ 3 (no cancellation there;
+        // both to a few ε relative), and the leading terms at small z (U ≈ z²/2,
+        // V ≈ z³/6 to relative O(z⁴)).
+        for i in 0..=40 {
+            let z = 1.0 + 0.05 * i as f64;
+            let a = krylov(z);
+            let b = [
+                0.5 * (z.cosh() + z.cos()),
+                0.5 * (z.sinh() + z.sin()),
+                0.5 * (z.cosh() - z.cos()),
+                0.5 * (z.sinh() - z.sin()),
+            ];
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() < 1e-14 * y.abs(), "z {z}: {x} vs {y}");
+            }
+        }
+        let z = 1e-3;
+        let k = krylov(z);
+        assert!((k[2] - z * z / 2.0).abs() < 1e-12 * z * z);
+        assert!((k[3] - z * z * z / 6.0).abs() < 1e-12 * z * z * z);
     }
 
     #[test]

@@ -16,6 +16,19 @@ const CONVERGED: f64 = 4.0;
 const NOISE: f64 = 64.0;
 /// Bound on the passes of one root search (a safeguard; a certified search needs ~5–30).
 const MAX_PASSES: usize = 400;
+/// Newton steps of the warm path before it gives up on a root (it needs 2–3).
+const NEWTON_STEPS: usize = 8;
+/// Newton steps that stop shrinking below `NEWTON_NOISE Ω` are the determinant's rounding
+/// (up to ~1e-13 relative for the heavy-tip determinants): the root is accepted there.
+const NEWTON_NOISE: f64 = 64.0 * f64::EPSILON;
+/// The forward-mode pass re-orthonormalises its two columns once the wavenumber length
+/// `Σ z` carried since the last time exceeds this: the plain determinant of columns grown
+/// over `z` loses at most `log₁₀ cosh z` digits, ≤ 2.3 digits (a relative error ~ 200 ε
+/// near a root) for `z ≤ 6` (module docs).
+const Z_ORTHO: f64 = 6.0;
+/// The count points of the certification: between consecutive roots (midpoints) and
+/// `Ω_n (1 + ABOVE)` above the last one; far outside the count's rounding (~1e-10).
+const ABOVE: f64 = 1e-6;
 
 /// A uniform segment in dimensionless variables (lengths / L, EI / EI_b, m / m_b).
 #[derive(Debug, Clone, Copy, Default)]
@@ -23,6 +36,8 @@ struct Segment {
     len: f64,
     e: f64,
     m: f64,
+    /// `(m̂/ê)^{1/4}`: β = √Ω · scale.
+    scale: f64,
 }
 
 /// One piece of the last stored pass.
@@ -91,6 +106,10 @@ pub struct TransferSolver {
     history: Vec<([f64; 2], u8)>,
     warm: bool,
     passes: usize,
+    /// Solves whose warm (Newton) path was not certified by the count.
+    fallbacks: usize,
+    /// Ω of the pass whose pieces `records` holds.
+    records_omega: f64,
 }
 
 impl Default for TransferSolver {
@@ -119,12 +138,16 @@ impl TransferSolver {
             history: Vec::new(),
             warm: true,
             passes: 0,
+            fallbacks: 0,
+            records_omega: 0.0,
         }
     }
 
     /// Whether each solve starts from the extrapolated roots of the previous two solves
-    /// (`true`) or searches from scratch. Either way the result is the same to rounding
-    /// (the last stage is canonical, module docs). Defaults to `true`.
+    /// by Newton's method, certified by the count (`true`), or searches from scratch by
+    /// the canonical-cell search. The two agree to rounding (~1e-15 relative), not bit
+    /// for bit: a warm result is a function of the solves since the last
+    /// [`TransferSolver::reset`] (module docs). Defaults to `true`.
     pub fn with_warm_start(mut self, warm: bool) -> Self {
         self.warm = warm;
         self
@@ -141,6 +164,12 @@ impl TransferSolver {
         self.passes
     }
 
+    /// Warm solves (since this solver was made) whose Newton roots the count did not
+    /// certify, so that the canonical-cell search was used instead.
+    pub fn fallbacks(&self) -> usize {
+        self.fallbacks
+    }
+
     /// The `hz.len()` lowest natural frequencies (Hz, ascending) of `arm` with `layout`
     /// and `boundary` at the root (for the hub boundary the rigid mode is excluded).
     ///
@@ -155,11 +184,15 @@ impl TransferSolver {
         hz: &mut [f64],
     ) -> Result<()> {
         self.setup(arm, layout, boundary)?;
-        self.solve(hz.len())?;
+        self.solve(hz.len(), &[], &mut [])?;
+        self.to_hz(hz);
+        Ok(())
+    }
+
+    fn to_hz(&self, hz: &mut [f64]) {
         for (f, w) in hz.iter_mut().zip(&self.roots) {
             *f = w * self.omega_ref / (2.0 * std::f64::consts::PI);
         }
-        Ok(())
     }
 
     /// [`TransferSolver::frequencies`] plus the mass-normalised mode shapes sampled at
@@ -184,11 +217,9 @@ impl TransferSolver {
             x.windows(2).all(|p| p[0] <= p[1]),
             "shape points must ascend"
         );
-        self.frequencies(arm, layout, boundary, hz)?;
-        for k in 0..hz.len() {
-            let omega = self.roots[k];
-            self.sample(omega, x, &mut shapes[k * x.len()..(k + 1) * x.len()]);
-        }
+        self.setup(arm, layout, boundary)?;
+        self.solve(hz.len(), x, shapes)?;
+        self.to_hz(hz);
         Ok(())
     }
 
@@ -232,6 +263,7 @@ impl TransferSolver {
                 len: (self.mesh.nodes[e + 1] - self.mesh.nodes[e]) / l,
                 e: s.ei / bare.ei,
                 m: s.m / bare.m,
+                scale: (s.m / bare.m * bare.ei / s.ei).sqrt().sqrt(),
             });
         }
         Ok(())
@@ -249,17 +281,16 @@ impl TransferSolver {
         };
         if store {
             self.records.clear();
+            self.records_omega = omega;
         }
-        let mut neg = 0usize;
-        let mut carry = [[0.0; 2]; 2];
-        let mut first = true;
+        let mut elim = Elimination::new();
         let mut x0 = 0.0;
         for seg in &self.segs {
             let beta = (w2 * seg.m / seg.e).sqrt().sqrt();
             let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
             let plen = seg.len / n as f64;
             let tr = Transfer::new(seg.e, seg.m, omega, plen);
-            let [k00, k01, k10, k11] = tr.stiffness();
+            let stiff = tr.stiffness();
             for p in 0..n {
                 let c1 = tr.apply(basis[0]);
                 let c2 = tr.apply(basis[1]);
@@ -279,51 +310,11 @@ impl TransferSolver {
                     });
                 }
                 basis = [q1, q2];
-                // Block elimination of the dynamic stiffness, node by node from the root.
-                if first {
-                    first = false;
-                    if self.hub {
-                        // θ: d₀ = t θ with t = (r, 1), plus the hub inertia.
-                        let t = [self.r, 1.0];
-                        let kt = [
-                            k00[0][0] * t[0] + k00[0][1] * t[1],
-                            k00[1][0] * t[0] + k00[1][1] * t[1],
-                        ];
-                        let a0 = t[0] * kt[0] + t[1] * kt[1] - w2 * self.jh;
-                        neg += usize::from(a0 < 0.0);
-                        let g = [
-                            k10[0][0] * t[0] + k10[0][1] * t[1],
-                            k10[1][0] * t[0] + k10[1][1] * t[1],
-                        ];
-                        let h = [
-                            t[0] * k01[0][0] + t[1] * k01[1][0],
-                            t[0] * k01[0][1] + t[1] * k01[1][1],
-                        ];
-                        for i in 0..2 {
-                            for j in 0..2 {
-                                carry[i][j] = k11[i][j] - g[i] * h[j] / a0;
-                            }
-                        }
-                    } else {
-                        carry = k11;
-                    }
-                } else {
-                    let piv = add(&carry, &k00);
-                    neg += negatives(&piv);
-                    let inv = inverse(&piv);
-                    let t = mul(&k10, &mul(&inv, &k01));
-                    for i in 0..2 {
-                        for j in 0..2 {
-                            carry[i][j] = k11[i][j] - t[i][j];
-                        }
-                    }
-                }
+                elim.piece(&stiff, self.hub.then_some((self.r, w2 * self.jh)));
             }
             x0 += seg.len;
         }
-        carry[0][0] -= w2 * self.ml;
-        carry[1][1] -= w2 * self.jl;
-        neg += negatives(&carry);
+        let below = elim.finish(w2 * self.ml, w2 * self.jl, self.hub);
         let (a1, a2) = self.residual(w2, &basis[0]);
         let (b1, b2) = self.residual(w2, &basis[1]);
         if store {
@@ -336,7 +327,7 @@ impl TransferSolver {
         }
         Pass {
             det: a1 * b2 - b1 * a2,
-            below: if self.hub { neg.saturating_sub(1) } else { neg },
+            below,
         }
     }
 
@@ -345,8 +336,11 @@ impl TransferSolver {
         (y[2] - w2 * self.jl * y[1], y[3] + w2 * self.ml * y[0])
     }
 
-    /// The `n` lowest roots into `self.roots`, with the warm-start history updated.
-    fn solve(&mut self, n: usize) -> Result<()> {
+    /// The `n` lowest roots into `self.roots` (and, with `x` not empty, the shapes at `x`
+    /// into `shapes`), with the warm-start history updated: the warm path (Newton from
+    /// the extrapolated roots, certified by the count) when there is a history, else or
+    /// when the count disagrees the canonical-cell search.
+    fn solve(&mut self, n: usize, x: &[f64], shapes: &mut [f64]) -> Result<()> {
         self.passes = 0;
         self.roots.clear();
         self.roots.resize(n, 0.0);
@@ -364,20 +358,207 @@ impl TransferSolver {
                 reason: "the arm's sections, hub or tip data are not finite and positive".into(),
             });
         }
-        for k in 1..=n {
-            let (h, set) = self.history[k - 1];
-            let floor = if k > 1 { self.roots[k - 2] } else { 0.0 };
-            let guess = if self.warm && set >= 1 {
-                let g = if set >= 2 { 2.0 * h[0] - h[1] } else { h[0] };
-                Some(g.clamp(0.8 * h[0], 1.25 * h[0]).max(floor * (1.0 + 1e-12)))
-            } else {
-                None
-            };
-            let root = self.root(k, guess, floor)?;
-            self.roots[k - 1] = root;
-            self.history[k - 1] = ([root, h[0]], (set + 1).min(2));
+        let warm = self.warm && self.history[..n].iter().all(|h| h.1 >= 1);
+        if !(warm && self.solve_warm(n, x, shapes)) {
+            if warm {
+                self.fallbacks += 1;
+            }
+            for k in 1..=n {
+                let floor = if k > 1 { self.roots[k - 2] } else { 0.0 };
+                let guess = if warm { Some(self.guess(k, floor)) } else { None };
+                self.roots[k - 1] = self.root(k, guess, floor)?;
+            }
+            for k in 0..n.min(shapes.len() / x.len().max(1)) {
+                let omega = self.roots[k];
+                self.pass(omega, true);
+                self.sample(x, &mut shapes[k * x.len()..(k + 1) * x.len()]);
+            }
+        }
+        for k in 0..n {
+            let (h, set) = self.history[k];
+            self.history[k] = ([self.roots[k], h[0]], (set + 1).min(2));
         }
         Ok(())
+    }
+
+    /// The warm approximation of root k: the linear extrapolation of the last two roots,
+    /// kept within `[0.8, 1.25]` of the last one and above `floor`.
+    fn guess(&self, k: usize, floor: f64) -> f64 {
+        let (h, set) = self.history[k - 1];
+        let g = if set >= 2 { 2.0 * h[0] - h[1] } else { h[0] };
+        g.clamp(0.8 * h[0], 1.25 * h[0])
+            .max(floor * (1.0 + 1e-12))
+    }
+
+    /// The warm path: Newton on the determinant from each root's extrapolation (shapes
+    /// sampled from the last pass of each), then the count at one point above each root
+    /// and below the next. True when every root is certified (`N = k` between roots k
+    /// and k + 1, so the k-th zero found is the k-th eigenvalue).
+    fn solve_warm(&mut self, n: usize, x: &[f64], shapes: &mut [f64]) -> bool {
+        let with_shapes = !x.is_empty() && !shapes.is_empty();
+        for k in 1..=n {
+            let floor = if k > 1 { self.roots[k - 2] } else { 0.0 };
+            let Some(root) = self.newton(self.guess(k, floor), floor) else {
+                return false;
+            };
+            if k > 1 && !(root > floor * (1.0 + 2.0 * ABOVE)) {
+                return false;
+            }
+            self.roots[k - 1] = root;
+            if with_shapes {
+                let m = x.len();
+                self.sample(x, &mut shapes[(k - 1) * m..k * m]);
+            }
+        }
+        for k in 1..=n {
+            let at = if k < n {
+                0.5 * (self.roots[k - 1] + self.roots[k])
+            } else {
+                self.roots[n - 1] * (1.0 + ABOVE)
+            };
+            if self.count(at) != k {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Newton's method on the determinant from `start` with the forward-mode derivative.
+    /// It stops when the step is below `4 ε Ω`, or when the quadratic convergence
+    /// predicts it: after steps `s₁, s₂` with `|s₂| ≤ 10⁻⁶ Ω` and `|s₂| ≤ |s₁|/10`, the
+    /// error left after `s₂` is `≈ M s₂²` with `M ≈ |s₂|/s₁²`, accepted when
+    /// `|s₂|³ ≤ ε Ω s₁²` (typically two passes from a sweep neighbour's extrapolation); or
+    /// when the steps stop shrinking below `NEWTON_NOISE Ω` (a determinant at its
+    /// rounding level, heavy tips). `None` when it leaves `(floor, ∞)`, takes a step over
+    /// a quarter of Ω or does not converge: the caller falls back to the certified
+    /// search. The pieces of the last pass are kept for the shapes (at most `10⁻⁶`
+    /// relative from the root, in practice ~1e-8).
+    fn newton(&mut self, start: f64, floor: f64) -> Option<f64> {
+        let mut x = start;
+        let mut last = f64::INFINITY;
+        for _ in 0..NEWTON_STEPS {
+            let (d, dd) = self.newton_pass(x);
+            let step = d / dd;
+            if !step.is_finite() || step.abs() > 0.25 * x {
+                return None;
+            }
+            let next = x - step;
+            if !(next > floor) {
+                return None;
+            }
+            let s = step.abs();
+            if s <= CONVERGED * f64::EPSILON * x
+                || (last.is_finite()
+                    && s <= 1e-6 * x
+                    && s <= 0.1 * last
+                    && s * s * s <= f64::EPSILON * x * last * last)
+            {
+                return Some(next);
+            }
+            if s >= 0.5 * last && last <= NEWTON_NOISE * x {
+                return Some(x);
+            }
+            last = s;
+            x = next;
+        }
+        None
+    }
+
+    /// Determinant of the carried root basis and its Ω-derivative at Ω > 0, by forward
+    /// mode (no count). Every piece is kept in `records` for the shapes. The columns are
+    /// re-orthonormalised only after `Z_ORTHO` of carried wavenumber length, and their
+    /// derivatives with the same `R⁻¹`: that multiplies the determinant by the frozen
+    /// `1/det R`, so the Newton step `D/D'` is that of the plain determinant.
+    fn newton_pass(&mut self, omega: f64) -> (f64, f64) {
+        self.passes += 1;
+        let w2 = omega * omega;
+        let (mut c, mut dc) = if self.hub {
+            (
+                [[self.r, 1.0, -w2 * self.jh, 0.0], [0.0, 0.0, self.r, 1.0]],
+                [[0.0, 0.0, -2.0 * omega * self.jh, 0.0], [0.0; 4]],
+            )
+        } else {
+            ([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]], [[0.0; 4]; 2])
+        };
+        self.records.clear();
+        self.records_omega = omega;
+        let root_omega = omega.sqrt();
+        let mut carried = 0.0;
+        let mut x0 = 0.0;
+        for seg in &self.segs {
+            let beta = root_omega * seg.scale;
+            let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
+            let plen = seg.len / n as f64;
+            let tr = Transfer::with_beta(seg.e, beta, plen);
+            let dual = tr.dual(omega);
+            for p in 0..n {
+                let (c0, d0) = dual.apply(c[0], dc[0]);
+                let (c1, d1) = dual.apply(c[1], dc[1]);
+                carried += tr.z;
+                let mut r = [1.0, 0.0, 1.0];
+                let basis = c;
+                if carried > Z_ORTHO {
+                    carried = 0.0;
+                    let ((q1, r11), (q2, r12, r22)) = gram_schmidt_r(c0, c1);
+                    r = [r11, r12, r22];
+                    let e1 = d0.map(|v| v / r11);
+                    let mut e2 = [0.0; 4];
+                    for i in 0..4 {
+                        e2[i] = (d1[i] - r12 * e1[i]) / r22;
+                    }
+                    (c, dc) = ([q1, q2], [e1, e2]);
+                } else {
+                    (c, dc) = ([c0, c1], [d0, d1]);
+                }
+                self.records.push(Record {
+                    x0: x0 + p as f64 * plen,
+                    len: plen,
+                    m: seg.m,
+                    tr,
+                    basis,
+                    r,
+                    coef: [0.0; 2],
+                });
+            }
+            x0 += seg.len;
+        }
+        self.records.push(Record {
+            x0,
+            basis: c,
+            ..Record::default()
+        });
+        let (a1, a2) = self.residual(w2, &c[0]);
+        let (b1, b2) = self.residual(w2, &c[1]);
+        let dres = |y: &[f64; 4], dy: &[f64; 4]| {
+            (
+                dy[2] - w2 * self.jl * dy[1] - 2.0 * omega * self.jl * y[1],
+                dy[3] + w2 * self.ml * dy[0] + 2.0 * omega * self.ml * y[0],
+            )
+        };
+        let (da1, da2) = dres(&c[0], &dc[0]);
+        let (db1, db2) = dres(&c[1], &dc[1]);
+        (
+            a1 * b2 - b1 * a2,
+            da1 * b2 + a1 * db2 - db1 * a2 - b1 * da2,
+        )
+    }
+
+    /// The Wittrick–Williams count alone at Ω > 0 (the elimination of [`Self::pass`]
+    /// without the carried basis).
+    fn count(&mut self, omega: f64) -> usize {
+        self.passes += 1;
+        let w2 = omega * omega;
+        let mut elim = Elimination::new();
+        for seg in &self.segs {
+            let beta = (w2 * seg.m / seg.e).sqrt().sqrt();
+            let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
+            let tr = Transfer::new(seg.e, seg.m, omega, seg.len / n as f64);
+            let k = tr.stiffness();
+            for _ in 0..n {
+                elim.piece(&k, self.hub.then_some((self.r, w2 * self.jh)));
+            }
+        }
+        elim.finish(w2 * self.ml, w2 * self.jl, self.hub)
     }
 
     /// Root k (1-based) of the frequency determinant: an approximation (from `guess`, or
@@ -602,10 +783,11 @@ impl TransferSolver {
         }
     }
 
-    /// Mass-normalised relative deflection of the mode at Ω, sampled at `x` (m).
-    fn sample(&mut self, omega: f64, x: &[f64], out: &mut [f64]) {
+    /// Mass-normalised relative deflection of the mode of the stored pass (at a root),
+    /// sampled at `x` (m).
+    fn sample(&mut self, x: &[f64], out: &mut [f64]) {
+        let omega = self.records_omega;
         let w2 = omega * omega;
-        self.pass(omega, true);
         let last = self.records.len() - 1;
         let tip = self.records[last].basis;
         // Null vector of the 2×2 tip residual matrix [r(q1) r(q2)].
@@ -655,6 +837,82 @@ impl TransferSolver {
             let tr = Transfer::new(rec.tr.e, rec.m, omega, s - rec.x0);
             let u = tr.apply(y0)[0];
             *o = scale * (u - (self.r + s) * theta);
+        }
+    }
+}
+
+/// The block elimination of the assembled dynamic stiffness, node by node from the root,
+/// with its count of negative pivots (module docs).
+struct Elimination {
+    neg: usize,
+    carry: [[f64; 2]; 2],
+    first: bool,
+}
+
+impl Elimination {
+    fn new() -> Self {
+        Elimination {
+            neg: 0,
+            carry: [[0.0; 2]; 2],
+            first: true,
+        }
+    }
+
+    /// The next piece with blocks `[K₀₀, K₀₁, K₁₀, K₁₁]`; `hub = Some((r̂, Ω² Ĵ_h))` for a
+    /// hub root.
+    fn piece(&mut self, k: &[[[f64; 2]; 2]; 4], hub: Option<(f64, f64)>) {
+        let [k00, k01, k10, k11] = k;
+        let carry = &mut self.carry;
+        if self.first {
+            self.first = false;
+            if let Some((r, jw2)) = hub {
+                // θ: d₀ = t θ with t = (r, 1), plus the hub inertia.
+                let t = [r, 1.0];
+                let kt = [
+                    k00[0][0] * t[0] + k00[0][1] * t[1],
+                    k00[1][0] * t[0] + k00[1][1] * t[1],
+                ];
+                let a0 = t[0] * kt[0] + t[1] * kt[1] - jw2;
+                self.neg += usize::from(a0 < 0.0);
+                let g = [
+                    k10[0][0] * t[0] + k10[0][1] * t[1],
+                    k10[1][0] * t[0] + k10[1][1] * t[1],
+                ];
+                let h = [
+                    t[0] * k01[0][0] + t[1] * k01[1][0],
+                    t[0] * k01[0][1] + t[1] * k01[1][1],
+                ];
+                for i in 0..2 {
+                    for j in 0..2 {
+                        carry[i][j] = k11[i][j] - g[i] * h[j] / a0;
+                    }
+                }
+            } else {
+                *carry = *k11;
+            }
+        } else {
+            let piv = add(carry, k00);
+            self.neg += negatives(&piv);
+            let inv = inverse(&piv);
+            let t = mul(k10, &mul(&inv, k01));
+            for i in 0..2 {
+                for j in 0..2 {
+                    carry[i][j] = k11[i][j] - t[i][j];
+                }
+            }
+        }
+    }
+
+    /// The tip (`−Ω² m̂_L`, `−Ω² Ĵ_L`) and the count: vibration modes below Ω (for the
+    /// hub the rigid mode is subtracted).
+    fn finish(mut self, ml_w2: f64, jl_w2: f64, hub: bool) -> usize {
+        self.carry[0][0] -= ml_w2;
+        self.carry[1][1] -= jl_w2;
+        let neg = self.neg + negatives(&self.carry);
+        if hub {
+            neg.saturating_sub(1)
+        } else {
+            neg
         }
     }
 }

@@ -389,6 +389,14 @@ impl Evaluator for CriteriaEvaluator {
         ws.note.take()
     }
 
+    fn warm_starts(&self) -> bool {
+        self.freq.warm_starts()
+    }
+
+    fn restart(&self, ws: &mut CriteriaWorkspace) {
+        self.freq.restart(&mut ws.solver);
+    }
+
     fn evaluate(
         &self,
         ws: &mut CriteriaWorkspace,

@@ -33,6 +33,12 @@ impl<E: Evaluator> Evaluator for Counted<'_, E> {
     fn note(&self, ws: &mut E::Workspace) -> Option<String> {
         self.inner.note(ws)
     }
+    fn warm_starts(&self) -> bool {
+        self.inner.warm_starts()
+    }
+    fn restart(&self, ws: &mut E::Workspace) {
+        self.inner.restart(ws)
+    }
     fn evaluate(
         &self,
         ws: &mut E::Workspace,
@@ -77,6 +83,12 @@ impl Evaluator for WithControllability {
     }
     fn note(&self, ws: &mut CriteriaWorkspace) -> Option<String> {
         self.main.note(ws)
+    }
+    fn warm_starts(&self) -> bool {
+        self.main.warm_starts()
+    }
+    fn restart(&self, ws: &mut CriteriaWorkspace) {
+        self.main.restart(ws)
     }
     fn evaluate(
         &self,
