@@ -13,10 +13,10 @@
 //!
 //! Two methods ([`FrequencySolver`]): the exact stepped-beam frequencies of the transfer
 //! solver ([`crate::fe::TransferSolver`]: certified mode count, Newton from the
-//! worker's previous candidates), or the FE model with the study's mesh
-//! (`mesh.elements`; the default). Sweep neighbours differ by one grid step; the exact
-//! method warm-starts ([`Evaluator::warm_starts`]), so the sweep driver evaluates it in
-//! chains of [`crate::placement::CHAIN`] ranks, each started by
+//! worker's previous candidates; the default), or the FE model with the study's mesh
+//! (`mesh.elements`, the cross-check). Sweep neighbours differ by one grid step; the
+//! exact method warm-starts ([`Evaluator::warm_starts`]), so the sweep driver evaluates
+//! it in chains of [`crate::placement::CHAIN`] ranks, each started by
 //! [`Evaluator::restart`] (a cold solve, independent of the start): a row is then a
 //! function of its rank alone, whatever the thread count, shards or resumption. Outside
 //! a sweep (a fresh workspace per call, as the optimisers use it) every solve is cold.
@@ -32,12 +32,13 @@ use crate::model::{Arm, Boundary, Layout, Study};
 /// How [`FrequencyEvaluator`] computes the frequencies and shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FrequencySolver {
-    /// Exact stepped-beam solution by the transfer solver ([`crate::fe::TransferSolver`]).
-    Exact,
-    /// The FE model with the study's `mesh.elements` ([`ModalSolver`]); the default, so
-    /// that committed sweeps keep their values until the exact solver meets its speed
-    /// target.
+    /// Exact stepped-beam solution by the transfer solver ([`crate::fe::TransferSolver`]);
+    /// the default: along a sweep it is several times faster than the FE model and
+    /// exact (the FE model's discretisation error at 100 elements is ~1e-8 relative on
+    /// the first two modes).
     #[default]
+    Exact,
+    /// The FE model with the study's `mesh.elements` ([`ModalSolver`]), the cross-check.
     Fe,
 }
 

@@ -40,8 +40,9 @@
 //! Two paths. The *warm* path, for a solve that follows other solves (sweep
 //! neighbours differ by one grid step):
 //! 1. Newton's method on the determinant from the linear extrapolation
-//!    `2 Ω_k⁽ⁱ⁻¹⁾ − Ω_k⁽ⁱ⁻²⁾` of the two previous roots of mode k, to `|ΔΩ| ≤ 4 ε Ω`
-//!    (2–3 steps). The derivative comes from the same pass in forward mode: each piece
+//!    `2 Ω_k⁽ⁱ⁻¹⁾ − Ω_k⁽ⁱ⁻²⁾` of the two previous roots of mode k, until `|ΔΩ| ≤ 4 ε Ω`
+//!    or the quadratic convergence of the last two steps `s₁, s₂` predicts an error
+//!    `|s₂|³/s₁² ≤ ε Ω` (typically 2 passes). The derivative comes from the same pass in forward mode: each piece
 //!    carries `(y, dy/dΩ)` by `T` and `dT/dΩ` (`piece.rs`: `T = D K D⁻¹`, and `dT/dΩ`
 //!    from `dβ/dΩ = β/(2Ω)` and `S' = V, T' = S, U' = T, V' = U`). This lean pass carries
 //!    no count and re-orthonormalises only after a wavenumber length `Σ z > 6` (the plain
@@ -88,8 +89,8 @@
 //!
 //! # Piece functions
 //! The Krylov–Duncan functions of a piece (`z ≤ 3`) come from their power series in
-//! `z⁴`, whose terms are all positive (no cancellation, no transcendental call): 9 terms,
-//! truncation below 4e-25 relative.
+//! `z⁴`, whose terms are all positive (no cancellation, no transcendental call): 5 to 8
+//! terms by the size of `z`, truncation below 1e-18 relative.
 //!
 //! # Mode shapes
 //! The last pass at a root (the last Newton pass, or a stored pass of the cold path)

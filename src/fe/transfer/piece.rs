@@ -30,8 +30,8 @@
 /// keep their independent parts: `e^{z} ≈ 20`, i.e. at most 1.3 digits are lost per piece.
 pub(super) const Z_MAX: f64 = 3.0;
 
-/// Terms of the power series of [`krylov`]: `k = 0 … SERIES_TERMS − 1` in `z⁴`.
-const SERIES_TERMS: usize = 9;
+/// Most terms of the power series of [`krylov`]: `k = 0 … SERIES_TERMS − 1` in `z⁴`.
+const SERIES_TERMS: usize = 8;
 
 /// `1/(4k + j)!` for `k < SERIES_TERMS`, `j = 0 … 3` (row j).
 const INV_FACT: [[f64; SERIES_TERMS]; 4] = {
@@ -48,28 +48,39 @@ const INV_FACT: [[f64; SERIES_TERMS]; 4] = {
     out
 };
 
+/// The first `N` terms of the four series of [`krylov`] (Horner in `w = z⁴`).
+#[inline]
+fn series<const N: usize>(z: f64) -> [f64; 4] {
+    let w = z * z * z * z;
+    let mut out = [0.0; 4];
+    for (o, c) in out.iter_mut().zip(&INV_FACT) {
+        let mut acc = c[N - 1];
+        for k in (0..N - 1).rev() {
+            acc = acc * w + c[k];
+        }
+        *o = acc;
+    }
+    let z2 = z * z;
+    [out[0], z * out[1], z2 * out[2], z2 * z * out[3]]
+}
+
 /// Krylov–Duncan functions `(S, T, U, V)` at `z ≥ 0`: `S = (cosh z + cos z)/2`,
 /// `T = (sinh z + sin z)/2`, `U = (cosh z − cos z)/2`, `V = (sinh z − sin z)/2`.
 ///
 /// For `z ≤ Z_MAX` (every piece, and every partial piece of the shape sampling) the power
 /// series `S = Σ z⁴ᵏ/(4k)!`, `T = z Σ z⁴ᵏ/(4k+1)!`, `U = z² Σ z⁴ᵏ/(4k+2)!`,
 /// `V = z³ Σ z⁴ᵏ/(4k+3)!`: all terms are positive, so Horner's rule in `z⁴` has no
-/// cancellation (relative error ≤ 2·SERIES_TERMS ε), and with 9 terms the first omitted
-/// one is below `81⁹/36! ≈ 4e-25` of the sum at `z = 3`. No transcendental function is
-/// called. Above `Z_MAX` (not used by the solver) the closed forms.
+/// cancellation (relative error ≤ 2·8 ε), and no transcendental function is called.
+/// Terms: 5 for `z ≤ 1` (the first omitted one below `1/20! ≈ 4e-19` of the sum), 7 for
+/// `z ≤ 2` (`16⁷/28! ≈ 9e-22`), 8 for `z ≤ 3` (`81⁸/32! ≈ 7e-21`). Above `Z_MAX` (not
+/// used by the solver) the closed forms.
 pub(super) fn krylov(z: f64) -> [f64; 4] {
-    if z <= Z_MAX {
-        let w = z * z * z * z;
-        let mut out = [0.0; 4];
-        for (o, c) in out.iter_mut().zip(&INV_FACT) {
-            let mut acc = c[SERIES_TERMS - 1];
-            for k in (0..SERIES_TERMS - 1).rev() {
-                acc = acc * w + c[k];
-            }
-            *o = acc;
-        }
-        let z2 = z * z;
-        [out[0], z * out[1], z2 * out[2], z2 * z * out[3]]
+    if z <= 1.0 {
+        series::<5>(z)
+    } else if z <= 2.0 {
+        series::<7>(z)
+    } else if z <= Z_MAX {
+        series::<SERIES_TERMS>(z)
     } else {
         let ez = z.exp();
         let (ch, sh) = (0.5 * (ez + 1.0 / ez), 0.5 * (ez - 1.0 / ez));
@@ -165,6 +176,14 @@ impl Transfer {
             e * b2 * u * w + e * b * v * wp + s * m + t / b * q,
             e * b3 * t * w + e * b2 * u * wp + b * v * m + s * q,
         ]
+    }
+
+    /// The deflection `(T y)₀` alone.
+    #[inline]
+    pub fn deflection(&self, y: [f64; 4]) -> f64 {
+        let [s, t, u, v] = self.k;
+        let (b, e) = (self.beta, self.e);
+        s * y[0] + t / b * y[1] + u / (b * b * e) * y[2] + v / (b * b * b * e) * y[3]
     }
 
     /// Dynamic stiffness blocks `(K₀₀, K₀₁, K₁₀, K₁₁)` (module docs).
@@ -336,7 +355,8 @@ mod tests {
         // both to a few ε relative), and the leading terms at small z (U ≈ z²/2,
         // V ≈ z³/6 to relative O(z⁴)).
         for i in 0..=40 {
-            let z = 1.0 + 0.05 * i as f64;
+            // Across the branch points z = 1, 2 and up to Z_MAX.
+            let z = 1.0 + 0.05 * i as f64 - if i == 0 { 1e-15 } else { 0.0 };
             let a = krylov(z);
             let b = [
                 0.5 * (z.cosh() + z.cos()),
@@ -352,6 +372,14 @@ mod tests {
         let k = krylov(z);
         assert!((k[2] - z * z / 2.0).abs() < 1e-12 * z * z);
         assert!((k[3] - z * z * z / 6.0).abs() < 1e-12 * z * z * z);
+        // Below 1: the 5-term series against the full 8-term one (truncation 4e-19).
+        for i in 1..=20 {
+            let z = 0.05 * i as f64;
+            let (a, b) = (krylov(z), series::<SERIES_TERMS>(z));
+            for (x, y) in a.iter().zip(b) {
+                assert!((x - y).abs() <= 4.0 * f64::EPSILON * y, "z {z}: {x} vs {y}");
+            }
+        }
     }
 
     #[test]

@@ -53,8 +53,8 @@ struct Record {
     basis: [[f64; 4]; 2],
     /// `R = [[r11, r12], [0, r22]]` with `T basis = basis_next · R`.
     r: [f64; 3],
-    /// Coefficients of the mode in `basis` (set by the back-substitution).
-    coef: [f64; 2],
+    /// State of the mode at the piece start (set by the back-substitution).
+    state: [f64; 4],
 }
 
 /// What one pass at Ω returns.
@@ -306,7 +306,7 @@ impl TransferSolver {
                         tr,
                         basis,
                         r: [r11, r12, r22],
-                        coef: [0.0; 2],
+                        state: [0.0; 4],
                     });
                 }
                 basis = [q1, q2];
@@ -517,7 +517,7 @@ impl TransferSolver {
                     tr,
                     basis,
                     r,
-                    coef: [0.0; 2],
+                    state: [0.0; 4],
                 });
             }
             x0 += seg.len;
@@ -800,29 +800,27 @@ impl TransferSolver {
         };
         let norm = coef[0].hypot(coef[1]);
         coef = [coef[0] / norm, coef[1] / norm];
-        self.records[last].coef = coef;
+        let state = |basis: &[[f64; 4]; 2], coef: [f64; 2]| {
+            let mut y = [0.0; 4];
+            for (i, yi) in y.iter_mut().enumerate() {
+                *yi = basis[0][i] * coef[0] + basis[1][i] * coef[1];
+            }
+            y
+        };
+        self.records[last].state = state(&self.records[last].basis, coef);
         for rec in self.records[..last].iter_mut().rev() {
             let [r11, r12, r22] = rec.r;
             let c1 = coef[1] / r22;
             coef = [(coef[0] - r12 * c1) / r11, c1];
-            rec.coef = coef;
+            rec.state = state(&rec.basis, coef);
         }
-        let state = |rec: &Record| {
-            let mut y = [0.0; 4];
-            for (i, yi) in y.iter_mut().enumerate() {
-                *yi = rec.basis[0][i] * rec.coef[0] + rec.basis[1][i] * rec.coef[1];
-            }
-            y
-        };
-        let root = state(&self.records[0]);
-        let theta = if self.hub { root[1] } else { 0.0 };
-        let ytip = state(&self.records[last]);
+        let theta = if self.hub { self.records[0].state[1] } else { 0.0 };
+        let ytip = self.records[last].state;
         let mut mu =
             self.ml * ytip[0] * ytip[0] + self.jl * ytip[1] * ytip[1] + self.jh * theta * theta;
-        for rec in &self.records[..last] {
-            let y0 = state(rec);
-            let y1 = rec.tr.apply(y0);
-            mu += rec.tr.kinetic(rec.m, rec.len, y0, y1);
+        // `T y_p = y_{p+1}`: the state at a piece's end is the next piece's start state.
+        for (rec, next) in self.records.iter().zip(&self.records[1..]) {
+            mu += rec.tr.kinetic(rec.m, rec.len, rec.state, next.state);
         }
         let rel_tip = ytip[0] - (self.r + 1.0) * theta;
         let scale = rel_tip.signum() / (mu * self.mass_scale).sqrt();
@@ -833,9 +831,7 @@ impl TransferSolver {
                 p += 1;
             }
             let rec = &self.records[p];
-            let y0 = state(rec);
-            let tr = Transfer::new(rec.tr.e, rec.m, omega, s - rec.x0);
-            let u = tr.apply(y0)[0];
+            let u = Transfer::with_beta(rec.tr.e, rec.tr.beta, s - rec.x0).deflection(rec.state);
             *o = scale * (u - (self.r + s) * theta);
         }
     }
