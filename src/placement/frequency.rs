@@ -12,11 +12,14 @@
 //! equal weights `w_k = 1/m` by default, so the bare beam scores 1.
 //!
 //! Two methods ([`FrequencySolver`]): the exact stepped-beam frequencies of the transfer
-//! solver ([`crate::fe::TransferSolver`]: certified mode count, warm-started from the
-//! worker's previous candidate, results independent of the start), or the FE
-//! model with the study's mesh (`mesh.elements`; the default). Sweep neighbours differ
-//! by one grid step, and the sweep driver evaluates each block's candidates in order with
-//! the worker's own workspace, which is what makes the warm start effective.
+//! solver ([`crate::fe::TransferSolver`]: certified mode count, Newton from the
+//! worker's previous candidates; the default), or the FE model with the study's mesh
+//! (`mesh.elements`, the cross-check). Sweep neighbours differ by one grid step; the
+//! exact method warm-starts ([`Evaluator::warm_starts`]), so the sweep driver evaluates
+//! it in chains of [`crate::placement::CHAIN`] ranks, each started by
+//! [`Evaluator::restart`] (a cold solve, independent of the start): a row is then a
+//! function of its rank alone, whatever the thread count, shards or resumption. Outside
+//! a sweep (a fresh workspace per call, as the optimisers use it) every solve is cold.
 //!
 //! Mode shapes for the MAC are the deflections w(x) of the mass-normalised modes at
 //! `x_j = (j + ½) L / n_s`, j = 0 … n_s − 1 (n_s = 20 by default), from the same method.
@@ -29,12 +32,13 @@ use crate::model::{Arm, Boundary, Layout, Study};
 /// How [`FrequencyEvaluator`] computes the frequencies and shapes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum FrequencySolver {
-    /// Exact stepped-beam solution by the transfer solver ([`crate::fe::TransferSolver`]).
-    Exact,
-    /// The FE model with the study's `mesh.elements` ([`ModalSolver`]); the default, so
-    /// that committed sweeps keep their values until the exact solver meets its speed
-    /// target.
+    /// Exact stepped-beam solution by the transfer solver ([`crate::fe::TransferSolver`]);
+    /// the default: along a sweep it is several times faster than the FE model and
+    /// exact (the FE model's discretisation error at 100 elements is ~1e-8 relative on
+    /// the first two modes).
     #[default]
+    Exact,
+    /// The FE model with the study's `mesh.elements` ([`ModalSolver`]), the cross-check.
     Fe,
 }
 
@@ -154,6 +158,14 @@ impl Evaluator for FrequencyEvaluator {
 
     fn workspace(&self) -> ModalSolver {
         ModalSolver::new()
+    }
+
+    fn warm_starts(&self) -> bool {
+        self.method == FrequencySolver::Exact
+    }
+
+    fn restart(&self, ws: &mut ModalSolver) {
+        ws.transfer().reset();
     }
 
     fn columns(&self) -> Vec<String> {
