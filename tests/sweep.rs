@@ -224,8 +224,34 @@ fn sweep_same_for_one_and_two_threads_works() {
     let s2 = in_pool(2, || {
         run_sweep(&study, &spec, &e, &opts(d2.path())).unwrap()
     });
+    // Chunks of several formatting blocks (2000 rows: 8 blocks of 250 rows on 2 threads, 4
+    // of 500 on 1) and of one row: the same bytes.
+    let d3 = tempfile::tempdir().unwrap();
+    let long = spec.clone().with_chunk(2000);
+    let s3 = in_pool(2, || {
+        run_sweep(&study, &long, &e, &opts(d3.path())).unwrap()
+    });
+    let d4 = tempfile::tempdir().unwrap();
+    let s4 = in_pool(1, || {
+        run_sweep(&study, &long, &e, &opts(d4.path())).unwrap()
+    });
+    let d5 = tempfile::tempdir().unwrap();
+    let single = spec.clone().with_chunk(1);
+    let s5 = in_pool(2, || {
+        run_sweep(&study, &single, &e, &opts(d5.path())).unwrap()
+    });
     let (c1, c2) = (read(&s1.csv_path), read(&s2.csv_path));
     assert_eq!(c1, c2);
+    assert_eq!(read(&s3.csv_path), c1);
+    assert_eq!(read(&s4.csv_path), c1);
+    assert_eq!(read(&s5.csv_path), c1);
+    // The summary of the rows kept in memory is the one of the file read back.
+    let from_file = SweepTable::read(&s3.csv_path).unwrap();
+    assert_eq!(from_file.header, s3.table.header);
+    assert_eq!(from_file.status, s3.table.status);
+    for (a, b) in from_file.values.iter().zip(&s3.table.values) {
+        assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()));
+    }
     assert_eq!(s1.report.timing.as_ref().unwrap().threads, 1);
     assert_eq!(s2.report.timing.as_ref().unwrap().threads, 2);
     let lines: Vec<&str> = c1.lines().collect();

@@ -32,13 +32,13 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::files::write_atomic;
+use super::files::{read_json, write_atomic, write_json};
 use super::sweep_file::{format_sweep_f64, sweep_stem, SweepOptions};
 use super::sweep_report::{GridInfo, Timing};
 use crate::error::{Error, Result};
 use crate::model::Study;
 use crate::placement::{
-    column_sense, shard_range, sweep_rows, Evaluator, Grid, RowSink, Sense, Silent, SweepSpec,
+    column_sense, shard_range, sweep_rows, Evaluator, Grid, Row, RowSink, Sense, Silent, SweepSpec,
 };
 
 /// One kept row of a column: its value, candidate rank and starts.
@@ -393,20 +393,12 @@ impl SweepDigest {
 
     /// Reads a digest written by [`SweepDigest::write`].
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        serde_json::from_str(&text).map_err(|e| Error::SweepFile {
-            path: path.to_path_buf(),
-            line: e.line(),
-            reason: e.to_string(),
-        })
+        read_json(path)
     }
 
     /// Writes the digest as pretty JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let mut text = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
-        text.push('\n');
-        write_atomic(path, text.as_bytes())
+        write_json(path, self)
     }
 
     /// Same sweep (study, grid, columns, K) as `other`.
@@ -501,15 +493,10 @@ struct DigestSink<'a> {
 }
 
 impl RowSink for DigestSink<'_> {
-    fn accept(
-        &mut self,
-        rank: u64,
-        idx: &[usize],
-        values: &[f64],
-        status: Option<&str>,
-    ) -> Result<()> {
+    fn accept(&mut self, row: Row<'_>) -> Result<()> {
+        let ok = row.status.is_none();
         self.digest
-            .add(self.grid, rank, idx, values, status.is_none());
+            .add(self.grid, row.rank, row.idx, row.values, ok);
         Ok(())
     }
 

@@ -2,8 +2,9 @@
 //! later run can resume, with its JSON summary.
 //!
 //! The engine hands rows over in candidate order and marks the end of every chunk; the
-//! CSV sink formats them and flushes at each chunk end, so the CSV is byte-identical for
-//! any thread count, and a run stopped (cancel flag, crash) keeps every finished row.
+//! CSV sink formats the chunk's rows in parallel, writes them in order and flushes at each
+//! chunk end, so the CSV is byte-identical for any thread count, and a run stopped (cancel
+//! flag, crash) keeps every finished row.
 //!
 //! Files (in `out_dir`):
 //! - `sweep.csv`: `a1_m … aP_m, <evaluator columns>, [mac_f1 … mac_fm,] status`. Numbers
@@ -28,12 +29,14 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use super::sweep_report::{GridInfo, ReportContext, ShardInfo, SweepReport, Timing};
 use crate::error::{Error, Result};
 use crate::model::Study;
 use crate::placement::{
-    shard_range, sweep_rows, Evaluator, Grid, Observer, RowSink, Silent, SweepSpec, SweepTable,
-    TableSink,
+    shard_range, sweep_rows, Evaluator, Grid, Observer, Row, RowSink, Silent, SweepSpec,
+    SweepTable, TableSink,
 };
 
 /// How to run a sweep.
@@ -124,7 +127,11 @@ pub fn run_sweep<E: Evaluator>(
         file,
         path: &csv_path,
         point_text: &point_text,
-        text: String::new(),
+        pairs: grid.pairs(),
+        n_cols: columns.len(),
+        idx: Vec::new(),
+        values: Vec::new(),
+        status: Vec::new(),
         table: (done == 0).then(|| TableSink::new(&grid, &columns)),
     };
     let t0 = Instant::now();
@@ -157,6 +164,16 @@ pub fn run_sweep<E: Evaluator>(
         Some(t) => t.into_table(),
         None => SweepTable::read(&csv_path)?,
     };
+    summarise(table, ctx, csv_path, json_path)
+}
+
+/// Summarises the rows of the sweep file `csv_path` (`table`) into `json_path`.
+pub(super) fn summarise(
+    table: SweepTable,
+    ctx: ReportContext,
+    csv_path: PathBuf,
+    json_path: PathBuf,
+) -> Result<SweepSummary> {
     let report = SweepReport::from_table(&table, ctx)?;
     report.write(&json_path)?;
     Ok(SweepSummary {
@@ -172,36 +189,79 @@ pub(super) fn point_text(grid: &Grid) -> Vec<String> {
     grid.positions().into_iter().map(format_sweep_f64).collect()
 }
 
-/// The CSV sink: rows formatted into a buffer, written and flushed at each chunk end.
+/// Most rows one rayon task formats at a chunk end (a 2-pair row is about 110 bytes).
+const FORMAT_BLOCK: usize = 1024;
+/// Fewest rows per formatting task: a chunk splits into about four tasks per thread
+/// within `MIN_FORMAT_BLOCK ..= FORMAT_BLOCK` rows.
+const MIN_FORMAT_BLOCK: usize = 64;
+
+/// The CSV sink: the rows of a chunk are kept as numbers and, at the chunk end, formatted
+/// in parallel (blocks of rows on the rayon pool, joined in rank order), written and
+/// flushed. The text is a function of the rows alone, so the file does not depend on the
+/// thread count or the block size.
 struct CsvSink<'a> {
     file: File,
     path: &'a Path,
     point_text: &'a [String],
-    text: String,
+    pairs: usize,
+    n_cols: usize,
+    idx: Vec<usize>,
+    values: Vec<f64>,
+    status: Vec<Option<String>>,
     table: Option<TableSink<'a>>,
 }
 
+impl CsvSink<'_> {
+    /// The text of the buffered rows `r0..r1`.
+    fn format_rows(&self, r0: usize, r1: usize) -> String {
+        let (p, c) = (self.pairs, self.n_cols);
+        let mut text = String::with_capacity((r1 - r0) * (8 * p + 20 * c + 4));
+        for r in r0..r1 {
+            format_row(
+                &mut text,
+                &self.idx[r * p..(r + 1) * p],
+                self.point_text,
+                &self.values[r * c..(r + 1) * c],
+                self.status[r].as_deref(),
+            );
+        }
+        text
+    }
+}
+
 impl RowSink for CsvSink<'_> {
-    fn accept(
-        &mut self,
-        rank: u64,
-        idx: &[usize],
-        values: &[f64],
-        status: Option<&str>,
-    ) -> Result<()> {
-        format_row(&mut self.text, idx, self.point_text, values, status);
+    fn accept(&mut self, row: Row<'_>) -> Result<()> {
+        assert_eq!(row.idx.len(), self.pairs, "row starts ≠ pairs");
+        assert_eq!(row.values.len(), self.n_cols, "row length ≠ columns");
+        self.idx.extend_from_slice(row.idx);
+        self.values.extend_from_slice(row.values);
+        self.status.push(row.status.map(str::to_owned));
         if let Some(t) = &mut self.table {
             // The status as the CSV holds it (one line).
-            let line = status.map(|m| m.replace(['\n', '\r'], " "));
-            t.accept(rank, idx, values, line.as_deref())?;
+            let line = row.status.map(|m| m.replace(['\n', '\r'], " "));
+            t.accept(Row {
+                status: line.as_deref(),
+                ..row
+            })?;
         }
         Ok(())
     }
 
     fn flush(&mut self) -> Result<()> {
+        let rows = self.status.len();
+        let block =
+            (rows / (4 * rayon::current_num_threads())).clamp(MIN_FORMAT_BLOCK, FORMAT_BLOCK);
+        let blocks: Vec<String> = (0..rows.div_ceil(block))
+            .into_par_iter()
+            .map(|b| self.format_rows(b * block, ((b + 1) * block).min(rows)))
+            .collect();
         let io = |e| Error::io(self.path, e);
-        self.file.write_all(self.text.as_bytes()).map_err(io)?;
-        self.text.clear();
+        for text in &blocks {
+            self.file.write_all(text.as_bytes()).map_err(io)?;
+        }
+        self.idx.clear();
+        self.values.clear();
+        self.status.clear();
         self.file.flush().map_err(io)
     }
 }

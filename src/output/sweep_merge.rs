@@ -9,7 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::sweep_file::{check_candidate_rows, point_text, RowMismatch, SweepSummary};
+use super::sweep_file::{check_candidate_rows, point_text, summarise, RowMismatch, SweepSummary};
 use super::sweep_report::{ReportContext, SweepReport, Timing};
 use crate::error::{Error, Result};
 use crate::placement::SweepTable;
@@ -153,8 +153,13 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
     std::fs::create_dir_all(out_dir).map_err(|e| Error::io(out_dir, e))?;
     let csv_path = out_dir.join("sweep.csv");
     let json_path = out_dir.join("sweep.json");
-    crate::output::write_atomic(&csv_path, out.as_bytes())?;
-    let table = SweepTable::read(&csv_path)?;
+    // The file is written (and synced) while its text is parsed for the summary.
+    let (written, table) = rayon::join(
+        || crate::output::write_atomic(&csv_path, out.as_bytes()),
+        || SweepTable::from_text(&csv_path, &out),
+    );
+    written?;
+    let table = table?;
     let ctx = ReportContext {
         study: first.study.clone(),
         grid: first.grid.clone(),
@@ -163,12 +168,5 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
         timing: Some(Timing::new(wall, evaluated, 0, threads)),
         shard: None,
     };
-    let report = SweepReport::from_table(&table, ctx)?;
-    report.write(&json_path)?;
-    Ok(SweepSummary {
-        report,
-        csv_path,
-        json_path,
-        table,
-    })
+    summarise(table, ctx, csv_path, json_path)
 }

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::files::write_atomic;
+use super::files::{read_json, write_json};
 use crate::error::{Error, Result};
 use crate::placement::{
     column_sense, is_frequency_column, Grid, Sense, SweepTable, INVALID_PREFIX,
@@ -24,6 +24,21 @@ pub const MAC_THRESHOLD: f64 = 0.9;
 impl SweepTable {
     /// Reads a sweep CSV. Errors ([`Error::SweepFile`]) name the line.
     pub fn read(path: &Path) -> Result<Self> {
+        let file = std::fs::File::open(path).map_err(|e| Error::SweepFile {
+            path: path.to_path_buf(),
+            line: 0,
+            reason: e.to_string(),
+        })?;
+        Self::parse(path, std::io::BufReader::new(file))
+    }
+
+    /// Parses the text of a sweep CSV held in memory (what `path` holds or is about to
+    /// hold); errors as [`SweepTable::read`].
+    pub(crate) fn from_text(path: &Path, text: &str) -> Result<Self> {
+        Self::parse(path, text.as_bytes())
+    }
+
+    fn parse<R: std::io::Read>(path: &Path, reader: R) -> Result<Self> {
         let bad = |line: usize, reason: String| Error::SweepFile {
             path: path.to_path_buf(),
             line,
@@ -31,8 +46,7 @@ impl SweepTable {
         };
         let mut rdr = csv::ReaderBuilder::new()
             .has_headers(true)
-            .from_path(path)
-            .map_err(|e| bad(0, e.to_string()))?;
+            .from_reader(reader);
         let header: Vec<String> = rdr
             .headers()
             .map_err(|e| bad(1, e.to_string()))?
@@ -522,20 +536,12 @@ impl SweepReport {
 
     /// Reads a `sweep.json`.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        serde_json::from_str(&text).map_err(|e| Error::SweepFile {
-            path: path.to_path_buf(),
-            line: e.line(),
-            reason: e.to_string(),
-        })
+        read_json(path)
     }
 
     /// Writes the report as pretty JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let mut text = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
-        text.push('\n');
-        write_atomic(path, text.as_bytes())
+        write_json(path, self)
     }
 
     /// Frequency columns (`f<k>_hz`) among the value columns, in CSV order.

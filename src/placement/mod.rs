@@ -29,5 +29,5 @@ pub use optimise::{
 };
 pub use pareto::{dominates, pareto_front};
 pub use progress::{Observer, Silent};
-pub use sweep::{sweep_rows, RowSink, SweepColumns, SweepSpec, TableSink};
+pub use sweep::{sweep_rows, Row, RowSink, SweepColumns, SweepSpec, TableSink};
 pub use table::SweepTable;

@@ -149,18 +149,23 @@ impl SweepColumns {
     }
 }
 
+/// One row of a sweep as the engine hands it to a [`RowSink`].
+#[derive(Debug, Clone, Copy)]
+pub struct Row<'a> {
+    /// Rank of the candidate in the grid's lexicographic order.
+    pub rank: u64,
+    /// Grid indices of the pair starts (see [`Grid`]).
+    pub idx: &'a [usize],
+    /// Values in [`SweepColumns`] order; NaN where undefined.
+    pub values: &'a [f64],
+    /// `None`: ok; else the error message (or the evaluator's note).
+    pub status: Option<&'a str>,
+}
+
 /// Where a sweep's rows go, in rank order.
 pub trait RowSink {
-    /// Row of the candidate of rank `rank`, with grid indices `idx` (see [`Grid`]),
-    /// `values` (in [`SweepColumns`] order; NaN where undefined) and `status` (`None`: ok;
-    /// else the error message).
-    fn accept(
-        &mut self,
-        rank: u64,
-        idx: &[usize],
-        values: &[f64],
-        status: Option<&str>,
-    ) -> Result<()>;
+    /// The next row (ranks increase by one from call to call within a run).
+    fn accept(&mut self, row: Row<'_>) -> Result<()>;
 
     /// Every row handed over so far is complete (end of a chunk): make it durable.
     /// Defaults to doing nothing.
@@ -206,19 +211,17 @@ impl<'a> TableSink<'a> {
 }
 
 impl RowSink for TableSink<'_> {
-    fn accept(
-        &mut self,
-        rank: u64,
-        idx: &[usize],
-        values: &[f64],
-        status: Option<&str>,
-    ) -> Result<()> {
-        let _ = rank;
+    fn accept(&mut self, row: Row<'_>) -> Result<()> {
         let t = &mut self.table;
-        assert_eq!(values.len(), t.columns.len(), "row length ≠ table columns");
-        t.starts.extend(idx.iter().map(|&i| self.grid.position(i)));
-        t.values.extend_from_slice(values);
-        t.status.push(status.unwrap_or("ok").to_string());
+        assert_eq!(
+            row.values.len(),
+            t.columns.len(),
+            "row length ≠ table columns"
+        );
+        t.starts
+            .extend(row.idx.iter().map(|&i| self.grid.position(i)));
+        t.values.extend_from_slice(row.values);
+        t.status.push(row.status.unwrap_or("ok").to_string());
         Ok(())
     }
 }
@@ -292,8 +295,13 @@ pub fn sweep_rows<E: Evaluator>(
             if r > 0 {
                 grid.advance(&mut idx);
             }
-            let row = &vals[r * n_cols..(r + 1) * n_cols];
-            if let Err(e) = sink.accept(next + r as u64, &idx, row, st.as_deref()) {
+            let row = Row {
+                rank: next + r as u64,
+                idx: &idx,
+                values: &vals[r * n_cols..(r + 1) * n_cols],
+                status: st.as_deref(),
+            };
+            if let Err(e) = sink.accept(row) {
                 observer.finish();
                 return Err(e);
             }
