@@ -14,10 +14,12 @@
 #     OUT     output folder         (default: results/<study file name or paper>/sweep-slurm)
 #     PAIRS   pairs per layout      (default 2)
 #     STEP    grid step             (default 1mm)
-#     KEEP    `best:K` for large sweeps (three pairs and more at 1 mm): every task keeps the
-#             digest (K best layouts per column, statistics, best per pair position) in
-#             sweep.shard-K-of-N.digest.json instead of the full CSV; the merge joins the
-#             digests (default: empty, the full CSV)
+#     KEEP    `all` or `best:K`: with best:K every task keeps the digest (K best layouts
+#             per column, statistics, best per pair position) in
+#             sweep.shard-K-of-N.digest.json instead of the full CSV, and the merge joins
+#             the digests (default: empty, the sweep's own default: the full CSV up to
+#             1,000,000 layouts on the grid, the best:100 digest above, e.g. three and
+#             four pairs at 1 mm)
 #     EXTRA   further sweep flags   (e.g. "--criteria max-freq,controllability")
 #     BIN     the binary            (default target/release/sfm-place)
 # A task that was killed (time limit, pre-emption) is rerun with --resume: it keeps its
@@ -46,15 +48,19 @@ OUT=${OUT:-results/$name/sweep-slurm}
 export RAYON_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
 KEEP=${KEEP:-}
 keep_args=()
-shard_files=csv
 if [[ -n "$KEEP" ]]; then
     keep_args=(--keep "$KEEP")
-    shard_files=digest.json
 fi
 
 if [[ "${1:-}" == "merge" ]]; then
     n=$SLURM_ARRAY_TASK_COUNT
-    "$BIN" "${study_args[@]}" --out "$OUT" merge "$OUT"/sweep.shard-*-of-"$n".$shard_files
+    # The tasks wrote digests (best:K, or the default above 1,000,000 layouts) or CSVs.
+    shopt -s nullglob
+    files=("$OUT"/sweep.shard-*-of-"$n".digest.json)
+    if [[ ${#files[@]} -eq 0 ]]; then
+        files=("$OUT"/sweep.shard-*-of-"$n".csv)
+    fi
+    "$BIN" "${study_args[@]}" --out "$OUT" merge "${files[@]}"
     exit 0
 fi
 

@@ -61,6 +61,19 @@ fn sweep_thread_count_invariant_works() {
             "sweep_max_freq.png"
         ]
     );
+    // The maps (drawn in parallel) and the summary: the same for 1 and 2 threads.
+    for png in ["sweep_f1.png", "sweep_f2.png", "sweep_max_freq.png"] {
+        let a = std::fs::read(dir.path().join("t1").join(png)).unwrap();
+        let b = std::fs::read(dir.path().join("t2").join(png)).unwrap();
+        assert!(a == b, "{png} differs between 1 and 2 threads");
+    }
+    let summary = |t: &str| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&read(&dir.path().join(t).join("sweep.json"))).unwrap();
+        v.as_object_mut().unwrap().remove("timing");
+        v
+    };
+    assert_eq!(summary("t1"), summary("t2"));
     let json: serde_json::Value =
         serde_json::from_str(&read(&dir.path().join("t2/sweep.json"))).unwrap();
     assert_eq!(json["rows"], 561);
@@ -132,6 +145,75 @@ fn sweep_shards_merge_works() {
         .code(2)
         .stderr(predicate::str::contains("1 of 2 shards"));
     assert!(!dir.path().join("partial").exists());
+}
+
+#[test]
+fn sweep_large_grid_keeps_digest_by_default_works() {
+    // Three pairs at 1 mm: C(361 − 2·39, 3) = 3,737,581 layouts on the grid, above the
+    // 1,000,000 of the full CSV; shard 1 of 100,000 evaluates the first 37 of them.
+    let dir = scratch();
+    let args = [
+        "sweep",
+        "--pairs",
+        "3",
+        "--step",
+        "1mm",
+        "--elements",
+        "40",
+        "--shard",
+        "1/100000",
+    ];
+    for t in ["1", "2"] {
+        sfm(dir.path())
+            .env("RAYON_NUM_THREADS", t)
+            .args(["--out", &format!("auto{t}"), "-q"])
+            .args(args)
+            .assert()
+            .success()
+            .stderr(predicate::str::contains(
+                "3737581 layouts on the grid (more than 1000000): keeping the digest (--keep best:100)",
+            ));
+    }
+    let stem = "sweep.shard-1-of-100000";
+    assert_eq!(
+        tree(&dir.path().join("auto1")),
+        [
+            "study.resolved.toml".to_string(),
+            format!("{stem}.best.csv"),
+            format!("{stem}.digest.json"),
+            format!("{stem}.marginal.csv"),
+        ]
+    );
+    // The digest does not depend on the thread count (timing aside).
+    for f in ["best.csv", "marginal.csv"] {
+        let name = format!("{stem}.{f}");
+        assert_eq!(
+            read(&dir.path().join("auto1").join(&name)),
+            read(&dir.path().join("auto2").join(&name))
+        );
+    }
+    let digest = |t: &str| {
+        let p = dir.path().join(t).join(format!("{stem}.digest.json"));
+        let mut v: serde_json::Value = serde_json::from_str(&read(&p)).unwrap();
+        v.as_object_mut().unwrap().remove("timing");
+        v
+    };
+    let d = digest("auto1");
+    assert_eq!(d, digest("auto2"));
+    assert_eq!(
+        (d["keep"].as_u64(), d["done"].as_u64()),
+        (Some(100), Some(37))
+    );
+    // An explicit --keep all writes the full CSV of the slice, without the note.
+    sfm(dir.path())
+        .args(["--out", "all", "-q"])
+        .args(args)
+        .args(["--keep", "all"])
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("keeping the digest").not());
+    let csv = read(&dir.path().join("all").join(format!("{stem}.csv")));
+    assert_eq!(csv.lines().count(), 1 + 37);
 }
 
 /// A sweep slow enough to be stopped part-way (≈ 3 s: 721 one-pair layouts at 0.5 mm,

@@ -35,4 +35,6 @@ pub use study::{
     OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,
     StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary, CONTROLLABILITY_ZETA, STAGES,
 };
-pub use sweep::{write_plots as write_sweep_plots, SweepPlan, SweepRequest};
+pub use sweep::{
+    write_plots as write_sweep_plots, SweepPlan, SweepRequest, DIGEST_KEEP, FULL_CSV_LIMIT,
+};

@@ -19,6 +19,16 @@ use crate::placement::{
     shard_range, CriteriaEvaluator, Criterion, FrequencySolver, Grid, Observer, SweepSpec,
 };
 
+/// Largest sweep (layouts of the whole grid) whose every row is kept by default: above it,
+/// a sweep without an explicit choice keeps its digest with the [`DIGEST_KEEP`] best
+/// layouts per column (a 2-pair 1 mm sweep, 51,681 rows, writes 5.5 MB of CSV; three pairs,
+/// 3.74 M rows, would write ≈ 400 MB).
+pub const FULL_CSV_LIMIT: u64 = 1_000_000;
+
+/// Layouts per column that the digest keeps when a large sweep switches to it by default
+/// (see [`FULL_CSV_LIMIT`]).
+pub const DIGEST_KEEP: usize = 100;
+
 /// What a sweep computes, in logical parameters.
 #[derive(Debug, Clone)]
 pub struct SweepRequest {
@@ -94,6 +104,13 @@ impl SweepPlan {
     /// The grid of the sweep.
     pub fn grid(&self) -> &Grid {
         &self.grid
+    }
+
+    /// The digest's K when this sweep keeps its digest by default: [`DIGEST_KEEP`] when the
+    /// whole grid (not only the shard, so that every shard of a sweep agrees) has more than
+    /// [`FULL_CSV_LIMIT`] layouts; `None` (every row) otherwise.
+    pub fn default_keep(&self) -> Option<usize> {
+        (self.grid.count() > FULL_CSV_LIMIT).then_some(DIGEST_KEEP)
     }
 
     /// Number of layouts this run (its shard) covers.

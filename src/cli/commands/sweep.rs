@@ -19,7 +19,7 @@ use sfm_place::output::{
     sweep_stem, DigestSummary, MaximumKind, SweepDigest, SweepSummary, Timing,
 };
 use sfm_place::placement::{column_sense, is_frequency_column, Criterion, FrequencySolver, Sense};
-use sfm_place::workflow::{write_sweep_plots, SweepPlan, SweepRequest};
+use sfm_place::workflow::{write_sweep_plots, SweepPlan, SweepRequest, FULL_CSV_LIMIT};
 
 use crate::cli::args::{BoundaryArg, ControllerArg, FeedbackArg, GlobalArgs};
 use crate::cli::Context;
@@ -64,12 +64,13 @@ pub struct SweepArgs {
     /// automatic.
     #[arg(long, value_name = "N")]
     pub chunk: Option<usize>,
-    /// What to keep of the rows: `all` (the full `sweep.csv`, the default) or `best:K`
-    /// (the digest: the K best layouts per column, column statistics and the best value per
-    /// pair position, in `sweep.digest.json`, `sweep.best.csv`, `sweep.marginal.csv`; no
-    /// full CSV, no plots). Use `best:K` from three pairs at 1 mm on (millions of rows).
-    #[arg(long, value_name = "all|best:K", value_parser = parse_keep, default_value = "all")]
-    pub keep: Keep,
+    /// What to keep of the rows: `all` (the full `sweep.csv`) or `best:K` (the digest: the
+    /// K best layouts per column, column statistics and the best value per pair position,
+    /// in `sweep.digest.json`, `sweep.best.csv`, `sweep.marginal.csv`; no full CSV, no
+    /// plots). Default: `all` up to 1,000,000 layouts on the grid, `best:100` above (e.g.
+    /// three pairs at 1 mm), said on stderr.
+    #[arg(long, value_name = "all|best:K", value_parser = parse_keep)]
+    pub keep: Option<Keep>,
     /// Number of modes, i.e. frequency columns (overrides modes.count).
     #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub modes: Option<usize>,
@@ -200,7 +201,21 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
             "s"
         },
     ));
-    if let Keep::Best(k) = args.keep {
+    let keep = match args.keep {
+        Some(keep) => keep,
+        None => match plan.default_keep() {
+            Some(k) => {
+                eprintln!(
+                    "note: {} layouts on the grid (more than {}): keeping the digest (--keep best:{k}) instead of every row; pass --keep all for the full CSV",
+                    grid.count(),
+                    FULL_CSV_LIMIT
+                );
+                Keep::Best(k)
+            }
+            None => Keep::All,
+        },
+    };
+    if let Keep::Best(k) = keep {
         return match plan.run_digest(study, &ctx.out, k, Some(&bar), Some(&CANCEL)) {
             Ok(d) => {
                 if !ctx.quiet {
