@@ -216,30 +216,21 @@ fn sweep_same_for_one_and_two_threads_works() {
         swap_at: 0.3,
         ..Synthetic::new()
     };
-    let d1 = tempfile::tempdir().unwrap();
-    let d2 = tempfile::tempdir().unwrap();
-    let s1 = in_pool(1, || {
-        run_sweep(&study, &spec, &e, &opts(d1.path())).unwrap()
-    });
-    let s2 = in_pool(2, || {
-        run_sweep(&study, &spec, &e, &opts(d2.path())).unwrap()
-    });
+    let run = |threads: usize, spec: &SweepSpec| {
+        let dir = tempfile::tempdir().unwrap();
+        let s = in_pool(threads, || {
+            run_sweep(&study, spec, &e, &opts(dir.path())).unwrap()
+        });
+        (dir, s)
+    };
+    let (_d1, s1) = run(1, &spec);
+    let (_d2, s2) = run(2, &spec);
     // Chunks of several formatting blocks (2000 rows: 8 blocks of 250 rows on 2 threads, 4
     // of 500 on 1) and of one row: the same bytes.
-    let d3 = tempfile::tempdir().unwrap();
     let long = spec.clone().with_chunk(2000);
-    let s3 = in_pool(2, || {
-        run_sweep(&study, &long, &e, &opts(d3.path())).unwrap()
-    });
-    let d4 = tempfile::tempdir().unwrap();
-    let s4 = in_pool(1, || {
-        run_sweep(&study, &long, &e, &opts(d4.path())).unwrap()
-    });
-    let d5 = tempfile::tempdir().unwrap();
-    let single = spec.clone().with_chunk(1);
-    let s5 = in_pool(2, || {
-        run_sweep(&study, &single, &e, &opts(d5.path())).unwrap()
-    });
+    let (_d3, s3) = run(2, &long);
+    let (_d4, s4) = run(1, &long);
+    let (_d5, s5) = run(2, &spec.clone().with_chunk(1));
     let (c1, c2) = (read(&s1.csv_path), read(&s2.csv_path));
     assert_eq!(c1, c2);
     assert_eq!(read(&s3.csv_path), c1);

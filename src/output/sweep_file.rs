@@ -145,10 +145,14 @@ pub fn run_sweep<E: Evaluator>(
         opts.observer.unwrap_or(&Silent),
         opts.cancel,
     );
-    sink.file.sync_data().map_err(|e| Error::io(&csv_path, e))?;
-    let kept = sink.table.take();
-    drop(sink);
-    run?;
+    let CsvSink {
+        file, table: kept, ..
+    } = sink;
+    let sync = |file: File| file.sync_data().map_err(|e| Error::io(&csv_path, e));
+    if let Err(e) = run {
+        sync(file)?;
+        return Err(e);
+    }
     let wall = t0.elapsed().as_secs_f64();
     let evaluated = total - done;
     let timing = Timing::new(wall, evaluated, done, threads);
@@ -160,11 +164,21 @@ pub fn run_sweep<E: Evaluator>(
         timing: Some(timing),
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
     };
-    let table = match kept {
-        Some(t) => t.into_table(),
-        None => SweepTable::read(&csv_path)?,
-    };
-    summarise(table, ctx, csv_path, json_path)
+    // The CSV is made durable (tens of ms for a few MB) while its summary is built and
+    // written; both are done when this returns.
+    let path = csv_path.clone();
+    let (synced, summary) = rayon::join(
+        || sync(file),
+        || {
+            let table = match kept {
+                Some(t) => t.into_table(),
+                None => SweepTable::read(&path)?,
+            };
+            summarise(table, ctx, path, json_path)
+        },
+    );
+    synced?;
+    summary
 }
 
 /// Summarises the rows of the sweep file `csv_path` (`table`) into `json_path`.
