@@ -13,7 +13,8 @@
 #                           also --compare smc, with the figure), if the binary has simulate
 # on studies/paper-brake.toml (the hub locks at t_e), and the same sweeps without the brake
 # under no-brake/ on the reference study with the Bryson preset (paper-bryson.toml, written
-# by this script: studies/paper.toml plus `[control.lqr] preset = "bryson"`; smc and smc-pzt
+# by this script: the embedded reference study with its published kappa pinned, as
+# studies/paper.toml does, plus `[control.lqr] preset = "bryson"`; smc and smc-pzt
 # do not use the LQR weights, so their no-brake results are those of studies/paper.toml).
 # The two-pair frequency maps (sweep_f1.png, sweep_f2.png) are the same as in
 # results/paper/sweep-2pair and are not kept here; see below for the other figures left out.
@@ -38,6 +39,8 @@ cat > "$NOBRAKE" <<'EOF'
 # The reference study (studies/paper.toml) with the Bryson preset of the fast LQR and no
 # brake: the no-brake side of results/paper-brake (written by studies/regenerate-brake.sh).
 name = "paper-bryson"
+[actuator]
+kappa_model = "paper"
 [control.lqr]
 preset = "bryson"
 EOF
