@@ -812,15 +812,20 @@ fn exact_sweep_same_for_threads_chunks_shards_and_resume_works() {
     let count = Grid::new(&study.arm, 0.005, 2, 0.0).unwrap().count();
     assert!(count > 10 * CHAIN as u64);
     let d = tempfile::tempdir().unwrap();
-    let reference = read(
-        &in_pool(1, || run_sweep(&study, &spec, &e, &opts(d.path())).unwrap()).csv_path,
-    );
+    let reference =
+        read(&in_pool(1, || run_sweep(&study, &spec, &e, &opts(d.path())).unwrap()).csv_path);
     assert_eq!(reference.lines().count() as u64, 1 + count);
     for (threads, chunk) in [(2, 0), (2, 37), (1, 101)] {
         let d = tempfile::tempdir().unwrap();
         let s = spec.clone().with_chunk(chunk);
-        let r = in_pool(threads, || run_sweep(&study, &s, &e, &opts(d.path())).unwrap());
-        assert_eq!(read(&r.csv_path), reference, "threads {threads} chunk {chunk}");
+        let r = in_pool(threads, || {
+            run_sweep(&study, &s, &e, &opts(d.path())).unwrap()
+        });
+        assert_eq!(
+            read(&r.csv_path),
+            reference,
+            "threads {threads} chunk {chunk}"
+        );
         assert_eq!(r.report.failed, 0);
     }
     let sh = tempfile::tempdir().unwrap();
@@ -833,7 +838,10 @@ fn exact_sweep_same_for_threads_chunks_shards_and_resume_works() {
         files.push(in_pool(2, || run_sweep(&study, &spec, &e, &o).unwrap()).csv_path);
     }
     let out = tempfile::tempdir().unwrap();
-    assert_eq!(read(&merge_shards(&files, out.path()).unwrap().csv_path), reference);
+    assert_eq!(
+        read(&merge_shards(&files, out.path()).unwrap().csv_path),
+        reference
+    );
     // Resume from a file cut mid-line.
     let d = tempfile::tempdir().unwrap();
     let path = d.path().join("sweep.csv");

@@ -486,7 +486,11 @@ impl<W> Worker<W> {
         }
         self.layout.set_starts(&self.starts);
         let sample = shapes && neighbour;
-        let out: &mut [f64] = if sample { &mut self.prev_shape } else { &mut [] };
+        let out: &mut [f64] = if sample {
+            &mut self.prev_shape
+        } else {
+            &mut []
+        };
         let ok = e
             .evaluate(&mut self.ws, &self.layout, &mut self.scratch, out)
             .is_ok();

@@ -365,7 +365,11 @@ impl TransferSolver {
             }
             for k in 1..=n {
                 let floor = if k > 1 { self.roots[k - 2] } else { 0.0 };
-                let guess = if warm { Some(self.guess(k, floor)) } else { None };
+                let guess = if warm {
+                    Some(self.guess(k, floor))
+                } else {
+                    None
+                };
                 self.roots[k - 1] = self.root(k, guess, floor)?;
             }
             for k in 0..n.min(shapes.len() / x.len().max(1)) {
@@ -386,8 +390,7 @@ impl TransferSolver {
     fn guess(&self, k: usize, floor: f64) -> f64 {
         let (h, set) = self.history[k - 1];
         let g = if set >= 2 { 2.0 * h[0] - h[1] } else { h[0] };
-        g.clamp(0.8 * h[0], 1.25 * h[0])
-            .max(floor * (1.0 + 1e-12))
+        g.clamp(0.8 * h[0], 1.25 * h[0]).max(floor * (1.0 + 1e-12))
     }
 
     /// The warm path: Newton on the determinant from each root's extrapolation (shapes
@@ -537,10 +540,7 @@ impl TransferSolver {
         };
         let (da1, da2) = dres(&c[0], &dc[0]);
         let (db1, db2) = dres(&c[1], &dc[1]);
-        (
-            a1 * b2 - b1 * a2,
-            da1 * b2 + a1 * db2 - db1 * a2 - b1 * da2,
-        )
+        (a1 * b2 - b1 * a2, da1 * b2 + a1 * db2 - db1 * a2 - b1 * da2)
     }
 
     /// The Wittrick–Williams count alone at Ω > 0 (the elimination of [`Self::pass`]
@@ -814,7 +814,11 @@ impl TransferSolver {
             coef = [(coef[0] - r12 * c1) / r11, c1];
             rec.state = state(&rec.basis, coef);
         }
-        let theta = if self.hub { self.records[0].state[1] } else { 0.0 };
+        let theta = if self.hub {
+            self.records[0].state[1]
+        } else {
+            0.0
+        };
         let ytip = self.records[last].state;
         let mut mu =
             self.ml * ytip[0] * ytip[0] + self.jl * ytip[1] * ytip[1] + self.jh * theta * theta;
