@@ -404,7 +404,7 @@ impl TransferSolver {
             let Some(root) = self.newton(self.guess(k, floor), floor) else {
                 return false;
             };
-            if k > 1 && !(root > floor * (1.0 + 2.0 * ABOVE)) {
+            if k > 1 && root <= floor * (1.0 + 2.0 * ABOVE) {
                 return false;
             }
             self.roots[k - 1] = root;
@@ -446,7 +446,7 @@ impl TransferSolver {
                 return None;
             }
             let next = x - step;
-            if !(next > floor) {
+            if next <= floor {
                 return None;
             }
             let s = step.abs();
