@@ -1,9 +1,11 @@
 //! One sweep row (the last pair moving at 1 mm steps, the others packed at the root, as
 //! the sweep evaluates them) through the frequency evaluator's path: 2 modes plus the 20
-//! MAC shape points, per layout. `warm`: the transfer solver carried along the row (the
-//! sweep's default); `cold`: the same with the warm start off; `fe_100`: the FE solver
-//! with the study's 100 elements (the former default). Over the pair count 1, 2, 3;
-//! reference arm, clamped.
+//! MAC shape points, per layout. `warm`: the transfer solver carried along the row (Newton
+//! from the extrapolated roots, certified by the count: the sweep's path); `cold`: the
+//! same with the warm start off (the certified canonical-cell search for every layout);
+//! `fe_100`: the FE solver with the study's 100 elements (the cross-check). Over the pair
+//! count 1, 2, 3; reference arm, clamped. The warm solver's fallbacks to the cold search
+//! are printed once per pair count.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sfm_place::fe::{ModalSolver, TransferSolver};
@@ -53,6 +55,12 @@ fn transfer(c: &mut Criterion) {
                     black_box(hz[1])
                 })
             });
+            if warm {
+                println!(
+                    "{pairs} pair(s), warm: {} fallbacks to the cold search so far",
+                    solver.fallbacks()
+                );
+            }
         }
         let mut fe = ModalSolver::new();
         group.bench_with_input(BenchmarkId::new("fe_100", pairs), &pairs, |b, _| {
