@@ -56,9 +56,9 @@ pub struct SweepArgs {
     #[arg(long)]
     pub no_mac: bool,
     /// How the frequency columns (and the MAC shapes) are computed: `exact` (transfer
-    /// matrices with a certified mode count, warm-started from the previous candidate) or
-    /// `fe` (finite elements, mesh.elements elements; the default).
-    #[arg(long, value_enum, default_value_t = MethodArg::Fe)]
+    /// matrices with a certified mode count, warm-started from the previous candidate; the
+    /// default) or `fe` (finite elements, mesh.elements elements; the cross-check).
+    #[arg(long, value_enum, default_value_t = MethodArg::Exact)]
     pub method: MethodArg,
     /// Candidates per flush to the CSV (the Ctrl-C and resume granularity); default:
     /// automatic.
