@@ -1,12 +1,16 @@
 //! One update of the steady-state Kalman estimator (current form) on the reference arm's
-//! controller model: 2 and 4 modes, encoder + one gauge under each pair.
+//! controller model: 2 and 4 modes, encoder + one gauge under each pair; and one
+//! closed-loop evaluation of the rig study's settings (smc-pzt, block-force κ, pairs at
+//! 0 and 0.255 m, brake, ideal drives) with full-state feedback against output feedback
+//! (encoder + gauges, the free and the locked filter, and the loop radii with them).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use std::hint::black_box;
 
 use sfm_place::control::{Estimator, OutputModel};
 use sfm_place::fe::ModalSolver;
-use sfm_place::model::{KappaModel, SensorSettings, Study};
+use sfm_place::model::{ControllerKind, FeedbackKind, KappaModel, SensorSettings, Study};
+use sfm_place::sim::{evaluate, EvalWorkspace};
 use sfm_place::workflow::plant_and_modes;
 
 fn bench_update(c: &mut Criterion) {
@@ -32,5 +36,25 @@ fn bench_update(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_update);
+fn bench_closed_loop(c: &mut Criterion) {
+    let mut group = c.benchmark_group("closed_loop_feedback");
+    for feedback in [FeedbackKind::State, FeedbackKind::Output] {
+        let mut study = Study::default();
+        study.simulation.brake = true;
+        study.control.feedback = feedback;
+        let mut ws = EvalWorkspace::new();
+        group.bench_with_input(BenchmarkId::from_parameter(feedback), &feedback, |b, _| {
+            b.iter(|| {
+                black_box(
+                    evaluate(&study, &study.layout, ControllerKind::SmcPzt, &mut ws)
+                        .unwrap()
+                        .j_res,
+                )
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_update, bench_closed_loop);
 criterion_main!(benches);

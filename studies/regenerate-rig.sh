@@ -3,15 +3,21 @@
 #
 #   simulate/<feedback>-<controller>/    full state against output feedback, each controller
 #   simulate/realism/<step>/             composite: the cost of each realism step (paper κ,
-#                                        block-force κ, estimator without noise, with noise,
-#                                        with drive lags)
+#                                        block-force κ, end loss, estimator without noise,
+#                                        with noise, with drive lags)
 #   simulate/noise/<gauge-noise>/        composite under output feedback, gauge noise 0.1, 1, 10 µε
-#   sweep/                               braked two-pair residual vibration, output feedback, 5 mm
-#   optimize/                            J_res under output feedback
-#   study/                               study --quick
+#   sweep-output/, sweep-state/          braked two-pair residual vibration (smc-pzt), 5 mm
+#                                        (2145 layouts), output feedback and full state
+#   optimize-output/, optimize-state/    J_res (smc-pzt, two pairs, PSO seed 0), both feedbacks
+#   study/                               study --quick (output feedback)
 #
 #   studies/regenerate-rig.sh            # simulate part: seconds
-#   studies/regenerate-rig.sh --all      # also sweep, optimize and study --quick (long)
+#   studies/regenerate-rig.sh --all      # also the sweeps, optimize and study --quick
+#                                        # (minutes; wall times in results/paper-rig/timing.txt)
+#
+# The sweeps and the optimiser use smc-pzt: the composite law with the paper LQR weights
+# misses limits.max_final_error with the brake on this study (0.017 rad at the lock) and
+# its after-stop loop is marginal, so every composite row would be flagged.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -43,20 +49,43 @@ ideal=(-e 's/^motor_bandwidth = .*/motor_bandwidth = 0.0/'
 exact=(-e 's/^encoder_counts = .*/encoder_counts = 0.0/'
        -e 's/^encoder_noise = .*/encoder_noise = 1e-6/'
        -e 's/^gauge_noise = .*/gauge_noise = 1e-7/')
-variant 1-state-paper-kappa "${ideal[@]}" -e 's/^feedback = .*/feedback = "state"/' \
-    -e 's/^kappa_model = .*/kappa_model = "paper"/' -e 's/^rate_gain = .*/rate_gain = 3000.0/'
-variant 2-state-block-kappa "${ideal[@]}" -e 's/^feedback = .*/feedback = "state"/'
+no_loss=(-e 's/^end_loss = .*/end_loss = 0.0/')
+variant 1-state-paper-kappa "${ideal[@]}" "${no_loss[@]}" -e 's/^feedback = .*/feedback = "state"/' \
+    -e 's/^kappa_model = .*/kappa_model = "paper"/'
+variant 2-state-block-kappa "${ideal[@]}" "${no_loss[@]}" -e 's/^feedback = .*/feedback = "state"/'
+variant 2b-state-end-loss "${ideal[@]}" -e 's/^feedback = .*/feedback = "state"/'
 variant 3-estimator-exact "${ideal[@]}" "${exact[@]}"
 variant 4-estimator-noise "${ideal[@]}"
 variant 5-drive-lags -e 's/^x = y//'
 
 for g in 1e-7 1e-6 1e-5; do
-    variant "noise-$g" "${ideal[@]}" -e "s/^gauge_noise = .*/gauge_noise = $g/"
+    sed "${ideal[@]}" -e "s/^gauge_noise = .*/gauge_noise = $g/" "$study" >"$tmp/noise-$g.toml"
+    "$bin" simulate -q --study "$tmp/noise-$g.toml" --controller composite \
+        --out "$out/simulate/noise/$g"
 done
 
 if [[ "${1:-}" == "--all" ]]; then
-    "$bin" sweep -q --study "$study" --pairs 2 --step 0.005 --criteria j_res \
-        --feedback output --out "$out/sweep"
-    "$bin" optimize -q --study "$study" --feedback output --out "$out/optimize"
-    "$bin" study -q --study "$study" --quick --out "$out/study"
+    timing="$out/timing.txt"
+    : >"$timing"
+    run() { # run <label> <args…>: the command with its wall time appended to timing.txt
+        local label=$1
+        shift
+        local t0 t1
+        t0=$(date +%s.%N)
+        "$bin" -q "$@"
+        t1=$(date +%s.%N)
+        printf '%-18s %8.1f s   %s\n' "$label" "$(echo "$t1 - $t0" | bc)" "$*" | tee -a "$timing"
+    }
+    echo "load before the runs: $(uptime)" >>"$timing"
+    for fb in output state; do
+        run "sweep-$fb" sweep --study "$study" --pairs 2 --step 0.005 --criteria j_res \
+            --controller smc-pzt --feedback "$fb" --no-mac --out "$out/sweep-$fb"
+        # The frequency maps are those of the reference study (results/paper/sweep-2pair).
+        rm -f "$out/sweep-$fb/sweep_f1.png" "$out/sweep-$fb/sweep_f2.png"
+        run "optimize-$fb" optimize --study "$study" --criterion residual-vibration --pairs 2 \
+            --controller smc-pzt --method pso --seed 0 --feedback "$fb" --out "$out/optimize-$fb"
+        rm -f "$out/optimize-$fb/optimize.journal.csv" "$out/optimize-$fb/optimize.png"
+    done
+    run study study --study "$study" --quick --out "$out/study"
+    echo "load after the runs: $(uptime)" >>"$timing"
 fi

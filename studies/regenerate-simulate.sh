@@ -10,6 +10,10 @@
 #             simulation.csv, simulation_compare.csv, simulation.json
 #   summary.md  the metrics table (Markdown), built from the simulation.json files
 #
+# and the same runs (plant<N>/ and summary.md, no figure) with the block-force κ into
+# results/paper/simulate-block-kappa/: studies/paper.toml with kappa_model = "block-force"
+# and no rate_gain (so the derived 3000 κ_paper/κ = 1374 V s/rad, the published loop gain).
+#
 #   studies/regenerate-simulate.sh        # a few seconds
 #
 # Needs bash and python3 (for the table only).
@@ -18,8 +22,13 @@ cd "$(dirname "$0")/.."
 cargo build --release --quiet
 bin=target/release/sfm-place
 out=results/paper/simulate
-rm -rf "$out"
-mkdir -p "$out"
+block=results/paper/simulate-block-kappa
+rm -rf "$out" "$block"
+mkdir -p "$out" "$block"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+sed -e 's/^kappa_model = .*/kappa_model = "block-force"/' -e '/^rate_gain = /d' \
+    studies/paper.toml >"$tmp/paper-block-kappa.toml"
 
 variants=(
     "smc"
@@ -29,6 +38,8 @@ variants=(
     "composite bryson decoupled"
     "composite bryson coupled"
 )
+for run_set in "studies/paper.toml $out" "$tmp/paper-block-kappa.toml $block"; do
+read -r study dir <<<"$run_set"
 for n in 2 3; do
     for v in "${variants[@]}"; do
         read -r controller preset design <<<"$v"
@@ -38,14 +49,16 @@ for n in 2 3; do
             name="$controller-$preset-$design"
             flags+=(--preset "$preset" --fast-design "$design")
         fi
-        "$bin" --study studies/paper.toml --out "$out/plant$n/$name" -q simulate "${flags[@]}"
-        rm "$out/plant$n/$name/simulation.png"
+        "$bin" --study "$study" --out "$dir/plant$n/$name" -q simulate "${flags[@]}"
+        rm "$dir/plant$n/$name/simulation.png"
     done
+done
 done
 "$bin" --study studies/paper.toml --out "$out/figure" -q simulate --controller composite \
     --preset bryson --fast-design coupled --compare smc --rows 500
 
-python3 - "$out" >"$out/summary.md" <<'EOF'
+summary() {
+python3 - "$1" <<'EOF'
 import json, os, sys
 out = sys.argv[1]
 order = ["smc", "smc-pzt", "composite-paper-decoupled", "composite-paper-coupled",
@@ -71,4 +84,7 @@ for n in (2, 3):
               f"| {m['peak_torque_nm']:.3f} | {m['peak_voltage_v']:.3g} "
               f"| {d['loop_spectral_radius']:.5f} |")
 EOF
-echo "wrote $out (table in $out/summary.md)"
+}
+summary "$out" >"$out/summary.md"
+summary "$block" >"$block/summary.md"
+echo "wrote $out and $block (tables in summary.md)"

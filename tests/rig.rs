@@ -8,17 +8,18 @@
 //! perfect bond): 1.79e-6, 1.21e-6, 0.54e-6 m/V for a pair at 0, 0.1, 0.255 m.
 
 use nalgebra::{DMatrix, DVector};
+use sfm_place::config::{parse_study, study_to_toml};
 use sfm_place::control::{
-    dare_residual, sampled_loop, spectral_radius, ActuatorBank, Controller, Estimator,
-    EstimatorForm, Feedback, Lag, OutputModel,
+    dare_residual, sampled_loop, sampled_loop_after_stop, spectral_radius, ActuatorBank,
+    AfterStopFilter, Controller, Estimator, EstimatorForm, Feedback, Lag, OutputModel,
 };
 use sfm_place::dynamics::ReducedModel;
 use sfm_place::fe::{ModalSolver, Modes};
 use sfm_place::model::{
-    ActuatorDynamics, Arm, ControllerKind, KappaModel, Layout, SensorSettings, Study,
+    ActuatorDynamics, Arm, ControllerKind, KappaModel, Layout, PztSettings, SensorSettings, Study,
 };
-use sfm_place::sim::{NoiseSource, RunSettings, Simulator};
-use sfm_place::workflow::{build_controller, plant_and_modes};
+use sfm_place::sim::{NoiseSource, OutputFeedback, RunSettings, SensorBank, Simulator};
+use sfm_place::workflow::{build_controller, closed_loop, plant_and_modes};
 
 fn study_with(kappa: KappaModel, plant_modes: usize) -> Study {
     let mut s = Study::default();
@@ -439,4 +440,313 @@ fn spillover_loop_radius_works() {
         }
         radii.push(with_est.radius);
     }
+}
+
+/// The rate gain of the PZT rate feedback the study picks when `control.pzt.rate_gain` is
+/// not set: the published 3000 V s/rad with the paper κ, the same loop gain `κ k_r` with
+/// any other κ. With the block-force κ the published gain destabilises the smc-pzt loop
+/// (radius 2.18); the derived gain keeps it stable.
+#[test]
+fn default_rate_gain_follows_kappa_works() {
+    let mut arm = Arm::reference();
+    let block = PztSettings::for_arm(&arm).rate_gain;
+    let kappa_block = arm.kappa();
+    arm.actuator.kappa_model = KappaModel::Paper;
+    let paper = PztSettings::for_arm(&arm).rate_gain;
+    assert!(
+        (paper - PztSettings::PAPER_RATE_GAIN).abs() < 1e-9,
+        "{paper}"
+    );
+    // Same loop gain: κ_block k_block = κ_paper · 3000 (round-off only).
+    assert!((kappa_block * block - arm.kappa() * paper).abs() < 1e-12 * paper);
+    // 3000 · 2.5167e-4 / 5.49507e-4 = 1374.0.
+    assert!((block - 1374.0).abs() < 0.5, "{block}");
+    arm.actuator.kappa_model = KappaModel::Value(2.0 * arm.kappa());
+    assert!((PztSettings::for_arm(&arm).rate_gain - 1500.0).abs() < 1e-9);
+
+    // A study file without the key gets the derived gain, written into the resolved
+    // study (reloading it is the same run); the key pins it.
+    let text = "name = \"k\"\n[actuator]\nkappa_model = \"block-force\"\n";
+    let study = parse_study(text, "k.toml")
+        .unwrap()
+        .into_study("k.toml")
+        .unwrap();
+    assert!((study.control.pzt.rate_gain - block).abs() < 1e-9);
+    let resolved = study_to_toml(&study);
+    assert!(resolved.contains("rate_gain"), "{resolved}");
+    let again = parse_study(&resolved, "r.toml")
+        .unwrap()
+        .into_study("r.toml")
+        .unwrap();
+    assert_eq!(again, study);
+    let pinned = parse_study(
+        "name = \"k\"\n[control.pzt]\nrate_gain = 3000.0\n",
+        "k.toml",
+    )
+    .unwrap()
+    .into_study("k.toml")
+    .unwrap();
+    assert!((pinned.control.pzt.rate_gain - 3000.0).abs() < 1e-12);
+
+    // Closed loop (smc-pzt, block-force κ, reference layout, full state, plant on 3 modes):
+    // the published gain is unstable, the derived one stable.
+    for (gain, stable) in [(3000.0, false), (block, true)] {
+        let mut s = study_with(KappaModel::BlockForce, 3);
+        s.control.pzt.rate_gain = gain;
+        let (plant, _) = plant(&s, &s.layout);
+        let rs = RunSettings::from_study(&s);
+        let mut ctl = build_controller(ControllerKind::SmcPzt, &s, &plant).unwrap();
+        let r = Simulator::new()
+            .loop_spectral_radius(&plant, ctl.as_mut(), &rs, false)
+            .unwrap();
+        println!("smc-pzt, block-force kappa, k_r = {gain:.1}: loop radius {r:.6}");
+        assert_eq!(r < 1.0, stable, "k_r = {gain}: radius {r}");
+    }
+}
+
+/// `actuator.end_loss` in a study file reaches the reduced model of every command (the
+/// plant of `plant_and_modes`): tip deflection per volt of one pair at 0, 0.1, 0.255 m
+/// with δ = 3 mm against the 3-D figures (1.5 %, their 2–3 digits) and against the beam
+/// formula `κ/EI_c · L_eff · (L − (x_0 + x_1)/2)` (0.2 %: 30 modes of a 100-element mesh).
+#[test]
+fn end_loss_study_key_works() {
+    for (a, three_d) in [(0.0, 1.79e-6), (0.1, 1.21e-6), (0.255, 0.54e-6)] {
+        let text = format!(
+            "name = \"e\"\n[actuator]\nend_loss = 0.003\n[placement]\npairs = [{a:?}]\n\
+             [modes]\nplant = 30\n"
+        );
+        let study = parse_study(&text, "e.toml")
+            .unwrap()
+            .into_study("e.toml")
+            .unwrap();
+        assert!((study.arm.actuator.end_loss - 0.003).abs() < 1e-15);
+        let (m, _) = plant(&study, &study.layout);
+        let modal = static_tip_per_volt(&m);
+        let arm = &study.arm;
+        let (x0, x1) = arm.active_span(a, 0.003);
+        let l_eff = if a == 0.0 { 0.037 } else { 0.034 };
+        assert!((x1 - x0 - l_eff).abs() < 1e-12);
+        let beam =
+            arm.kappa() / arm.patched_section().ei * l_eff * (arm.beam.length - 0.5 * (x0 + x1));
+        assert!(
+            ((modal - beam) / beam).abs() < 2e-3,
+            "a = {a}: {modal} vs {beam}"
+        );
+        assert!(
+            ((modal - three_d) / three_d).abs() < 0.015,
+            "a = {a}: {modal}"
+        );
+        println!("end_loss 3 mm, a = {a}: {modal:.4e} m/V (beam {beam:.4e}, 3-D {three_d:.2e})");
+    }
+    // The default is the geometric span; an end loss eating the patch is refused.
+    let study = parse_study("name = \"e\"\n", "e.toml")
+        .unwrap()
+        .into_study("e.toml")
+        .unwrap();
+    assert!(study.arm.actuator.end_loss.abs() < 1e-300);
+    let err = parse_study("name = \"e\"\n[actuator]\nend_loss = 0.02\n", "e.toml")
+        .unwrap()
+        .into_study("e.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("actuator.end_loss") && err.contains("0.0030"),
+        "{err}"
+    );
+}
+
+/// The reference study's smc-pzt controller with its sensors and filters (free and
+/// locked), plant on `n_plant` modes (filters on 2); output feedback, brake.
+fn braked_rig(
+    n_plant: usize,
+    sensors: SensorSettings,
+) -> (Study, ReducedModel, OutputModel, OutputFeedback) {
+    let mut study = study_with(KappaModel::BlockForce, 4);
+    study.simulation.brake = true;
+    study.sensors = sensors;
+    let layout = study.layout.clone();
+    let (plant4, modes) = plant(&study, &layout);
+    let plant = plant4.truncated(n_plant);
+    let model = plant.truncated(study.modes.count);
+    let on_plant = OutputModel::new(&study.sensors, &study.arm, &layout, &plant, &modes).unwrap();
+    let on_model = OutputModel::new(&study.sensors, &study.arm, &layout, &model, &modes).unwrap();
+    let period = 1.0 / study.simulation.control_rate;
+    let fb = OutputFeedback::new(
+        SensorBank::new(on_plant.clone(), 1, 0, true),
+        &model,
+        &on_model,
+        &study.sensors,
+        period,
+        5.0,
+        200.0,
+    )
+    .unwrap();
+    (study, plant, on_plant, fb)
+}
+
+/// Exact sensors: design noise encoder 1e-6 rad, gauges 1e-7 (the gain only).
+fn exact_sensors() -> SensorSettings {
+    let mut s = SensorSettings {
+        encoder: Some(sfm_place::model::Encoder {
+            counts_per_rev: 0.0,
+            noise: 1e-6,
+        }),
+        ..SensorSettings::default()
+    };
+    if let Some(g) = s.gauges.as_mut() {
+        g.noise = 1e-7;
+    }
+    s
+}
+
+/// The loop after the braked stop with the filter of the locked beam.
+///
+/// - Full state: the analytic locked loop against the driver's finite-difference
+///   after-stop radius (1e-5 relative, as for the loop before the stop; 1e-4 with 4 modes).
+/// - No spillover (plant on the filter's 2 modes): separation, the radius is the larger
+///   of the full-state one and the locked filter's error radius (1e-6: the controller's
+///   finite-difference linearisation). With the stated sensors (1 µε) the locked
+///   filter's error poles (0.99975) are slower than the controlled beam's (0.99958) and
+///   set the radius; with exact sensors the full-state radius is left.
+/// - The radius is the decay rate of the loop: 200000 periods of the linear loop
+///   `v_{k+1} = T v_k` from a fixed start, the ratio of `|v_k|` (averaged over five turns
+///   of the leading pair) at k = 200000 and 100000, to the power 1/100000 (the next
+///   eigenvalue, 0.99958 against 0.99975, has faded by e^-17 by then; tolerance 2e-6 for
+///   what is left of it and of the pair's beat).
+/// - Spillover (plant on 3 and 4 modes): finite, printed (3 modes: 1 + 9e-6 through the
+///   locked filter, flagged; 4 modes: the full-state locked loop itself is unstable).
+#[test]
+fn loop_after_the_braked_stop_with_the_locked_filter_works() {
+    for (n_plant, sensors_kind, sensors) in [
+        (2, "stated", SensorSettings::default()),
+        (2, "exact", exact_sensors()),
+        (3, "stated", SensorSettings::default()),
+        (4, "stated", SensorSettings::default()),
+    ] {
+        let (study, plant, on_plant, fb) = braked_rig(n_plant, sensors);
+        let locked = fb
+            .locked_estimator()
+            .expect("gauges observe the locked beam");
+        let rs = RunSettings::from_study(&study);
+        let t0 = rs.trajectory.t_end + rs.period();
+        let rest = rs.trajectory.at(t0);
+        let mut ctl = build_controller(ControllerKind::SmcPzt, &study, &plant).unwrap();
+        let driver = Simulator::new()
+            .loop_spectral_radius(&plant, ctl.as_mut(), &rs, true)
+            .unwrap();
+        let ideal = ActuatorDynamics::default();
+        let full = sampled_loop_after_stop(
+            &plant,
+            ctl.as_mut(),
+            rest,
+            t0,
+            rs.period(),
+            &ideal,
+            Feedback::State,
+            None,
+        )
+        .unwrap();
+        // RK4 truncation of the driver's map, (ω_N h)⁵/120 per step: 1e-5 up to 3 modes,
+        // 1e-4 with mode 4 (ω_4 h ≈ 0.4).
+        let tol = if n_plant < 4 { 1e-5 } else { 1e-4 };
+        assert!(
+            (full.radius - driver).abs() < tol * driver,
+            "{} vs {driver}",
+            full.radius
+        );
+        let est = Feedback::Estimated {
+            sensors: &on_plant,
+            estimator: fb.estimator(),
+        };
+        let with = sampled_loop_after_stop(
+            &plant,
+            ctl.as_mut(),
+            rest,
+            t0,
+            rs.period(),
+            &ideal,
+            est,
+            Some(AfterStopFilter::Locked(locked)),
+        )
+        .unwrap();
+        let obs = spectral_radius(&locked.error_transition());
+        println!(
+            "after stop, plant {n_plant} modes, {sensors_kind} sensors: full state {:.7} (driver {driver:.7}), locked filter {:.7}, filter error radius {obs:.5}",
+            full.radius, with.radius
+        );
+        assert!(with.radius.is_finite());
+        if n_plant == 2 {
+            assert!(
+                (with.radius - full.radius.max(obs)).abs() < 1e-6,
+                "{} vs max({}, {obs})",
+                with.radius,
+                full.radius
+            );
+            if !matches!(sensors_kind, "stated") {
+                assert!(
+                    (with.radius - full.radius).abs() < 1e-6,
+                    "exact sensors: {} vs {}",
+                    with.radius,
+                    full.radius
+                );
+            }
+            // Decay of the linear loop.
+            let d = with.matrix.nrows();
+            let mut v = DVector::from_fn(d, |i, _| (1.0 + i as f64).sin());
+            // |v_k|² summed over 1508 periods (five turns of the leading pair, whose
+            // angle is 0.0208 rad per period) at k = 100000 and 200000: the oscillation
+            // of |v_k| with the pair's phase averages out.
+            let (mut s1, mut s2) = (0.0, 0.0);
+            for k in 0..201_508 {
+                v = &with.matrix * v;
+                if (100_000..101_508).contains(&k) {
+                    s1 += v.norm_squared();
+                } else if k >= 200_000 {
+                    s2 += v.norm_squared();
+                }
+            }
+            let rate = (s2 / s1).powf(0.5 / 100_000.0);
+            println!("  decay rate of the linear loop {rate:.7}");
+            assert!(
+                (rate - with.radius).abs() < 2e-6,
+                "{rate} vs {}",
+                with.radius
+            );
+        }
+    }
+}
+
+/// The run reports the after-stop radius of the loop it closes: under output feedback
+/// with the brake, `closed_loop`'s `loop_spectral_radius_after_stop` is the locked-filter
+/// loop (here no spillover: the larger of the driver's full-state radius and the locked
+/// filter's error radius, 1e-6).
+#[test]
+fn output_feedback_run_reports_the_after_stop_loop_works() {
+    let mut study = study_with(KappaModel::BlockForce, 2);
+    study.simulation.brake = true;
+    study.control.feedback = sfm_place::model::FeedbackKind::Output;
+    let (plant, modes) = plant(&study, &study.layout);
+    let run = closed_loop(
+        &study,
+        &plant,
+        Some((&study.layout, &modes)),
+        ControllerKind::SmcPzt,
+        &mut Simulator::new(),
+        None,
+        0,
+    )
+    .unwrap();
+    let after = run.metrics.loop_spectral_radius_after_stop.unwrap();
+    let (_, _, _, fb) = braked_rig(2, SensorSettings::default());
+    let obs = spectral_radius(&fb.locked_estimator().unwrap().error_transition());
+    let rs = RunSettings::from_study(&study);
+    let mut ctl = build_controller(ControllerKind::SmcPzt, &study, &plant).unwrap();
+    let driver = Simulator::new()
+        .loop_spectral_radius(&plant, ctl.as_mut(), &rs, true)
+        .unwrap();
+    println!("output feedback run: after-stop radius {after:.7} (full state {driver:.7}, filter {obs:.5})");
+    assert!(
+        (after - driver.max(obs)).abs() < 1e-6,
+        "{after} vs {driver}, {obs}"
+    );
 }

@@ -153,6 +153,8 @@ pub struct ActuatorFile {
     pub d31: f64,
     pub max_voltage: f64,
     pub kappa_model: KappaFile,
+    /// Actuated length lost at each free patch end (m); 0 = geometric span.
+    pub end_loss: f64,
     /// Motor torque (current-loop) bandwidth (Hz); 0 = ideal.
     pub motor_bandwidth: f64,
     /// PZT amplifier bandwidth (Hz); 0 = ideal.
@@ -367,7 +369,9 @@ pub struct LqrFile {
 #[serde(default, deny_unknown_fields)]
 #[allow(missing_docs)]
 pub struct PztFile {
-    pub rate_gain: f64,
+    /// Unset: the published 3000 V s/rad scaled by κ_paper/κ ([`PztSettings::for_arm`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_gain: Option<f64>,
 }
 
 // ---------------------------------------------------------------------------------------
@@ -408,6 +412,7 @@ impl From<&Study> for StudyFile {
                     KappaModel::BlockForce => KappaFile::BlockForce,
                     KappaModel::Value(v) => KappaFile::Value(v),
                 },
+                end_loss: p.end_loss,
                 motor_bandwidth: s.drives.motor_bandwidth_hz,
                 amplifier_bandwidth: s.drives.pzt_bandwidth_hz,
                 slew_rate: s.drives.pzt_slew_rate,
@@ -466,7 +471,7 @@ impl From<&Study> for StudyFile {
                     fast_design: c.lqr.fast_design,
                 },
                 pzt: PztFile {
-                    rate_gain: c.pzt.rate_gain,
+                    rate_gain: Some(c.pzt.rate_gain),
                 },
                 feedback: c.feedback,
             },
@@ -501,7 +506,7 @@ macro_rules! default_from_study {
 /// The built-in defaults: the reference study's values, except the keys whose default
 /// follows the rest of the study (left unset: `name`, `placement.pairs`, `modes.plant`,
 /// `simulation.step`, `control.lqr.preset`, `control.lqr.q`, `control.lqr.bryson_tip`,
-/// `bryson_torque`, `bryson_voltage`).
+/// `bryson_torque`, `bryson_voltage`, `control.pzt.rate_gain`).
 impl Default for StudyFile {
     fn default() -> Self {
         let mut f = StudyFile::from(&Study::default());
@@ -515,6 +520,7 @@ impl Default for StudyFile {
         l.bryson_tip = None;
         l.bryson_torque = None;
         l.bryson_voltage = None;
+        f.control.pzt.rate_gain = None;
         f
     }
 }
@@ -871,7 +877,21 @@ impl StudyFile {
                 KappaFile::BlockForce => KappaModel::BlockForce,
                 KappaFile::Value(v) => KappaModel::Value(c.positive("actuator.kappa_model", v)),
             },
+            end_loss: c.non_negative("actuator.end_loss", p.end_loss),
         };
+        if c.is_clean() && 2.0 * actuator.end_loss >= actuator.length {
+            c.push(
+                "actuator.end_loss",
+                format!(
+                    "{} m at each free end leaves no active length of the {} m patch; use \
+                     0 ≤ actuator.end_loss < {} m (the 3-D figure is {:.4} m)",
+                    actuator.end_loss,
+                    actuator.length,
+                    0.5 * actuator.length,
+                    actuator.reference_end_loss()
+                ),
+            );
+        }
         if c.is_clean() && actuator.length > beam.length {
             c.push(
                 "actuator.length",
@@ -1131,8 +1151,11 @@ impl StudyFile {
             max_torque,
             smc,
             lqr,
-            pzt: PztSettings {
-                rate_gain: c.non_negative("control.pzt.rate_gain", k.pzt.rate_gain),
+            pzt: match k.pzt.rate_gain {
+                Some(v) => PztSettings {
+                    rate_gain: c.non_negative("control.pzt.rate_gain", v),
+                },
+                None => PztSettings::for_arm(&arm),
             },
             feedback: k.feedback,
         };

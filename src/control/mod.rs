@@ -43,7 +43,9 @@ pub use riccati::{
     care_residual, dare_residual, solve_care, solve_dare, RiccatiSolution, MAX_DOUBLINGS,
     REFINE_STEPS, RESIDUAL_TOL,
 };
-pub use sampled_loop::{sampled_loop, Feedback, SampledLoop};
+pub use sampled_loop::{
+    locked_beam, sampled_loop, sampled_loop_after_stop, AfterStopFilter, Feedback, SampledLoop,
+};
 pub use smc::{SlidingMode, SlowOutput, SmcController};
 pub use spectrum::{
     eigenvalues, spectral_abscissa, spectral_radius, uncontrollable_modes, Domain,

@@ -21,6 +21,18 @@
 //! With full-state feedback and ideal drives the loop matrix is
 //! `[[Φ + Γ F_x, Γ F_m], [G_x, G_m]]`, the period map that the simulation driver
 //! differentiates numerically.
+//!
+//! After a braked stop ([`sampled_loop_after_stop`]) the hub is locked: the plant is the
+//! locked beam `x_l = [q, q']` (N modes, [`locked_beam`]), `x = E x_l` in the plant layout
+//! with θ, θ' frozen (their perturbations are 0); the torque is 0 (the command's τ is
+//! masked, `M c`, before the drives, the filter and the sensors' feedthrough); the
+//! controller is linearised with `braked = true` and its memory, no longer updated, is
+//! left out (as the driver does). Full state: `ξ = E x_l`, loop state `[x_l, z]`.
+//! Estimated: the sensors as in the run, `y_k = C_y E x_l,k + D_y (C_a z_k + D_a M c_{k−1})`,
+//! and the filter that runs after the stop ([`AfterStopFilter`]) — the filter of the
+//! locked beam (state `[q̂, q̂']`, n ≤ N modes, fed as `q̂`, `q̂'`, θ' = 0), or the
+//! free-hub filter carrying on (fed as during the motion, without θ̂ when an encoder reads
+//! the angle); loop state `[x_l, z, x̂_{k−1}, M c_{k−1}]`.
 
 use super::controller::{Command, Controller, Observation};
 use super::drive_lag::ActuatorBank;
@@ -47,6 +59,34 @@ pub enum Feedback<'a> {
         /// The estimator (on the controller's model, n ≤ N modes).
         estimator: &'a Estimator,
     },
+}
+
+/// The filter that runs after a braked stop (see [`sampled_loop_after_stop`]).
+#[derive(Debug, Clone, Copy)]
+pub enum AfterStopFilter<'a> {
+    /// The filter of the locked beam, state `[q̂(n), q̂'(n)]`.
+    Locked(&'a Estimator),
+    /// The free-hub filter (state `[θ̂, q̂(n), θ̂', q̂'(n)]`) carrying on.
+    Free(&'a Estimator),
+}
+
+/// The locked beam of `model` (N modes), state `[q, q']`, inputs `[τ, U]` (the torque
+/// column is 0): `q'' = −Ω² q − 2ζΩ q' + G_q U`, i.e. `ẋ_l = A x_l + B u`.
+pub fn locked_beam(model: &ReducedModel) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = model.modes();
+    let p = model.pairs();
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    let mut b = DMatrix::zeros(2 * n, 1 + p);
+    for k in 0..n {
+        let w = model.omega[k];
+        a[(k, n + k)] = 1.0;
+        a[(n + k, k)] = -w * w;
+        a[(n + k, n + k)] = -2.0 * model.zeta[k] * w;
+        for i in 0..p {
+            b[(n + k, 1 + i)] = model.g_q[(k, i)];
+        }
+    }
+    (a, b)
 }
 
 /// The linearised sampled loop.
@@ -96,7 +136,7 @@ pub fn sampled_loop(
     b_aug.view_mut((nx, 0), (na, nc)).copy_from(&ba);
     let (phi, gamma) = zoh(&a_aug, &b_aug, period);
     // Controller linearisation in the observed plant state and its memory.
-    let (fx, fm, gx, gm) = linearise_controller(controller, reference, t, nx, nc, nm);
+    let (fx, fm, gx, gm) = linearise_controller(controller, reference, t, nx, nc, nm, false);
     let matrix = match feedback {
         Feedback::State => {
             let d = nx + na + nm;
@@ -174,6 +214,129 @@ pub fn sampled_loop(
     Ok(SampledLoop { matrix, radius })
 }
 
+/// The linearised sampled loop after a braked stop (see the module docs) of `controller`
+/// on `plant`, the hub locked at `reference` (its angle) at time `t`, control period
+/// `period` (s), drives `drives`; `feedback`: the exact state, or the plant's `sensors`
+/// (output model on all N plant modes) with the filter `filter` that runs after the stop
+/// (`Feedback::Estimated`'s estimator is not used: pass the same sensors with any
+/// estimator). The controller is reset afterwards.
+///
+/// Errors: non-finite entries in the loop matrix ([`Error::Numerical`]).
+#[allow(clippy::too_many_arguments)]
+pub fn sampled_loop_after_stop(
+    plant: &ReducedModel,
+    controller: &mut dyn Controller,
+    reference: Reference,
+    t: f64,
+    period: f64,
+    drives: &ActuatorDynamics,
+    feedback: Feedback<'_>,
+    filter: Option<AfterStopFilter<'_>>,
+) -> Result<SampledLoop> {
+    let nn = plant.modes();
+    let p = plant.pairs();
+    let nx = 2 * nn + 2;
+    let nl = 2 * nn;
+    let nc = 1 + p;
+    let nm = controller.memory_len();
+    let (al, bl) = locked_beam(plant);
+    let bank = ActuatorBank::new(drives, p);
+    let (aa, ba, ca, da) = bank.state_space();
+    let na = aa.nrows();
+    let mut a_aug = DMatrix::zeros(nl + na, nl + na);
+    a_aug.view_mut((0, 0), (nl, nl)).copy_from(&al);
+    a_aug.view_mut((0, nl), (nl, na)).copy_from(&(&bl * &ca));
+    a_aug.view_mut((nl, nl), (na, na)).copy_from(&aa);
+    let mut b_aug = DMatrix::zeros(nl + na, nc);
+    b_aug.view_mut((0, 0), (nl, nc)).copy_from(&(&bl * &da));
+    b_aug.view_mut((nl, 0), (na, nc)).copy_from(&ba);
+    let (phi, gamma) = zoh(&a_aug, &b_aug, period);
+    let (fx, _, _, _) = linearise_controller(controller, reference, t, nx, nc, nm, true);
+    // The torque is 0 with the hub locked.
+    let mut mask = DMatrix::identity(nc, nc);
+    mask[(0, 0)] = 0.0;
+    let mut embed = DMatrix::zeros(nx, nl);
+    for k in 0..nn {
+        embed[(1 + k, k)] = 1.0;
+        embed[(nn + 2 + k, nn + k)] = 1.0;
+    }
+    let matrix = match (feedback, filter) {
+        (Feedback::State, _) => {
+            let cmd = &mask * &fx * &embed;
+            let d = nl + na;
+            let sx = selector(0, nl, d);
+            &phi + &gamma * cmd * sx
+        }
+        (Feedback::Estimated { sensors, .. }, Some(f)) => {
+            assert_eq!(
+                sensors.c.ncols(),
+                nx,
+                "sensors must be on the plant's modes"
+            );
+            let (est, locked) = match f {
+                AfterStopFilter::Locked(e) => (e, true),
+                AfterStopFilter::Free(e) => (e, false),
+            };
+            let nh = est.a_d().nrows();
+            let n = if locked { nh / 2 } else { (nh - 2) / 2 };
+            assert!(n <= nn, "estimator has more modes than the plant");
+            assert_eq!(est.b_d().ncols(), nc, "estimator inputs");
+            assert_eq!(est.c_d().nrows(), sensors.outputs(), "estimator outputs");
+            let d = nl + na + nh + nc;
+            let sel = |off: usize, len: usize| selector(off, len, d);
+            let sl = sel(0, nl);
+            let sz = sel(nl, na);
+            let sh = sel(nl + na, nh);
+            let sc = sel(nl + na + nh, nc);
+            let applied_prev = &ca * &sz + &da * &sc;
+            let y = &sensors.c * &embed * &sl + &sensors.d * applied_prev;
+            let x_bar = est.a_d() * &sh + est.b_d() * &sc;
+            let l = est.l();
+            let i_lc = DMatrix::identity(nh, nh) - l * est.c_d();
+            let x_hat = &i_lc * x_bar + l * &y - l * est.d_d() * &sc;
+            // The fed state in the plant layout (θ' = 0 and θ frozen for the locked filter).
+            let mut pad = DMatrix::zeros(nx, nh);
+            if locked {
+                for k in 0..n {
+                    pad[(1 + k, k)] = 1.0;
+                    pad[(nn + 2 + k, n + k)] = 1.0;
+                }
+            } else {
+                let encoder = sensors
+                    .kinds
+                    .iter()
+                    .any(|k| matches!(k, super::output::SensorKind::Encoder));
+                if !encoder {
+                    pad[(0, 0)] = 1.0;
+                }
+                pad[(nn + 1, n + 1)] = 1.0;
+                for k in 0..n {
+                    pad[(1 + k, 1 + k)] = 1.0;
+                    pad[(nn + 2 + k, n + 2 + k)] = 1.0;
+                }
+            }
+            let cmd = &mask * &fx * &pad * &x_hat;
+            let mut t_mat = DMatrix::zeros(d, d);
+            t_mat
+                .rows_mut(0, nl + na)
+                .copy_from(&(&phi * sel(0, nl + na) + &gamma * &cmd));
+            t_mat.rows_mut(nl + na, nh).copy_from(&x_hat);
+            t_mat.rows_mut(nl + na + nh, nc).copy_from(&cmd);
+            t_mat
+        }
+        (Feedback::Estimated { .. }, None) => {
+            panic!("estimated feedback after the stop needs the filter that runs then")
+        }
+    };
+    if matrix.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Numerical(
+            "linearised sampled loop after the stop has non-finite entries".to_string(),
+        ));
+    }
+    let radius = spectral_radius(&matrix);
+    Ok(SampledLoop { matrix, radius })
+}
+
 /// `len × d` matrix picking entries `off .. off + len` of a `d`-vector.
 fn selector(off: usize, len: usize, d: usize) -> DMatrix<f64> {
     let mut s = DMatrix::zeros(len, d);
@@ -184,7 +347,7 @@ fn selector(off: usize, len: usize, d: usize) -> DMatrix<f64> {
 }
 
 /// `(F_x, F_m, G_x, G_m)` of `c = [τ, U] = F_x ξ + F_m m`, `m⁺ = G_x ξ + G_m m` by
-/// central differences around rest at `reference` (state length `nx`).
+/// central differences around rest at `reference` (state length `nx`), hub locked or not.
 fn linearise_controller(
     controller: &mut dyn Controller,
     reference: Reference,
@@ -192,6 +355,7 @@ fn linearise_controller(
     nx: usize,
     nc: usize,
     nm: usize,
+    braked: bool,
 ) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let mut z0 = vec![0.0; nx + nm];
     z0[0] = reference.angle;
@@ -202,7 +366,7 @@ fn linearise_controller(
             t,
             reference,
             state: &z[..nx],
-            braked: false,
+            braked,
         };
         controller.command(&obs, &mut cmd);
         c_out[0] = cmd.tau;

@@ -4,8 +4,9 @@
 //! - `K_qq = diag(ω_k²)`, `D_qq = diag(2 ζ ω_k)`, `M_qq = I` (mass-normalised modes);
 //! - `g_q[k,i] = κ (φ_k'(x_1) − φ_k'(x_0))` on the pair's active span
 //!   `[x_0, x_1]` = [`Arm::active_span`]`(a_i, δ)`: the geometric span `[a_i, a_i + L_p]`
-//!   for δ = 0 ([`ReducedModel::from_fe`]), shortened by the end loss δ at each free patch
-//!   end ([`ReducedModel::from_fe_with_end_loss`]);
+//!   for δ = 0, shortened by the end loss δ at each free patch end; [`ReducedModel::from_fe`]
+//!   takes δ from the arm (`Actuator::end_loss`, study key `actuator.end_loss`),
+//!   [`ReducedModel::from_fe_with_end_loss`] takes it as an argument;
 //! - `g_θ[i] = 0` (`consistent`) or `κ` (`paper`);
 //! - `φ_k(L)`, `r + L`, `h_b/2` for the outputs.
 
@@ -18,10 +19,13 @@ use nalgebra::{DMatrix, DVector};
 
 impl ReducedModel {
     /// The reduced model of `arm` with pairs `layout`, from its clamped `modes` (all of
-    /// them are used), pair input on the hub by `coupling`, modal damping ratio `zeta`.
+    /// them are used), pair input on the hub by `coupling`, modal damping ratio `zeta`,
+    /// the pair moments on the active spans of the arm's end loss
+    /// (`arm.actuator.end_loss`; 0: the geometric spans).
     ///
-    /// Errors: modes that are not clamped modes, a negative or non-finite `zeta`, or a
-    /// reduced mass matrix that is not positive definite.
+    /// Errors: modes that are not clamped modes, a negative or non-finite `zeta`, an end
+    /// loss that leaves no active length, or a reduced mass matrix that is not positive
+    /// definite.
     pub fn from_fe(
         arm: &Arm,
         layout: &Layout,
@@ -29,12 +33,12 @@ impl ReducedModel {
         coupling: PiezoHubCoupling,
         zeta: f64,
     ) -> Result<Self> {
-        Self::from_fe_with_end_loss(arm, layout, modes, coupling, zeta, 0.0)
+        Self::from_fe_with_end_loss(arm, layout, modes, coupling, zeta, arm.actuator.end_loss)
     }
 
     /// [`ReducedModel::from_fe`] with the pair moments on the active spans
     /// [`Arm::active_span`]`(a_i, end_loss)` (e.g. `end_loss =`
-    /// [`crate::model::Actuator::reference_end_loss`]).
+    /// [`crate::model::Actuator::reference_end_loss`]), whatever `arm.actuator.end_loss` is.
     ///
     /// Errors: as `from_fe`, and an end loss that is negative, non-finite, or leaves no
     /// active length (`2 δ ≥ L_p`).

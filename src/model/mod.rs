@@ -62,8 +62,9 @@ pub struct Tip {
 /// The 3-D model's tip deflection per volt is 0.92 (root pair) and 0.85 (elsewhere) times
 /// the block-force figure: each free patch end loses about 3 mm of actuated length to the
 /// load transfer between patch and beam. The correction — the moment acting on the
-/// *active* span ([`Arm::active_span`] with [`Actuator::reference_end_loss`]) — is
-/// available but not applied by default (δ = 0, geometric span).
+/// *active* span ([`Arm::active_span`] with [`Actuator::end_loss`], e.g.
+/// [`Actuator::reference_end_loss`]) — is set per study (`actuator.end_loss`); the
+/// built-in default is δ = 0 (geometric span).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum KappaModel {
     /// The reference formulation's κ (the published method).
@@ -104,6 +105,10 @@ pub struct Actuator {
     pub max_voltage: f64,
     /// Model of κ.
     pub kappa_model: KappaModel,
+    /// Actuated length δ (m) lost at each free patch end: the pair moment acts on
+    /// [`Arm::active_span`]`(a, δ)` in the reduced model. 0 = the geometric span (default);
+    /// [`Actuator::reference_end_loss`] is the 3-D solid model's figure.
+    pub end_loss: f64,
 }
 
 impl Actuator {
@@ -111,8 +116,8 @@ impl Actuator {
     /// [`END_LOSS_PER_THICKNESS`]` · h_p` (3 mm on the reference arm); 0 for `Paper` (the
     /// published method) and `Value` (a κ given directly acts on the geometric span).
     ///
-    /// Not applied by default: pass it to [`Arm::active_span`] / the dynamics layer's
-    /// `ReducedModel::from_fe_with_end_loss`.
+    /// Not applied by default: set [`Actuator::end_loss`] to it (study key
+    /// `actuator.end_loss`).
     pub fn reference_end_loss(&self) -> f64 {
         match self.kappa_model {
             KappaModel::BlockForce => END_LOSS_PER_THICKNESS * self.thickness,
@@ -172,6 +177,7 @@ impl Arm {
                 d31: -2.74e-10,
                 max_voltage: 200.0,
                 kappa_model: KappaModel::default(),
+                end_loss: 0.0,
             },
         }
     }

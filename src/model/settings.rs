@@ -233,13 +233,28 @@ impl Default for LqrSettings {
 /// Collocated PZT rate feedback (`[control.pzt]`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PztSettings {
-    /// Rate gain k_r (V s/rad). Defaults to 3000.
+    /// Rate gain k_r (V s/rad). Defaults to [`PztSettings::for_arm`]: the published
+    /// 3000 V s/rad scaled by `κ_paper/κ`.
     pub rate_gain: f64,
 }
 
-impl Default for PztSettings {
-    fn default() -> Self {
-        PztSettings { rate_gain: 3000.0 }
+impl PztSettings {
+    /// The published rate gain k_r (V s/rad), tuned with the reference formulation's κ
+    /// ([`crate::model::KappaModel::Paper`]).
+    pub const PAPER_RATE_GAIN: f64 = 3000.0;
+
+    /// The default rate feedback of `arm`: the loop gain of the published design kept,
+    /// `κ k_r = κ_paper · 3000`, i.e. `k_r = 3000 κ_paper / κ` (V s/rad), with `κ_paper`
+    /// the reference formulation's κ of the same arm. The pair moment of the rate
+    /// feedback is `κ k_r (φ'(x_1) − φ'(x_0)) q'`, so the damping it adds to each mode
+    /// depends on `κ k_r` only: the published design's damping is kept whatever κ model
+    /// is chosen (3000 with the paper κ; 1374 with the block-force κ of the reference arm).
+    pub fn for_arm(arm: &Arm) -> Self {
+        let mut paper = *arm;
+        paper.actuator.kappa_model = super::KappaModel::Paper;
+        PztSettings {
+            rate_gain: Self::PAPER_RATE_GAIN * paper.kappa() / arm.kappa(),
+        }
     }
 }
 
@@ -287,7 +302,7 @@ impl Default for ControlSettings {
             max_torque: 5.0,
             smc: SmcSettings::default(),
             lqr: LqrSettings::default(),
-            pzt: PztSettings::default(),
+            pzt: PztSettings::for_arm(&Arm::reference()),
             feedback: FeedbackKind::State,
         }
     }

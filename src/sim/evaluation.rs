@@ -10,9 +10,9 @@
 //! rigid-torque feasibility before any run.
 
 use crate::control::{
-    sampled_loop, spectral_radius, CompositeController, CompositeDesign, Controller, Estimator,
-    Feedback, NoControl, OutputModel, PztRateFeedback, Reference, SlidingMode, SmcController,
-    SmcPztController,
+    sampled_loop, sampled_loop_after_stop, spectral_radius, AfterStopFilter, CompositeController,
+    CompositeDesign, Controller, Estimator, Feedback, NoControl, OutputModel, PztRateFeedback,
+    Reference, SlidingMode, SmcController, SmcPztController,
 };
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
@@ -107,6 +107,9 @@ pub struct ObserverRun {
     pub error: EstimationError,
     /// Spectral radius of the estimation-error transition `A − L C A`.
     pub error_radius: f64,
+    /// The filter of the locked beam that takes over after a braked stop (state
+    /// `[q, q']`), if the sensors observe the locked beam.
+    pub locked: Option<Estimator>,
 }
 
 /// Runs `kind` on `plant` (its pairs at `sensing.0`, projected from the FE modes
@@ -118,7 +121,10 @@ pub struct ObserverRun {
 /// With output feedback the loop spectral radius is [`sampled_loop`] with the estimator
 /// (controller, filter on the controller's modes, plant on all its modes: spillover) and
 /// the drive lags; with full-state feedback and lagged drives, [`sampled_loop`] with the
-/// drives; otherwise the driver's own radius.
+/// drives; otherwise the driver's own radius. With the brake, the radius after the stop is
+/// [`sampled_loop_after_stop`] likewise: with the filter that takes over on the locked
+/// beam (or the free filter when the sensors cannot observe the locked beam) under output
+/// feedback, with the drives under full state and lagged drives, else the driver's.
 #[allow(clippy::too_many_arguments)]
 pub fn closed_loop(
     study: &Study,
@@ -160,6 +166,21 @@ pub fn closed_loop(
                     Feedback::State,
                 )?
                 .radius;
+                if settings.brake {
+                    m.loop_spectral_radius_after_stop = Some(
+                        sampled_loop_after_stop(
+                            plant,
+                            c.as_mut(),
+                            rest,
+                            t,
+                            period,
+                            &study.drives,
+                            Feedback::State,
+                            None,
+                        )?
+                        .radius,
+                    );
+                }
             }
             Ok(LoopRun {
                 metrics: m,
@@ -209,6 +230,28 @@ pub fn closed_loop(
                 },
             )?
             .radius;
+            if settings.brake {
+                let filter = match fb.locked_estimator() {
+                    Some(e) => AfterStopFilter::Locked(e),
+                    None => AfterStopFilter::Free(fb.estimator()),
+                };
+                m.loop_spectral_radius_after_stop = Some(
+                    sampled_loop_after_stop(
+                        plant,
+                        c.as_mut(),
+                        rest,
+                        t,
+                        period,
+                        &study.drives,
+                        Feedback::Estimated {
+                            sensors: &on_plant,
+                            estimator: fb.estimator(),
+                        },
+                        Some(filter),
+                    )?
+                    .radius,
+                );
+            }
             let error_radius = spectral_radius(&fb.estimator().error_transition());
             Ok(LoopRun {
                 metrics: m,
@@ -216,6 +259,7 @@ pub fn closed_loop(
                     estimator: fb.estimator().clone(),
                     error: fb.error(),
                     error_radius,
+                    locked: fb.locked_estimator().cloned(),
                 }),
             })
         }

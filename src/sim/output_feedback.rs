@@ -37,7 +37,7 @@
 //! modes count as error) and of the fed hub angle: [`EstimationError`].
 
 use super::sensors::SensorBank;
-use crate::control::{zoh, Command, Estimator, OutputModel, SensorKind};
+use crate::control::{locked_beam, zoh, Command, Estimator, OutputModel, SensorKind};
 use crate::dynamics::ReducedModel;
 use crate::error::{Error, Result};
 use crate::model::SensorSettings;
@@ -281,17 +281,7 @@ fn locked_estimator(
 ) -> Result<Estimator> {
     let n = model.modes();
     let p = model.pairs();
-    let mut a = DMatrix::zeros(2 * n, 2 * n);
-    let mut b = DMatrix::zeros(2 * n, 1 + p);
-    for k in 0..n {
-        let w = model.omega[k];
-        a[(k, n + k)] = 1.0;
-        a[(n + k, k)] = -w * w;
-        a[(n + k, n + k)] = -2.0 * model.zeta[k] * w;
-        for i in 0..p {
-            b[(n + k, 1 + i)] = model.g_q[(k, i)];
-        }
-    }
+    let (a, b) = locked_beam(model);
     let (a_d, b_d) = zoh(&a, &b, period);
     let ny = sensors.outputs();
     let mut c = DMatrix::zeros(ny, 2 * n);

@@ -24,6 +24,7 @@ use std::path::Path;
 use nalgebra::DMatrix;
 use serde_json::{json, Value};
 
+use crate::control::spectral_radius;
 use crate::dynamics::SlowFastSplit;
 use crate::error::{Error, Result};
 use crate::fe::ModalSolver;
@@ -95,7 +96,9 @@ fn layout_error(e: Error, study: &Study) -> Error {
 /// The observer block of simulation.json: the sampled model and noise covariances the
 /// gain was computed from (`a_d`, `b_d`, `c_d`, `d_d`, `w`, `v`), the gain `l`, its form,
 /// the Riccati residual, the error poles' radius and the RMS estimation errors — enough to
-/// recompute the gain from the file.
+/// recompute the gain from the file; `locked`: the same matrices of the filter of the
+/// locked beam that takes over after a braked stop (null when the sensors cannot observe
+/// the locked beam).
 fn observer_json(o: &ObserverRun) -> serde_json::Value {
     let m = |a: &nalgebra::DMatrix<f64>| -> Vec<Vec<f64>> {
         (0..a.nrows())
@@ -103,6 +106,20 @@ fn observer_json(o: &ObserverRun) -> serde_json::Value {
             .collect()
     };
     let e = &o.estimator;
+    let locked = o.locked.as_ref().map(|k| {
+        json!({
+            "state": "[q_1..q_n, q_1'..q_n'] of the locked beam",
+            "a_d": m(k.a_d()),
+            "b_d": m(k.b_d()),
+            "c_d": m(k.c_d()),
+            "d_d": m(k.d_d()),
+            "w": m(k.w()),
+            "v": m(k.v()),
+            "l": m(k.l()),
+            "riccati_residual": k.riccati_residual(),
+            "error_poles_radius": spectral_radius(&k.error_transition()),
+        })
+    });
     json!({
         "form": e.form().to_string(),
         "form_note": "current: x̄ = A x̂⁻ + B u⁻, x̂ = x̄ + L (y − C x̄ − D u⁻); L = P Cᵀ (C P Cᵀ + V)⁻¹, P from the filter DARE",
@@ -121,6 +138,7 @@ fn observer_json(o: &ObserverRun) -> serde_json::Value {
         "rms_tip_estimation_error_m": o.error.rms_tip_m,
         "rms_angle_estimation_error_rad": o.error.rms_angle_rad,
         "rms_rate_estimation_error_rad_s": o.error.rms_rate_rad_s,
+        "locked": locked,
     })
 }
 

@@ -118,7 +118,7 @@ impl SimulateArgs {
             set.push(Param::Duration);
         }
         if let Some(k) = self.rate_gain {
-            raw.control.pzt.rate_gain = k;
+            raw.control.pzt.rate_gain = Some(k);
             set.push(Param::RateGain);
         }
         set
