@@ -9,7 +9,7 @@
 #   sweep-output/, sweep-state/          braked two-pair residual vibration (smc-pzt), 5 mm
 #                                        (2145 layouts), output feedback and full state
 #   optimize-output/, optimize-state/    J_res (smc-pzt, two pairs, PSO seed 0), both feedbacks
-#   study/                               study --quick (output feedback)
+#   study --quick (output feedback) is run and fails on this study (see below); nothing kept
 #
 #   studies/regenerate-rig.sh            # simulate part: seconds
 #   studies/regenerate-rig.sh --all      # also the sweeps, optimize and study --quick
@@ -86,6 +86,10 @@ if [[ "${1:-}" == "--all" ]]; then
             --controller smc-pzt --method pso --seed 0 --feedback "$fb" --out "$out/optimize-$fb"
         rm -f "$out/optimize-$fb/optimize.journal.csv" "$out/optimize-$fb/optimize.png"
     done
-    run study study --study "$study" --quick --out "$out/study"
+    # study --quick stops with an error on this study: its two-pair closed-loop maps use the
+    # composite law (paper LQR weights), which is flagged at every layout with the brake
+    # (after-stop radius 1 + 3.4e-9, final error 0.017 rad > limits.max_final_error).
+    run study study --study "$study" --quick --out "$tmp/study" ||
+        echo "study --quick: failed (see the comment in studies/regenerate-rig.sh)" | tee -a "$timing"
     echo "load after the runs: $(uptime)" >>"$timing"
 fi
