@@ -28,10 +28,12 @@ fn rejects(text: &str, key: &str) -> String {
     }
 }
 
-/// The published method's study: the built-in defaults with the `paper` κ pinned.
+/// The published method's study: the built-in defaults with the `paper` κ and the
+/// published rate gain 3000 V s/rad pinned.
 fn paper_study() -> Study {
     let mut s = Study::default();
     s.arm.actuator.kappa_model = KappaModel::Paper;
+    s.control.pzt.rate_gain = sfm_place::model::PztSettings::PAPER_RATE_GAIN;
     s
 }
 
