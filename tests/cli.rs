@@ -50,6 +50,7 @@ fn modes_on_embedded_study_works() {
         .unwrap();
     let mut paper = sfm_place::model::Study::default();
     paper.arm.actuator.kappa_model = sfm_place::model::KappaModel::Paper;
+    paper.control.pzt.rate_gain = sfm_place::model::PztSettings::PAPER_RATE_GAIN;
     assert_eq!(s, paper);
 }
 

@@ -79,10 +79,12 @@ use sfm_place::model::{FastDesign, LqrPreset};
 use sfm_place::sim::Metrics;
 use sfm_place::workflow::{evaluate, plant_model, EvalWorkspace};
 
-/// The published method's study (the `paper` κ pinned, as in `studies/paper.toml`).
+/// The published method's study (the `paper` κ and k_r = 3000 pinned, as in
+/// `studies/paper.toml`).
 fn paper_study() -> Study {
     let mut s = Study::default();
     s.arm.actuator.kappa_model = sfm_place::model::KappaModel::Paper;
+    s.control.pzt.rate_gain = sfm_place::model::PztSettings::PAPER_RATE_GAIN;
     s
 }
 

@@ -25,8 +25,9 @@ const ABS_FLOOR: f64 = 1e-12;
 
 fn study(brake: bool, integrator: IntegratorKind) -> Study {
     let mut s = Study::default();
-    // The bounds below were measured on the reference arm with the published κ.
+    // The bounds below were measured on the reference arm with the published κ and k_r.
     s.arm.actuator.kappa_model = sfm_place::model::KappaModel::Paper;
+    s.control.pzt.rate_gain = sfm_place::model::PztSettings::PAPER_RATE_GAIN;
     if brake {
         s.simulation.brake = true;
         s.control.lqr.preset = LqrPreset::Bryson;
