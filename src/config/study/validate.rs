@@ -97,7 +97,21 @@ impl StudyFile {
                 KappaFile::BlockForce => KappaModel::BlockForce,
                 KappaFile::Value(v) => KappaModel::Value(c.positive("actuator.kappa_model", v)),
             },
+            end_loss: c.non_negative("actuator.end_loss", p.end_loss),
         };
+        if c.is_clean() && 2.0 * actuator.end_loss >= actuator.length {
+            c.push(
+                "actuator.end_loss",
+                format!(
+                    "{} m at each free end leaves no active length of the {} m patch; use \
+                     0 ≤ actuator.end_loss < {} m (the 3-D figure is {:.4} m)",
+                    actuator.end_loss,
+                    actuator.length,
+                    0.5 * actuator.length,
+                    actuator.reference_end_loss()
+                ),
+            );
+        }
         if c.is_clean() && actuator.length > beam.length {
             c.push(
                 "actuator.length",
@@ -357,8 +371,11 @@ impl StudyFile {
             max_torque,
             smc,
             lqr,
-            pzt: PztSettings {
-                rate_gain: c.non_negative("control.pzt.rate_gain", k.pzt.rate_gain),
+            pzt: match k.pzt.rate_gain {
+                Some(v) => PztSettings {
+                    rate_gain: c.non_negative("control.pzt.rate_gain", v),
+                },
+                None => PztSettings::for_arm(&arm),
             },
             feedback: k.feedback,
         };
