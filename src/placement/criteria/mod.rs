@@ -1,15 +1,13 @@
 //! Placement criteria (docs/simulation.md#placement-criteria) as functions of a candidate
 //! layout, one file per criterion, collected in one registry.
 //!
-//! - [`max_freq`]: `max-freq`, column `max_freq`, maximised;
-//! - [`controllability`]: `controllability`, column `controllability`, maximised;
-//! - [`vibration_energy`]: `vibration-energy`, column `j_vib`, minimised;
-//! - [`residual_vibration`]: `residual-vibration`, column `j_res`, minimised.
-//!
-//! Each file holds its criterion's [`Descriptor`] (command-line name, result column,
-//! sense, what it needs computed) and its computation; [`REGISTRY`] lists them in the
-//! column order of a sweep. Names, columns, senses and the closed-loop property are read
-//! from the registry only ([`Criterion::descriptor`]).
+//! Each file (`max_freq.rs`, `controllability.rs`, `vibration_energy.rs`,
+//! `residual_vibration.rs`) holds its criterion's [`Descriptor`] (command-line name,
+//! result column, sense, what it needs computed) and its computation. One line of the
+//! `criteria!` list in this file registers it: the line generates the `mod`, the
+//! [`Criterion`] variant and the [`REGISTRY`] entry, in the column order of a sweep.
+//! Names, columns, senses and the closed-loop property are read from the registry only
+//! ([`Criterion::descriptor`]).
 //!
 //! Loop health ([`check_loop`]): a closed-loop candidate whose linearised sampled loop is
 //! unstable is not ranked: its evaluation is an error ("sampled closed loop unstable",
@@ -29,31 +27,12 @@
 //! [`CriteriaEvaluator`] is the sweep's [`Evaluator`]; [`CriteriaEvaluator::value`] is the
 //! optimisers' objective.
 
-mod controllability;
-mod max_freq;
-mod residual_vibration;
-mod vibration_energy;
-
 use super::evaluator::{Evaluator, Sense};
 use super::frequency::{FrequencyEvaluator, FrequencySolver};
 use crate::error::{Error, Param, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, Layout, Study};
 use crate::sim::{evaluate_checked, EvalWorkspace, Metrics, Validity};
-
-/// A placement criterion (docs/simulation.md#placement-criteria); its properties are in
-/// its [`Descriptor`].
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Criterion {
-    /// Weighted, normalised frequencies (maximise).
-    MaxFreq,
-    /// Hac–Liu controllability index (maximise; needs damping).
-    Controllability,
-    /// Closed-loop vibration energy J_vib (minimise).
-    VibrationEnergy,
-    /// Closed-loop residual vibration energy J_res after the move (minimise).
-    ResidualVibration,
-}
 
 /// What a criterion needs computed.
 #[derive(Debug, Clone, Copy)]
@@ -84,13 +63,33 @@ pub struct Descriptor {
     kind: Kind,
 }
 
-/// Every criterion, in the column order of a sweep: the one list to extend.
-pub const REGISTRY: [&Descriptor; 4] = [
-    &max_freq::DESCRIPTOR,
-    &controllability::DESCRIPTOR,
-    &vibration_energy::DESCRIPTOR,
-    &residual_vibration::DESCRIPTOR,
-];
+/// Declares the criteria once, in the column order of a sweep: `module => Variant: "doc"`
+/// generates the file's `mod module;`, the [`Criterion`] variant `Variant` (with that doc)
+/// and its entry `&module::DESCRIPTOR` in [`REGISTRY`].
+macro_rules! criteria {
+    ($($module:ident => $variant:ident: $doc:literal),+ $(,)?) => {
+        $(mod $module;)+
+
+        /// A placement criterion (docs/simulation.md#placement-criteria); its properties
+        /// are in its [`Descriptor`].
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Criterion {
+            $(#[doc = $doc] $variant,)+
+        }
+
+        /// Every criterion, in the column order of a sweep.
+        pub const REGISTRY: [&Descriptor; [$(stringify!($variant)),+].len()] =
+            [$(&$module::DESCRIPTOR),+];
+    };
+}
+
+// The one list to extend: one line per criterion.
+criteria! {
+    max_freq => MaxFreq: "Weighted, normalised frequencies (maximise).",
+    controllability => Controllability: "Hac–Liu controllability index (maximise; needs damping).",
+    vibration_energy => VibrationEnergy: "Closed-loop vibration energy J_vib (minimise).",
+    residual_vibration => ResidualVibration: "Closed-loop residual vibration energy J_res after the move (minimise).",
+}
 
 impl Criterion {
     /// Every criterion, in the column order of a sweep (from [`REGISTRY`]).
