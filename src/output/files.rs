@@ -84,6 +84,26 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     })
 }
 
+/// Writes `value` as pretty JSON plus a final newline to `path` atomically
+/// ([`write_atomic`]). An encoding failure is an [`Error::Numerical`].
+pub(crate) fn write_json_pretty<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(value)
+        .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+/// Reads a JSON file of the sweep family (`sweep.json`, a digest): an unreadable file is an
+/// [`Error::Io`], bad JSON an [`Error::SweepFile`] with the line of the error.
+pub(crate) fn read_sweep_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    serde_json::from_str(&text).map_err(|e| Error::SweepFile {
+        path: path.to_path_buf(),
+        line: e.line(),
+        reason: e.to_string(),
+    })
+}
+
 /// Makes the rename durable by syncing the folder (best effort; not possible everywhere).
 fn sync_parent(path: &Path) {
     #[cfg(unix)]
@@ -193,6 +213,29 @@ impl CsvTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sweep_json_works() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v.json");
+        let value = vec![(String::from("a"), 1.5_f64), (String::from("b"), -2.0)];
+        write_json_pretty(&path, &value).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.ends_with("]\n") && text.contains("\n  ["), "{text}");
+        let back: Vec<(String, f64)> = read_sweep_json(&path).unwrap();
+        assert_eq!(back, value);
+    }
+
+    #[test]
+    fn sweep_json_captures_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.json");
+        std::fs::write(&path, "[\n  1,\n  x\n]\n").unwrap();
+        let err = read_sweep_json::<Vec<f64>>(&path).unwrap_err();
+        assert!(matches!(err, Error::SweepFile { line: 3, .. }), "{err:?}");
+        let missing = read_sweep_json::<Vec<f64>>(&dir.path().join("none.json")).unwrap_err();
+        assert!(matches!(missing, Error::Io { .. }), "{missing:?}");
+    }
 
     fn scratch(name: &str) -> PathBuf {
         let d =

@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::files::write_atomic;
+use super::files::{read_sweep_json, write_atomic, write_json_pretty};
 use super::sweep_file::{format_sweep_f64, sweep_stem, SweepOptions};
 use super::sweep_report::{GridInfo, Timing};
 use crate::error::{Error, Result};
@@ -393,20 +393,12 @@ impl SweepDigest {
 
     /// Reads a digest written by [`SweepDigest::write`].
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        serde_json::from_str(&text).map_err(|e| Error::SweepFile {
-            path: path.to_path_buf(),
-            line: e.line(),
-            reason: e.to_string(),
-        })
+        read_sweep_json(path)
     }
 
     /// Writes the digest as pretty JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let mut text = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
-        text.push('\n');
-        write_atomic(path, text.as_bytes())
+        write_json_pretty(path, self)
     }
 
     /// Same sweep (study, grid, columns, K) as `other`.

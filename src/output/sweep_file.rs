@@ -157,14 +157,27 @@ pub fn run_sweep<E: Evaluator>(
         Some(t) => t.into_table(),
         None => SweepTable::read(&csv_path)?,
     };
-    let report = SweepReport::from_table(&table, ctx)?;
-    report.write(&json_path)?;
-    Ok(SweepSummary {
-        report,
-        csv_path,
-        json_path,
-        table,
-    })
+    SweepSummary::finish(table, ctx, csv_path, json_path)
+}
+
+impl SweepSummary {
+    /// The summary of the finished `table` (the rows of `csv_path`): its report, written
+    /// to `json_path`.
+    pub(super) fn finish(
+        table: SweepTable,
+        ctx: ReportContext,
+        csv_path: PathBuf,
+        json_path: PathBuf,
+    ) -> Result<Self> {
+        let report = SweepReport::from_table(&table, ctx)?;
+        report.write(&json_path)?;
+        Ok(SweepSummary {
+            report,
+            csv_path,
+            json_path,
+            table,
+        })
+    }
 }
 
 /// The grid's pair-start positions as sweep cells (the `a*_m` fields of every row).

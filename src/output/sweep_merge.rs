@@ -163,12 +163,5 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
         timing: Some(Timing::new(wall, evaluated, 0, threads)),
         shard: None,
     };
-    let report = SweepReport::from_table(&table, ctx)?;
-    report.write(&json_path)?;
-    Ok(SweepSummary {
-        report,
-        csv_path,
-        json_path,
-        table,
-    })
+    SweepSummary::finish(table, ctx, csv_path, json_path)
 }

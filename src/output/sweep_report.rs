@@ -12,7 +12,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::files::write_atomic;
+use super::files::{read_sweep_json, write_json_pretty};
 use crate::error::{Error, Result};
 use crate::placement::{
     column_sense, is_frequency_column, Grid, Sense, SweepTable, INVALID_PREFIX,
@@ -522,20 +522,12 @@ impl SweepReport {
 
     /// Reads a `sweep.json`.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-        serde_json::from_str(&text).map_err(|e| Error::SweepFile {
-            path: path.to_path_buf(),
-            line: e.line(),
-            reason: e.to_string(),
-        })
+        read_sweep_json(path)
     }
 
     /// Writes the report as pretty JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
-        let mut text = serde_json::to_string_pretty(self)
-            .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
-        text.push('\n');
-        write_atomic(path, text.as_bytes())
+        write_json_pretty(path, self)
     }
 
     /// Frequency columns (`f<k>_hz`) among the value columns, in CSV order.
