@@ -399,7 +399,6 @@ impl Evaluator for CriteriaEvaluator {
         let nf = self.freq.columns().len();
         self.freq
             .evaluate(&mut ws.solver, layout, &mut values[..nf], shapes)?;
-        ws.note = None;
         let mut col = nf;
         let mut metrics: Option<Metrics> = None;
         let mut failed = false;
