@@ -11,6 +11,8 @@ use sfm_place::placement::Observer;
 pub struct Bar {
     template: &'static str,
     enabled: bool,
+    message: String,
+    clear_when_short: bool,
     bar: Mutex<Option<ProgressBar>>,
 }
 
@@ -20,8 +22,24 @@ impl Bar {
         Bar {
             template,
             enabled: enabled && std::io::stderr().is_terminal(),
+            message: String::new(),
+            clear_when_short: false,
             bar: Mutex::new(None),
         }
+    }
+
+    /// The text of the template's `{msg}`. Defaults to none.
+    pub fn with_message(mut self, message: impl Into<String>) -> Self {
+        self.message = message.into();
+        self
+    }
+
+    /// Clears the bar at the end even when fewer units than the total were done (the
+    /// total is an upper bound, e.g. an evaluation budget). Defaults to leaving an
+    /// unfinished bar on screen (an interrupted sweep).
+    pub fn clearing_when_short(mut self) -> Self {
+        self.clear_when_short = true;
+        self
     }
 
     fn with(&self, f: impl FnOnce(&mut Option<ProgressBar>)) {
@@ -39,6 +57,7 @@ impl Observer for Bar {
         let style = ProgressStyle::with_template(self.template)
             .unwrap_or_else(|_| ProgressStyle::default_bar());
         bar.set_style(style);
+        bar.set_message(self.message.clone());
         bar.set_position(done);
         bar.reset_eta();
         self.with(|b| *b = Some(bar));
@@ -55,7 +74,7 @@ impl Observer for Bar {
     fn finish(&self) {
         self.with(|b| {
             if let Some(bar) = b.take() {
-                if bar.position() >= bar.length().unwrap_or(0) {
+                if self.clear_when_short || bar.position() >= bar.length().unwrap_or(0) {
                     bar.finish_and_clear();
                 } else {
                     bar.abandon();

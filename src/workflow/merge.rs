@@ -33,8 +33,8 @@ pub struct MergeRequest {
 pub enum Merged {
     /// Full shards joined into `sweep.csv`, `sweep.json` and the plots.
     Shards {
-        /// The summary of the joined sweep.
-        summary: SweepSummary,
+        /// The summary of the joined sweep (boxed: it holds the whole table).
+        summary: Box<SweepSummary>,
         /// The plot files written.
         plots: Vec<PathBuf>,
         /// The output folder.
@@ -44,8 +44,8 @@ pub enum Merged {
     },
     /// Shard digests joined into `sweep.digest.json`, `sweep.best.csv`, `sweep.marginal.csv`.
     Digests {
-        /// The summary of the joined digest.
-        summary: DigestSummary,
+        /// The summary of the joined digest (boxed, as the shards' summary).
+        summary: Box<DigestSummary>,
         /// The output folder.
         out: PathBuf,
     },
@@ -75,7 +75,10 @@ pub fn merge(request: &MergeRequest) -> Result<Merged> {
         if let Some(text) = &resolved {
             write_atomic(&out.join("study.resolved.toml"), text.as_bytes())?;
         }
-        return Ok(Merged::Digests { summary, out });
+        return Ok(Merged::Digests {
+            summary: Box::new(summary),
+            out,
+        });
     }
     let files: Vec<PathBuf> = request
         .files
@@ -96,7 +99,7 @@ pub fn merge(request: &MergeRequest) -> Result<Merged> {
     }
     let plots = write_sweep_plots(&summary, &out, request.svg)?;
     Ok(Merged::Shards {
-        summary,
+        summary: Box::new(summary),
         plots,
         out,
         resolved: resolved.is_some(),

@@ -15,8 +15,34 @@ use crate::config::study_to_toml;
 use crate::error::Result;
 use crate::model::{Layout, Study};
 use crate::output::Journal;
-use crate::placement::{Criterion, Evaluation, Grid, OptimiseResult, SearchObserver};
+use crate::placement::{Criterion, Evaluation, Grid, Observer, OptimiseResult, SearchObserver};
 use crate::sim::Metrics;
+
+/// The observer of the `optimize` command's search: the journal caches and records every
+/// evaluation (for `--resume`), and `progress` counts one unit per evaluation (the same
+/// [`Observer`] that sweeps and the study report to).
+pub struct JournalObserver<'a> {
+    journal: &'a Journal,
+    progress: &'a dyn Observer,
+}
+
+impl<'a> JournalObserver<'a> {
+    /// Records into `journal` and reports to `progress`.
+    pub fn new(journal: &'a Journal, progress: &'a dyn Observer) -> Self {
+        JournalObserver { journal, progress }
+    }
+}
+
+impl SearchObserver for JournalObserver<'_> {
+    fn cached(&self, layout: &Layout) -> Option<(f64, Option<String>)> {
+        self.journal.cached(layout)
+    }
+
+    fn evaluated(&self, evaluation: &Evaluation) {
+        self.journal.evaluated(evaluation);
+        self.progress.advance(1);
+    }
+}
 
 /// Largest number of pairs searched.
 pub const MAX_PAIRS: usize = 4;

@@ -11,7 +11,6 @@
 //! those of an uninterrupted run except the timing fields (`timing`, and `seconds`,
 //! `elapsed` of each history entry).
 
-use std::io::IsTerminal;
 use std::time::Instant;
 
 use anyhow::Context as _;
@@ -20,12 +19,15 @@ use sfm_place::config::Needs;
 use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::output::Journal;
 use sfm_place::placement::{
-    optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method,
-    OptimiseParams, PlacementSpace, SearchObserver, Sense, REGISTRY,
+    optimise_observed, CriteriaEvaluator, Criterion, Evaluator, Grid, Method, Observer as _,
+    OptimiseParams, PlacementSpace, Sense, REGISTRY,
 };
 use sfm_place::workflow::optimize::{
-    self, finite, Best, Counts, HistoryEntry, OptimizeReport, Settings, Timing, MAX_PAIRS,
+    self, finite, Best, Counts, HistoryEntry, JournalObserver, OptimizeReport, Settings, Timing,
+    MAX_PAIRS,
 };
+
+use crate::cli::progress::Bar;
 use sfm_place::{Error, Param};
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
@@ -130,25 +132,6 @@ impl MethodArg {
             MethodArg::NelderMead => "nelder-mead",
             MethodArg::Pso => "pso",
             MethodArg::Anneal => "anneal",
-        }
-    }
-}
-
-/// The observer of the command: journal (cache and record) plus the progress bar.
-struct Observer<'a> {
-    journal: &'a Journal,
-    bar: Option<indicatif::ProgressBar>,
-}
-
-impl SearchObserver for Observer<'_> {
-    fn cached(&self, layout: &Layout) -> Option<(f64, Option<String>)> {
-        self.journal.cached(layout)
-    }
-
-    fn evaluated(&self, evaluation: &Evaluation) {
-        self.journal.evaluated(evaluation);
-        if let Some(bar) = &self.bar {
-            bar.inc(1);
         }
     }
 }
@@ -279,29 +262,18 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let objective = |layout: &Layout| -> sfm_place::Result<f64> {
         evaluator.value(criterion, layout).map(|v| sign * v)
     };
-    let bar = (!ctx.quiet && std::io::stderr().is_terminal()).then(|| {
-        let bar = indicatif::ProgressBar::with_draw_target(
-            Some(budget as u64),
-            indicatif::ProgressDrawTarget::stderr(),
-        );
-        if let Ok(style) = indicatif::ProgressStyle::with_template(
-            "{msg} {bar:40} {pos}/{len} evaluations (≤ budget) [{elapsed_precise}]",
-        ) {
-            bar.set_style(style);
-        }
-        bar.set_message(format!("optimize {criterion}"));
-        bar
-    });
-    let observer = Observer {
-        journal: &journal,
-        bar,
-    };
+    let bar = Bar::new(
+        !ctx.quiet,
+        "{msg} {bar:40} {pos}/{len} evaluations (≤ budget) [{elapsed_precise}]",
+    )
+    .with_message(format!("optimize {criterion}"))
+    .clearing_when_short();
+    let observer = JournalObserver::new(&journal, &bar);
+    bar.start(budget as u64, 0);
     let t_search = Instant::now();
     let result = optimise_observed(&space, &objective, &params, &observer)?;
     let search_seconds = t_search.elapsed().as_secs_f64();
-    if let Some(bar) = &observer.bar {
-        bar.finish_and_clear();
-    }
+    bar.finish();
 
     // --- The best layout in detail. ---
     let best_value = sign * result.best_value;
