@@ -25,8 +25,8 @@
 //!   sweep file and `sweep.json`; the result data of a study and of a `simulate` run;
 //! - [`report`]: the study report (Markdown and self-contained HTML);
 //! - `plot` (feature `plot`): every figure;
-//! - [`workflow`]: what each command does — `modes`, `simulate`, the study pipeline and
-//!   its sensitivity stage.
+//! - [`workflow`]: what each command does — `modes`, `simulate`, `sweep`, `merge`,
+//!   `optimize`, the study pipeline and its sensitivity stage.
 //!
 //! The binary (`src/main.rs`, `src/cli/`) parses flags, calls one workflow function per
 //! command and prints.

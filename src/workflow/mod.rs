@@ -1,5 +1,6 @@
 //! What each command does, minus flags and printing: the study → plant/controller
-//! factory, the `modes` and `simulate` runs, the study pipeline and its sensitivity stage.
+//! factory, the `modes`, `simulate`, `sweep`, `merge` and `optimize` runs, the study
+//! pipeline and its sensitivity stage.
 //!
 //! - [`plant_model`], [`build_controller`], [`evaluate`]: study → FE → reduced model →
 //!   controller, and one closed-loop evaluation (defined in [`crate::sim`], re-exported
