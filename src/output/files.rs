@@ -213,6 +213,29 @@ impl CsvTable {
 mod tests {
     use super::*;
 
+    #[test]
+    fn sweep_json_works() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v.json");
+        let value = vec![(String::from("a"), 1.5_f64), (String::from("b"), -2.0)];
+        write_json(&path, &value).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert!(text.ends_with("]\n") && text.contains("\n  ["), "{text}");
+        let back: Vec<(String, f64)> = read_json(&path).unwrap();
+        assert_eq!(back, value);
+    }
+
+    #[test]
+    fn sweep_json_captures_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.json");
+        std::fs::write(&path, "[\n  1,\n  x\n]\n").unwrap();
+        let err = read_json::<Vec<f64>>(&path).unwrap_err();
+        assert!(matches!(err, Error::SweepFile { line: 3, .. }), "{err:?}");
+        let missing = read_json::<Vec<f64>>(&dir.path().join("none.json")).unwrap_err();
+        assert!(matches!(missing, Error::Io { .. }), "{missing:?}");
+    }
+
     fn scratch(name: &str) -> PathBuf {
         let d =
             std::env::temp_dir().join(format!("sfm-place-output-{name}-{}", std::process::id()));
