@@ -135,6 +135,15 @@ pub enum Error {
         /// The first problem's status.
         first: String,
     },
+    /// Some stages of a study could not rank any candidate (no valid closed-loop run);
+    /// the other stages ran and every file is written. Exit status 3.
+    #[error("no valid closed-loop run in {stages}; first: {first}")]
+    StagesNotRanked {
+        /// The stages, joined by `, `.
+        stages: String,
+        /// The first stage's cause and advice.
+        first: String,
+    },
     /// Drawing a plot failed.
     #[error("{path}: plot failed: {reason}")]
     Plot {

@@ -55,6 +55,12 @@ fn short_beam_sweeps_and_names_placement_captures_errors() {
         .assert()
         .success();
     sfm(dir.path())
+        .args(["--study", "short.toml", "--out", "o", "-q", "optimize"])
+        .args(["--criterion", "max-freq", "--pairs", "2", "--starts", "1"])
+        .args(["--budget", "12", "--map-step", "0"])
+        .assert()
+        .success();
+    sfm(dir.path())
         .args(["--study", "short.toml", "--out", "m", "modes"])
         .assert()
         .code(2)

@@ -33,19 +33,25 @@
 //! A run is accepted when
 //! 1. it exits 0, or it is a *stated refusal*: exit status 2 (bad input) with stderr naming a
 //!    study key (backtick-quoted TOML path such as `` `simulation.step` ``) or a flag
-//!    (`` `--step` ``) followed by a reason. `modes` must not be refused: every arm here is
-//!    built from documented, physically sensible values, so an arm whose natural frequencies
-//!    cannot even be computed means a default does not fit it;
+//!    (`` `--step` ``) followed by a reason, or — for a closed-loop command (the residual
+//!    sweep and search, `simulate`, `study`) — a *stated validity failure*: exit status 3 (no
+//!    valid closed-loop run; the files are written) with stderr naming a `limits.*` key or a
+//!    design key to change, or giving the move-feasibility advice. `modes` must not be
+//!    refused: every arm here is built from documented, physically sensible values, so an
+//!    arm whose natural frequencies cannot even be computed means a default does not fit it;
 //! 2. it never panics (exit 101 or `panicked` on stderr) and is never killed (time limit);
 //! 3. every `sweep.csv` it writes (also the sweeps inside `study`) has the frequency columns
 //!    `f1_hz … fN_hz`, N = `modes.count`, filled with finite numbers on every row;
 //! 4. its `study.resolved.toml` reloads: the same command with `--study <out>/study.resolved.toml`
-//!    exits 0 and writes the same result files: CSV files byte for byte, JSON files equal after
-//!    removing the timing fields (`timing`, `seconds`, `elapsed`, `search_seconds`, `wall_s`,
-//!    `stage_seconds`, `threads`), and the resolved study itself equal (comment lines aside).
+//!    exits with the same status and writes the same result files: CSV files byte for byte,
+//!    JSON files equal after removing the timing fields (`timing`, `seconds`, `elapsed`,
+//!    `search_seconds`, `wall_s`, `stage_seconds`, `threads`) and the rerun `command` of a
+//!    study's `summary.json` (it names the study file the run started from), and the
+//!    resolved study itself equal (comment lines aside).
 //!
 //! Every failure is collected as (arm, command, reason) and the test asserts once at the end
-//! with the full list, so one run shows everything that is wrong. Refusals are printed too.
+//! with the full list, so one run shows everything that is wrong. Refusals and stated
+//! validity failures are printed too, with their counts.
 //!
 //! Run with `cargo test --release --test cli_battery -- --include-ignored --nocapture`
 //! (the main battery takes about 1.5–4 minutes on two cores; `battery_large_works` is the
@@ -480,15 +486,19 @@ struct Command {
     label: &'static str,
     args: Vec<String>,
     time_limit: Duration,
+    /// The command runs the closed loop (exit 3 with a stated validity failure is
+    /// accepted).
+    closed_loop: bool,
 }
 
 fn cheap_commands(arm: &Arm) -> Vec<Command> {
     let fmt = |x: f64| format!("{}mm", (x * 1e3).round());
     let limit = Duration::from_secs(120);
-    let cmd = |label, args: &[&str]| Command {
+    let cmd = |label: &'static str, args: &[&str]| Command {
         label,
         args: args.iter().map(|s| s.to_string()).collect(),
         time_limit: limit,
+        closed_loop: label.contains("residual") || label == "simulate",
     };
     vec![
         cmd("modes", &["modes"]),
@@ -569,6 +579,7 @@ fn study_command() -> Command {
         label: "study-quick",
         args: vec!["study".into(), "--quick".into()],
         time_limit: Duration::from_secs(400),
+        closed_loop: true,
     }
 }
 
@@ -603,12 +614,30 @@ fn names_key_or_flag(stderr: &str) -> bool {
     })
 }
 
+/// Whether `stderr` states why no closed-loop run is valid: it names a `limits.*` key (a
+/// run outside the physical limits) or a design key to change (an unstable loop), or gives
+/// the move-feasibility advice (`lengthen trajectory.t_end`).
+fn states_validity_failure(stderr: &str) -> bool {
+    let names_limit = stderr
+        .split(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '.'))
+        .any(|w| w.starts_with("limits.") && w.len() > "limits.".len());
+    let advice = [
+        "lengthen trajectory.t_end",
+        "`control.lqr.preset",
+        "`simulation.control_rate`",
+    ];
+    names_limit || advice.iter().any(|a| stderr.contains(a))
+}
+
 /// What one run did.
 enum Outcome {
     /// Exit 0.
     Success,
     /// A stated refusal (exit 2 naming a key or flag); the message.
     Refused(String),
+    /// A stated validity failure of a closed-loop command (exit 3, no valid closed-loop
+    /// run, stderr says why: [`states_validity_failure`]); its files are written.
+    Invalid(String),
 }
 
 /// Runs `sfm-place --study STUDY --out OUT -q ARGS` and classifies it.
@@ -630,6 +659,9 @@ fn run(dir: &Path, study: &Path, out: &Path, cmd: &Command) -> Result<Outcome, S
         Some(0) => Ok(Outcome::Success),
         Some(101) => Err(format!("exit 101 (panic): {}", short(&stderr))),
         Some(2) if names_key_or_flag(&stderr) => Ok(Outcome::Refused(short(&stderr))),
+        Some(3) if cmd.closed_loop && states_validity_failure(&stderr) => {
+            Ok(Outcome::Invalid(short(&stderr)))
+        }
         Some(code) => Err(format!(
             "exit {code} without a stated key or flag: {}",
             short(&stderr)
@@ -716,7 +748,14 @@ const TIMING_KEYS: [&str; 7] = [
     "threads",
 ];
 
+/// Removes the timing fields (and `command` of a study's summary.json, which names the
+/// study file the run was started from) before comparing a run with its reload.
 fn strip_timing(v: &mut serde_json::Value) {
+    if let serde_json::Value::Object(map) = v {
+        if map.contains_key("software") {
+            map.remove("command");
+        }
+    }
     match v {
         serde_json::Value::Object(map) => {
             map.retain(|k, _| !TIMING_KEYS.contains(&k.as_str()));
@@ -840,6 +879,7 @@ fn first_json_difference(a: &serde_json::Value, b: &serde_json::Value, at: Strin
 struct Findings {
     failures: Vec<String>,
     refusals: Vec<String>,
+    invalid: Vec<String>,
     runs: usize,
     successes: usize,
 }
@@ -865,8 +905,18 @@ impl Findings {
                         .push(format!("[{} / {}] {msg}", arm.name, cmd.label));
                 }
             }
-            Ok(Outcome::Success) => {
-                self.successes += 1;
+            Ok(outcome @ (Outcome::Success | Outcome::Invalid(_))) => {
+                let expected = match outcome {
+                    Outcome::Invalid(msg) => {
+                        self.invalid
+                            .push(format!("[{} / {}] {msg}", arm.name, cmd.label));
+                        3
+                    }
+                    _ => {
+                        self.successes += 1;
+                        0
+                    }
+                };
                 let mut problems = Vec::new();
                 for rel in files(&out) {
                     if rel.file_name().is_some_and(|n| n == "sweep.csv") {
@@ -883,7 +933,15 @@ impl Findings {
                 } else if reload {
                     let again = dir.join(format!("{}-{}-reload", arm.name, cmd.label));
                     match run(dir, &resolved, &again, cmd) {
-                        Ok(Outcome::Success) => problems.extend(compare_outputs(&out, &again)),
+                        Ok(Outcome::Success) if expected == 0 => {
+                            problems.extend(compare_outputs(&out, &again))
+                        }
+                        Ok(Outcome::Invalid(_)) if expected == 3 => {
+                            problems.extend(compare_outputs(&out, &again))
+                        }
+                        Ok(Outcome::Success | Outcome::Invalid(_)) => {
+                            problems.push(format!("reload exit status differs from {expected}"))
+                        }
                         Ok(Outcome::Refused(msg)) => {
                             problems.push(format!("reload refused: {msg}"))
                         }
@@ -900,15 +958,19 @@ impl Findings {
     /// Prints the refusals and asserts that nothing failed, listing every failure.
     fn assert_clean(self, arms: &[Arm]) {
         eprintln!(
-            "battery: {} arms, {} runs, {} succeeded, {} refused, {} failures",
+            "battery: {} arms, {} runs, {} succeeded, {} stated validity failures (exit 3), {} refused, {} failures",
             arms.len(),
             self.runs,
             self.successes,
+            self.invalid.len(),
             self.refusals.len(),
             self.failures.len()
         );
         for r in &self.refusals {
             eprintln!("refused: {r}");
+        }
+        for r in &self.invalid {
+            eprintln!("no valid closed loop: {r}");
         }
         if !self.failures.is_empty() {
             let arms: Vec<String> = arms.iter().map(Arm::describe).collect();
@@ -966,6 +1028,7 @@ fn battery(arms: &[Arm], study_arms: &[usize]) {
     for (_, f) in per_arm {
         all.failures.extend(f.failures);
         all.refusals.extend(f.refusals);
+        all.invalid.extend(f.invalid);
         all.runs += f.runs;
         all.successes += f.successes;
     }
@@ -1075,6 +1138,16 @@ fn acceptance_predicates_work() {
     ));
     assert!(!names_key_or_flag("error: `modes.plant`"));
     assert!(!names_key_or_flag("error: `sweep.csv`: cannot write"));
+    assert!(states_validity_failure(
+        "error: no valid closed-loop run among 8 candidates (0 failed, 8 outside the physical limits); first: invalid: peak tracking error 0.138 rad > 0.100 rad (limits.max_peak_error)"
+    ));
+    assert!(states_validity_failure(
+        "warning: move too fast for the arm: …; lengthen trajectory.t_end from 0.5 s to at least 0.9 s"
+    ));
+    assert!(!states_validity_failure(
+        "error: optimisation: all 8 evaluations failed (first error: limits.)"
+    ));
+    assert!(!states_validity_failure("error: no valid closed-loop run"));
 
     let dir = scratch();
     let p = dir.path().join("sweep.csv");
@@ -1092,6 +1165,13 @@ fn acceptance_predicates_work() {
     std::fs::write(&p, "a1_m,f1_hz,status\n0,1.5,ok\n").unwrap();
     assert!(check_sweep_csv(&p, 1).is_empty());
 
+    let mut s1: serde_json::Value =
+        serde_json::from_str(r#"{"software":{},"command":"--study a.toml","x":1}"#).unwrap();
+    let mut s2: serde_json::Value =
+        serde_json::from_str(r#"{"software":{},"command":"--study b.toml","x":1}"#).unwrap();
+    strip_timing(&mut s1);
+    strip_timing(&mut s2);
+    assert_eq!(s1, s2);
     let mut a: serde_json::Value =
         serde_json::from_str(r#"{"x":1,"timing":{"seconds":2},"h":[{"seconds":3,"v":1}]}"#)
             .unwrap();
@@ -1149,8 +1229,6 @@ fn reload_comparison_captures_errors() {
 /// Every cheap command on 17 arms, `study --quick` on two of them (the short stiff arm with
 /// five modes and the hub boundary, the long floppy arm with the heavy tip).
 #[test]
-// enabled once the any-arm defaults land
-#[ignore = "fails on the current defaults: a mode count other than 2 is refused, failed closed-loop rows blank the frequencies"]
 fn battery_every_command_on_sensible_arms_works() {
     let arms = battery_arms();
     let study_on = [14, 15];

@@ -32,6 +32,8 @@
 //! digits (‖A‖ grows like ω_n², and the nonsymmetric eigensolver's absolute error with it:
 //! 2.4e-6 relative at n = 30), so the trend is tested up to 12.
 
+mod common;
+
 use nalgebra::DMatrix;
 use sfm_place::fe::ModalSolver;
 use sfm_place::model::{Boundary, Study};
@@ -165,4 +167,72 @@ fn clamped_mode_matrix_is_the_model_pencil_works() {
         let w = ev[j + 1].sqrt();
         assert!((w / lin[j] - 1.0).abs() < 1e-9, "{w} vs {}", lin[j]);
     }
+}
+
+/// The note a closed-loop command gives for `mesh.boundary = "hub"`, once per run on stderr
+/// and in the command's JSON: `simulate` (its `warnings`), `sweep` with a closed-loop
+/// criterion (`sweep.json` `notes`) and `optimize` with one (`optimize.json` `notes`); a
+/// frequency-only sweep, whose columns do follow the key, gives none.
+#[test]
+fn hub_boundary_note_in_closed_loop_commands_works() {
+    let dir = common::scratch();
+    common::study_file(
+        dir.path(),
+        "hub.toml",
+        "name = \"hub\"\n[mesh]\nboundary = \"hub\"\n",
+    );
+    let note = "mesh.boundary = \"hub\" does not change the closed-loop run";
+    let run = |out: &str, args: &[&str]| {
+        let o = common::sfm(dir.path())
+            .args(["--quiet", "--study", "hub.toml", "--out", out])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
+        let json = |name: &str| -> serde_json::Value {
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join(name)).unwrap())
+                .unwrap()
+        };
+        (stderr, json)
+    };
+    let in_list = |v: &serde_json::Value| {
+        v.as_array().is_some_and(|a| {
+            a.iter()
+                .filter(|n| n.as_str().unwrap().contains(note))
+                .count()
+                == 1
+        })
+    };
+    let (err, json) = run("sim", &["simulate"]);
+    assert_eq!(err.matches(note).count(), 1, "{err}");
+    assert!(in_list(&json("simulation.json")["warnings"]));
+    let sweep = ["sweep", "--pairs", "1", "--step", "0.1"];
+    let (err, json) = run(
+        "sw",
+        &[&sweep[..], &["--criteria", "residual-vibration"]].concat(),
+    );
+    assert_eq!(err.matches(note).count(), 1, "{err}");
+    assert!(in_list(&json("sweep.json")["notes"]));
+    let (err, json) = run("fq", &[&sweep[..], &["--criteria", "max-freq"]].concat());
+    assert_eq!(err.matches(note).count(), 0, "{err}");
+    assert!(json("sweep.json").get("notes").is_none());
+    let (err, json) = run(
+        "op",
+        &[
+            "optimize",
+            "--criterion",
+            "residual-vibration",
+            "--pairs",
+            "1",
+            "--starts",
+            "1",
+            "--budget",
+            "3",
+            "--map-step",
+            "0",
+        ],
+    );
+    assert_eq!(err.matches(note).count(), 1, "{err}");
+    assert!(in_list(&json("optimize.json")["notes"]));
 }

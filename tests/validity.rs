@@ -207,3 +207,239 @@ fn strain_formula_matches_static_cantilever_works() {
     println!("root strain {eps:e} vs {exact:e}");
     assert!((eps - exact).abs() < 1e-6 * exact);
 }
+
+/// The heavy steel arm of `studies/steel-long.toml` with the default move (1 rad in
+/// 0.5 s instead of 1.5 s): the move passes the rigid-torque check, but every run is
+/// outside the limits (peak tracking error, patch strain).
+const HEAVY: &str = "name = \"heavy\"\n[beam]\nlength = 0.8\nwidth = 0.035\nthickness = 0.003\n\
+density = 7850.0\nyoungs_modulus = 200e9\n[hub]\ninertia = 5e-3\n[tip]\nmass = 0.1\n\
+[placement]\npairs = [0.0, 0.4]\n[modes]\ncount = 3\n[simulation]\nduration = 4.0\n";
+
+/// `optimize` on a closed-loop criterion with no valid candidate: exit status 3 like the
+/// sweep, the summary names the `limits.*` keys and the advice, and optimize.json says
+/// so (`closed_loop.none_valid`, no `best`, every evaluation in the history with its
+/// reason). The same search with the slower move of `steel-long` ranks a best layout.
+#[test]
+fn optimize_without_valid_closed_loop_exits_3_works() {
+    let dir = common::scratch();
+    common::study_file(dir.path(), "heavy.toml", HEAVY);
+    let search = |out: &str, extra: &[&str]| {
+        common::sfm(dir.path())
+            .args(["--quiet", "--study", "heavy.toml", "--out", out, "optimize"])
+            .args(["--criterion", "residual-vibration", "--pairs", "1"])
+            .args(["--starts", "1", "--budget", "6", "--map-step", "0"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = search("o", &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stderr}");
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("no valid closed-loop run among"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("(limits.max_peak_error)"), "{stderr}");
+    assert!(stderr.contains("`trajectory.t_end`"), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("o/optimize.json")).unwrap())
+            .unwrap();
+    assert!(json.get("best").is_none());
+    let c = &json["closed_loop"];
+    assert_eq!(c["none_valid"], true);
+    assert_eq!(c["valid"], 0);
+    let n = json["counts"]["evaluations"].as_u64().unwrap();
+    assert_eq!(
+        c["invalid"].as_u64().unwrap() + c["failed"].as_u64().unwrap(),
+        n
+    );
+    assert!(c["first_problem"]
+        .as_str()
+        .unwrap()
+        .starts_with("invalid: "));
+    assert!(json["advice"]
+        .as_str()
+        .unwrap()
+        .contains("limits.max_peak_error"));
+    let history = json["history"].as_array().unwrap();
+    assert_eq!(history.len() as u64, n);
+    assert!(history
+        .iter()
+        .all(|h| h["value"].is_null() && h["error"].as_str().unwrap().contains("invalid: ")));
+    assert!(dir.path().join("o/study.resolved.toml").is_file());
+
+    // The advised change (a slower move) makes the same search rank a valid best.
+    std::fs::write(
+        dir.path().join("heavy.toml"),
+        format!("{HEAVY}[trajectory]\nt_end = 1.5\n"),
+    )
+    .unwrap();
+    let out = search("slow", &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("slow/optimize.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(json["best"]["value"].as_f64().unwrap() > 0.0);
+    assert_eq!(json["closed_loop"]["none_valid"], false);
+}
+
+/// The design-time check on an unstable smc-pzt design (rate gain 1e6 V s/rad): its
+/// sampled-loop radius is ≥ 1, and the rate gain it advises gives, in a fresh run, a
+/// stable loop (the run's own loop radius, computed by the simulator, below 1). The
+/// sweep prints the advice before its rows.
+#[test]
+fn design_check_advice_makes_the_loop_stable_works() {
+    use sfm_place::sim::{check_loop, design_check, loop_radius};
+    let dir = common::scratch();
+    let study = study_from(&common::study_file(dir.path(), "hot.toml", HOT));
+    let check = design_check(&study, &study.layout, ControllerKind::SmcPzt).unwrap();
+    assert!(!check.is_stable(), "{check:?}");
+    let w = check.warning().unwrap();
+    println!("{w}");
+    let (key, r) = check
+        .fixes
+        .iter()
+        .find(|(k, _)| k.starts_with("control.pzt.rate_gain = "))
+        .expect("a rate gain that stabilises");
+    assert!(*r < 1.0 && w.contains(key.as_str()));
+    let gain: f64 = key.rsplit(' ').next().unwrap().parse().unwrap();
+    assert!(gain < study.control.pzt.rate_gain);
+    let mut fixed = study.clone();
+    fixed.control.pzt.rate_gain = gain;
+    let mut solver = ModalSolver::new();
+    let again = loop_radius(&fixed, &fixed.layout, ControllerKind::SmcPzt, &mut solver).unwrap();
+    assert!((again - r).abs() < 1e-12, "{again} vs {r}");
+    let (m, _) = evaluate_checked(
+        &fixed,
+        &fixed.layout,
+        ControllerKind::SmcPzt,
+        &mut EvalWorkspace::new(),
+    )
+    .unwrap();
+    assert!(check_loop(&m).is_ok(), "{}", m.loop_spectral_radius);
+    // The reference design is stable and gets no advice.
+    let reference = Study::default();
+    let ok = design_check(&reference, &reference.layout, ControllerKind::Composite).unwrap();
+    assert!(ok.is_stable() && ok.warning().is_none() && ok.fixes.is_empty());
+
+    let out = common::sfm(dir.path())
+        .args(["--quiet", "--study", "hot.toml", "--out", "sw", "sweep"])
+        .args([
+            "--pairs",
+            "1",
+            "--step",
+            "0.1",
+            "--criteria",
+            "residual-vibration",
+        ])
+        .args(["--controller", "smc-pzt"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(
+        stderr.contains("smc-pzt design's sampled loop is unstable")
+            && stderr.contains(key.as_str()),
+        "{stderr}"
+    );
+}
+
+/// `study --quick` with limits no run can meet (a peak tracking error of 1 nrad): the
+/// study carries on with every stage that does not need a valid closed loop — modes, the
+/// frequency sweeps, the Pareto set of max_freq and controllability, the frequency
+/// optimisers, the frequency side of the sensitivity — states in report.md and
+/// summary.json which stages could not rank and why, lists the rejected candidates, and
+/// exits with status 3. With three modes, the report covers every one of them.
+#[test]
+fn study_without_valid_closed_loop_carries_on_works() {
+    let dir = common::scratch();
+    common::study_file(
+        dir.path(),
+        "strict.toml",
+        "name = \"strict\"\n[modes]\ncount = 3\n[limits]\nmax_peak_error = 1e-9\n",
+    );
+    let out = common::sfm(dir.path())
+        .args([
+            "--quiet",
+            "--study",
+            "strict.toml",
+            "--out",
+            "st",
+            "study",
+            "--quick",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stderr}");
+    assert_eq!(out.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("limits.max_peak_error"), "{stderr}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("st/summary.json")).unwrap())
+            .unwrap();
+    // What could run, ran.
+    assert!(s["two_pair"]["best"]["max_freq"]["value"].as_f64().unwrap() > 1.0);
+    assert!(s["tradeoff"].is_null());
+    let front = &s["pareto"][0];
+    assert_eq!(front["objectives"][1][0], "controllability");
+    assert!(!front["layouts"].as_array().unwrap().is_empty());
+    let optimised: Vec<&str> = s["optimise"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["criterion"].as_str().unwrap())
+        .collect();
+    assert_eq!(optimised, ["max-freq", "controllability"]);
+    let sens = s["sensitivity"].as_array().unwrap();
+    assert!(sens.len() > 1);
+    assert!(sens
+        .iter()
+        .all(|r| r["max_freq_best"]["value"].as_f64().unwrap() > 1.0 && r["j_vib_best"].is_null()));
+    // What could not rank, and why.
+    let stages: Vec<&str> = s["not_ranked"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n["stage"].as_str().unwrap())
+        .collect();
+    for want in [
+        "two-pair sweep: J_vib, J_res",
+        "optimisers: vibration-energy",
+        "optimisers: residual-vibration",
+        "closed-loop runs: composite",
+        "sensitivity: J_vib",
+    ] {
+        assert!(stages.contains(&want), "{want} not in {stages:?}");
+    }
+    for n in s["not_ranked"].as_array().unwrap() {
+        assert!(!n["advice"].as_str().unwrap().is_empty(), "{n}");
+    }
+    let rejected = s["rejected"].as_array().unwrap();
+    let two = rejected
+        .iter()
+        .find(|r| r["stage"] == "two-pair sweep")
+        .unwrap();
+    assert_eq!(two["rejected"], two["of"]);
+    assert!(two["examples"][0][1]
+        .as_str()
+        .unwrap()
+        .contains("(limits.max_peak_error)"));
+    for run in s["closed_loop"].as_array().unwrap() {
+        assert!(
+            run["rejected"].as_str().unwrap().starts_with("invalid: "),
+            "{run}"
+        );
+    }
+    let report = std::fs::read_to_string(dir.path().join("st/report.md")).unwrap();
+    assert!(report.contains("## Stages that could not rank"));
+    assert!(report.contains("## Rejected candidates"));
+    assert!(report.contains("limits.max_peak_error"));
+    assert!(report.contains("f3 (Hz)") && report.contains("sweep-2pair/sweep_f3.png"));
+    assert!(dir.path().join("st/report.html").is_file());
+}

@@ -18,8 +18,9 @@ Examples:
 Without --study the embedded reference study (studies/paper.toml) is used. Results go to
 --out (default results/<study name>/), with the study actually used in study.resolved.toml.
 Exit status: 0 success, 2 bad input (study or flags), 3 no valid closed-loop run (sweep,
-optimize: every candidate's closed loop failed or is outside [limits]; files written),
-1 other failure.";
+optimize: every candidate's closed loop failed or is outside [limits]; study: a stage could
+not rank for that reason, the other stages ran; files written, stderr names the keys to
+change), 1 other failure.";
 
 /// Placement of piezoelectric actuator pairs on a single flexible manipulator.
 #[derive(Debug, Parser)]

@@ -26,7 +26,7 @@ pub mod progress;
 
 use args::Cli;
 use sfm_place::config::{load_study_for, mesh_warnings, study_to_toml, Needs, Overrides};
-use sfm_place::model::Study;
+use sfm_place::model::{ControllerKind, Study};
 use sfm_place::output::{create_output_dir, write_atomic};
 
 /// Parses the command line and runs the command. Usage errors (and `--help`) are handled
@@ -39,12 +39,16 @@ pub fn run() -> anyhow::Result<ExitCode> {
 
 /// Exit status for an error: 130 when interrupted (Ctrl-C, work saved), 2 when bad input
 /// caused it (a study value, a flag), 3 when no candidate of a sweep or an optimisation has
-/// a valid closed-loop run (the files are written), else 1.
+/// a valid closed-loop run, or a stage of a study could not rank for that reason (the
+/// files are written), else 1.
 pub fn exit_status(err: &anyhow::Error) -> u8 {
     if err.chain().any(|e| {
         matches!(
             e.downcast_ref(),
-            Some(sfm_place::Error::NoValidClosedLoop { .. })
+            Some(
+                sfm_place::Error::NoValidClosedLoop { .. }
+                    | sfm_place::Error::StagesNotRanked { .. }
+            )
         )
     }) {
         return 3;
@@ -142,6 +146,38 @@ impl Context {
         write_atomic(&path, study_to_toml(&self.study).as_bytes())
             .with_context(|| "writing the resolved study")?;
         Ok(())
+    }
+
+    /// The checks before a closed-loop command (on stderr, also with `--quiet`): with
+    /// `with_move`, the move's feasibility against the torque limit, and for each of
+    /// `controllers` the design-time check of its sampled loop, with the key changes that
+    /// make an unstable design stable on this arm ([`sfm_place::sim::design_check`]). Both
+    /// are made on the study's layout; a layout that does not fit the arm skips them (the
+    /// command itself names `placement.pairs` if it needs the layout).
+    pub fn closed_loop_checks(&self, controllers: &[ControllerKind], with_move: bool) {
+        let study = &self.study;
+        let layout = &study.layout;
+        if layout.validate(&study.arm, study.min_gap).is_err() {
+            return;
+        }
+        if with_move {
+            let mut solver = sfm_place::fe::ModalSolver::new();
+            if let Ok(plant) = sfm_place::sim::plant_model(study, layout, &mut solver) {
+                if let Some(w) = sfm_place::sim::move_check(study, &plant).warning() {
+                    eprintln!("warning: {w}");
+                }
+            }
+        }
+        for &c in controllers {
+            if !matches!(c, ControllerKind::Composite | ControllerKind::SmcPzt) {
+                continue;
+            }
+            if let Ok(check) = sfm_place::sim::design_check(study, layout, c) {
+                if let Some(w) = check.warning() {
+                    eprintln!("warning: {w}");
+                }
+            }
+        }
     }
 
     /// Prints a line unless `--quiet`.

@@ -27,9 +27,9 @@ pub use files::{create_output_dir, format_f64, write_atomic, write_atomic_with, 
 pub use journal::Journal;
 pub use simulation::{SimRun, SimulationReport};
 pub use summary::{
-    distance, find_row, ClosedLoopRun, FrontPoint, ModesSummary, OnePairSummary, OptimiseSummary,
-    Parameters, ParetoFront, Point, SensitivityRow, Software, StudyPlan, StudySummary, Tradeoff,
-    TwoPairSummary,
+    distance, find_row, ClosedLoopRun, FrontPoint, ModesSummary, NotRanked, OnePairSummary,
+    OptimiseSummary, Parameters, ParetoFront, Point, Rejected, SensitivityRow, Software, StudyPlan,
+    StudySummary, Tradeoff, TwoPairSummary, REJECTED_EXAMPLES,
 };
 pub use sweep_digest::{
     merge_digests, run_sweep_digest, ColumnDigest, DigestSummary, Ranked, SweepDigest,

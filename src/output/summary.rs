@@ -222,7 +222,42 @@ pub struct ClosedLoopRun {
     pub controller: String,
     /// Its metrics.
     pub metrics: Metrics,
+    /// Why the run may not be ranked (`closed loop failed: …`: unstable sampled loop;
+    /// `invalid: …`: outside `[limits]`); absent for a valid run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rejected: Option<String>,
 }
+
+/// A stage (or one criterion of a stage) of the study that could not rank any candidate,
+/// because none of its closed-loop runs was valid; the stages after it still ran.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NotRanked {
+    /// The stage, e.g. `optimisers: vibration-energy`.
+    pub stage: String,
+    /// The cause (the first problem: a status, an error).
+    pub reason: String,
+    /// What to change (the keys, see `sim::remedy`).
+    pub advice: String,
+}
+
+/// The closed-loop candidates of one stage and controller that were rejected (never
+/// ranked): how many, and the first few with their status.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rejected {
+    /// The stage (`one-pair sweep`, `two-pair sweep`, `closed-loop runs`, …).
+    pub stage: String,
+    /// The controller of the runs.
+    pub controller: String,
+    /// Rejected candidates.
+    pub rejected: usize,
+    /// Candidates of the stage.
+    pub of: usize,
+    /// The first rejected ones (at most [`REJECTED_EXAMPLES`]): pair starts (m) and status.
+    pub examples: Vec<(Vec<f64>, String)>,
+}
+
+/// How many rejected candidates a [`Rejected`] lists.
+pub const REJECTED_EXAMPLES: usize = 3;
 
 /// Everything a study run found (`summary.json`; the report is written from it).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -251,14 +286,22 @@ pub struct StudySummary {
     pub two_pair: TwoPairSummary,
     /// Pareto sets: (max_freq, j_vib) and (max_freq, j_vib, controllability).
     pub pareto: Vec<ParetoFront>,
-    /// Frequency-based against closed-loop placement.
-    pub tradeoff: Tradeoff,
+    /// Frequency-based against closed-loop placement (`null` when no two-pair layout has
+    /// a valid closed-loop run: see `not_ranked`).
+    pub tradeoff: Option<Tradeoff>,
     /// Optimiser runs, one per criterion.
     pub optimise: Vec<OptimiseSummary>,
     /// Composite and SMC runs at the chosen layouts.
     pub closed_loop: Vec<ClosedLoopRun>,
     /// The chosen layouts under changed inputs.
     pub sensitivity: Vec<SensitivityRow>,
+    /// The stages that could not rank (no valid closed-loop run), with cause and advice;
+    /// absent when every stage ranked. The study exits with status 3 when present.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub not_ranked: Vec<NotRanked>,
+    /// The rejected closed-loop candidates per stage and controller; absent when none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rejected: Vec<Rejected>,
 }
 
 /// One variant of the study and its chosen layouts.
@@ -274,14 +317,16 @@ pub struct SensitivityRow {
     pub rule_feasible: bool,
     /// The `max-freq` optimum and its value.
     pub max_freq_best: Point,
-    /// The J_vib optimum and its value (J s).
-    pub j_vib_best: Point,
-    /// J_vib of the `max-freq` optimum (J s).
-    pub j_vib_at_max_freq_best: f64,
+    /// The J_vib optimum and its value (J s); `null` when the variant has no valid
+    /// closed-loop run.
+    pub j_vib_best: Option<Point>,
+    /// J_vib of the `max-freq` optimum (J s); `null` when that run is not valid.
+    pub j_vib_at_max_freq_best: Option<f64>,
     /// J_vib of the rule's layout (J s), when feasible and stable.
     pub j_vib_at_rule: Option<f64>,
-    /// Largest start difference of the J_vib optimum from the study's own (m).
-    pub j_vib_best_shift_m: f64,
+    /// Largest start difference of the J_vib optimum from the study's own (m); `null`
+    /// without both optima.
+    pub j_vib_best_shift_m: Option<f64>,
     /// Largest start difference of the `max-freq` optimum from the study's own (m).
     pub max_freq_best_shift_m: f64,
 }

@@ -296,6 +296,10 @@ pub struct SweepReport {
     pub mode_identity: Option<ModeIdentity>,
     /// Set for a shard's own summary.
     pub shard: Option<ShardInfo>,
+    /// Notes on the settings (e.g. that `mesh.boundary = "hub"` does not change the
+    /// closed-loop columns); absent when none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// How the closed-loop evaluations of a sweep went (`sweep.json` `closed_loop`).
@@ -517,6 +521,7 @@ impl SweepReport {
             placement_rule,
             mode_identity,
             shard: ctx.shard,
+            notes: Vec::new(),
         })
     }
 

@@ -4,7 +4,7 @@
 //! sensitivity of the choice, and how the folder was made.
 
 use super::document::Document;
-use crate::output::{ClosedLoopRun, StudySummary, Tradeoff};
+use crate::output::{ClosedLoopRun, SensitivityRow, StudySummary, Tradeoff};
 use crate::sim::check_loop;
 
 /// `(a1, a2) m` with millimetre resolution.
@@ -149,11 +149,14 @@ enum RunStatus {
     Invalid(String),
 }
 
-/// The status of one run: the single place where the narrative reads per-run validity.
-/// Today this is the loop-health check of the sampled closed loop ([`check_loop`]); a
-/// fuller per-run validity record (limits, saturation, …) is to be read here when the
-/// summary carries one, and every comparison in the text follows it.
+/// The status of one run: the single place where the narrative reads per-run validity —
+/// the run's own record (`rejected`: unstable loop or outside `[limits]`), and the
+/// loop-health check of the sampled closed loop ([`check_loop`]) for a summary written
+/// without one. Every comparison in the text follows it.
 fn run_status(r: &ClosedLoopRun) -> RunStatus {
+    if let Some(why) = &r.rejected {
+        return RunStatus::Invalid(why.clone());
+    }
     match check_loop(&r.metrics) {
         Ok(()) => RunStatus::Valid,
         Err(e) => RunStatus::Invalid(e.to_string()),
@@ -292,18 +295,37 @@ pub fn document(s: &StudySummary) -> Document {
             higher.join("; ")
         ));
     }
-    let t = &s.tradeoff;
-    items.push(format!(
-        "Two pairs ({} mm grid, {} layouts, {} failed): best `max_freq` = {:.5} at a = {}; lowest J_vib = {} J s at a = {}.",
-        mm(s.two_pair.step_m),
-        s.two_pair.rows,
-        s.two_pair.failed,
-        t.max_freq_best.value,
-        layout(&t.max_freq_best.placement),
-        sci(t.j_vib_best.value),
-        layout(&t.j_vib_best.placement)
-    ));
-    items.push(verdict(t));
+    if let Some(t) = &s.tradeoff {
+        items.push(format!(
+            "Two pairs ({} mm grid, {} layouts, {} failed): best `max_freq` = {:.5} at a = {}; lowest J_vib = {} J s at a = {}.",
+            mm(s.two_pair.step_m),
+            s.two_pair.rows,
+            s.two_pair.failed,
+            t.max_freq_best.value,
+            layout(&t.max_freq_best.placement),
+            sci(t.j_vib_best.value),
+            layout(&t.j_vib_best.placement)
+        ));
+        items.push(verdict(t));
+    } else if let Some(b) = s.two_pair.best.get("max_freq") {
+        items.push(format!(
+            "Two pairs ({} mm grid, {} layouts): best `max_freq` = {:.5} at a = {}; no layout has a valid closed-loop run, so J_vib ranks none (see *Stages that could not rank*).",
+            mm(s.two_pair.step_m),
+            s.two_pair.rows,
+            b.value,
+            layout(&b.placement),
+        ));
+    }
+    if !s.not_ranked.is_empty() {
+        items.push(format!(
+            "**Not every stage could rank**: {} had no valid closed-loop run; the frequency-based results stand.",
+            s.not_ranked
+                .iter()
+                .map(|n| n.stage.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
     if let Some(f) = s.pareto.first() {
         items.push(format!(
             "Pareto set of (max `max_freq`, min J_vib): {} layout{}; adding the controllability index: {} layout{}.",
@@ -340,7 +362,14 @@ pub fn document(s: &StudySummary) -> Document {
             .iter()
             .find(|r| r.layout == c.layout && r.controller == "smc")
     });
-    if let (Some(c), Some(m)) = (comp, smc) {
+    let both_valid = |c: &ClosedLoopRun, m: &ClosedLoopRun| {
+        run_status(c) == RunStatus::Valid && run_status(m) == RunStatus::Valid
+    };
+    let pair = match (comp, smc) {
+        (Some(c), Some(m)) if both_valid(c, m) => Some((c, m)),
+        _ => None,
+    };
+    if let Some((c, m)) = pair {
         items.push(format!(
             "At the J_vib optimum a = {}, the composite controller (fuzzy SMC + LQR on the modes with the PZT voltages) leaves J_vib = {} J s and a residual tip vibration of {:.3} mm, against {} J s and {:.3} mm with sliding mode on the hub alone ({} J_vib).",
             layout(&c.placement),
@@ -358,8 +387,11 @@ pub fn document(s: &StudySummary) -> Document {
         let worst_j = s
             .sensitivity
             .iter()
-            .max_by(|a, b| a.j_vib_best_shift_m.total_cmp(&b.j_vib_best_shift_m))
-            .expect("rows");
+            .filter(|r| r.j_vib_best_shift_m.is_some())
+            .max_by(|a, b| {
+                let v = |r: &SensitivityRow| r.j_vib_best_shift_m.unwrap_or(0.0);
+                v(a).total_cmp(&v(b))
+            });
         let worst_f = s
             .sensitivity
             .iter()
@@ -391,7 +423,10 @@ pub fn document(s: &StudySummary) -> Document {
         items.push(format!(
             "Sensitivity ({} variants of d31, tip mass, damping, boundary): the J_vib optimum {}, the `max_freq` optimum {}; the placement rule's layout {}.",
             s.sensitivity.len() - 1,
-            moved(worst_j.j_vib_best_shift_m, &worst_j.variant),
+            worst_j.map_or("has no valid closed-loop run to rank".to_string(), |w| moved(
+                w.j_vib_best_shift_m.unwrap_or(0.0),
+                &w.variant
+            )),
             moved(worst_f.max_freq_best_shift_m, &worst_f.variant),
             if rule_moves.is_empty() {
                 "does not move".to_string()
@@ -599,7 +634,14 @@ pub fn document(s: &StudySummary) -> Document {
         2,
         "Trade-off: frequency against closed-loop vibration energy",
     );
-    d.paragraph(verdict(t));
+    d.paragraph(s.tradeoff.as_ref().map_or_else(
+        || {
+            "No two-pair layout has a valid closed-loop run, so the frequency criterion cannot \
+             be weighed against J_vib (see *Stages that could not rank*)."
+                .to_string()
+        },
+        verdict,
+    ));
     let rc = &s.two_pair.rank_correlation;
     let per_mode: Vec<(usize, f64)> = (1..=n_modes)
         .filter_map(|k| rc.get(&format!("f{k}_hz/j_vib")).map(|r| (k, *r)))
@@ -627,10 +669,17 @@ pub fn document(s: &StudySummary) -> Document {
             }
         ));
     }
-    d.figure(
-        "pareto.png",
-        "Every two-pair layout of the grid: `max_freq` against J_vib, coloured by the controllability index; the Pareto set ringed.",
-    );
+    // Drawn only when J_vib ranks some layout (else the front is max_freq against
+    // controllability, in the table below).
+    if s.pareto
+        .first()
+        .is_some_and(|f| f.objectives.iter().any(|o| o.0 == "j_vib"))
+    {
+        d.figure(
+            "pareto.png",
+            "Every two-pair layout of the grid: `max_freq` against J_vib, coloured by the controllability index; the Pareto set ringed.",
+        );
+    }
     for f in &s.pareto {
         let frows = rows(&f.layouts, |l| {
             let g = |c: &str| l.values.get(c).copied().unwrap_or(f64::NAN);
@@ -732,17 +781,26 @@ pub fn document(s: &StudySummary) -> Document {
             } else {
                 format!("{:.2e}", m.peak_voltage_v)
             },
+            if r.rejected.is_some() {
+                "rejected".into()
+            } else {
+                "ok".into()
+            },
         ]
     });
     d.table(
         "Closed-loop metrics (`closed_loop.csv`): J in J s, RMS tracking error in mrad, residual tip vibration (max |w_L| after the move) in mm, 2 % settling time of the tip after the move in s, peak torque in N m, peak voltage in V.",
-        cols(&["layout", "a1, a2 (m)", "controller", "J_vib", "J_res", "RMS error", "residual tip", "settling", "peak τ", "peak U"]),
+        cols(&["layout", "a1, a2 (m)", "controller", "J_vib", "J_res", "RMS error", "residual tip", "settling", "peak τ", "peak U", "validity"]),
         lrows,
     );
     if let Some(v) = controller_verdict(s) {
         d.paragraph(v);
     }
-    if let Some(c) = comp {
+    let drawn = !s
+        .not_ranked
+        .iter()
+        .any(|n| n.stage.ends_with("simulation.png"));
+    if let Some(c) = comp.filter(|_| drawn) {
         d.figure(
             "simulation.png",
             format!(
@@ -776,15 +834,22 @@ pub fn document(s: &StudySummary) -> Document {
             }),
             layout_bare(&r.max_freq_best.placement),
             format!("{:.5}", r.max_freq_best.value),
-            layout_bare(&r.j_vib_best.placement),
-            sci(r.j_vib_best.value),
-            pct(100.0 * (r.j_vib_at_max_freq_best / r.j_vib_best.value - 1.0)),
-            r.j_vib_at_rule
-                .map_or("–".into(), |j| pct(100.0 * (j / r.j_vib_best.value - 1.0))),
+            r.j_vib_best
+                .as_ref()
+                .map_or("–".into(), |p| layout_bare(&p.placement)),
+            r.j_vib_best.as_ref().map_or("–".into(), |p| sci(p.value)),
+            match (&r.j_vib_best, r.j_vib_at_max_freq_best) {
+                (Some(p), Some(j)) => pct(100.0 * (j / p.value - 1.0)),
+                _ => "–".into(),
+            },
+            match (&r.j_vib_best, r.j_vib_at_rule) {
+                (Some(p), Some(j)) => pct(100.0 * (j / p.value - 1.0)),
+                _ => "–".into(),
+            },
             format!(
                 "{} / {}",
                 mm(r.max_freq_best_shift_m),
-                mm(r.j_vib_best_shift_m)
+                r.j_vib_best_shift_m.map_or("–".into(), mm)
             ),
         ]
     });
@@ -793,6 +858,52 @@ pub fn document(s: &StudySummary) -> Document {
         cols(&["variant", "rule a (m)", "max_freq opt. a (m)", "max_freq", "J_vib opt. a (m)", "J_vib (J s)", "ΔJ_vib max_freq opt.", "ΔJ_vib rule", "shift (mm)"]),
         srows,
     );
+
+    // --- What could not be ranked. ---
+    if !s.not_ranked.is_empty() {
+        d.heading(2, "Stages that could not rank");
+        d.paragraph(
+            "These stages (or criteria) had no valid closed-loop run, so they rank no layout; \
+             the stages after them ran on what they could (frequencies, `max_freq`, \
+             controllability). The study exits with status 3.",
+        );
+        let nrows = rows(&s.not_ranked, |n| {
+            vec![n.stage.clone(), n.reason.clone(), n.advice.clone()]
+        });
+        d.table(
+            "Stages without a valid closed-loop run (`summary.json` `not_ranked`).",
+            cols(&["stage", "cause", "what to change"]),
+            nrows,
+        );
+    }
+    if !s.rejected.is_empty() {
+        d.heading(2, "Rejected candidates");
+        d.paragraph(
+            "Closed-loop runs that are never ranked: an unstable sampled loop (`closed loop \
+             failed`) or a run outside the physical limits of `[limits]` (`invalid`). Their \
+             frequency columns are kept.",
+        );
+        let rrows = rows(&s.rejected, |r| {
+            let (a, why) = r
+                .examples
+                .first()
+                .map_or(("–".to_string(), String::new()), |(p, w)| {
+                    (layout_bare(p), w.clone())
+                });
+            vec![
+                r.stage.clone(),
+                r.controller.clone(),
+                format!("{} of {}", r.rejected, r.of),
+                a,
+                why,
+            ]
+        });
+        d.table(
+            "Rejected closed-loop candidates per stage (`summary.json` `rejected`, with up to three examples each): the first one and its reason.",
+            cols(&["stage", "controller", "rejected", "first a (m)", "reason"]),
+            rrows,
+        );
+    }
 
     // --- Reproduction. ---
     d.heading(2, "How this folder was made");

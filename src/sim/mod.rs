@@ -14,9 +14,13 @@
 //! - [`OutputFeedback`]: sensors plus Kalman filter as the measurement stage (output
 //!   feedback), [`Drives`]: saturation plus drive lags as the actuator stage;
 //! - [`Validity`], [`MoveCheck`], [`StrainProbes`]: the physical validity of a run (saturation,
-//!   tracking, small deflections, strain) and the feasibility of the move before it.
+//!   tracking, small deflections, strain) and the feasibility of the move before it;
+//!   [`remedy`]: the keys to change when no run is valid;
+//! - [`design_check`]: the sampled-loop radius of a design before any run, with the
+//!   single key changes that make an unstable one stable on the arm.
 
 mod actuator_stage;
+mod design_check;
 mod evaluation;
 mod exponential;
 mod health;
@@ -29,6 +33,7 @@ mod system;
 mod validity;
 
 pub use actuator_stage::{observe, Actuator, Applied, Drives, Saturation};
+pub use design_check::{design_check, loop_radius, DesignCheck};
 pub use evaluation::{
     assess_run, build_controller, closed_loop, composite_design, evaluate, evaluate_checked,
     layout_index, move_check, plant_and_modes, plant_model, simulate_checked, simulate_model,
@@ -42,4 +47,4 @@ pub use output_feedback::{EstimationError, OutputFeedback};
 pub use sensors::{NoiseSource, SensorBank};
 pub use simulation::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
 pub use system::PlantRhs;
-pub use validity::{Check, MoveCheck, RunExtremes, StrainProbes, Validity};
+pub use validity::{remedy, Check, MoveCheck, RunExtremes, StrainProbes, Validity};

@@ -168,7 +168,10 @@ impl Validity {
                 extremes.peak_tip_m,
                 limits.tip_deflection_ratio * beam_length,
                 "m",
-                format!("{} L", limits.tip_deflection_ratio),
+                format!(
+                    "limits.tip_deflection_ratio = {} L",
+                    limits.tip_deflection_ratio
+                ),
             ),
         ];
         if extremes.strain_tracked {
@@ -178,7 +181,7 @@ impl Validity {
                 limits.beam_strain(beam_modulus) * 1e6,
                 "µε",
                 format!(
-                    "{} σ_y/E_b, σ_y = {:.3e} Pa",
+                    "limits.beam_strain_fraction = {} of σ_y/E_b, limits.beam_yield_stress = {:.3e} Pa",
                     limits.beam_strain_fraction, limits.beam_yield_stress
                 ),
             ));
@@ -275,6 +278,47 @@ impl MoveCheck {
     }
 }
 
+/// What to change when no closed-loop run is valid, from the first problem's status (a
+/// sweep row's `status` or an evaluation's error): the `limits.*` keys of the failed
+/// checks for a run outside the limits, the design keys for an unstable or diverged loop.
+///
+/// # Examples
+/// ```
+/// let a = sfm_place::sim::remedy(
+///     "invalid: torque saturation 0.4 - > 0.2 - (limits.max_torque_saturation)",
+/// );
+/// assert!(a.contains("`limits.max_torque_saturation`") && a.contains("`trajectory.t_end`"));
+/// ```
+pub fn remedy(problem: &str) -> String {
+    let mut keys: Vec<&str> = Vec::new();
+    for (i, _) in problem.match_indices("limits.") {
+        let key = &problem[i..];
+        let end = key
+            .char_indices()
+            .skip("limits.".len())
+            .find(|(_, c)| !(c.is_ascii_lowercase() || *c == '_'))
+            .map_or(key.len(), |(j, _)| j);
+        if !keys.contains(&&key[..end]) {
+            keys.push(&key[..end]);
+        }
+    }
+    if problem.contains("invalid: ") {
+        let quoted: Vec<String> = keys.iter().map(|k| format!("`{k}`")).collect();
+        format!(
+            "every run is outside the physical limits ({}): slow the move (a longer \
+             `trajectory.t_end`) or raise `control.max_torque` if the motor allows it; relax \
+             those `[limits]` keys only if the hardware can take it",
+            quoted.join(", ")
+        )
+    } else {
+        "the closed loop fails (unstable sampled loop or a diverged run): try \
+         `control.lqr.preset = \"bryson\"`, a higher `simulation.control_rate` (with a \
+         `simulation.step` that divides its period), a smaller `control.pzt.rate_gain` \
+         (smc-pzt), or a slower move (`trajectory.t_end`)"
+            .to_string()
+    }
+}
+
 /// Rounding up to a number of decimals (so that the advised move time clears the flag).
 trait CeilTo {
     fn ceil_to(self, decimals: i32) -> f64;
@@ -293,6 +337,21 @@ mod tests {
 
     /// The closed-form peak acceleration against the quintic's own acceleration sampled on
     /// 200 001 points: the sampled maximum is below the peak by O(h²) ≈ 1e-9 relative.
+    #[test]
+    fn remedy_works() {
+        let a = remedy(
+            "invalid: tip deflection 0.3 m > 0.1 m (limits.tip_deflection_ratio = 0.1 L); \
+             torque saturation 0.4 - > 0.2 - (limits.max_torque_saturation)",
+        );
+        assert!(
+            a.contains("(`limits.tip_deflection_ratio`, `limits.max_torque_saturation`)"),
+            "{a}"
+        );
+        let b = remedy("closed loop failed: sampled closed loop unstable: spectral radius 1.2");
+        assert!(b.contains("`control.lqr.preset"), "{b}");
+        assert!(!b.contains("limits."), "{b}");
+    }
+
     #[test]
     fn peak_acceleration_works() {
         let q = Quintic {
@@ -362,7 +421,7 @@ mod tests {
         assert!(!v.valid);
         let s = v.summary();
         assert!(
-            s.contains("tip deflection 0.260 m > 0.080 m (0.1 L)"),
+            s.contains("tip deflection 0.260 m > 0.080 m (limits.tip_deflection_ratio = 0.1 L)"),
             "{s}"
         );
         x.peak_tip_m = 0.01;

@@ -32,7 +32,8 @@ pub use sensitivity::{sensitivity, variants};
 pub use simulate::{MAX_ROWS, STRAIN_POINTS};
 pub use study::{
     controllability_zeta, run_study, spearman, ClosedLoopRun, FrontPoint, ModesSummary, NoProgress,
-    OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Software, StudyOptions,
-    StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary, CONTROLLABILITY_ZETA, STAGES,
+    NotRanked, OnePairSummary, OptimiseSummary, Parameters, ParetoFront, Point, Rejected, Software,
+    StudyOptions, StudyPlan, StudyProgress, StudySummary, Tradeoff, TwoPairSummary,
+    CONTROLLABILITY_ZETA, STAGES,
 };
 pub use sweep::{write_plots as write_sweep_plots, SweepPlan, SweepRequest};

@@ -14,8 +14,11 @@ use serde::Serialize;
 use crate::config::study_to_toml;
 use crate::error::Result;
 use crate::model::{Layout, Study};
-use crate::output::Journal;
-use crate::placement::{Criterion, Evaluation, Grid, OptimiseResult, SearchObserver};
+use crate::output::{ClosedLoopSummary, Journal};
+use crate::placement::{
+    Criterion, Evaluation, Grid, OptimiseResult, SearchObserver, CLOSED_LOOP_FAILED_PREFIX,
+    INVALID_PREFIX,
+};
 use crate::sim::Metrics;
 
 /// Largest number of pairs searched.
@@ -136,14 +139,54 @@ pub struct OptimizeReport {
     pub study: String,
     /// Search settings.
     pub settings: Settings,
-    /// The best layout in detail.
-    pub best: Best,
+    /// The best layout in detail; absent when no evaluation succeeded (a closed-loop
+    /// criterion with no valid run: see `closed_loop`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub best: Option<Best>,
+    /// Closed-loop criteria: how the evaluations' runs went (the statuses of a sweep
+    /// row: `ok`, `closed loop failed: …`, `invalid: …`); `none_valid` means exit
+    /// status 3.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<ClosedLoopSummary>,
+    /// Closed-loop criteria with no valid run: the keys to change (see
+    /// [`crate::sim::remedy`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub advice: Option<String>,
+    /// Notes on the settings (e.g. the boundary of the closed-loop model).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
     /// Counts.
     pub counts: Counts,
     /// Timing.
     pub timing: Timing,
     /// Every evaluation.
     pub history: Vec<HistoryEntry>,
+}
+
+/// The status of one evaluation of a closed-loop criterion, as a sweep row would have
+/// it: `ok`, `invalid: …` (the run is outside `[limits]`) or `closed loop failed: …`.
+pub fn evaluation_status(error: Option<&str>) -> String {
+    match error {
+        None => "ok".to_string(),
+        Some(e) => match e.find(INVALID_PREFIX) {
+            Some(i) => e[i..].to_string(),
+            None => format!(
+                "{CLOSED_LOOP_FAILED_PREFIX}{}",
+                e.trim_start_matches("numerical failure: ")
+            ),
+        },
+    }
+}
+
+/// How the closed-loop runs of a search went (every evaluation of `result` counted once
+/// per entry of its history).
+pub fn closed_loop_summary(result: &OptimiseResult) -> ClosedLoopSummary {
+    let status: Vec<String> = result
+        .history
+        .iter()
+        .map(|e| evaluation_status(e.error.as_deref()))
+        .collect();
+    ClosedLoopSummary::from_statuses(status.iter().map(String::as_str))
 }
 
 /// `Some(v)` for a finite value (JSON has no ±∞).
@@ -364,6 +407,23 @@ mod tests {
     fn fnv1a_works() {
         assert_eq!(fnv1a(""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a("a"), 0xaf63_dc4c_8601_ec8c);
+    }
+
+    #[test]
+    fn evaluation_status_works() {
+        assert_eq!(evaluation_status(None), "ok");
+        assert_eq!(
+            evaluation_status(Some(
+                "numerical failure: invalid: tip deflection 0.2 m > 0.1 m (limits.tip_deflection_ratio = 0.1 L)"
+            )),
+            "invalid: tip deflection 0.2 m > 0.1 m (limits.tip_deflection_ratio = 0.1 L)"
+        );
+        assert_eq!(
+            evaluation_status(Some(
+                "numerical failure: sampled closed loop unstable: spectral radius 1.2"
+            )),
+            "closed loop failed: sampled closed loop unstable: spectral radius 1.2"
+        );
     }
 
     #[test]

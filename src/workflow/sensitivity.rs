@@ -158,13 +158,15 @@ pub fn sensitivity(
                 refine,
                 progress,
             )?;
+            // The closed-loop parts are left empty when no run of the variant is valid.
             let jv = grid_optimum(
                 s,
                 Criterion::VibrationEnergy,
                 plan.sensitivity_step_m,
                 refine,
                 progress,
-            )?;
+            )
+            .ok();
             let j = CriteriaEvaluator::new(
                 s,
                 s.modes.count,
@@ -172,7 +174,7 @@ pub fn sensitivity(
                 ControllerKind::Composite,
             )?;
             let j_of = |p: &[f64]| j.value(Criterion::VibrationEnergy, &Layout::new(p.to_vec()));
-            let j_vib_at_max_freq_best = j_of(&mf.placement)?;
+            let j_vib_at_max_freq_best = j_of(&mf.placement).ok();
             let j_vib_at_rule = match (&rule, rule_feasible) {
                 (Some(r), true) => j_of(r).ok(),
                 _ => None,
@@ -186,19 +188,22 @@ pub fn sensitivity(
                 j_vib_best: jv,
                 j_vib_at_max_freq_best,
                 j_vib_at_rule,
-                j_vib_best_shift_m: 0.0,
+                j_vib_best_shift_m: None,
                 max_freq_best_shift_m: 0.0,
             })
         })
         .collect::<Result<_>>()?;
     let (j0, m0) = (
-        rows[0].j_vib_best.placement.clone(),
+        rows[0].j_vib_best.as_ref().map(|p| p.placement.clone()),
         rows[0].max_freq_best.placement.clone(),
     );
     Ok(rows
         .into_iter()
         .map(|mut r| {
-            r.j_vib_best_shift_m = distance(&r.j_vib_best.placement, &j0);
+            r.j_vib_best_shift_m = match (&r.j_vib_best, &j0) {
+                (Some(p), Some(q)) => Some(distance(&p.placement, q)),
+                _ => None,
+            };
             r.max_freq_best_shift_m = distance(&r.max_freq_best.placement, &m0);
             r
         })
@@ -236,12 +241,16 @@ pub fn write_csv(path: &Path, rows: &[SensitivityRow]) -> Result<()> {
             f(r.max_freq_best.placement.first().copied()),
             f(r.max_freq_best.placement.get(1).copied()),
             f(Some(r.max_freq_best.value)),
-            f(Some(r.j_vib_at_max_freq_best)),
-            f(r.j_vib_best.placement.first().copied()),
-            f(r.j_vib_best.placement.get(1).copied()),
-            f(Some(r.j_vib_best.value)),
+            f(r.j_vib_at_max_freq_best),
+            f(r.j_vib_best
+                .as_ref()
+                .and_then(|p| p.placement.first().copied())),
+            f(r.j_vib_best
+                .as_ref()
+                .and_then(|p| p.placement.get(1).copied())),
+            f(r.j_vib_best.as_ref().map(|p| p.value)),
             f(r.j_vib_at_rule),
-            f(Some(r.j_vib_best_shift_m)),
+            f(r.j_vib_best_shift_m),
             f(Some(r.max_freq_best_shift_m)),
         ]);
     }

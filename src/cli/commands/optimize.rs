@@ -20,7 +20,7 @@ use sfm_place::config::Needs;
 use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::output::Journal;
 use sfm_place::placement::{
-    optimise_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method,
+    search_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method,
     OptimiseParams, PlacementSpace, SearchObserver, Sense, REGISTRY,
 };
 use sfm_place::workflow::optimize::{
@@ -161,6 +161,20 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let ctx = Context::new(global, &args.overrides.overrides(), needs)?;
     let study = &ctx.study;
     let controller = ControllerKind::from(args.controller);
+    // The closed-loop model ignores `mesh.boundary = "hub"`: said once, and in the JSON.
+    let notes: Vec<String> = if criterion.is_closed_loop() {
+        sfm_place::workflow::boundary_note(study)
+            .into_iter()
+            .collect()
+    } else {
+        Vec::new()
+    };
+    for note in &notes {
+        eprintln!("note: {note}");
+    }
+    if criterion.is_closed_loop() {
+        ctx.closed_loop_checks(&[controller], true);
+    }
 
     // --- Check every input before anything is written. ---
     let pairs = args.pairs.unwrap_or(match study.layout.pairs() {
@@ -297,28 +311,44 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
         bar,
     };
     let t_search = Instant::now();
-    let result = optimise_observed(&space, &objective, &params, &observer)?;
+    let result = search_observed(&space, &objective, &params, &observer)?;
     let search_seconds = t_search.elapsed().as_secs_f64();
     if let Some(bar) = &observer.bar {
         bar.finish_and_clear();
     }
+    let closed_loop = criterion
+        .is_closed_loop()
+        .then(|| optimize::closed_loop_summary(&result));
+    let advice = closed_loop
+        .as_ref()
+        .filter(|c| c.none_valid)
+        .map(|c| sfm_place::sim::remedy(c.first_problem.as_deref().unwrap_or("")));
 
     // --- The best layout in detail. ---
-    let best_value = sign * result.best_value;
-    let mut ws = evaluator.workspace();
-    let mut values = vec![f64::NAN; evaluator.columns().len()];
-    evaluator
-        .evaluate(&mut ws, &result.best, &mut values, &mut [])
-        .with_context(|| format!("re-evaluating the best layout {:?}", result.best.starts()))?;
-    let frequencies_hz = values[..study.modes.count].to_vec();
-    let metrics = if criterion.is_closed_loop() {
-        Some(evaluator.metrics(&mut ws.eval, &result.best)?)
+    let best = if result.found() {
+        let mut ws = evaluator.workspace();
+        let mut values = vec![f64::NAN; evaluator.columns().len()];
+        evaluator
+            .evaluate(&mut ws, &result.best, &mut values, &mut [])
+            .with_context(|| format!("re-evaluating the best layout {:?}", result.best.starts()))?;
+        let metrics = if criterion.is_closed_loop() {
+            Some(evaluator.metrics(&mut ws.eval, &result.best)?)
+        } else {
+            None
+        };
+        Some(Best {
+            placement: result.best.starts().to_vec(),
+            value: sign * result.best_value,
+            frequencies_hz: values[..study.modes.count].to_vec(),
+            bare_frequencies_hz: evaluator.bare_frequencies().to_vec(),
+            metrics,
+        })
     } else {
         None
     };
 
     // --- Map (one or two pairs). ---
-    let map = if pairs <= 2 && map_step > 0.0 {
+    let map = if result.found() && pairs <= 2 && map_step > 0.0 {
         Some(optimize::scan(
             study,
             pairs,
@@ -351,13 +381,10 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let report = OptimizeReport {
         study: study.name.clone(),
         settings: settings.clone(),
-        best: Best {
-            placement: result.best.starts().to_vec(),
-            value: best_value,
-            frequencies_hz: frequencies_hz.clone(),
-            bare_frequencies_hz: evaluator.bare_frequencies().to_vec(),
-            metrics,
-        },
+        best,
+        closed_loop,
+        advice,
+        notes,
         counts: Counts {
             evaluations: result.evaluations(),
             failed,
@@ -394,7 +421,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     sfm_place::output::write_atomic(&ctx.out.join("optimize.json"), json.as_bytes())?;
     let mut written = vec!["optimize.json", "optimize.journal.csv"];
     #[cfg(feature = "plot")]
-    {
+    if result.found() {
         optimize::write_plots(&ctx.out, study, &settings, &result, sign, map.as_ref())?;
         written.push("optimize.png");
         if map.is_some() {
@@ -403,19 +430,70 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     }
     written.push("study.resolved.toml");
 
-    ctx.say(table(&report, study, criterion));
+    if report.best.is_some() {
+        ctx.say(table(&report, study, criterion));
+    }
     ctx.say(format!(
         "wrote {} to {}",
         written.join(", "),
         ctx.out.display()
     ));
+    outcome(&report)
+}
+
+/// Says on stderr how the closed-loop runs of the search went when some were not valid;
+/// errors with [`Error::NoValidClosedLoop`] (exit status 3, the files are written) when
+/// none was, naming what to change, and as before (exit status 1) when every evaluation
+/// of another criterion failed.
+fn outcome(report: &OptimizeReport) -> anyhow::Result<()> {
+    if let Some(c) = &report.closed_loop {
+        if c.failed + c.invalid > 0 {
+            eprintln!(
+                "warning: closed loop: {} valid, {} failed, {} outside the physical limits ([limits]) of {} evaluations; first: {}",
+                c.valid,
+                c.failed,
+                c.invalid,
+                report.counts.evaluations,
+                c.first_problem.as_deref().unwrap_or("")
+            );
+        }
+        if c.none_valid {
+            eprintln!(
+                "optimize {}: no layout can be ranked; {}",
+                report.settings.criterion,
+                report.advice.as_deref().unwrap_or("")
+            );
+            return Err(Error::NoValidClosedLoop {
+                candidates: report.counts.evaluations,
+                failed: c.failed,
+                invalid: c.invalid,
+                first: c.first_problem.clone().unwrap_or_default(),
+            }
+            .into());
+        }
+    }
+    if report.best.is_none() {
+        let first = report
+            .history
+            .iter()
+            .find_map(|e| e.error.clone())
+            .unwrap_or_default();
+        return Err(Error::Numerical(format!(
+            "optimisation: all {} evaluations failed (first error: {first})",
+            report.counts.evaluations
+        ))
+        .into());
+    }
     Ok(())
 }
 
-/// The printed summary.
+/// The printed summary (of a search with a best layout).
 fn table(r: &OptimizeReport, study: &Study, criterion: Criterion) -> String {
     use std::fmt::Write;
     let s = &r.settings;
+    let Some(best) = &r.best else {
+        return String::new();
+    };
     let mut t = String::new();
     let _ = writeln!(
         t,
@@ -434,15 +512,14 @@ fn table(r: &OptimizeReport, study: &Study, criterion: Criterion) -> String {
         "  {} evaluations ({} failed, {} distinct layouts) in {:.2} s",
         r.counts.evaluations, r.counts.failed, r.counts.distinct_layouts, r.timing.seconds
     );
-    let a: Vec<String> = r.best.placement.iter().map(|a| format!("{a:.6}")).collect();
+    let a: Vec<String> = best.placement.iter().map(|a| format!("{a:.6}")).collect();
     let _ = writeln!(t, "  best layout   a = {} m", a.join(", "));
-    let _ = writeln!(t, "  {:<13} {:.9e}", criterion.column(), r.best.value);
+    let _ = writeln!(t, "  {:<13} {:.9e}", criterion.column(), best.value);
     let _ = writeln!(t, "  mode  frequency (Hz)  bare beam (Hz)  change");
-    for (k, (f, f0)) in r
-        .best
+    for (k, (f, f0)) in best
         .frequencies_hz
         .iter()
-        .zip(&r.best.bare_frequencies_hz)
+        .zip(&best.bare_frequencies_hz)
         .enumerate()
     {
         let _ = writeln!(
@@ -454,7 +531,7 @@ fn table(r: &OptimizeReport, study: &Study, criterion: Criterion) -> String {
             100.0 * (f / f0 - 1.0)
         );
     }
-    if let Some(m) = &r.best.metrics {
+    if let Some(m) = &best.metrics {
         let _ = writeln!(
             t,
             "  closed loop ({}): J_vib {:.4e} J s, J_res {:.4e} J s, J_qs {:.4e} J s",

@@ -134,6 +134,9 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
     if let Some(note) = sfm_place::workflow::boundary_note(&ctx.study) {
         eprintln!("note: {note}");
     }
+    // The move's feasibility is among the run's warnings; the design check comes first.
+    let designs: Vec<ControllerKind> = std::iter::once(controller).chain(compare).collect();
+    ctx.closed_loop_checks(&designs, false);
     // Compute first: a failure leaves no output folder behind.
     let report = SimulationReport::run(&ctx.study, controller, compare, args.rows)
         .with_context(|| format!("simulating `{controller}`"))?;

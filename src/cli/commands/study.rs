@@ -64,6 +64,7 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
     if let Some(note) = sfm_place::workflow::boundary_note(study) {
         eprintln!("note: {note}");
     }
+    ctx.closed_loop_checks(&[sfm_place::model::ControllerKind::Composite], true);
     let plan = if args.quick {
         StudyPlan::quick(study)
     } else {
@@ -105,7 +106,6 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
     )?;
     progress.0.finish_and_clear();
     if !ctx.quiet {
-        let t = &summary.tradeoff;
         let ab = |p: &[f64]| {
             p.iter()
                 .map(|v| format!("{v:.3}"))
@@ -118,27 +118,63 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
                 ab(&r.placement)
             );
         }
-        outln!(
-            "two pairs: best max_freq {:.5} at a = ({}) m; lowest J_vib {:.4e} J s at a = ({}) m; J_vib of the max_freq optimum {:+.1} %",
-            t.max_freq_best.value,
-            ab(&t.max_freq_best.placement),
-            t.j_vib_best.value,
-            ab(&t.j_vib_best.placement),
-            t.j_vib_loss_of_max_freq_best_percent
-        );
-        if let Some(l) = t.rule_j_vib_loss_percent {
-            outln!("J_vib of the rule's layout: {l:+.1} % against the best");
+        if let Some(t) = &summary.tradeoff {
+            outln!(
+                "two pairs: best max_freq {:.5} at a = ({}) m; lowest J_vib {:.4e} J s at a = ({}) m; J_vib of the max_freq optimum {:+.1} %",
+                t.max_freq_best.value,
+                ab(&t.max_freq_best.placement),
+                t.j_vib_best.value,
+                ab(&t.j_vib_best.placement),
+                t.j_vib_loss_of_max_freq_best_percent
+            );
+            if let Some(l) = t.rule_j_vib_loss_percent {
+                outln!("J_vib of the rule's layout: {l:+.1} % against the best");
+            }
+        } else if let Some(b) = summary.two_pair.best.get("max_freq") {
+            outln!(
+                "two pairs: best max_freq {:.5} at a = ({}) m; J_vib ranks no layout",
+                b.value,
+                ab(&b.placement)
+            );
         }
         outln!(
-            "Pareto set (max_freq, J_vib): {} layout(s); with controllability: {}",
+            "Pareto set ({}): {} layout(s){}",
+            summary.pareto.first().map_or(String::new(), |f| f
+                .objectives
+                .iter()
+                .map(|o| o.0.clone())
+                .collect::<Vec<_>>()
+                .join(", ")),
             summary.pareto.first().map_or(0, |f| f.layouts.len()),
-            summary.pareto.get(1).map_or(0, |f| f.layouts.len())
+            summary.pareto.get(1).map_or(String::new(), |f| format!(
+                "; with controllability: {}",
+                f.layouts.len()
+            ))
         );
         outln!(
             "done in {:.1} s; report: {}",
             summary.wall_s,
             ctx.out.join("report.html").display()
         );
+    }
+    // The stages that could not rank: said on stderr (also with --quiet), exit status 3.
+    for n in &summary.not_ranked {
+        eprintln!(
+            "warning: {}: no valid closed-loop run ({}); {}",
+            n.stage, n.reason, n.advice
+        );
+    }
+    if let Some(first) = summary.not_ranked.first() {
+        return Err(sfm_place::Error::StagesNotRanked {
+            stages: summary
+                .not_ranked
+                .iter()
+                .map(|n| n.stage.clone())
+                .collect::<Vec<_>>()
+                .join(", "),
+            first: format!("{}; {}", first.reason, first.advice),
+        }
+        .into());
     }
     Ok(())
 }

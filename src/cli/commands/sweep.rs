@@ -157,6 +157,14 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     let closed_loop = args.criteria.iter().any(|c| c.is_closed_loop());
     let ctx = Context::new(global, &overrides, Needs::for_criteria(closed_loop))?;
     let study = &ctx.study;
+    // The closed-loop columns ignore `mesh.boundary = "hub"`: said once, and in sweep.json.
+    let note = sfm_place::workflow::boundary_note(study).filter(|_| closed_loop);
+    if let Some(n) = &note {
+        eprintln!("note: {n}");
+    }
+    if closed_loop {
+        ctx.closed_loop_checks(&[args.controller.into()], true);
+    }
     // Check everything before writing anything: bad input leaves no output behind.
     let request = SweepRequest {
         pairs: args.pairs,
@@ -248,6 +256,11 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         }
         Err(e) => return Err(e.into()),
     };
+    let mut summary = summary;
+    if let Some(n) = note {
+        summary.report.notes.push(n);
+        summary.report.write(&summary.json_path)?;
+    }
     let plots = write_sweep_plots(&summary, &ctx.out, args.svg)?;
     if !ctx.quiet {
         print_summary(&summary);

@@ -56,6 +56,12 @@ impl OptimiseResult {
     pub fn evaluations(&self) -> usize {
         self.history.len()
     }
+
+    /// True when some evaluation succeeded (a finite `best_value`). The result of
+    /// [`search_observed`] may have none; that of [`optimise`] always has one.
+    pub fn found(&self) -> bool {
+        self.best_value.is_finite()
+    }
 }
 
 /// Minimises `objective` over the feasible layouts of `space` (see the module docs).
@@ -95,6 +101,35 @@ where
 /// (see [`SearchObserver`]). The result does not depend on the observer as long as its
 /// cached values are the objective's.
 pub fn optimise_observed<F>(
+    space: &PlacementSpace,
+    objective: &F,
+    params: &OptimiseParams,
+    observer: &dyn SearchObserver,
+) -> Result<OptimiseResult>
+where
+    F: Fn(&Layout) -> Result<f64> + Sync,
+{
+    let result = search_observed(space, objective, params, observer)?;
+    if !result.found() {
+        let first = result
+            .history
+            .iter()
+            .find_map(|e| e.error.clone())
+            .unwrap_or_default();
+        return Err(Error::Numerical(format!(
+            "optimisation: all {} evaluations failed (first error: {first})",
+            result.history.len()
+        )));
+    }
+    Ok(result)
+}
+
+/// [`optimise_observed`] that also returns a search in which every evaluation failed:
+/// then [`OptimiseResult::found`] is false, `best_value` is `+∞` and `best` is the first
+/// evaluated layout, so a caller can still report the whole history.
+///
+/// Errors: as [`optimise`], except for the case of no successful evaluation.
+pub fn search_observed<F>(
     space: &PlacementSpace,
     objective: &F,
     params: &OptimiseParams,
@@ -155,15 +190,14 @@ fn finish(runs: Vec<(usize, Vec<Evaluation>)>) -> Result<OptimiseResult> {
         }
         start_best.push(run_best);
     }
-    let Some((best_value, best)) = best else {
-        let first = history
-            .iter()
-            .find_map(|e| e.error.clone())
-            .unwrap_or_default();
-        return Err(Error::Numerical(format!(
-            "optimisation: all {} evaluations failed (first error: {first})",
-            history.len()
-        )));
+    let (best_value, best) = match best {
+        Some(b) => b,
+        None => {
+            let first = history.first().map(|e| e.layout.clone()).ok_or_else(|| {
+                Error::Numerical("optimisation: the search evaluated no layout".into())
+            })?;
+            (f64::INFINITY, first)
+        }
     };
     Ok(OptimiseResult {
         best,

@@ -62,7 +62,7 @@ mod params;
 mod space;
 mod start;
 
-pub use engine::{optimise, optimise_observed, Evaluation, OptimiseResult};
+pub use engine::{optimise, optimise_observed, search_observed, Evaluation, OptimiseResult};
 pub use observer::{NoObserver, SearchObserver};
 pub use params::{Method, OptimiseParams};
 pub use space::PlacementSpace;

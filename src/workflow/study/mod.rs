@@ -38,10 +38,15 @@ use crate::error::{Error, Result};
 use crate::model::{ControllerKind, Layout, Study};
 use crate::output::{
     create_output_dir, run_sweep, write_atomic, CsvTable, SweepOptions, SweepSummary,
+    REJECTED_EXAMPLES,
 };
-use crate::placement::{CriteriaEvaluator, Criterion, Grid, Sense, SweepSpec, SweepTable};
+use crate::placement::{
+    check_loop, CriteriaEvaluator, Criterion, Grid, Sense, SweepSpec, SweepTable,
+    CLOSED_LOOP_FAILED_PREFIX, INVALID_PREFIX,
+};
+use crate::sim::remedy;
 use crate::workflow::sensitivity::sensitivity;
-use crate::workflow::{evaluate, EvalWorkspace};
+use crate::workflow::{evaluate_checked, EvalWorkspace};
 use crate::workflow::{FrequencyMethod, ModesReport};
 use crate::workflow::{SimulationReport, MAX_ROWS};
 
@@ -52,14 +57,50 @@ mod pareto_front;
 
 pub(crate) use crate::output::{distance, find_row};
 pub use crate::output::{
-    ClosedLoopRun, FrontPoint, ModesSummary, OnePairSummary, OptimiseSummary, Parameters,
-    ParetoFront, Point, Software, StudyPlan, StudySummary, Tradeoff, TwoPairSummary,
+    ClosedLoopRun, FrontPoint, ModesSummary, NotRanked, OnePairSummary, OptimiseSummary,
+    Parameters, ParetoFront, Point, Rejected, Software, StudyPlan, StudySummary, Tradeoff,
+    TwoPairSummary,
 };
+
+/// The rejected closed-loop rows of a sweep table (status `closed loop failed: …` or
+/// `invalid: …`), or `None` when there are none.
+fn rejected_rows(stage: &str, controller: ControllerKind, table: &SweepTable) -> Option<Rejected> {
+    let bad: Vec<usize> = (0..table.rows())
+        .filter(|&r| {
+            let st = table.status[r].as_str();
+            st.starts_with(CLOSED_LOOP_FAILED_PREFIX) || st.starts_with(INVALID_PREFIX)
+        })
+        .collect();
+    (!bad.is_empty()).then(|| Rejected {
+        stage: stage.to_string(),
+        controller: controller.to_string(),
+        rejected: bad.len(),
+        of: table.rows(),
+        examples: bad
+            .iter()
+            .take(REJECTED_EXAMPLES)
+            .map(|&r| (table.start(r).to_vec(), table.status[r].clone()))
+            .collect(),
+    })
+}
+
+/// The stage note of a sweep whose every closed-loop row was rejected.
+fn sweep_not_ranked(stage: &str, summary: &SweepSummary) -> Option<NotRanked> {
+    let c = summary.report.closed_loop.as_ref()?;
+    c.none_valid.then(|| {
+        let reason = c.first_problem.clone().unwrap_or_default();
+        NotRanked {
+            stage: format!("{stage}: J_vib, J_res"),
+            advice: remedy(&reason),
+            reason,
+        }
+    })
+}
 pub use correlation::spearman;
 use evaluators::WithControllability;
 pub(crate) use evaluators::{damped, Counted};
 pub(crate) use grid_search::grid_search;
-use pareto_front::{best_points, front, ok_rows, row_values};
+use pareto_front::{best_points, front, front_of_finite, ok_rows, row_values};
 
 /// The summary's parameters of `study` under `plan`.
 fn parameters_of(study: &Study, plan: &StudyPlan) -> Parameters {
@@ -201,19 +242,29 @@ fn layout_name(names: &[String]) -> String {
     parts.join(" = ")
 }
 
-/// The metrics of `controller` at `layout` with the study's settings.
+/// The metrics of `controller` at `layout` with the study's settings, with the reason
+/// when the run may not be ranked (unstable loop, outside `[limits]`); `Err` with the
+/// status when the run has no metrics (the design or the run failed).
 fn closed_loop(
     study: &Study,
     label: &str,
     layout: &Layout,
     controller: ControllerKind,
-) -> Result<ClosedLoopRun> {
-    let metrics = evaluate(study, layout, controller, &mut EvalWorkspace::new())?;
+) -> std::result::Result<ClosedLoopRun, String> {
+    let (metrics, validity) =
+        evaluate_checked(study, layout, controller, &mut EvalWorkspace::new())
+            .map_err(|e| format!("{CLOSED_LOOP_FAILED_PREFIX}{e}"))?;
+    let rejected = match check_loop(&metrics) {
+        Err(e) => Some(format!("{CLOSED_LOOP_FAILED_PREFIX}{e}")),
+        Ok(()) if !validity.valid => Some(format!("{INVALID_PREFIX}{}", validity.summary())),
+        Ok(()) => None,
+    };
     Ok(ClosedLoopRun {
         layout: label.to_string(),
         placement: layout.starts().to_vec(),
         controller: controller.to_string(),
         metrics,
+        rejected,
     })
 }
 
@@ -265,9 +316,14 @@ fn plot_sweep_files(summary: &SweepSummary, dir: &Path) -> Result<()> {
 /// the summary also written to `summary.json`; `report.md` and `report.html` are written
 /// from it.
 ///
+/// A stage without any valid closed-loop run does not stop the study: its closed-loop
+/// results are left out (`tradeoff` is `None`, a closed-loop criterion has no optimiser
+/// row, a run without metrics is not in `closed_loop`), the stage is listed in
+/// `not_ranked` with its cause and advice, and the rejected candidates in `rejected`.
+///
 /// Errors: bad study values for a stage (e.g. a layout that does not fit), I/O, and
-/// numerical failures of a whole stage (single failed layouts of a sweep are recorded in
-/// its CSV and skipped).
+/// numerical failures of a whole frequency stage (single failed layouts of a sweep are
+/// recorded in its CSV and skipped).
 pub fn run_study(
     study: &Study,
     opts: &StudyOptions,
@@ -277,6 +333,8 @@ pub fn run_study(
     let plan = &opts.plan;
     let out = &opts.out_dir;
     let mut stage_seconds = Vec::new();
+    let mut not_ranked: Vec<NotRanked> = Vec::new();
+    let mut rejected: Vec<Rejected> = Vec::new();
     let mut stage_clock = Instant::now();
     let mut lap = |name: &str, list: &mut Vec<(String, f64)>| {
         list.push((name.to_string(), stage_clock.elapsed().as_secs_f64()));
@@ -350,6 +408,12 @@ pub fn run_study(
         &sweep_opts(one_dir.clone()),
     )?;
     plot_sweep_files(&one, &one_dir)?;
+    rejected.extend(rejected_rows(
+        "one-pair sweep",
+        ControllerKind::Composite,
+        &one.table,
+    ));
+    not_ranked.extend(sweep_not_ranked("one-pair sweep", &one));
     let one_pair = OnePairSummary {
         step_m: plan.one_pair_step_m,
         rows: one.report.rows,
@@ -373,6 +437,12 @@ pub fn run_study(
         &sweep_opts(two_dir.clone()),
     )?;
     plot_sweep_files(&two, &two_dir)?;
+    rejected.extend(rejected_rows(
+        "two-pair sweep",
+        ControllerKind::Composite,
+        &two.table,
+    ));
+    not_ranked.extend(sweep_not_ranked("two-pair sweep", &two));
     let table = &two.table;
     // Every mode of the study against J_vib, then the criteria among themselves.
     let mode_columns: Vec<String> = (1..=study.modes.count)
@@ -420,29 +490,52 @@ pub fn run_study(
         rank_correlation,
         named,
     };
-    let pareto = vec![
-        front(table, &[("max_freq", Sense::Max), ("j_vib", Sense::Min)])?,
-        front(
+    let closed_loop_ranks = ok_rows(table, &["j_vib"])?.0.len() > 0;
+    let pareto = if closed_loop_ranks {
+        vec![
+            front(table, &[("max_freq", Sense::Max), ("j_vib", Sense::Min)])?,
+            front(
+                table,
+                &[
+                    ("max_freq", Sense::Max),
+                    ("j_vib", Sense::Min),
+                    ("controllability", Sense::Max),
+                ],
+            )?,
+        ]
+    } else {
+        // Over what exists: the frequency criterion against controllability, on the rows
+        // whose frequency columns are kept.
+        vec![front_of_finite(
             table,
-            &[
-                ("max_freq", Sense::Max),
-                ("j_vib", Sense::Min),
-                ("controllability", Sense::Max),
-            ],
-        )?,
-    ];
-    let tradeoff = tradeoff(table, &two_pair)?;
-    write_pareto_csv(&out.join("pareto.csv"), &pareto[1])?;
+            &[("max_freq", Sense::Max), ("controllability", Sense::Max)],
+        )?]
+    };
+    let tradeoff = match tradeoff(table, &two_pair) {
+        Ok(t) => Some(t),
+        Err(e) => {
+            let reason = e.to_string();
+            not_ranked.push(NotRanked {
+                stage: "two-pair sweep: trade-off of max_freq against J_vib".into(),
+                advice: remedy(&reason),
+                reason,
+            });
+            None
+        }
+    };
+    write_pareto_csv(&out.join("pareto.csv"), pareto.last().expect("a front"))?;
     #[cfg(feature = "plot")]
-    crate::plot::report::plot_pareto(
-        &out.join("pareto.png"),
-        table,
-        &pareto[0],
-        &[
-            ("study layout", study.layout.starts().to_vec()),
-            ("placement rule", rule_layout.clone().unwrap_or_default()),
-        ],
-    )?;
+    if closed_loop_ranks {
+        crate::plot::report::plot_pareto(
+            &out.join("pareto.png"),
+            table,
+            &pareto[0],
+            &[
+                ("study layout", study.layout.starts().to_vec()),
+                ("placement rule", rule_layout.clone().unwrap_or_default()),
+            ],
+        )?;
+    }
     lap("two-pair sweep", &mut stage_seconds);
 
     // 4. The optimisers under every criterion.
@@ -451,9 +544,21 @@ pub fn run_study(
     progress.stage(4, STAGES, "optimisers", per * Criterion::ALL.len() as u64);
     let mut optimised = Vec::new();
     for c in Criterion::ALL {
-        let mut s = run_optimise(study, plan, c, progress)?;
-        s.grid_best = two_pair.best.get(c.column()).cloned();
-        optimised.push(s);
+        match run_optimise(study, plan, c, progress) {
+            Ok(mut s) => {
+                s.grid_best = two_pair.best.get(c.column()).cloned();
+                optimised.push(s);
+            }
+            Err(e) if c.is_closed_loop() => {
+                let reason = e.to_string();
+                not_ranked.push(NotRanked {
+                    stage: format!("optimisers: {c}"),
+                    advice: remedy(&reason),
+                    reason,
+                });
+            }
+            Err(e) => return Err(e),
+        }
     }
     write_optimise_csv(&out.join("optimize.csv"), &optimised)?;
     lap("optimisers", &mut stage_seconds);
@@ -491,14 +596,50 @@ pub fn run_study(
         })
         .collect();
     progress.stage(5, STAGES, "closed-loop runs", jobs.len() as u64);
-    let closed_loop: Vec<ClosedLoopRun> = jobs
+    let outcomes: Vec<std::result::Result<ClosedLoopRun, String>> = jobs
         .par_iter()
         .map(|(n, p, c)| {
             let r = closed_loop(study, n, &Layout::new(p.clone()), *c);
             progress.advance(1);
             r
         })
-        .collect::<Result<_>>()?;
+        .collect();
+    let mut closed_loop = Vec::new();
+    for ctrl in [ControllerKind::Composite, ControllerKind::Smc] {
+        let mut bad = Vec::new();
+        let mut of = 0;
+        for ((_, p, c), r) in jobs.iter().zip(&outcomes) {
+            if *c != ctrl {
+                continue;
+            }
+            of += 1;
+            match r {
+                Ok(run) => {
+                    if let Some(why) = &run.rejected {
+                        bad.push((p.clone(), why.clone()));
+                    }
+                }
+                Err(why) => bad.push((p.clone(), why.clone())),
+            }
+        }
+        if !bad.is_empty() {
+            if bad.len() == of {
+                not_ranked.push(NotRanked {
+                    stage: format!("closed-loop runs: {ctrl}"),
+                    advice: remedy(&bad[0].1),
+                    reason: bad[0].1.clone(),
+                });
+            }
+            rejected.push(Rejected {
+                stage: "closed-loop runs".into(),
+                controller: ctrl.to_string(),
+                rejected: bad.len(),
+                of,
+                examples: bad.into_iter().take(REJECTED_EXAMPLES).collect(),
+            });
+        }
+    }
+    closed_loop.extend(outcomes.into_iter().filter_map(|r| r.ok()));
     write_closed_loop_csv(&out.join("closed_loop.csv"), &closed_loop)?;
     // The time history at the vibration-energy optimum, composite against SMC, drawn by
     // the `simulate` command's figure.
@@ -510,20 +651,47 @@ pub fn run_study(
         layout: Layout::new(optimum.1.clone()),
         ..study.clone()
     };
-    let sim = SimulationReport::run(
+    match SimulationReport::run(
         &at_optimum,
         ControllerKind::Composite,
         Some(ControllerKind::Smc),
         MAX_ROWS,
-    )?;
-    #[cfg(feature = "plot")]
-    crate::plot::simulate::plot(&sim, &out.join("simulation.png"))?;
-    #[cfg(not(feature = "plot"))]
-    let _ = sim;
+    ) {
+        Ok(sim) => {
+            #[cfg(feature = "plot")]
+            crate::plot::simulate::plot(&sim, &out.join("simulation.png"))?;
+            #[cfg(not(feature = "plot"))]
+            let _ = sim;
+        }
+        Err(e) => {
+            let reason = format!("{CLOSED_LOOP_FAILED_PREFIX}{e}");
+            not_ranked.push(NotRanked {
+                stage: "closed-loop runs: simulation.png".into(),
+                advice: remedy(&reason),
+                reason,
+            });
+        }
+    }
     lap("closed-loop runs", &mut stage_seconds);
 
     // 6. Sensitivity of the chosen layouts.
     let sens = sensitivity(study, plan, progress)?;
+    if let Some(r) = sens.iter().find(|r| r.j_vib_best.is_none()) {
+        let reason = format!(
+            "variant `{}` (and {} more): no valid closed-loop run for the J_vib optimum",
+            r.variant,
+            sens.iter().filter(|r| r.j_vib_best.is_none()).count() - 1
+        );
+        not_ranked.push(NotRanked {
+            stage: "sensitivity: J_vib".into(),
+            advice: remedy(
+                not_ranked
+                    .first()
+                    .map_or(reason.as_str(), |n| n.reason.as_str()),
+            ),
+            reason,
+        });
+    }
     crate::workflow::sensitivity::write_csv(&out.join("sensitivity.csv"), &sens)?;
     lap("sensitivity", &mut stage_seconds);
 
@@ -549,6 +717,8 @@ pub fn run_study(
         optimise: optimised,
         closed_loop,
         sensitivity: sens,
+        not_ranked,
+        rejected,
     };
     let json = serde_json::to_string_pretty(&summary)
         .map_err(|e| Error::Numerical(format!("summary does not serialise: {e}")))?;

@@ -30,6 +30,30 @@ pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize
     Ok((rows, values))
 }
 
+/// Rows of `table` whose `columns` are all finite whatever their status (a row whose
+/// closed-loop run failed keeps its frequency and controllability columns), with the
+/// values of `columns`.
+fn finite_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
+    let idx: Vec<usize> = columns
+        .iter()
+        .map(|c| {
+            table
+                .column(c)
+                .ok_or_else(|| Error::Numerical(format!("sweep has no column `{c}`")))
+        })
+        .collect::<Result<_>>()?;
+    let mut rows = Vec::new();
+    let mut values = Vec::new();
+    for r in 0..table.rows() {
+        let v: Vec<f64> = idx.iter().map(|&c| table.value(r, c)).collect();
+        if v.iter().all(|x| x.is_finite()) {
+            rows.push(r);
+            values.push(v);
+        }
+    }
+    Ok((rows, values))
+}
+
 pub(super) fn row_values(table: &SweepTable, r: usize) -> BTreeMap<String, f64> {
     table
         .columns
@@ -57,11 +81,29 @@ pub(super) fn best_points(summary: &SweepSummary) -> BTreeMap<String, Point> {
         .collect()
 }
 
-/// Pareto sets of the two-pair table over `objectives` (columns with their senses).
+/// Pareto sets of the two-pair table over `objectives` (columns with their senses), on
+/// its `ok` rows.
 pub(super) fn front(table: &SweepTable, objectives: &[(&str, Sense)]) -> Result<ParetoFront> {
     let names: Vec<&str> = objectives.iter().map(|o| o.0).collect();
+    front_over(table, objectives, ok_rows(table, &names)?)
+}
+
+/// [`front`] over the rows whose `objectives` are finite, whatever their status (for
+/// frequency columns when no closed-loop run is valid).
+pub(super) fn front_of_finite(
+    table: &SweepTable,
+    objectives: &[(&str, Sense)],
+) -> Result<ParetoFront> {
+    let names: Vec<&str> = objectives.iter().map(|o| o.0).collect();
+    front_over(table, objectives, finite_rows(table, &names)?)
+}
+
+fn front_over(
+    table: &SweepTable,
+    objectives: &[(&str, Sense)],
+    (rows, values): (Vec<usize>, Vec<Vec<f64>>),
+) -> Result<ParetoFront> {
     let senses: Vec<Sense> = objectives.iter().map(|o| o.1).collect();
-    let (rows, values) = ok_rows(table, &names)?;
     let mut on = pareto_front(&values, &senses);
     let first = |i: usize| values[i][0];
     on.sort_by(|&a, &b| match senses[0] {
