@@ -1226,12 +1226,13 @@ fn reload_comparison_captures_errors() {
 // ---------------------------------------------------------------------------------------------
 // The battery
 
-/// Every cheap command on 17 arms, `study --quick` on two of them (the short stiff arm with
-/// five modes and the hub boundary, the long floppy arm with the heavy tip).
+/// Every cheap command on 17 arms, `study --quick` on one of them (the short stiff arm with
+/// five modes and the hub boundary). The long floppy arm's study (heavy tip) is in the
+/// large variant: it alone takes over 400 s on a loaded two-core machine.
 #[test]
 fn battery_every_command_on_sensible_arms_works() {
     let arms = battery_arms();
-    let study_on = [14, 15];
+    let study_on = [14];
     battery(&arms, &study_on);
 }
 
@@ -1242,7 +1243,9 @@ fn battery_every_command_on_sensible_arms_works() {
 fn battery_large_works() {
     let mut arms = generate(4242, 40);
     arms.extend(battery_arms());
-    let study_on: Vec<usize> = (0..arms.len()).step_by(4).collect();
+    let mut study_on: Vec<usize> = (0..arms.len()).step_by(4).collect();
+    // The long floppy arm (index 15 of the main battery's arms).
+    study_on.push(40 + 15);
     battery(&arms, &study_on);
 }
 

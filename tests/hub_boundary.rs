@@ -189,12 +189,11 @@ fn hub_boundary_note_in_closed_loop_commands_works() {
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let stderr = String::from_utf8_lossy(&o.stderr).to_string();
-        let json = |name: &str| -> serde_json::Value {
-            serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join(name)).unwrap())
-                .unwrap()
-        };
-        (stderr, json)
+        String::from_utf8_lossy(&o.stderr).to_string()
+    };
+    let json = |out: &str, name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join(out).join(name)).unwrap())
+            .unwrap()
     };
     let in_list = |v: &serde_json::Value| {
         v.as_array().is_some_and(|a| {
@@ -204,20 +203,20 @@ fn hub_boundary_note_in_closed_loop_commands_works() {
                 == 1
         })
     };
-    let (err, json) = run("sim", &["simulate"]);
+    let err = run("sim", &["simulate"]);
     assert_eq!(err.matches(note).count(), 1, "{err}");
-    assert!(in_list(&json("simulation.json")["warnings"]));
+    assert!(in_list(&json("sim", "simulation.json")["warnings"]));
     let sweep = ["sweep", "--pairs", "1", "--step", "0.1"];
-    let (err, json) = run(
+    let err = run(
         "sw",
         &[&sweep[..], &["--criteria", "residual-vibration"]].concat(),
     );
     assert_eq!(err.matches(note).count(), 1, "{err}");
-    assert!(in_list(&json("sweep.json")["notes"]));
-    let (err, json) = run("fq", &[&sweep[..], &["--criteria", "max-freq"]].concat());
+    assert!(in_list(&json("sw", "sweep.json")["notes"]));
+    let err = run("fq", &[&sweep[..], &["--criteria", "max-freq"]].concat());
     assert_eq!(err.matches(note).count(), 0, "{err}");
-    assert!(json("sweep.json").get("notes").is_none());
-    let (err, json) = run(
+    assert!(json("fq", "sweep.json").get("notes").is_none());
+    let err = run(
         "op",
         &[
             "optimize",
@@ -234,5 +233,5 @@ fn hub_boundary_note_in_closed_loop_commands_works() {
         ],
     );
     assert_eq!(err.matches(note).count(), 1, "{err}");
-    assert!(in_list(&json("optimize.json")["notes"]));
+    assert!(in_list(&json("op", "optimize.json")["notes"]));
 }

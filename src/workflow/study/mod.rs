@@ -490,7 +490,7 @@ pub fn run_study(
         rank_correlation,
         named,
     };
-    let closed_loop_ranks = ok_rows(table, &["j_vib"])?.0.len() > 0;
+    let closed_loop_ranks = !ok_rows(table, &["j_vib"])?.0.is_empty();
     let pareto = if closed_loop_ranks {
         vec![
             front(table, &[("max_freq", Sense::Max), ("j_vib", Sense::Min)])?,
