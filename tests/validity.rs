@@ -209,8 +209,8 @@ fn strain_formula_matches_static_cantilever_works() {
 }
 
 /// The heavy steel arm of `studies/steel-long.toml` with the default move (1 rad in
-/// 0.5 s instead of 1.5 s): the move passes the rigid-torque check, but every run is
-/// outside the limits (peak tracking error, patch strain).
+/// 0.5 s instead of 1.5 s): its rigid torque is 103 % of the torque limit (flagged, the
+/// advice is t_end ≥ 0.718 s), and every run is outside the limits (peak tracking error).
 const HEAVY: &str = "name = \"heavy\"\n[beam]\nlength = 0.8\nwidth = 0.035\nthickness = 0.003\n\
 density = 7850.0\nyoungs_modulus = 200e9\n[hub]\ninertia = 5e-3\n[tip]\nmass = 0.1\n\
 [placement]\npairs = [0.0, 0.4]\n[modes]\ncount = 3\n[simulation]\nduration = 4.0\n";
