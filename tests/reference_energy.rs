@@ -9,20 +9,30 @@
 use sfm_place::dynamics::ReducedModel;
 use sfm_place::sim::{PlantRhs, Rk4};
 
-/// Integrates the free arm and returns (max relative energy drift, final state).
+/// Integrates the free arm at the RK4 step 1e-4 s and returns (max relative energy
+/// drift, final state, energy removed by the lock).
 pub fn drift(model: &ReducedModel, brake_at: Option<usize>) -> (f64, Vec<f64>, f64) {
+    drift_at(model, brake_at, 1e-4, 30_000)
+}
+
+/// [`drift`] at the step `h` for `steps` steps.
+pub fn drift_at(
+    model: &ReducedModel,
+    brake_at: Option<usize>,
+    h: f64,
+    steps: usize,
+) -> (f64, Vec<f64>, f64) {
     let n = model.modes();
     let mut x = vec![0.0; 2 * n + 2];
     x[1] = 0.001;
     x[n + 1] = 0.5;
     let u = vec![0.0; model.pairs()];
     let mut rk = Rk4::new(x.len());
-    let h = 1e-4;
     let mut e0 = model.energy(&x);
     let mut worst: f64 = 0.0;
     let mut removed = 0.0;
     let mut braked = false;
-    for k in 0..30_000 {
+    for k in 0..steps {
         if brake_at == Some(k) {
             let before = model.energy(&x);
             // Independent value of the removed energy: ½ θ'⁻² (J_0 + qᵀq − |m_θq|²).
@@ -98,4 +108,43 @@ fn free_arm_conserves_energy_with_etdrk4_works() {
     println!("hand-made model, ETDRK4 h = 5e-4 s: max relative energy drift = {worst:.3e}");
     assert!(worst < 1e-6, "drift {worst:e}");
     assert!(x[0].abs() > 0.1);
+}
+
+/// The same free motion at the default closed-loop step: one control period
+/// (`simulation.step` unset, 5e-4 s at 2 kHz; `RunSettings::rk4_substeps` refines it only
+/// beyond `ω_f h = 0.5`, and both models here have ω_f T_c ≈ 0.17 … 0.24), 6000 steps over
+/// 3 s, free and locked at 1 s. RK4 damps an undamped oscillator by `(ω h)⁶/144` in
+/// amplitude per step, so the energy of the fastest mode decays by at most
+/// `N (ω_f h)⁶/72` relative over N steps; that bound is asserted. It is far above the
+/// 1e-6 of the fine step (the drift grows as h⁵: measured 1.2e-4 on the hand-made model
+/// against 3.9e-8 at 1e-4 s): the default step is for the controlled, damped closed
+/// loop, whose metrics it gets to 1e-5 (tests/integrator_accuracy.rs); free undamped
+/// runs that must conserve energy to 1e-6 set `simulation.step = 1e-4`.
+#[test]
+fn free_arm_energy_at_default_step_works() {
+    use sfm_place::model::{SimulationSettings, Study};
+    use sfm_place::sim::{fastest_frequency, plant_model, EvalWorkspace, RunSettings};
+    let study = Study::default();
+    let settings = RunSettings::from_study(&study);
+    let tc = 1.0 / study.simulation.control_rate;
+    assert!((study.simulation.step - SimulationSettings::default_step(2000.0)).abs() < 1e-20);
+    let reference = plant_model(&study, &study.layout, &mut EvalWorkspace::new().solver).unwrap();
+    for (name, model) in [
+        ("hand-made", ReducedModel::hand_made()),
+        ("reference arm", reference),
+    ] {
+        let sub = settings.rk4_substeps(&model).unwrap();
+        let wh = fastest_frequency(&model) * tc;
+        assert_eq!(sub, 1, "{name}: ω_f T_c = {wh}");
+        let steps = 6000;
+        let bound = steps as f64 * wh.powi(6) / 72.0;
+        for brake_at in [None, Some(steps / 3)] {
+            let (worst, x, _) = drift_at(&model, brake_at, tc, steps);
+            println!(
+                "{name}, h = {tc:e} s (ω_f h = {wh:.3}), brake {brake_at:?}: max relative energy drift {worst:.3e} (bound {bound:.1e})"
+            );
+            assert!(worst < bound, "{name}: drift {worst:e}");
+            assert!(x[0].abs() > 0.1);
+        }
+    }
 }

@@ -40,6 +40,9 @@ pub use integrator::{Rhs, Rk4};
 pub use metrics::{Metrics, TimeHistory};
 pub use output_feedback::{EstimationError, OutputFeedback};
 pub use sensors::{NoiseSource, SensorBank};
-pub use simulation::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
+pub use simulation::{
+    fastest_frequency, Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD,
+    RK4_MAX_OMEGA_STEP,
+};
 pub use system::PlantRhs;
 pub use validity::{Check, MoveCheck, RunExtremes, StrainProbes, Validity};

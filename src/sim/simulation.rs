@@ -190,7 +190,8 @@ impl RunSettings {
     }
 
     /// Largest integrator sub-step (s): [`RunSettings::step`] for RK4, the period over
-    /// `per_period` for ETDRK4.
+    /// `per_period` for ETDRK4. The run on a plant may use a shorter RK4 step
+    /// ([`RunSettings::rk4_substeps`]).
     pub fn max_step(&self) -> f64 {
         match self.integration {
             Integration::Rk4 => self.step,
@@ -198,13 +199,28 @@ impl RunSettings {
         }
     }
 
+    /// RK4 steps per control period on `plant`: those of [`RunSettings::substeps`], more
+    /// if needed so that `ω_f h ≤` [`RK4_MAX_OMEGA_STEP`] for the plant's fastest
+    /// frequency `ω_f` ([`fastest_frequency`]). `Err` as [`RunSettings::substeps`].
+    pub fn rk4_substeps(&self, plant: &ReducedModel) -> Result<usize> {
+        let n = self.substeps()?;
+        let need = (fastest_frequency(plant) * self.period() / RK4_MAX_OMEGA_STEP - 1e-9)
+            .ceil()
+            .max(1.0);
+        Ok(if need.is_finite() {
+            n.max(need as usize)
+        } else {
+            n
+        })
+    }
+
     /// Equal sub-steps `(count, length)` covering `[ta, tb]` with lengths at most
-    /// [`RunSettings::max_step`]; `None` for an empty interval.
-    pub(crate) fn segment_steps(&self, ta: f64, tb: f64) -> Option<(usize, f64)> {
+    /// `max_step`; `None` for an empty interval.
+    pub(crate) fn segment_steps(&self, ta: f64, tb: f64, max_step: f64) -> Option<(usize, f64)> {
         if tb - ta <= TIME_TOL * self.duration {
             return None;
         }
-        let steps = ((tb - ta) / self.max_step() - 1e-9).ceil().max(1.0) as usize;
+        let steps = ((tb - ta) / max_step - 1e-9).ceil().max(1.0) as usize;
         Some((steps, (tb - ta) / steps as f64))
     }
 
@@ -214,9 +230,53 @@ impl RunSettings {
     }
 }
 
+/// Largest `ω_f h` of an RK4 step, `ω_f` the plant's fastest frequency at rest
+/// ([`fastest_frequency`]): 0.5. RK4's relative phase error per step on an oscillator
+/// is `(ω h)⁴/120` (5e-4 at 0.5) and its amplitude error `(ω h)⁶/144`. On the
+/// reference arm's two-pair grid `ω_f T_c` is 0.21 … 0.27 at 2 kHz, so the default one
+/// step per period stays within the limit (J_vib, J_res within 1.2e-5 of the converged
+/// value with a contracting slow law, docs/simulation.md#accuracy-of-the-default-step);
+/// the global error grows as `(ω h)⁴`, so at the limit it is about 12 times that. A plant
+/// with more or stiffer modes gets more steps instead of an inaccurate (or, beyond
+/// `ω h ≈ 2.8`, unstable) run.
+pub const RK4_MAX_OMEGA_STEP: f64 = 0.5;
+
+/// The plant's fastest linearised frequency at rest with the hub free (rad/s): with θ
+/// eliminated from `M = [[J_0, m_θqᵀ], [m_θq, I]]` the flexible mass is
+/// `I − m mᵀ/J_0`, whose inverse is `I + m mᵀ/(J_0 − |m|²)` (Sherman–Morrison), so the
+/// squared frequencies are the eigenvalues of the symmetric `Ω² + v vᵀ`,
+/// `v = Ω m/√(J_0 − |m|²)`. The locked hub's clamped frequencies are lower (a
+/// positive rank-one term only raises eigenvalues). Infinite when `J_0 ≤ |m|²`.
+pub fn fastest_frequency(plant: &ReducedModel) -> f64 {
+    let n = plant.modes();
+    let r = plant.j0 - plant.m_theta_q.norm_squared();
+    if r <= 0.0 {
+        return f64::INFINITY;
+    }
+    let v: Vec<f64> = (0..n)
+        .map(|k| plant.omega[k] * plant.m_theta_q[k] / r.sqrt())
+        .collect();
+    let a = DMatrix::from_fn(n, n, |i, j| {
+        let d = if i == j {
+            plant.omega[i] * plant.omega[i]
+        } else {
+            0.0
+        };
+        d + v[i] * v[j]
+    });
+    a.symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(0.0, f64::max)
+        .max(0.0)
+        .sqrt()
+}
+
 /// Reusable buffers of the closed-loop simulation (no allocation in the loop once sized).
 #[derive(Debug, Clone, Default)]
 pub struct Simulator {
+    /// RK4 sub-step bound of the current run (s).
+    rk_step: f64,
     rk: Rk4,
     etd: Etdrk4,
     x: Vec<f64>,
@@ -319,7 +379,11 @@ impl Simulator {
         tb: f64,
         tr: &mut Tracker,
     ) {
-        let Some((steps, h)) = s.segment_steps(ta, tb) else {
+        let max_step = match s.integration {
+            Integration::Rk4 => self.rk_step,
+            Integration::Etdrk4 { .. } => s.max_step(),
+        };
+        let Some((steps, h)) = s.segment_steps(ta, tb, max_step) else {
             return;
         };
         let te = s.trajectory.t_end;
@@ -368,7 +432,7 @@ impl Simulator {
         let period = s.period();
         let samples = s.samples();
         let lengths = |ta: f64, tb: f64, etd: &mut Etdrk4| {
-            if let Some((_, h)) = s.segment_steps(ta, tb) {
+            if let Some((_, h)) = s.segment_steps(ta, tb, s.max_step()) {
                 let after = ta >= te - TIME_TOL * te;
                 etd.prepare(h, false);
                 if s.brake && after {
@@ -466,7 +530,7 @@ impl Simulator {
         mut history: Option<&mut TimeHistory>,
     ) -> Result<Metrics> {
         plant.validate()?;
-        let _ = s.substeps()?;
+        self.rk_step = s.period() / s.rk4_substeps(plant)? as f64;
         if let Integration::Etdrk4 { per_period: 0 } = s.integration {
             return Err(Error::invalid(
                 "simulation.integrator",
@@ -667,7 +731,7 @@ impl Simulator {
         controller.command(&obs, &mut self.cmd);
         let (tau, _) = Self::saturate(&self.cmd, &mut self.u, s, braked);
         out[..ns].copy_from_slice(&z[..ns]);
-        let steps = s.substeps().unwrap_or(1);
+        let steps = s.rk4_substeps(plant).unwrap_or(1);
         let h = s.period() / steps as f64;
         let rhs = PlantRhs {
             model: plant,
@@ -750,4 +814,40 @@ pub(crate) fn spectral_radius(a: &DMatrix<f64>) -> f64 {
         .iter()
         .map(|c| c.norm())
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fastest_frequency_works() {
+        // Independent value: the free-hub modes solve det(K − ω² M) = 0 with the full
+        // (n+1)×(n+1) mass M = [[J_0, mᵀ], [m, I]] and K = diag(0, Ω²); its largest root
+        // from the dense generalised problem, via M^{-1/2} K M^{-1/2} (M = L Lᵀ).
+        let m = ReducedModel::hand_made();
+        let n = m.modes();
+        let mass = DMatrix::from_fn(n + 1, n + 1, |i, j| match (i, j) {
+            (0, 0) => m.j0,
+            (0, k) | (k, 0) => m.m_theta_q[k - 1],
+            (i, j) if i == j => 1.0,
+            _ => 0.0,
+        });
+        let k = DMatrix::from_fn(n + 1, n + 1, |i, j| {
+            if i == j && i > 0 {
+                m.omega[i - 1] * m.omega[i - 1]
+            } else {
+                0.0
+            }
+        });
+        let l = mass.cholesky().unwrap().l();
+        let li = l.try_inverse().unwrap();
+        let a = &li * k * li.transpose();
+        let a = 0.5 * (&a + a.transpose());
+        let w2 = a.symmetric_eigenvalues().iter().copied().fold(0.0, f64::max);
+        let w = fastest_frequency(&m);
+        assert!((w - w2.sqrt()).abs() < 1e-10 * w, "{w} vs {}", w2.sqrt());
+        // Above the clamped ω_max (the hub coupling stiffens the fastest mode).
+        assert!(w >= m.omega.max());
+    }
 }

@@ -63,10 +63,26 @@ impl StrainProbes {
     /// coordinates `q` (the first [`StrainProbes::modes`] are used; missing ones are 0).
     pub fn peaks(&self, q: &[f64]) -> (f64, f64) {
         let n = self.modes.min(q.len());
+        let m = self.modes;
+        // Plain loops (the iterator chain cost ~35 instructions per row); two modes, the
+        // default plant, unrolled. The same sums in the same order as the general path.
         let peak = |rows: &[f64]| {
-            rows.chunks_exact(self.modes)
-                .map(|r| r[..n].iter().zip(q).map(|(c, q)| c * q).sum::<f64>().abs())
-                .fold(0.0, f64::max)
+            let mut best = 0.0f64;
+            if n == 2 && m == 2 {
+                let (q0, q1) = (q[0], q[1]);
+                for r in rows.chunks_exact(2) {
+                    best = best.max((r[0] * q0 + r[1] * q1).abs());
+                }
+            } else {
+                for r in rows.chunks_exact(m) {
+                    let mut v = 0.0;
+                    for (c, x) in r[..n].iter().zip(q) {
+                        v += c * x;
+                    }
+                    best = best.max(v.abs());
+                }
+            }
+            best
         };
         (peak(&self.beam), peak(&self.patch))
     }
@@ -290,6 +306,36 @@ impl CeilTo for f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The peaks against the sums written out row by row, for the unrolled two-mode path
+    /// and the general one (three modes, and two of three modes given).
+    #[test]
+    fn strain_peaks_work() {
+        let rows = |n: usize, count: usize| -> Vec<f64> {
+            (0..n * count)
+                .map(|i| ((i as f64 * 0.7548).fract() - 0.5) * 1e-3)
+                .collect()
+        };
+        for n in [2usize, 3] {
+            let (beam, patch) = (rows(n, 41), rows(n, 10));
+            let p = StrainProbes::new(n, beam.clone(), patch.clone());
+            for q in [vec![0.3, -1.2, 0.05], vec![-2.0, 0.4, 1.0], vec![0.7, 0.1]] {
+                let used = n.min(q.len());
+                let brute = |r: &[f64]| {
+                    let mut best = 0.0f64;
+                    for row in r.chunks(n) {
+                        let v: f64 = (0..used).map(|k| row[k] * q[k]).sum();
+                        best = best.max(v.abs());
+                    }
+                    best
+                };
+                let (b, pz) = p.peaks(&q);
+                assert!((b - brute(&beam)).abs() <= 1e-15 * b.max(1e-300), "{n} {q:?}");
+                assert!((pz - brute(&patch)).abs() <= 1e-15 * pz.max(1e-300));
+                assert!(b > 0.0 && pz > 0.0);
+            }
+        }
+    }
 
     /// The closed-form peak acceleration against the quintic's own acceleration sampled on
     /// 200 001 points: the sampled maximum is below the peak by O(h²) ≈ 1e-9 relative.
