@@ -1,23 +1,266 @@
-//! Accuracy of the opt-in exponential integrator (ETDRK4, two steps per control period)
-//! against the fine RK4 (1e-4 s, five steps per period) on the closed loop.
+//! Accuracy of the closed-loop integrators on the reference arm, two-pair sweep grid at
+//! 5 mm (2145 layouts), controllers `smc`, `composite` and `smc-pzt`, with and without
+//! the braked stop (`studies/paper.toml`, `studies/paper-brake.toml`: brake + Bryson LQR
+//! preset). Every reference value is computed here, none is stored.
 //!
-//! Reference arm, two-pair sweep grid at 5 mm (2145 layouts), controllers `smc`,
-//! `composite` and `smc-pzt`, with and without the braked stop (`studies/paper.toml`,
-//! `studies/paper-brake.toml`: brake + Bryson LQR preset). The reference values are
-//! computed here with the RK4 path, not stored. Measured: the switching loops amplify
-//! the integrators' small per-step differences; on the 50-row subset the worst relative
-//! differences are 5.8 % (J_vib) and 19.9 % (J_res, `smc` without brake), far above the
-//! 0.5 % a default integrator would need, which is why `etdrk4` stays opt-in. The test
-//! pins that measured level (10 % and 30 %; an absolute floor of 1e-12 J s covers rows
-//! whose J_res vanishes) so that a broken scheme (errors of order one) fails it.
+//! **The default step (one RK4 step per 2 kHz control period).** The metrics of the
+//! default slow law are ill-conditioned: its fuzzy gain reads the backward difference
+//! `s' = (s_k − s_{k−1})/T_c` (`smc.k2 = 0.025`), and on many layouts the sampled loop
+//! chatters chaotically in the boundary layer, so a perturbation of 1e-9 rad/s in θ'(0)
+//! changes J_res by up to 19 % and RK4 at 1e-4 s and at 5e-5 s differ by as much
+//! (docs/simulation.md#accuracy-of-the-default-step). No integrator can be within 0.5 %
+//! of one particular discretisation there. The bound is therefore verified on the two
+//! parts that are well posed:
+//!
+//! 1. the integrator along the default law's own trajectory: the inputs applied in the
+//!    default-step run are recorded and replayed open-loop with RK4 at T_c/10; J_vib and
+//!    J_res agree within 0.5 % (measured on the subset: 1.1e-4 J_vib, 9.4e-4 J_res, the
+//!    largest on chattering rows, whose input jumps every sample);
+//! 2. the closed loop with a contracting slow law (`smc.k2 = 0`, the same law without the
+//!    s' input): the default step against RK4 at T_c/10 (converged: the step-halving
+//!    differences fall by 16 per halving, 1.2e-5 at T_c, 8e-8 at T_c/2), within 0.5 %
+//!    and the same best layout.
+//!
+//! The ill-conditioning itself is pinned by [`default_law_is_ill_conditioned_works`].
 //!
 //! The normal suite runs a deterministic subset (every 43rd rank: 50 rows); the full grid
 //! is `#[ignore]`d (`cargo test --release --test integrator_accuracy -- --ignored`).
+//!
+//! **ETDRK4** (`simulation.integrator = "etdrk4"`, two steps per period, opt-in) is
+//! compared with the fine RK4 (1e-4 s) on the default law; its differences (5.8 % J_vib,
+//! 19.9 % J_res on the subset) are the same ill-conditioning; the test pins that level
+//! (10 % and 30 %; an absolute floor of 1e-12 J s covers rows whose J_res vanishes) so
+//! that a broken scheme (errors of order one) fails it.
 
-use sfm_place::model::{ControllerKind, IntegratorKind, Layout, LqrPreset, Study};
+use sfm_place::model::{
+    ControllerKind, IntegratorKind, KappaModel, Layout, LqrPreset, SimulationSettings, Study,
+};
 use sfm_place::placement::Grid;
-use sfm_place::sim::{Integration, RunSettings, Simulator, ETDRK4_STEPS_PER_PERIOD};
+use sfm_place::sim::{
+    Actuator, Applied, Integration, RunSettings, Saturation, Simulator, ETDRK4_STEPS_PER_PERIOD,
+};
+use sfm_place::control::Command;
 use sfm_place::workflow::{build_controller, evaluate, plant_model, EvalWorkspace};
+
+/// The accuracy bound of the default step on J_vib and J_res (relative).
+const BOUND: f64 = 5e-3;
+
+const KINDS: [ControllerKind; 3] = [
+    ControllerKind::Smc,
+    ControllerKind::Composite,
+    ControllerKind::SmcPzt,
+];
+
+/// The study of a configuration at the default step (`step` unset), with the default
+/// slow law or the contracting one (`k2 = 0`).
+fn default_step_study(brake: bool, contracting: bool) -> Study {
+    let mut s = Study::default();
+    s.arm.actuator.kappa_model = KappaModel::Paper;
+    if brake {
+        s.simulation.brake = true;
+        s.control.lqr.preset = LqrPreset::Bryson;
+    }
+    if contracting {
+        s.control.smc.k2 = 0.0;
+    }
+    assert!((s.simulation.step - 1.0 / s.simulation.control_rate).abs() < 1e-18);
+    s
+}
+
+/// The converged step: T_c/10.
+fn converged(mut s: Study) -> Study {
+    s.simulation.step = 0.1 / s.simulation.control_rate;
+    s
+}
+
+fn layouts(ranks: &[u64]) -> Vec<(u64, Layout)> {
+    let base = Study::default();
+    let grid = Grid::new(&base.arm, 0.005, 2, base.min_gap).unwrap();
+    assert_eq!(grid.count(), 2145);
+    let mut idx = [0usize; 2];
+    ranks
+        .iter()
+        .map(|&r| {
+            grid.unrank(r, &mut idx);
+            (r, Layout::new(idx.iter().map(|&i| grid.position(i)).collect()))
+        })
+        .collect()
+}
+
+fn rel(reference: f64, value: f64) -> f64 {
+    (value - reference).abs() / reference.abs().max(1e-12)
+}
+
+/// Part 2: the contracting law, default step against converged RK4, every controller and
+/// brake setting; asserts [`BOUND`] and the same best (smallest J_res) layout. Returns the
+/// worst relative J_vib, J_res differences.
+fn contracting_loop(ranks: &[u64]) -> (f64, f64) {
+    let mut ws = EvalWorkspace::new();
+    let rows = layouts(ranks);
+    let (mut wv, mut wr) = (0.0f64, 0.0f64);
+    for brake in [false, true] {
+        let fast = default_step_study(brake, true);
+        let fine = converged(fast.clone());
+        for kind in KINDS {
+            let (mut best_fine, mut best_fast) = ((f64::INFINITY, 0), (f64::INFINITY, 0));
+            for (r, layout) in &rows {
+                let a = evaluate(&fine, layout, kind, &mut ws).unwrap();
+                let b = evaluate(&fast, layout, kind, &mut ws).unwrap();
+                let (dv, dr) = (rel(a.j_vib, b.j_vib), rel(a.j_res, b.j_res));
+                assert!(
+                    dv < BOUND && dr < BOUND,
+                    "{kind:?} brake {brake} rank {r}: J_vib {} vs {}, J_res {} vs {}",
+                    a.j_vib,
+                    b.j_vib,
+                    a.j_res,
+                    b.j_res
+                );
+                (wv, wr) = (wv.max(dv), wr.max(dr));
+                if a.j_res < best_fine.0 {
+                    best_fine = (a.j_res, *r);
+                }
+                if b.j_res < best_fast.0 {
+                    best_fast = (b.j_res, *r);
+                }
+            }
+            assert_eq!(best_fine.1, best_fast.1, "{kind:?} brake {brake}: best layout");
+        }
+    }
+    println!("contracting law, default step vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}");
+    (wv, wr)
+}
+
+/// Saturation that records the applied input of every sample (`[τ, U…]` rows).
+struct Recording {
+    inner: Saturation,
+    log: Vec<f64>,
+}
+
+impl Actuator for Recording {
+    fn sample(&mut self, cmd: &Command, braked: bool, out: &mut Applied) -> bool {
+        let sat = self.inner.sample(cmd, braked, out);
+        self.log.push(out.tau);
+        self.log.extend_from_slice(&out.u);
+        sat
+    }
+}
+
+/// Applies the recorded inputs in order, whatever the controller commands.
+struct Replay<'a> {
+    log: &'a [f64],
+    k: usize,
+}
+
+impl Actuator for Replay<'_> {
+    fn sample(&mut self, _cmd: &Command, _braked: bool, out: &mut Applied) -> bool {
+        let w = 1 + out.u.len();
+        let row = &self.log[self.k * w..(self.k + 1) * w];
+        out.tau = row[0];
+        out.u.copy_from_slice(&row[1..]);
+        self.k += 1;
+        false
+    }
+}
+
+/// Part 1: the default law at the default step, its inputs replayed with RK4 at T_c/10;
+/// asserts [`BOUND`]. Returns the worst relative J_vib, J_res differences.
+fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
+    let mut ws = EvalWorkspace::new();
+    let mut sim = Simulator::new();
+    let rows = layouts(ranks);
+    let (mut wv, mut wr) = (0.0f64, 0.0f64);
+    for brake in [false, true] {
+        let st = default_step_study(brake, false);
+        let fast = RunSettings::from_study(&st);
+        let fine = RunSettings::from_study(&converged(st.clone()));
+        assert_eq!((fast.substeps().unwrap(), fine.substeps().unwrap()), (1, 10));
+        let limits = Saturation {
+            max_torque: fast.max_torque,
+            max_voltage: fast.max_voltage,
+        };
+        for kind in KINDS {
+            for (r, layout) in &rows {
+                let plant = plant_model(&st, layout, &mut ws.solver).unwrap();
+                let mut c = build_controller(kind, &st, &plant).unwrap();
+                let mut rec = Recording {
+                    inner: limits,
+                    log: Vec::new(),
+                };
+                let a = sim.run_with(&plant, c.as_mut(), &mut rec, &fast, None).unwrap();
+                assert_eq!(rec.log.len(), fast.samples() * (1 + plant.pairs()));
+                let mut replay = Replay {
+                    log: &rec.log,
+                    k: 0,
+                };
+                let b = sim
+                    .run_with(&plant, c.as_mut(), &mut replay, &fine, None)
+                    .unwrap();
+                let (dv, dr) = (rel(b.j_vib, a.j_vib), rel(b.j_res, a.j_res));
+                assert!(
+                    dv < BOUND && dr < BOUND,
+                    "{kind:?} brake {brake} rank {r}: J_vib {} vs {}, J_res {} vs {}",
+                    b.j_vib,
+                    a.j_vib,
+                    b.j_res,
+                    a.j_res
+                );
+                (wv, wr) = (wv.max(dv), wr.max(dr));
+            }
+        }
+    }
+    println!("default law replayed, default step vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}");
+    (wv, wr)
+}
+
+fn subset() -> Vec<u64> {
+    (0..50).map(|i| i * 43).collect()
+}
+
+#[test]
+fn default_step_contracting_loop_subset_works() {
+    let (v, r) = contracting_loop(&subset());
+    // Measured 1.2e-5; an order-four scheme that lost an order would be far above 1e-4.
+    assert!(v < 1e-4 && r < 1e-4, "{v:e} {r:e}");
+}
+
+#[test]
+fn default_step_replayed_inputs_subset_works() {
+    replayed_default_law(&subset());
+}
+
+#[test]
+#[ignore = "full 2145-row grid, 6 configurations (several minutes)"]
+fn default_step_full_sweep_works() {
+    let ranks: Vec<u64> = (0..2145).collect();
+    contracting_loop(&ranks);
+    replayed_default_law(&ranks);
+}
+
+/// The ill-conditioning of the default law that the two checks above step around: with
+/// `smc.k2 = 0.025` the fine RK4 steps 1e-4 s and 5e-5 s disagree on J_res by more than
+/// 1 % on some subset row (`smc`, no brake; measured 19 %), with `k2 = 0` by less than
+/// 1e-6 (measured 1.8e-8). If the first fails the law has become well posed and the 0.5 %
+/// bound can be asserted on the closed loop directly.
+#[test]
+fn default_law_is_ill_conditioned_works() {
+    let mut ws = EvalWorkspace::new();
+    for (contracting, low, high) in [(false, 1e-2, f64::INFINITY), (true, 0.0, 1e-6)] {
+        let mut a = default_step_study(false, contracting);
+        a.simulation.step = 1e-4;
+        let mut b = a.clone();
+        b.simulation.step = 5e-5;
+        let worst = layouts(&subset())
+            .iter()
+            .map(|(_, l)| {
+                let x = evaluate(&a, l, ControllerKind::Smc, &mut ws).unwrap();
+                let y = evaluate(&b, l, ControllerKind::Smc, &mut ws).unwrap();
+                rel(y.j_res, x.j_res)
+            })
+            .fold(0.0, f64::max);
+        println!("k2 = 0: {contracting}; J_res 1e-4 s vs 5e-5 s: worst {worst:.2e}");
+        assert!(worst > low && worst < high, "{contracting}: {worst:e}");
+    }
+}
 
 const VIB_TOL: f64 = 0.10;
 const RES_TOL: f64 = 0.30;
@@ -32,6 +275,8 @@ fn study(brake: bool, integrator: IntegratorKind) -> Study {
         s.control.lqr.preset = LqrPreset::Bryson;
     }
     s.simulation.integrator = integrator;
+    // The fine reference step (the default is one step per period).
+    s.simulation.step = SimulationSettings::REFERENCE_STEP;
     s
 }
 
@@ -101,7 +346,9 @@ fn etdrk4_matches_fine_rk4_on_full_sweep_works() {
     compare(&ranks);
 }
 
-/// A-posteriori check by step doubling on the reference layout: the default two versus
+/// A-posteriori check by step doubling on the reference layout, with the contracting
+/// slow law (`smc.k2 = 0`: with the default law the reference layout's J_res is itself
+/// ill-conditioned, see above): the default two versus
 /// four ETDRK4 steps per control period. For an order-four scheme the one-step error is about
 /// `16/15 |J(h) − J(h/2)|`; it must be below 1 % relative, and the estimate must be
 /// consistent with the actual difference to the fine RK4 (within a factor 3 plus the
@@ -109,7 +356,8 @@ fn etdrk4_matches_fine_rk4_on_full_sweep_works() {
 #[test]
 fn etdrk4_step_doubling_estimate_works() {
     for brake in [false, true] {
-        let st = study(brake, IntegratorKind::Etdrk4);
+        let mut st = study(brake, IntegratorKind::Etdrk4);
+        st.control.smc.k2 = 0.0;
         let mut ws = EvalWorkspace::new();
         let plant = plant_model(&st, &st.layout, &mut ws.solver).unwrap();
         for kind in [
