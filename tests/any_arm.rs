@@ -109,9 +109,9 @@ fn short_beam_without_layout_works() {
 
 #[test]
 fn control_rate_3000_works() {
-    // Unset step: follows the control rate, one step per period, 1/3000 s.
+    // Unset step: follows the control rate, 1/(3000 · 3) s.
     let s = resolve("[simulation]\ncontrol_rate = 3000.0\n", Needs::ALL).unwrap();
-    assert!((s.simulation.step - 1.0 / 3000.0).abs() < 1e-18);
+    assert!((s.simulation.step - 1.0 / 9000.0).abs() < 1e-18);
     // A set step that does not divide: the error gives the nearest step that does.
     let text = "[simulation]\ncontrol_rate = 3000.0\nstep = 1e-4\n";
     assert!(resolve(text, Needs::NONE).is_ok());

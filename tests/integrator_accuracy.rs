@@ -3,21 +3,22 @@
 //! the braked stop (`studies/paper.toml`, `studies/paper-brake.toml`: brake + Bryson LQR
 //! preset). Every reference value is computed here, none is stored.
 //!
-//! **The default step (one RK4 step per 2 kHz control period).** The metrics of the
+//! **One RK4 step per 2 kHz control period** (`simulation.step = 5e-4`, the fast setting;
+//! the default stays 1e-4). The metrics of the
 //! default slow law are ill-conditioned: its fuzzy gain reads the backward difference
 //! `s' = (s_k − s_{k−1})/T_c` (`smc.k2 = 0.025`), and on many layouts the sampled loop
 //! chatters chaotically in the boundary layer, so a perturbation of 1e-9 rad/s in θ'(0)
 //! changes J_res by up to 19 % and RK4 at 1e-4 s and at 5e-5 s differ by as much
-//! (docs/simulation.md#accuracy-of-the-default-step). No integrator can be within 0.5 %
-//! of one particular discretisation there. The bound is therefore verified on the two
+//! (docs/simulation.md#accuracy-of-one-step-per-period). No integrator can be within 0.5 %
+//! of one particular discretisation there. The 0.5 % bound is therefore verified on the two
 //! parts that are well posed:
 //!
 //! 1. the integrator along the default law's own trajectory: the inputs applied in the
-//!    default-step run are recorded and replayed open-loop with RK4 at T_c/10; J_vib and
+//!    one-step run are recorded and replayed open-loop with RK4 at T_c/10; J_vib and
 //!    J_res agree within 0.5 % (measured on the subset: 1.1e-4 J_vib, 9.4e-4 J_res, the
 //!    largest on chattering rows, whose input jumps every sample);
 //! 2. the closed loop with a contracting slow law (`smc.k2 = 0`, the same law without the
-//!    s' input): the default step against RK4 at T_c/10 (converged: the step-halving
+//!    s' input): one step per period against RK4 at T_c/10 (converged: the step-halving
 //!    differences fall by 16 per halving, 1.2e-5 at T_c, 8e-8 at T_c/2), within 0.5 %
 //!    and the same best layout.
 //!
@@ -32,6 +33,7 @@
 //! (10 % and 30 %; an absolute floor of 1e-12 J s covers rows whose J_res vanishes) so
 //! that a broken scheme (errors of order one) fails it.
 
+use sfm_place::control::Command;
 use sfm_place::model::{
     ControllerKind, IntegratorKind, KappaModel, Layout, LqrPreset, SimulationSettings, Study,
 };
@@ -39,10 +41,9 @@ use sfm_place::placement::Grid;
 use sfm_place::sim::{
     Actuator, Applied, Integration, RunSettings, Saturation, Simulator, ETDRK4_STEPS_PER_PERIOD,
 };
-use sfm_place::control::Command;
 use sfm_place::workflow::{build_controller, evaluate, plant_model, EvalWorkspace};
 
-/// The accuracy bound of the default step on J_vib and J_res (relative).
+/// The accuracy bound of one step per period on J_vib and J_res (relative).
 const BOUND: f64 = 5e-3;
 
 const KINDS: [ControllerKind; 3] = [
@@ -51,9 +52,9 @@ const KINDS: [ControllerKind; 3] = [
     ControllerKind::SmcPzt,
 ];
 
-/// The study of a configuration at the default step (`step` unset), with the default
-/// slow law or the contracting one (`k2 = 0`).
-fn default_step_study(brake: bool, contracting: bool) -> Study {
+/// The study of a configuration at one step per control period (`simulation.step =
+/// 5e-4`), with the default slow law or the contracting one (`k2 = 0`).
+fn period_step_study(brake: bool, contracting: bool) -> Study {
     let mut s = Study::default();
     s.arm.actuator.kappa_model = KappaModel::Paper;
     if brake {
@@ -63,7 +64,7 @@ fn default_step_study(brake: bool, contracting: bool) -> Study {
     if contracting {
         s.control.smc.k2 = 0.0;
     }
-    assert!((s.simulation.step - 1.0 / s.simulation.control_rate).abs() < 1e-18);
+    s.simulation.step = 1.0 / s.simulation.control_rate;
     s
 }
 
@@ -82,7 +83,10 @@ fn layouts(ranks: &[u64]) -> Vec<(u64, Layout)> {
         .iter()
         .map(|&r| {
             grid.unrank(r, &mut idx);
-            (r, Layout::new(idx.iter().map(|&i| grid.position(i)).collect()))
+            (
+                r,
+                Layout::new(idx.iter().map(|&i| grid.position(i)).collect()),
+            )
         })
         .collect()
 }
@@ -91,7 +95,7 @@ fn rel(reference: f64, value: f64) -> f64 {
     (value - reference).abs() / reference.abs().max(1e-12)
 }
 
-/// Part 2: the contracting law, default step against converged RK4, every controller and
+/// Part 2: the contracting law, one step per period against converged RK4, every controller and
 /// brake setting; asserts [`BOUND`] and the same best (smallest J_res) layout. Returns the
 /// worst relative J_vib, J_res differences.
 fn contracting_loop(ranks: &[u64]) -> (f64, f64) {
@@ -99,7 +103,7 @@ fn contracting_loop(ranks: &[u64]) -> (f64, f64) {
     let rows = layouts(ranks);
     let (mut wv, mut wr) = (0.0f64, 0.0f64);
     for brake in [false, true] {
-        let fast = default_step_study(brake, true);
+        let fast = period_step_study(brake, true);
         let fine = converged(fast.clone());
         for kind in KINDS {
             let (mut best_fine, mut best_fast) = ((f64::INFINITY, 0), (f64::INFINITY, 0));
@@ -123,10 +127,15 @@ fn contracting_loop(ranks: &[u64]) -> (f64, f64) {
                     best_fast = (b.j_res, *r);
                 }
             }
-            assert_eq!(best_fine.1, best_fast.1, "{kind:?} brake {brake}: best layout");
+            assert_eq!(
+                best_fine.1, best_fast.1,
+                "{kind:?} brake {brake}: best layout"
+            );
         }
     }
-    println!("contracting law, default step vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}");
+    println!(
+        "contracting law, one step per period vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}"
+    );
     (wv, wr)
 }
 
@@ -162,7 +171,7 @@ impl Actuator for Replay<'_> {
     }
 }
 
-/// Part 1: the default law at the default step, its inputs replayed with RK4 at T_c/10;
+/// Part 1: the default law at one step per period, its inputs replayed with RK4 at T_c/10;
 /// asserts [`BOUND`]. Returns the worst relative J_vib, J_res differences.
 fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
     let mut ws = EvalWorkspace::new();
@@ -170,10 +179,13 @@ fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
     let rows = layouts(ranks);
     let (mut wv, mut wr) = (0.0f64, 0.0f64);
     for brake in [false, true] {
-        let st = default_step_study(brake, false);
+        let st = period_step_study(brake, false);
         let fast = RunSettings::from_study(&st);
         let fine = RunSettings::from_study(&converged(st.clone()));
-        assert_eq!((fast.substeps().unwrap(), fine.substeps().unwrap()), (1, 10));
+        assert_eq!(
+            (fast.substeps().unwrap(), fine.substeps().unwrap()),
+            (1, 10)
+        );
         let limits = Saturation {
             max_torque: fast.max_torque,
             max_voltage: fast.max_voltage,
@@ -186,7 +198,9 @@ fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
                     inner: limits,
                     log: Vec::new(),
                 };
-                let a = sim.run_with(&plant, c.as_mut(), &mut rec, &fast, None).unwrap();
+                let a = sim
+                    .run_with(&plant, c.as_mut(), &mut rec, &fast, None)
+                    .unwrap();
                 assert_eq!(rec.log.len(), fast.samples() * (1 + plant.pairs()));
                 let mut replay = Replay {
                     log: &rec.log,
@@ -208,7 +222,9 @@ fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
             }
         }
     }
-    println!("default law replayed, default step vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}");
+    println!(
+        "default law replayed, one step per period vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}"
+    );
     (wv, wr)
 }
 
@@ -217,20 +233,20 @@ fn subset() -> Vec<u64> {
 }
 
 #[test]
-fn default_step_contracting_loop_subset_works() {
+fn one_step_per_period_contracting_loop_subset_works() {
     let (v, r) = contracting_loop(&subset());
     // Measured 1.2e-5; an order-four scheme that lost an order would be far above 1e-4.
     assert!(v < 1e-4 && r < 1e-4, "{v:e} {r:e}");
 }
 
 #[test]
-fn default_step_replayed_inputs_subset_works() {
+fn one_step_per_period_replayed_inputs_subset_works() {
     replayed_default_law(&subset());
 }
 
 #[test]
 #[ignore = "full 2145-row grid, 6 configurations (several minutes)"]
-fn default_step_full_sweep_works() {
+fn one_step_per_period_full_sweep_works() {
     let ranks: Vec<u64> = (0..2145).collect();
     contracting_loop(&ranks);
     replayed_default_law(&ranks);
@@ -245,7 +261,8 @@ fn default_step_full_sweep_works() {
 fn default_law_is_ill_conditioned_works() {
     let mut ws = EvalWorkspace::new();
     for (contracting, low, high) in [(false, 1e-2, f64::INFINITY), (true, 0.0, 1e-6)] {
-        let mut a = default_step_study(false, contracting);
+        let mut a = period_step_study(false, contracting);
+        assert!((Study::default().simulation.step - 1e-4).abs() < 1e-20);
         a.simulation.step = 1e-4;
         let mut b = a.clone();
         b.simulation.step = 5e-5;

@@ -110,24 +110,23 @@ fn free_arm_conserves_energy_with_etdrk4_works() {
     assert!(x[0].abs() > 0.1);
 }
 
-/// The same free motion at the default closed-loop step: one control period
-/// (`simulation.step` unset, 5e-4 s at 2 kHz; `RunSettings::rk4_substeps` refines it only
-/// beyond `ω_f h = 0.5`, and both models here have ω_f T_c ≈ 0.17 … 0.24), 6000 steps over
-/// 3 s, free and locked at 1 s. RK4 damps an undamped oscillator by `(ω h)⁶/144` in
-/// amplitude per step, so the energy of the fastest mode decays by at most
-/// `N (ω_f h)⁶/72` relative over N steps; that bound is asserted. It is far above the
-/// 1e-6 of the fine step (the drift grows as h⁵: measured 1.2e-4 on the hand-made model
-/// against 3.9e-8 at 1e-4 s): the default step is for the controlled, damped closed
-/// loop, whose metrics it gets to 1e-5 (tests/integrator_accuracy.rs); free undamped
-/// runs that must conserve energy to 1e-6 set `simulation.step = 1e-4`.
+/// The same free motion at one RK4 step per control period (`simulation.step = 5e-4` at
+/// 2 kHz, the fast closed-loop setting; `RunSettings::rk4_substeps` refines it only beyond
+/// `ω_f h = 0.5`, and both models here have ω_f T_c ≈ 0.17 … 0.24), 6000 steps over 3 s,
+/// free and locked at 1 s. RK4 damps an undamped oscillator by `(ω h)⁶/144` in amplitude
+/// per step, so the energy of the fastest mode decays by at most `N (ω_f h)⁶/72` relative
+/// over N steps; that bound is asserted. It is far above the 1e-6 of the default 1e-4 s (the
+/// drift grows as h⁵: measured 1.2e-4 on the hand-made model against 3.9e-8 at 1e-4 s),
+/// which is why one step per period is not the default
+/// (docs/simulation.md#accuracy-of-one-step-per-period).
 #[test]
-fn free_arm_energy_at_default_step_works() {
-    use sfm_place::model::{SimulationSettings, Study};
+fn free_arm_energy_at_one_step_per_period_works() {
+    use sfm_place::model::Study;
     use sfm_place::sim::{fastest_frequency, plant_model, EvalWorkspace, RunSettings};
-    let study = Study::default();
-    let settings = RunSettings::from_study(&study);
+    let mut study = Study::default();
     let tc = 1.0 / study.simulation.control_rate;
-    assert!((study.simulation.step - SimulationSettings::default_step(2000.0)).abs() < 1e-20);
+    study.simulation.step = tc;
+    let settings = RunSettings::from_study(&study);
     let reference = plant_model(&study, &study.layout, &mut EvalWorkspace::new().solver).unwrap();
     for (name, model) in [
         ("hand-made", ReducedModel::hand_made()),

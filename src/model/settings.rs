@@ -63,8 +63,9 @@ impl Default for TrajectorySettings {
 pub struct SimulationSettings {
     /// Simulated time T (s). Defaults to 2.
     pub duration: f64,
-    /// Integrator step (s); must divide the control period. Defaults to the control
-    /// period (one RK4 step per sample, [`SimulationSettings::default_step`]).
+    /// Integrator step (s); must divide the control period. Defaults to 1e-4
+    /// ([`SimulationSettings::default_step`]); the control period itself (one RK4 step per
+    /// sample) is the fast setting (docs/simulation.md#accuracy-of-one-step-per-period).
     pub step: f64,
     /// Controller sample rate (Hz). Defaults to 2000.
     pub control_rate: f64,
@@ -95,7 +96,7 @@ impl Default for SimulationSettings {
     fn default() -> Self {
         SimulationSettings {
             duration: 2.0,
-            step: 1.0 / 2000.0,
+            step: 1e-4,
             control_rate: 2000.0,
             initial_q: Vec::new(),
             initial_rate: 0.0,
@@ -383,8 +384,8 @@ impl Default for Study {
 pub const DIVIDES_TOL: f64 = 1e-9;
 
 impl SimulationSettings {
-    /// The fine reference step (s) of the published studies (`studies/paper.toml` pins
-    /// it): five RK4 steps per 2 kHz control period.
+    /// The reference integrator step (s), used whenever it divides the control period:
+    /// five RK4 steps per 2 kHz control period.
     pub const REFERENCE_STEP: f64 = 1e-4;
 
     /// True when `step` divides the control period `T_c = 1/control_rate`: the ratio
@@ -401,11 +402,19 @@ impl SimulationSettings {
         tc / (tc / step).round().max(1.0)
     }
 
-    /// The default step for a control rate: the control period `T_c = 1/control_rate`,
-    /// one RK4 step per sample (docs/simulation.md#sampling-and-integration: the run
-    /// refines it when the plant's fastest mode needs it). Defaults to 5e-4 at 2000 Hz.
+    /// The default step for a control rate: [`Self::REFERENCE_STEP`] if it divides the
+    /// control period, else the nearest step that does. Defaults to 1e-4 at 2000 Hz.
+    ///
+    /// One step per period (`T_c`) is within 0.5 % on the closed-loop metrics wherever
+    /// they are well posed and about five times cheaper, but a free undamped run then
+    /// loses ~1e-4 … 8e-4 of its energy over 3 s
+    /// (docs/simulation.md#accuracy-of-one-step-per-period), so it is not the default.
     pub fn default_step(control_rate: f64) -> f64 {
-        1.0 / control_rate
+        if Self::divides(Self::REFERENCE_STEP, control_rate) {
+            Self::REFERENCE_STEP
+        } else {
+            Self::nearest_dividing_step(Self::REFERENCE_STEP, control_rate)
+        }
     }
 }
 
@@ -448,21 +457,14 @@ mod default_tests {
 
     #[test]
     fn default_step_works() {
-        // 2000 Hz: T_c = 5e-4 s, one step per period; the reference 1e-4 divides it.
+        // 2000 Hz: T_c = 5e-4 s, 1e-4 divides it (ratio 5): kept exactly.
         assert!(SimulationSettings::divides(1e-4, 2000.0));
-        assert!((SimulationSettings::default_step(2000.0) - 5e-4).abs() < 1e-20);
-        assert!(
-            (SimulationSettings::default().step - SimulationSettings::default_step(2000.0)).abs()
-                < 1e-20
-        );
-        // 3000 Hz: T_c = 1/3000 s (1e-4 does not divide it), the default does.
+        assert!((SimulationSettings::default_step(2000.0) - 1e-4).abs() < 1e-20);
+        // 3000 Hz: T_c = 1/3000 s, T_c/1e-4 = 3.33 -> 3 steps of 1/9000 s.
         assert!(!SimulationSettings::divides(1e-4, 3000.0));
         let h = SimulationSettings::default_step(3000.0);
-        assert!((h - 1.0 / 3000.0).abs() < 1e-18);
-        assert!(SimulationSettings::divides(h, 3000.0));
-        // The nearest dividing step to 1e-4 at 3000 Hz: 3 steps of 1/9000 s.
-        let h = SimulationSettings::nearest_dividing_step(1e-4, 3000.0);
         assert!((h - 1.0 / 9000.0).abs() < 1e-18);
+        assert!(SimulationSettings::divides(h, 3000.0));
         // A step longer than the period: one step per period.
         let h = SimulationSettings::nearest_dividing_step(1e-2, 3000.0);
         assert!((h - 1.0 / 3000.0).abs() < 1e-18);

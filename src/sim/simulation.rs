@@ -7,7 +7,10 @@
 //! period with the applied input held per sub-step.
 //!
 //! Two integrators ([`Integration`], study key `simulation.integrator`):
-//! - `rk4` (default): classical RK4 at `simulation.step` (dividing `T_c`);
+//! - `rk4` (default): classical RK4 at `simulation.step` (dividing `T_c`; default 1e-4 s,
+//!   one step per period is the fast setting), refined per run to `ω_f h ≤`
+//!   [`RK4_MAX_OMEGA_STEP`] on the plant's [`fastest_frequency`]
+//!   (docs/simulation.md#accuracy-of-one-step-per-period);
 //! - `etdrk4` (opt-in): the exponential RK4 of [`Etdrk4`], [`ETDRK4_STEPS_PER_PERIOD`]
 //!   steps per control period;
 //!   the linear part at rest (modal oscillator and hub coupling of the mass matrix at
@@ -233,9 +236,9 @@ impl RunSettings {
 /// Largest `ω_f h` of an RK4 step, `ω_f` the plant's fastest frequency at rest
 /// ([`fastest_frequency`]): 0.5. RK4's relative phase error per step on an oscillator
 /// is `(ω h)⁴/120` (5e-4 at 0.5) and its amplitude error `(ω h)⁶/144`. On the
-/// reference arm's two-pair grid `ω_f T_c` is 0.21 … 0.27 at 2 kHz, so the default one
-/// step per period stays within the limit (J_vib, J_res within 1.2e-5 of the converged
-/// value with a contracting slow law, docs/simulation.md#accuracy-of-the-default-step);
+/// reference arm's two-pair grid `ω_f T_c` is 0.21 … 0.27 at 2 kHz, so one step per
+/// period stays within the limit (J_vib, J_res within 1.2e-5 of the converged value with
+/// a contracting slow law, docs/simulation.md#accuracy-of-one-step-per-period);
 /// the global error grows as `(ω h)⁴`, so at the limit it is about 12 times that. A plant
 /// with more or stiffer modes gets more steps instead of an inaccurate (or, beyond
 /// `ω h ≈ 2.8`, unstable) run.
@@ -844,7 +847,11 @@ mod tests {
         let li = l.try_inverse().unwrap();
         let a = &li * k * li.transpose();
         let a = 0.5 * (&a + a.transpose());
-        let w2 = a.symmetric_eigenvalues().iter().copied().fold(0.0, f64::max);
+        let w2 = a
+            .symmetric_eigenvalues()
+            .iter()
+            .copied()
+            .fold(0.0, f64::max);
         let w = fastest_frequency(&m);
         assert!((w - w2.sqrt()).abs() < 1e-10 * w, "{w} vs {}", w2.sqrt());
         // Above the clamped ω_max (the hub coupling stiffens the fastest mode).

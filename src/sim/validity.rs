@@ -330,7 +330,10 @@ mod tests {
                     best
                 };
                 let (b, pz) = p.peaks(&q);
-                assert!((b - brute(&beam)).abs() <= 1e-15 * b.max(1e-300), "{n} {q:?}");
+                assert!(
+                    (b - brute(&beam)).abs() <= 1e-15 * b.max(1e-300),
+                    "{n} {q:?}"
+                );
                 assert!((pz - brute(&patch)).abs() <= 1e-15 * pz.max(1e-300));
                 assert!(b > 0.0 && pz > 0.0);
             }
