@@ -1,7 +1,8 @@
 //! Cost of one closed-loop evaluation (FE modes, reduced model, controller design, 2 s
 //! sampled-data run at 2 kHz, loop spectral radius) on the reference arm, per
-//! controller, with the default RK4 at 1e-4 s and, as `reference-etdrk4`, the opt-in
-//! ETDRK4 (two steps per control period). The `parts` group splits it: the FE modes and
+//! controller, with the default RK4 at 1e-4 s, as `reference-one-step` RK4 at one step
+//! per control period (`simulation.step = 5e-4`, the fast setting) and, as
+//! `reference-etdrk4`, the opt-in ETDRK4 (two steps per control period). The `parts` group splits it: the FE modes and
 //! reduced model (`plant_model`) and the run on a ready model (`simulate_model`: design,
 //! 4000 samples, 20000 RK4 steps, spectral radius).
 
@@ -22,6 +23,20 @@ fn closed_loop(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("reference", kind), &kind, |b, &kind| {
             b.iter(|| evaluate(black_box(&study), &study.layout, kind, &mut ws).unwrap())
         });
+    }
+    let mut one = Study::default();
+    one.simulation.step = 1.0 / one.simulation.control_rate;
+    for kind in [
+        ControllerKind::Smc,
+        ControllerKind::SmcPzt,
+        ControllerKind::Composite,
+    ] {
+        let mut ws = EvalWorkspace::new();
+        group.bench_with_input(
+            BenchmarkId::new("reference-one-step", kind),
+            &kind,
+            |b, &kind| b.iter(|| evaluate(black_box(&one), &one.layout, kind, &mut ws).unwrap()),
+        );
     }
     let mut rk4 = Study::default();
     rk4.simulation.integrator = IntegratorKind::Etdrk4;

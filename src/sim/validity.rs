@@ -35,6 +35,11 @@ use serde::Serialize;
 
 /// Strain per unit modal coordinate at a set of points: `c_jk = z_j φ_k''(x_j)`, one row
 /// per point (the beam surface points and the patch surface points apart).
+///
+/// The peak `max_j |c_j · q|` of a linear functional over the rows is attained at a
+/// vertex of the convex hull of `{±c_j}`, so with two modes [`StrainProbes::new`] keeps
+/// only the rows that are hull vertices (one of each ± pair): the same peak (to
+/// round-off for a row on a hull edge) from a handful of rows instead of 41 + 5 p.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct StrainProbes {
     modes: usize,
@@ -51,7 +56,17 @@ impl StrainProbes {
             modes > 0 && beam.len() % modes == 0 && patch.len() % modes == 0,
             "strain probe rows must have one coefficient per mode"
         );
+        let (beam, patch) = if modes == 2 {
+            (hull_rows(&beam), hull_rows(&patch))
+        } else {
+            (beam, patch)
+        };
         StrainProbes { modes, beam, patch }
+    }
+
+    /// Number of rows kept (beam, patch).
+    pub fn rows(&self) -> (usize, usize) {
+        (self.beam.len() / self.modes, self.patch.len() / self.modes)
     }
 
     /// Number of modes of a row.
@@ -86,6 +101,53 @@ impl StrainProbes {
         };
         (peak(&self.beam), peak(&self.patch))
     }
+}
+
+/// The two-mode rows `rows` (flattened pairs) reduced to the vertices of the convex hull
+/// of `{±c_j}`, one of each ± pair (Andrew's monotone chain; collinear points dropped, as
+/// a linear functional's maximum on an edge is at an end).
+fn hull_rows(rows: &[f64]) -> Vec<f64> {
+    let mut pts: Vec<[f64; 2]> = rows
+        .chunks_exact(2)
+        .flat_map(|r| [[r[0], r[1]], [-r[0], -r[1]]])
+        .collect();
+    pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts.iter().flatten().copied().collect();
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    let mut hull: Vec<[f64; 2]> = Vec::with_capacity(pts.len() + 1);
+    for pass in 0..2 {
+        let start = hull.len();
+        for i in 0..pts.len() {
+            let p = if pass == 0 {
+                pts[i]
+            } else {
+                pts[pts.len() - 1 - i]
+            };
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    // One of each ± pair: x > 0, or x = 0 and y ≥ 0.
+    let mut out: Vec<f64> = hull
+        .iter()
+        .filter(|p| p[0] > 0.0 || (p[0] == 0.0 && p[1] >= 0.0))
+        .flatten()
+        .copied()
+        .collect();
+    if out.is_empty() {
+        out = hull.iter().flatten().copied().collect();
+    }
+    out
 }
 
 /// The extremes of a run that the [`Metrics`] do not carry, for [`Validity::assess`].
@@ -337,7 +399,31 @@ mod tests {
                 assert!((pz - brute(&patch)).abs() <= 1e-15 * pz.max(1e-300));
                 assert!(b > 0.0 && pz > 0.0);
             }
+            if n == 2 {
+                // Two modes: only hull rows are kept, and the peaks still match the brute
+                // force over all rows in every direction (round-off: 1e-15 relative).
+                let (kb, kp) = p.rows();
+                assert!(kb < 41 && kp <= 10 && kb >= 1 && kp >= 1, "{kb} {kp}");
+                for k in 0..3600 {
+                    let a = k as f64 * std::f64::consts::PI / 1800.0;
+                    let q = [a.cos() * 0.01, a.sin() * 0.003];
+                    let brute = |r: &[f64]| {
+                        r.chunks(2)
+                            .map(|c| (c[0] * q[0] + c[1] * q[1]).abs())
+                            .fold(0.0, f64::max)
+                    };
+                    let (b, pz) = p.peaks(&q);
+                    assert!((b - brute(&beam)).abs() <= 1e-15 * b, "{a}");
+                    assert!((pz - brute(&patch)).abs() <= 1e-15 * pz, "{a}");
+                }
+            }
         }
+        // Degenerate rows: all zero, and all collinear.
+        let z = StrainProbes::new(2, vec![0.0; 8], vec![1.0, 2.0, -2.0, -4.0, 0.5, 1.0]);
+        let (b, pz) = z.peaks(&[0.3, -0.7]);
+        assert!(b.abs() < 1e-300);
+        assert!((pz - (2.0 * 0.3 - 4.0 * 0.7f64).abs()).abs() < 1e-15);
+        assert_eq!(z.rows().1, 1);
     }
 
     /// The closed-form peak acceleration against the quintic's own acceleration sampled on
