@@ -245,7 +245,7 @@ fn one_step_per_period_replayed_inputs_subset_works() {
 }
 
 #[test]
-#[ignore = "full 2145-row grid, 6 configurations (several minutes)"]
+#[ignore = "full 2145-row grid, 6 configurations (17 minutes on the loaded 2-core machine)"]
 fn one_step_per_period_full_sweep_works() {
     let ranks: Vec<u64> = (0..2145).collect();
     contracting_loop(&ranks);
