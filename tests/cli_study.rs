@@ -154,11 +154,8 @@ fn issue_7_quick_study_agrees_with_committed_results_works() {
         let (a, b) = (&q["two_pair"]["best"][col], &c["two_pair"]["best"][col]);
         near(col, &layout(&a["placement"]), &layout(&b["placement"]), s2);
         let (va, vb) = (f(&a["value"]), f(&b["value"]));
-        // 1e-9 relative: at the same layout the two values differ by round-off amplified
-        // by the switching loop (docs/simulation.md#accuracy-of-one-step-per-period:
-        // another summation order in the fuzzy centroid moved J_vib by 6e-12).
         assert!(
-            sense * (vb - va) >= -1e-9 * vb.abs(),
+            sense * (vb - va) >= -1e-12 * vb.abs(),
             "{col}: committed {vb} worse than quick {va}"
         );
         close(col, va, vb, rel);

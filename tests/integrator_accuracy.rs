@@ -15,7 +15,7 @@
 //!
 //! 1. the integrator along the default law's own trajectory: the inputs applied in the
 //!    one-step run are recorded and replayed open-loop with RK4 at T_c/10; J_vib and
-//!    J_res agree within 0.5 % (measured on the subset: 1.1e-4 J_vib, 9.4e-4 J_res, the
+//!    J_res agree within 0.5 % (measured on the subset: 1.2e-4 J_vib, 9.7e-4 J_res, the
 //!    largest on chattering rows, whose input jumps every sample);
 //! 2. the closed loop with a contracting slow law (`smc.k2 = 0`, the same law without the
 //!    s' input): one step per period against RK4 at T_c/10 (converged: the step-halving
@@ -254,7 +254,7 @@ fn one_step_per_period_full_sweep_works() {
 
 /// The ill-conditioning of the default law that the two checks above step around: with
 /// `smc.k2 = 0.025` the fine RK4 steps 1e-4 s and 5e-5 s disagree on J_res by more than
-/// 1 % on some subset row (`smc`, no brake; measured 19 %), with `k2 = 0` by less than
+/// 1 % on some subset row (`smc`, no brake; measured 20 %), with `k2 = 0` by less than
 /// 1e-6 (measured 1.8e-8). If the first fails the law has become well posed and the 0.5 %
 /// bound can be asserted on the closed loop directly.
 #[test]

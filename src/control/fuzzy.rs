@@ -77,15 +77,6 @@ pub fn aggregated_membership(w: &[f64; TERMS], y: f64) -> f64 {
 
 /// Normalised switching gain `Ψ(S, DS) ∈ [0, 1]`: Mamdani inference and exact centroid.
 ///
-/// On the interval `[j/6, (j+1)/6]` (local coordinate `u ∈ [0, 1]`, levels `a = w_j`,
-/// `b = w_{j+1}`) the aggregated membership is `μ = max(f₁, f₂)` with the non-increasing
-/// `f₁ = min(a, 1 − u)` and the non-decreasing `f₂ = min(b, u)`; they cross once, at
-/// `u* = ½` when `a, b ≥ ½`, else at `u* = a` when `a ≤ b`, else at `u* = 1 − b`.
-/// So `μ = f₁` on `[0, u*]` (kink at `1 − a`) and `μ = f₂` on `[u*, 1]` (kink at `b`):
-/// at most four linear pieces, each integrated exactly by the trapezoid rule
-/// (`∫μ = Σ Δ (μ₀ + μ₁)/2`, `∫yμ = Σ Δ (y₀ (2μ₀ + μ₁) + y₁ (μ₀ + 2μ₁))/6`), with no
-/// sorting of breakpoints.
-///
 /// Returns 0 if no rule fires (impossible for inputs in [−1, 1], as the terms cover it).
 pub fn fuzzy_gain(s: f64, ds: f64) -> f64 {
     let w = clip_levels(s, ds);
@@ -97,39 +88,40 @@ pub fn fuzzy_gain(s: f64, ds: f64) -> f64 {
         if a <= 0.0 && b <= 0.0 {
             continue;
         }
+        // Breakpoints in the local coordinate u ∈ [0, 1]: pairwise crossings of the lines
+        // a, 1 − u, b, u. Between them μ is linear, so the trapezoid rule is exact:
+        // ∫μ = Σ Δ (μ0 + μ1)/2, ∫yμ = Σ Δ (y0 (2μ0 + μ1) + y1 (μ0 + 2μ1))/6.
+        let mut pts = [
+            0.0,
+            1.0,
+            (1.0 - a).clamp(0.0, 1.0),
+            b.clamp(0.0, 1.0),
+            0.5,
+            a.clamp(0.0, 1.0),
+            (1.0 - b).clamp(0.0, 1.0),
+        ];
+        // Insertion sort of seven numbers (no allocation, no comparator calls).
+        for i in 1..pts.len() {
+            let v = pts[i];
+            let mut k = i;
+            while k > 0 && pts[k - 1] > v {
+                pts[k] = pts[k - 1];
+                k -= 1;
+            }
+            pts[k] = v;
+        }
+        let mu = |u: f64| a.min(1.0 - u).max(b.min(u));
         let y0 = j as f64 * h;
-        let mut piece = |u0: f64, u1: f64, m0: f64, m1: f64| {
+        let (mut u0, mut m0) = (pts[0], mu(pts[0]));
+        for &u1 in &pts[1..] {
+            let m1 = mu(u1);
             let len = (u1 - u0) * h;
             if len > 0.0 {
                 let (ya, yb) = (y0 + u0 * h, y0 + u1 * h);
                 area += 0.5 * len * (m0 + m1);
                 moment += len / 6.0 * (ya * (2.0 * m0 + m1) + yb * (m0 + 2.0 * m1));
             }
-        };
-        let cross = if a >= 0.5 && b >= 0.5 {
-            0.5
-        } else if a <= b {
-            a
-        } else {
-            1.0 - b
-        };
-        let f1 = |u: f64| a.min(1.0 - u);
-        let f2 = |u: f64| b.min(u);
-        let m_cross = f1(cross);
-        // [0, u*]: f₁, flat at a up to its kink 1 − a, then 1 − u.
-        let k1 = 1.0 - a;
-        if k1 > 0.0 && k1 < cross {
-            piece(0.0, k1, f1(0.0), a);
-            piece(k1, cross, a, m_cross);
-        } else {
-            piece(0.0, cross, f1(0.0), m_cross);
-        }
-        // [u*, 1]: f₂, rising as u up to its kink b, then flat at b.
-        if b > cross && b < 1.0 {
-            piece(cross, b, m_cross, b);
-            piece(b, 1.0, b, f2(1.0));
-        } else {
-            piece(cross, 1.0, m_cross, f2(1.0));
+            (u0, m0) = (u1, m1);
         }
     }
     if area > 0.0 {
@@ -169,58 +161,6 @@ mod tests {
                 let fast = clip_levels(s, ds);
                 for k in 0..TERMS {
                     assert!((w[k] - fast[k]).abs() < 1e-15);
-                }
-            }
-        }
-    }
-
-    /// The centroid by sorting all pairwise crossings of the four lines `a, 1 − u, b, u`
-    /// on each interval (an independent partition of the same exact integral).
-    fn gain_by_sorted_breakpoints(s: f64, ds: f64) -> f64 {
-        let w = clip_levels(s, ds);
-        let (mut area, mut moment, h) = (0.0, 0.0, 1.0 / 6.0);
-        for j in 0..TERMS - 1 {
-            let (a, b) = (w[j], w[j + 1]);
-            let mut pts = [
-                0.0,
-                1.0,
-                (1.0 - a).clamp(0.0, 1.0),
-                b.clamp(0.0, 1.0),
-                0.5,
-                a.clamp(0.0, 1.0),
-                (1.0 - b).clamp(0.0, 1.0),
-            ];
-            pts.sort_by(f64::total_cmp);
-            let mu = |u: f64| a.min(1.0 - u).max(b.min(u));
-            let y0 = j as f64 * h;
-            for p in pts.windows(2) {
-                let (u0, u1) = (p[0], p[1]);
-                let (m0, m1) = (mu(u0), mu(u1));
-                let len = (u1 - u0) * h;
-                let (ya, yb) = (y0 + u0 * h, y0 + u1 * h);
-                area += 0.5 * len * (m0 + m1);
-                moment += len / 6.0 * (ya * (2.0 * m0 + m1) + yb * (m0 + 2.0 * m1));
-            }
-        }
-        moment / area
-    }
-
-    #[test]
-    fn fuzzy_gain_matches_sorted_breakpoints_works() {
-        // Same exact integral on another partition: agreement to round-off (1e-14 on a
-        // value in [0, 1]) on a grid through every term centre and crossing, plus a
-        // dense irrational grid.
-        for i in 0..=240 {
-            for j in 0..=240 {
-                for (s, ds) in [
-                    (-1.2 + 2.4 * i as f64 / 240.0, -1.2 + 2.4 * j as f64 / 240.0),
-                    (
-                        -1.0 + 2.0 * (i as f64 * 0.618_034).fract(),
-                        -1.0 + 2.0 * (j as f64 * 0.414_214).fract(),
-                    ),
-                ] {
-                    let (fast, slow) = (fuzzy_gain(s, ds), gain_by_sorted_breakpoints(s, ds));
-                    assert!((fast - slow).abs() < 1e-14, "({s}, {ds}): {fast} vs {slow}");
                 }
             }
         }
