@@ -63,7 +63,9 @@ impl Default for TrajectorySettings {
 pub struct SimulationSettings {
     /// Simulated time T (s). Defaults to 2.
     pub duration: f64,
-    /// Integrator step (s); must divide the control period. Defaults to 1e-4.
+    /// Integrator step (s); must divide the control period. Defaults to 1e-4
+    /// ([`SimulationSettings::default_step`]); the control period itself (one RK4 step per
+    /// sample) is the fast setting (docs/simulation.md#accuracy-of-one-step-per-period).
     pub step: f64,
     /// Controller sample rate (Hz). Defaults to 2000.
     pub control_rate: f64,
@@ -397,7 +399,8 @@ impl Default for Study {
 pub const DIVIDES_TOL: f64 = 1e-9;
 
 impl SimulationSettings {
-    /// The reference integrator step (s), used whenever it divides the control period.
+    /// The reference integrator step (s), used whenever it divides the control period:
+    /// five RK4 steps per 2 kHz control period.
     pub const REFERENCE_STEP: f64 = 1e-4;
 
     /// True when `step` divides the control period `T_c = 1/control_rate`: the ratio
@@ -416,6 +419,11 @@ impl SimulationSettings {
 
     /// The default step for a control rate: [`Self::REFERENCE_STEP`] if it divides the
     /// control period, else the nearest step that does. Defaults to 1e-4 at 2000 Hz.
+    ///
+    /// One step per period (`T_c`) is within 0.5 % on the closed-loop metrics wherever
+    /// they are well posed and about five times cheaper, but a free undamped run then
+    /// loses ~1e-4 … 8e-4 of its energy over 3 s
+    /// (docs/simulation.md#accuracy-of-one-step-per-period), so it is not the default.
     pub fn default_step(control_rate: f64) -> f64 {
         if Self::divides(Self::REFERENCE_STEP, control_rate) {
             Self::REFERENCE_STEP
