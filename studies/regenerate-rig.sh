@@ -86,10 +86,15 @@ if [[ "${1:-}" == "--all" ]]; then
             --controller smc-pzt --method pso --seed 0 --feedback "$fb" --out "$out/optimize-$fb"
         rm -f "$out/optimize-$fb/optimize.journal.csv" "$out/optimize-$fb/optimize.png"
     done
-    # study --quick stops with an error on this study: its two-pair closed-loop maps use the
-    # composite law (paper LQR weights), which is flagged at every layout with the brake
-    # (after-stop radius 1 + 3.4e-9, final error 0.017 rad > limits.max_final_error).
-    run study study --study "$study" --quick --out "$tmp/study" ||
-        echo "study --quick: failed (see the comment in studies/regenerate-rig.sh)" | tee -a "$timing"
+    # study --quick: its two-pair closed-loop maps use the composite law (paper LQR
+    # weights), which is flagged at every layout with the brake (after-stop radius
+    # 1 + 3.4e-9, final error 0.017 rad > limits.max_final_error); the study carries on with
+    # the stages that can rank, lists the others in report.md and summary.json, and exits 3.
+    status=0
+    run study study --study "$study" --quick --out "$out/study" || status=$?
+    if [[ $status -ne 0 && $status -ne 3 ]]; then
+        echo "study --quick: failed with exit status $status" >&2
+        exit "$status"
+    fi
     echo "load after the runs: $(uptime)" >>"$timing"
 fi
