@@ -1,22 +1,27 @@
-//! The `optimize` command minus flags and printing: the `optimize.json` schema, the
-//! journal's fingerprint, the default scan step and the parallel scan of the map drawn
-//! under a one- or two-pair search, and the plots.
+//! The `optimize` command minus flags and printing: the checked plan of a search
+//! ([`OptimizeRequest`] → [`OptimizePlan`]: search space, evaluator, objective, settings and
+//! the journal's fingerprint, every input checked before anything is written) and its run
+//! ([`OptimizePlan::run`]: the journalled search, the best layout in detail, the parallel
+//! scan of the map drawn under a one- or two-pair search, `optimize.json` and the plots),
+//! the `optimize.json` schema and the default scan step.
 //!
 //! Maximised criteria are minimised as −value (`sign` = −1; +1 for minimised ones); the
 //! files give the criterion's own value. The fingerprint ties a journal to the settings
 //! and the resolved study: the FNV-1a hash (64 bit) of `study.resolved.toml`.
 
+use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::study_to_toml;
-use crate::error::Result;
-use crate::model::{Layout, Study};
+use crate::error::{Error, Param, Result};
+use crate::model::{ControllerKind, Layout, Study};
 use crate::output::{ClosedLoopSummary, Journal};
 use crate::placement::{
-    Criterion, Evaluation, Grid, Observer, OptimiseResult, SearchObserver,
+    search_observed, CriteriaEvaluator, Criterion, Evaluation, Evaluator, Grid, Method, Observer,
+    OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver, Sense,
     CLOSED_LOOP_FAILED_PREFIX, INVALID_PREFIX,
 };
 use crate::sim::Metrics;
@@ -421,6 +426,391 @@ pub fn default_map_step(pairs: usize, criterion: Criterion) -> f64 {
         2.0 * base
     } else {
         base
+    }
+}
+
+/// Search method of `optimize`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchMethod {
+    /// Exhaustive grid of the request's step, then Nelder–Mead from its best point.
+    Grid,
+    /// Nelder–Mead simplex from random points.
+    NelderMead,
+    /// Particle swarm, then a Nelder–Mead polish.
+    Pso,
+    /// Simulated annealing, then a Nelder–Mead polish.
+    Anneal,
+}
+
+impl SearchMethod {
+    /// The name in `optimize.json` (and on the command line).
+    pub fn name(self) -> &'static str {
+        match self {
+            SearchMethod::Grid => "grid",
+            SearchMethod::NelderMead => "nelder-mead",
+            SearchMethod::Pso => "pso",
+            SearchMethod::Anneal => "anneal",
+        }
+    }
+}
+
+/// What a search computes, in logical parameters.
+#[derive(Debug, Clone)]
+pub struct OptimizeRequest {
+    /// The criterion to optimise.
+    pub criterion: Criterion,
+    /// Controller of the closed-loop criteria.
+    pub controller: ControllerKind,
+    /// Number of pairs (1 … [`MAX_PAIRS`]); `None`: the study's placement's (2 for a bare
+    /// beam or more than [`MAX_PAIRS`] pairs).
+    pub pairs: Option<usize>,
+    /// Weights of max-freq; `None`: equal.
+    pub weights: Option<Vec<f64>>,
+    /// Independent starts (≥ 1).
+    pub starts: usize,
+    /// Grid step of the grid method (m).
+    pub step: f64,
+    /// Search method.
+    pub method: SearchMethod,
+    /// Total evaluation budget; `None`: the method's default.
+    pub budget: Option<usize>,
+    /// Step (m) of the map's scan; `None`: the grid step for the grid method, else
+    /// [`default_map_step`]; 0: no map.
+    pub map_step: Option<f64>,
+    /// Placement resolution (m; 0: none).
+    pub resolution: f64,
+    /// Seed of all random choices.
+    pub seed: u64,
+}
+
+/// The notes of a search of `criterion` on `study` (in `optimize.json`): the closed-loop
+/// model ignores `mesh.boundary = "hub"`.
+pub fn notes(study: &Study, criterion: Criterion) -> Vec<String> {
+    if criterion.is_closed_loop() {
+        crate::workflow::boundary_note(study).into_iter().collect()
+    } else {
+        Vec::new()
+    }
+}
+
+/// A checked search: everything a run needs, built before anything is written (bad input
+/// leaves no output behind).
+#[derive(Debug)]
+pub struct OptimizePlan<'a> {
+    study: &'a Study,
+    criterion: Criterion,
+    method: SearchMethod,
+    space: PlacementSpace,
+    evaluator: CriteriaEvaluator,
+    params: OptimiseParams,
+    settings: Settings,
+    fingerprint: String,
+    grid_points: Option<usize>,
+    map_step: f64,
+    notes: Vec<String>,
+    clock: Instant,
+}
+
+/// What a run gives: the report (as written to `optimize.json`) and the files written.
+#[derive(Debug)]
+pub struct OptimizeOutcome {
+    /// The report.
+    pub report: OptimizeReport,
+    /// Names of the files written into the output folder.
+    pub written: Vec<&'static str>,
+}
+
+impl<'a> OptimizePlan<'a> {
+    /// Checks `request` on `study` and builds the search space, evaluator, parameters,
+    /// settings and journal fingerprint. The run's clock (`timing.seconds`) starts here
+    /// unless [`OptimizePlan::timed_from`] sets it.
+    ///
+    /// Errors (bad input): [`Param::Pairs`], [`Param::Weights`] (weights of another
+    /// criterion than max-freq), [`Param::Starts`], [`Param::GridStep`], [`Param::Budget`]
+    /// (a grid budget that does not cover the grid plus a refinement), [`Param::MapStep`];
+    /// as [`PlacementSpace::from_arm`], [`CriteriaEvaluator::new`], [`Grid::new`],
+    /// [`OptimiseParams`].
+    pub fn new(study: &'a Study, request: &OptimizeRequest) -> Result<Self> {
+        let clock = Instant::now();
+        let criterion = request.criterion;
+        let controller = request.controller;
+        let pairs = request.pairs.unwrap_or(match study.layout.pairs() {
+            p @ 1..=MAX_PAIRS => p,
+            _ => 2,
+        });
+        if !(1..=MAX_PAIRS).contains(&pairs) {
+            return Err(Error::param(
+                Param::Pairs,
+                format!("{pairs} pairs: the search takes 1 to {MAX_PAIRS} pairs"),
+            ));
+        }
+        let space = PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)?
+            .with_resolution(request.resolution)?;
+        let mut evaluator =
+            CriteriaEvaluator::new(study, study.modes.count, &[criterion], controller)?;
+        if let Some(w) = &request.weights {
+            if criterion != Criterion::MaxFreq {
+                return Err(Error::param(
+                    Param::Weights,
+                    format!("weights apply to max-freq only, not to {criterion}"),
+                ));
+            }
+            evaluator = evaluator.with_weights(w.clone())?;
+        }
+        if request.starts == 0 {
+            return Err(Error::param(Param::Starts, "need at least one start"));
+        }
+        if !(request.step.is_finite() && request.step > 0.0) {
+            return Err(Error::param(
+                Param::GridStep,
+                format!("step {} m must be positive", request.step),
+            ));
+        }
+        let (method, grid_points) = match request.method {
+            SearchMethod::Grid => {
+                let g = Grid::new(&study.arm, request.step, 1, study.min_gap)?;
+                let values = g.positions();
+                let count = Grid::new(&study.arm, request.step, pairs, study.min_gap)?.count();
+                (Method::Grid(values), Some(count as usize))
+            }
+            SearchMethod::NelderMead => (Method::NelderMead, None),
+            SearchMethod::Pso => (Method::ParticleSwarm, None),
+            SearchMethod::Anneal => (Method::SimulatedAnnealing, None),
+        };
+        let budget = request.budget.unwrap_or_else(|| {
+            method.default_budget(pairs, request.starts, grid_points.unwrap_or(0))
+        });
+        if let Some(n) = grid_points {
+            if budget <= n {
+                return Err(Error::param(
+                    Param::Budget,
+                    format!(
+                        "{budget} evaluations do not cover the {n} grid layouts plus a refinement"
+                    ),
+                ));
+            }
+        }
+        let map_step = match request.map_step {
+            Some(s) if !(s.is_finite() && s >= 0.0) => {
+                return Err(Error::param(Param::MapStep, format!("{s} m must be ≥ 0")))
+            }
+            Some(s) => s,
+            None if request.method == SearchMethod::Grid => request.step,
+            None => default_map_step(pairs, criterion),
+        };
+        let tolerance = 1e-10;
+        let params = OptimiseParams::new(method)
+            .with_seed(request.seed)
+            .with_starts(request.starts)?
+            .with_budget(budget)?
+            .with_tolerance(tolerance)?;
+        let settings = Settings {
+            criterion: criterion.name().to_string(),
+            sense: criterion.sense().as_str(),
+            pairs,
+            method: request.method.name(),
+            seed: request.seed,
+            starts: request.starts,
+            budget,
+            step_m: grid_points.map(|_| request.step),
+            grid_points,
+            weights: (criterion == Criterion::MaxFreq).then(|| {
+                request
+                    .weights
+                    .clone()
+                    .unwrap_or_else(|| vec![1.0 / study.modes.count as f64; study.modes.count])
+            }),
+            controller: criterion.is_closed_loop().then(|| controller.to_string()),
+            nelder_mead_tolerance: tolerance,
+            resolution_m: request.resolution,
+            min_gap_m: study.min_gap,
+        };
+        let fingerprint = fingerprint(&settings, study);
+        Ok(OptimizePlan {
+            study,
+            criterion,
+            method: request.method,
+            space,
+            evaluator,
+            params,
+            settings,
+            fingerprint,
+            grid_points,
+            map_step,
+            notes: notes(study, criterion),
+            clock,
+        })
+    }
+
+    /// Counts `timing.seconds` of the report from `clock` (e.g. the start of the command).
+    pub fn timed_from(mut self, clock: Instant) -> Self {
+        self.clock = clock;
+        self
+    }
+
+    /// The settings of the search (as in `optimize.json`).
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Runs the search into `out` (which must exist): the journal
+    /// `optimize.journal.csv` (replayed with `resume`), the search (progress to
+    /// `progress`, one unit per evaluation of the budget), the best layout re-evaluated in
+    /// detail, the map's scan, `optimize.json` and the plots. `say` gets the lines
+    /// worth printing (the resume).
+    ///
+    /// Errors: as [`Journal::create`], [`Journal::resume`], [`search_observed`], the
+    /// re-evaluation of the best layout, [`scan`], the writes and [`write_plots`].
+    pub fn run(
+        &self,
+        out: &Path,
+        resume: bool,
+        progress: &dyn Observer,
+        say: &dyn Fn(String),
+    ) -> Result<OptimizeOutcome> {
+        let study = self.study;
+        let criterion = self.criterion;
+        let pairs = self.settings.pairs;
+        let evaluator = &self.evaluator;
+        let journal_path = out.join("optimize.journal.csv");
+        let journal = if resume {
+            Journal::resume(&journal_path, pairs, &self.fingerprint)?
+        } else {
+            Journal::create(&journal_path, pairs, &self.fingerprint)?
+        };
+        let loaded = journal.loaded();
+        if resume {
+            say(format!(
+                "resuming from {} ({} evaluations journalled)",
+                journal_path.display(),
+                journal.loaded()
+            ));
+        }
+        let sign = match criterion.sense() {
+            Sense::Max => -1.0,
+            Sense::Min => 1.0,
+        };
+        let objective = |layout: &Layout| -> Result<f64> {
+            evaluator.value(criterion, layout).map(|v| sign * v)
+        };
+        let observer = JournalObserver::new(&journal, progress);
+        progress.start(self.settings.budget as u64, 0);
+        let t_search = Instant::now();
+        let result = search_observed(&self.space, &objective, &self.params, &observer)?;
+        let search_seconds = t_search.elapsed().as_secs_f64();
+        progress.finish();
+        let closed_loop = criterion
+            .is_closed_loop()
+            .then(|| closed_loop_summary(&result));
+        let advice = closed_loop
+            .as_ref()
+            .filter(|c| c.none_valid)
+            .map(|c| crate::sim::remedy(c.first_problem.as_deref().unwrap_or("")));
+
+        // --- The best layout in detail. ---
+        let best = if result.found() {
+            let mut ws = evaluator.workspace();
+            let mut values = vec![f64::NAN; evaluator.columns().len()];
+            evaluator.evaluate(&mut ws, &result.best, &mut values, &mut [])?;
+            let metrics = if criterion.is_closed_loop() {
+                Some(evaluator.metrics(&mut ws.eval, &result.best)?)
+            } else {
+                None
+            };
+            Some(Best {
+                placement: result.best.starts().to_vec(),
+                value: sign * result.best_value,
+                frequencies_hz: values[..study.modes.count].to_vec(),
+                bare_frequencies_hz: evaluator.bare_frequencies().to_vec(),
+                metrics,
+            })
+        } else {
+            None
+        };
+
+        // --- Map (one or two pairs). ---
+        let map = if result.found() && pairs <= 2 && self.map_step > 0.0 {
+            Some(scan(
+                study,
+                pairs,
+                self.map_step,
+                self.method == SearchMethod::Grid,
+                &result,
+                &journal,
+                &objective,
+                sign,
+            )?)
+        } else {
+            None
+        };
+        journal.finish()?;
+
+        // --- Report. ---
+        let failed = result.history.iter().filter(|e| e.error.is_some()).count();
+        let mut distinct: Vec<Vec<u64>> = result
+            .history
+            .iter()
+            .map(|e| e.layout.starts().iter().map(|a| a.to_bits()).collect())
+            .collect();
+        distinct.sort();
+        distinct.dedup();
+        let mut per_start = vec![0; result.start_best.len()];
+        for e in &result.history {
+            per_start[e.start] += 1;
+        }
+        let replayed = result.history.iter().filter(|e| e.replayed).count();
+        let report = OptimizeReport {
+            study: study.name.clone(),
+            settings: self.settings.clone(),
+            best,
+            closed_loop,
+            advice,
+            notes: self.notes.clone(),
+            counts: Counts {
+                evaluations: result.evaluations(),
+                failed,
+                distinct_layouts: distinct.len(),
+                per_start,
+                start_best: result.start_best.iter().map(|v| finite(sign * v)).collect(),
+                grid_points: self.grid_points,
+                map_points: map.as_ref().map_or(0, |m| m.scan.len()),
+            },
+            timing: Timing {
+                seconds: self.clock.elapsed().as_secs_f64(),
+                search_seconds,
+                evaluated: result.evaluations() - replayed,
+                replayed,
+                journal_rows_loaded: loaded,
+                threads: rayon::current_num_threads(),
+            },
+            history: result
+                .history
+                .iter()
+                .map(|e| HistoryEntry {
+                    index: e.index,
+                    start: e.start,
+                    placement: e.layout.starts().to_vec(),
+                    value: finite(sign * e.value),
+                    error: e.error.clone(),
+                    best_so_far: finite(sign * e.best_so_far),
+                    seconds: e.seconds,
+                    elapsed: e.elapsed,
+                })
+                .collect(),
+        };
+        let json = serde_json::to_string_pretty(&report).expect("report serialises");
+        crate::output::write_atomic(&out.join("optimize.json"), json.as_bytes())?;
+        let mut written = vec!["optimize.json", "optimize.journal.csv"];
+        #[cfg(feature = "plot")]
+        if result.found() {
+            write_plots(out, study, &self.settings, &result, sign, map.as_ref())?;
+            written.push("optimize.png");
+            if map.is_some() {
+                written.push("optimize_map.png");
+            }
+        }
+        written.push("study.resolved.toml");
+        Ok(OptimizeOutcome { report, written })
     }
 }
 

@@ -13,24 +13,17 @@
 
 use std::time::Instant;
 
-use anyhow::Context as _;
 use clap::{Args, ValueEnum};
 use sfm_place::config::Needs;
-use sfm_place::model::{ControllerKind, Layout, Study};
-use sfm_place::output::Journal;
-use sfm_place::placement::{
-    search_observed, CriteriaEvaluator, Criterion, Evaluator, Grid, Method, Observer as _,
-    OptimiseParams, PlacementSpace, Sense, REGISTRY,
-};
+use sfm_place::model::{ControllerKind, Study};
+use sfm_place::placement::{Criterion, REGISTRY};
 use sfm_place::workflow::optimize::{
-    self, finite, Best, Counts, HistoryEntry, JournalObserver, OptimizeReport, Settings, Timing,
-    MAX_PAIRS,
+    self, OptimizePlan, OptimizeReport, OptimizeRequest, SearchMethod,
 };
-
-use crate::cli::progress::Bar;
-use sfm_place::{Error, Param};
+use sfm_place::Error;
 
 use crate::cli::args::{ControllerArg, GlobalArgs, StudyOverrideArgs};
+use crate::cli::progress::Bar;
 use crate::cli::Context;
 
 /// Flags of `optimize`.
@@ -125,13 +118,13 @@ pub enum MethodArg {
     Anneal,
 }
 
-impl MethodArg {
-    fn name(self) -> &'static str {
-        match self {
-            MethodArg::Grid => "grid",
-            MethodArg::NelderMead => "nelder-mead",
-            MethodArg::Pso => "pso",
-            MethodArg::Anneal => "anneal",
+impl From<MethodArg> for SearchMethod {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Grid => SearchMethod::Grid,
+            MethodArg::NelderMead => SearchMethod::NelderMead,
+            MethodArg::Pso => SearchMethod::Pso,
+            MethodArg::Anneal => SearchMethod::Anneal,
         }
     }
 }
@@ -145,272 +138,46 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let study = &ctx.study;
     let controller = ControllerKind::from(args.controller);
     // The closed-loop model ignores `mesh.boundary = "hub"`: said once, and in the JSON.
-    let notes: Vec<String> = if criterion.is_closed_loop() {
-        sfm_place::workflow::boundary_note(study)
-            .into_iter()
-            .collect()
-    } else {
-        Vec::new()
-    };
-    for note in &notes {
+    for note in optimize::notes(study, criterion) {
         eprintln!("note: {note}");
     }
     if criterion.is_closed_loop() {
         ctx.closed_loop_checks(&[controller], true);
     }
 
-    // --- Check every input before anything is written. ---
-    let pairs = args.pairs.unwrap_or(match study.layout.pairs() {
-        p @ 1..=MAX_PAIRS => p,
-        _ => 2,
-    });
-    if !(1..=MAX_PAIRS).contains(&pairs) {
-        return Err(Error::param(
-            Param::Pairs,
-            format!("{pairs} pairs: the search takes 1 to {MAX_PAIRS} pairs"),
-        )
-        .into());
-    }
-    let space = PlacementSpace::from_arm(&study.arm, pairs, study.min_gap)?
-        .with_resolution(args.resolution)?;
-    let mut evaluator = CriteriaEvaluator::new(study, study.modes.count, &[criterion], controller)?;
-    if let Some(w) = &args.weights {
-        if criterion != Criterion::MaxFreq {
-            return Err(Error::param(
-                Param::Weights,
-                format!("weights apply to max-freq only, not to {criterion}"),
-            )
-            .into());
-        }
-        evaluator = evaluator.with_weights(w.clone())?;
-    }
-    if args.starts == 0 {
-        return Err(Error::param(Param::Starts, "need at least one start").into());
-    }
-    if !(args.step.is_finite() && args.step > 0.0) {
-        return Err(Error::param(
-            Param::GridStep,
-            format!("step {} m must be positive", args.step),
-        )
-        .into());
-    }
-    let (method, grid_points) = match args.method {
-        MethodArg::Grid => {
-            let g = Grid::new(&study.arm, args.step, 1, study.min_gap)?;
-            let values = g.positions();
-            let count = Grid::new(&study.arm, args.step, pairs, study.min_gap)?.count();
-            (Method::Grid(values), Some(count as usize))
-        }
-        MethodArg::NelderMead => (Method::NelderMead, None),
-        MethodArg::Pso => (Method::ParticleSwarm, None),
-        MethodArg::Anneal => (Method::SimulatedAnnealing, None),
-    };
-    let budget = args
-        .budget
-        .unwrap_or_else(|| method.default_budget(pairs, args.starts, grid_points.unwrap_or(0)));
-    if let Some(n) = grid_points {
-        if budget <= n {
-            return Err(Error::param(
-                Param::Budget,
-                format!("{budget} evaluations do not cover the {n} grid layouts plus a refinement"),
-            )
-            .into());
-        }
-    }
-    let map_step = match args.map_step {
-        Some(s) if !(s.is_finite() && s >= 0.0) => {
-            return Err(Error::param(Param::MapStep, format!("{s} m must be ≥ 0")).into())
-        }
-        Some(s) => s,
-        None if args.method == MethodArg::Grid => args.step,
-        None => optimize::default_map_step(pairs, criterion),
-    };
-    let tolerance = 1e-10;
-    let params = OptimiseParams::new(method)
-        .with_seed(args.seed)
-        .with_starts(args.starts)?
-        .with_budget(budget)?
-        .with_tolerance(tolerance)?;
-    let settings = Settings {
-        criterion: criterion.name().to_string(),
-        sense: criterion.sense().as_str(),
-        pairs,
-        method: args.method.name(),
-        seed: args.seed,
+    // Every input is checked before anything is written.
+    let request = OptimizeRequest {
+        criterion,
+        controller,
+        pairs: args.pairs,
+        weights: args.weights.clone(),
         starts: args.starts,
-        budget,
-        step_m: grid_points.map(|_| args.step),
-        grid_points,
-        weights: (criterion == Criterion::MaxFreq).then(|| {
-            args.weights
-                .clone()
-                .unwrap_or_else(|| vec![1.0 / study.modes.count as f64; study.modes.count])
-        }),
-        controller: criterion.is_closed_loop().then(|| controller.to_string()),
-        nelder_mead_tolerance: tolerance,
-        resolution_m: args.resolution,
-        min_gap_m: study.min_gap,
+        step: args.step,
+        method: args.method.into(),
+        budget: args.budget,
+        map_step: args.map_step,
+        resolution: args.resolution,
+        seed: args.seed,
     };
-    let fingerprint = optimize::fingerprint(&settings, study);
-
-    // --- Search. ---
+    let plan = OptimizePlan::new(study, &request)?.timed_from(clock);
     ctx.prepare_output()?;
-    let journal_path = ctx.out.join("optimize.journal.csv");
-    let journal = if args.resume {
-        Journal::resume(&journal_path, pairs, &fingerprint)?
-    } else {
-        Journal::create(&journal_path, pairs, &fingerprint)?
-    };
-    let loaded = journal.loaded();
-    if args.resume {
-        ctx.say(format!(
-            "resuming from {} ({} evaluations journalled)",
-            journal_path.display(),
-            journal.loaded()
-        ));
-    }
-    let sign = match criterion.sense() {
-        Sense::Max => -1.0,
-        Sense::Min => 1.0,
-    };
-    let objective = |layout: &Layout| -> sfm_place::Result<f64> {
-        evaluator.value(criterion, layout).map(|v| sign * v)
-    };
     let bar = Bar::new(
         !ctx.quiet,
         "{msg} {bar:40} {pos}/{len} evaluations (≤ budget) [{elapsed_precise}]",
     )
     .with_message(format!("optimize {criterion}"))
     .clearing_when_short();
-    let observer = JournalObserver::new(&journal, &bar);
-    bar.start(budget as u64, 0);
-    let t_search = Instant::now();
-    let result = search_observed(&space, &objective, &params, &observer)?;
-    let search_seconds = t_search.elapsed().as_secs_f64();
-    bar.finish();
-    let closed_loop = criterion
-        .is_closed_loop()
-        .then(|| optimize::closed_loop_summary(&result));
-    let advice = closed_loop
-        .as_ref()
-        .filter(|c| c.none_valid)
-        .map(|c| sfm_place::sim::remedy(c.first_problem.as_deref().unwrap_or("")));
-
-    // --- The best layout in detail. ---
-    let best = if result.found() {
-        let mut ws = evaluator.workspace();
-        let mut values = vec![f64::NAN; evaluator.columns().len()];
-        evaluator
-            .evaluate(&mut ws, &result.best, &mut values, &mut [])
-            .with_context(|| format!("re-evaluating the best layout {:?}", result.best.starts()))?;
-        let metrics = if criterion.is_closed_loop() {
-            Some(evaluator.metrics(&mut ws.eval, &result.best)?)
-        } else {
-            None
-        };
-        Some(Best {
-            placement: result.best.starts().to_vec(),
-            value: sign * result.best_value,
-            frequencies_hz: values[..study.modes.count].to_vec(),
-            bare_frequencies_hz: evaluator.bare_frequencies().to_vec(),
-            metrics,
-        })
-    } else {
-        None
-    };
-
-    // --- Map (one or two pairs). ---
-    let map = if result.found() && pairs <= 2 && map_step > 0.0 {
-        Some(optimize::scan(
-            study,
-            pairs,
-            map_step,
-            args.method == MethodArg::Grid,
-            &result,
-            &journal,
-            &objective,
-            sign,
-        )?)
-    } else {
-        None
-    };
-    journal.finish()?;
-
-    // --- Report. ---
-    let failed = result.history.iter().filter(|e| e.error.is_some()).count();
-    let mut distinct: Vec<Vec<u64>> = result
-        .history
-        .iter()
-        .map(|e| e.layout.starts().iter().map(|a| a.to_bits()).collect())
-        .collect();
-    distinct.sort();
-    distinct.dedup();
-    let mut per_start = vec![0; result.start_best.len()];
-    for e in &result.history {
-        per_start[e.start] += 1;
-    }
-    let replayed = result.history.iter().filter(|e| e.replayed).count();
-    let report = OptimizeReport {
-        study: study.name.clone(),
-        settings: settings.clone(),
-        best,
-        closed_loop,
-        advice,
-        notes,
-        counts: Counts {
-            evaluations: result.evaluations(),
-            failed,
-            distinct_layouts: distinct.len(),
-            per_start,
-            start_best: result.start_best.iter().map(|v| finite(sign * v)).collect(),
-            grid_points,
-            map_points: map.as_ref().map_or(0, |m| m.scan.len()),
-        },
-        timing: Timing {
-            seconds: clock.elapsed().as_secs_f64(),
-            search_seconds,
-            evaluated: result.evaluations() - replayed,
-            replayed,
-            journal_rows_loaded: loaded,
-            threads: rayon::current_num_threads(),
-        },
-        history: result
-            .history
-            .iter()
-            .map(|e| HistoryEntry {
-                index: e.index,
-                start: e.start,
-                placement: e.layout.starts().to_vec(),
-                value: finite(sign * e.value),
-                error: e.error.clone(),
-                best_so_far: finite(sign * e.best_so_far),
-                seconds: e.seconds,
-                elapsed: e.elapsed,
-            })
-            .collect(),
-    };
-    let json = serde_json::to_string_pretty(&report).expect("report serialises");
-    sfm_place::output::write_atomic(&ctx.out.join("optimize.json"), json.as_bytes())?;
-    let mut written = vec!["optimize.json", "optimize.journal.csv"];
-    #[cfg(feature = "plot")]
-    if result.found() {
-        optimize::write_plots(&ctx.out, study, &settings, &result, sign, map.as_ref())?;
-        written.push("optimize.png");
-        if map.is_some() {
-            written.push("optimize_map.png");
-        }
-    }
-    written.push("study.resolved.toml");
-
+    let done = plan.run(&ctx.out, args.resume, &bar, &|line| ctx.say(line))?;
+    let report = &done.report;
     if report.best.is_some() {
-        ctx.say(table(&report, study, criterion));
+        ctx.say(table(report, study, criterion));
     }
     ctx.say(format!(
         "wrote {} to {}",
-        written.join(", "),
+        done.written.join(", "),
         ctx.out.display()
     ));
-    outcome(&report)
+    outcome(report)
 }
 
 /// Says on stderr how the closed-loop runs of the search went when some were not valid;
