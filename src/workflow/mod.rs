@@ -8,8 +8,8 @@
 //! - [`ModesReport`]: the `modes` command's table, CSV files and plot;
 //! - [`SimulateRequest`], [`SimulationReport`]: the `simulate` command's study keys, runs,
 //!   files, table and plot;
-//! - [`optimize`]: the `optimize` command's `optimize.json` schema, fingerprint, map scan
-//!   and plots;
+//! - [`optimize`]: the `optimize` command's checked plan and run
+//!   ([`optimize::OptimizePlan`]), `optimize.json` schema, fingerprint, map scan and plots;
 //! - [`SweepPlan`]: the `sweep` command's checked plan, resume check and run;
 //!   [`write_sweep_plots`] its plots (also the merge's);
 //! - [`merge`], [`MergeRequest`]: the `merge` command's join of sweep shards or digests;
