@@ -24,8 +24,8 @@ pub use enumerate::{shard_range, Feasibility, Grid};
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::{FrequencyEvaluator, FrequencySolver};
 pub use optimise::{
-    optimise, optimise_observed, search_observed, Evaluation, Method, NoObserver, OptimiseParams,
-    OptimiseResult, PlacementSpace, SearchObserver,
+    all_failed, optimise, optimise_observed, search_observed, Evaluation, Method, NoObserver,
+    OptimiseParams, OptimiseResult, PlacementSpace, SearchObserver,
 };
 pub use pareto::{dominates, pareto_front};
 pub use progress::{Observer, Silent};

@@ -212,16 +212,8 @@ fn outcome(report: &OptimizeReport) -> anyhow::Result<()> {
         }
     }
     if report.best.is_none() {
-        let first = report
-            .history
-            .iter()
-            .find_map(|e| e.error.clone())
-            .unwrap_or_default();
-        return Err(Error::Numerical(format!(
-            "optimisation: all {} evaluations failed (first error: {first})",
-            report.counts.evaluations
-        ))
-        .into());
+        let first = report.history.iter().find_map(|e| e.error.as_deref());
+        return Err(sfm_place::placement::all_failed(report.counts.evaluations, first).into());
     }
     Ok(())
 }

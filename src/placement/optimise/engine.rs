@@ -111,17 +111,18 @@ where
 {
     let result = search_observed(space, objective, params, observer)?;
     if !result.found() {
-        let first = result
-            .history
-            .iter()
-            .find_map(|e| e.error.clone())
-            .unwrap_or_default();
-        return Err(Error::Numerical(format!(
-            "optimisation: all {} evaluations failed (first error: {first})",
-            result.history.len()
-        )));
+        let first = result.history.iter().find_map(|e| e.error.as_deref());
+        return Err(all_failed(result.history.len(), first));
     }
     Ok(result)
+}
+
+/// The error of a search in which all `evaluations` failed, quoting the `first` error.
+pub fn all_failed(evaluations: usize, first: Option<&str>) -> Error {
+    Error::Numerical(format!(
+        "optimisation: all {evaluations} evaluations failed (first error: {})",
+        first.unwrap_or_default()
+    ))
 }
 
 /// [`optimise_observed`] that also returns a search in which every evaluation failed:

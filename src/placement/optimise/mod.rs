@@ -62,7 +62,9 @@ mod params;
 mod space;
 mod start;
 
-pub use engine::{optimise, optimise_observed, search_observed, Evaluation, OptimiseResult};
+pub use engine::{
+    all_failed, optimise, optimise_observed, search_observed, Evaluation, OptimiseResult,
+};
 pub use observer::{NoObserver, SearchObserver};
 pub use params::{Method, OptimiseParams};
 pub use space::PlacementSpace;

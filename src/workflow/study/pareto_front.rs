@@ -8,16 +8,21 @@ use crate::error::{Error, Result};
 use crate::output::SweepSummary;
 use crate::placement::{pareto_front, Sense, SweepTable};
 
-/// Rows of `table` whose status is `ok`, with the values of `columns`.
-pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
-    let idx: Vec<usize> = columns
+/// The indices of `columns` in `table` (an error names a missing one).
+fn column_indices(table: &SweepTable, columns: &[&str]) -> Result<Vec<usize>> {
+    columns
         .iter()
         .map(|c| {
             table
                 .column(c)
                 .ok_or_else(|| Error::Numerical(format!("sweep has no column `{c}`")))
         })
-        .collect::<Result<_>>()?;
+        .collect()
+}
+
+/// Rows of `table` whose status is `ok`, with the values of `columns`.
+pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
+    let idx = column_indices(table, columns)?;
     let mut rows = Vec::new();
     let mut values = Vec::new();
     for r in 0..table.rows() {
@@ -34,14 +39,7 @@ pub(super) fn ok_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize
 /// closed-loop run failed keeps its frequency and controllability columns), with the
 /// values of `columns`.
 fn finite_rows(table: &SweepTable, columns: &[&str]) -> Result<(Vec<usize>, Vec<Vec<f64>>)> {
-    let idx: Vec<usize> = columns
-        .iter()
-        .map(|c| {
-            table
-                .column(c)
-                .ok_or_else(|| Error::Numerical(format!("sweep has no column `{c}`")))
-        })
-        .collect::<Result<_>>()?;
+    let idx = column_indices(table, columns)?;
     let mut rows = Vec::new();
     let mut values = Vec::new();
     for r in 0..table.rows() {
