@@ -78,7 +78,50 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
                 "Schur decomposition of a {n}×{n} matrix did not converge"
             ))
         })?;
-    Ok(schur.complex_eigenvalues().iter().copied().collect())
+    let (_, t) = schur.unpack();
+    Ok(quasi_triangular_eigenvalues(&t))
+}
+
+/// The eigenvalues of a real quasi-upper-triangular matrix `T` (a real Schur form): its
+/// 1×1 diagonal entries and the eigenvalues of its 2×2 diagonal blocks `[[p, r], [s, w]]`
+/// (`s ≠ 0`), `(p + w)/2 ± √d` with `d = ((p − w)/2)² + r s`. A block with `d ≥ 0` (two real
+/// eigenvalues the QR iteration did not split) gives two real ones; `d < 0` a complex pair,
+/// `Im > 0` first. (The Schur form's own eigenvalue list assumes `d < 0` in every block and
+/// returns `NaN` for such a block.)
+fn quasi_triangular_eigenvalues(t: &DMatrix<f64>) -> Vec<Complex<f64>> {
+    let n = t.nrows();
+    let mut out = Vec::with_capacity(n);
+    let mut m = 0;
+    while m < n {
+        // The QR iteration sets a deflated subdiagonal entry to exactly zero.
+        if m + 1 == n || t[(m + 1, m)].abs() < f64::MIN_POSITIVE {
+            out.push(Complex::new(t[(m, m)], 0.0));
+            m += 1;
+            continue;
+        }
+        let (p, r, s, w) = (t[(m, m)], t[(m, m + 1)], t[(m + 1, m)], t[(m + 1, m + 1)]);
+        let half_trace = 0.5 * (p + w);
+        let half_diff = 0.5 * (p - w);
+        let d = half_diff * half_diff + r * s;
+        if d >= 0.0 {
+            // Real pair: the larger-magnitude root first, the other from the determinant
+            // (no cancellation).
+            let root = half_trace + half_trace.signum() * d.sqrt();
+            let other = if root.abs() > 0.0 {
+                (p * w - r * s) / root
+            } else {
+                half_trace - half_trace.signum() * d.sqrt()
+            };
+            out.push(Complex::new(root, 0.0));
+            out.push(Complex::new(other, 0.0));
+        } else {
+            let im = (-d).sqrt();
+            out.push(Complex::new(half_trace, im));
+            out.push(Complex::new(half_trace, -im));
+        }
+        m += 2;
+    }
+    out
 }
 
 /// `(D⁻¹ A D, d)`: Parlett–Reinsch balancing by powers of 2 (exact in floating point).
@@ -314,5 +357,92 @@ mod tests {
         assert_eq!(bad[0].dominant_state % n, 2);
         let omega3 = 2.0 * std::f64::consts::PI * 12.0 * 25.0;
         assert!((bad[0].eigenvalue.im - omega3).abs() < 1e-9 * omega3);
+    }
+
+    #[test]
+    fn unsplit_real_block_gives_finite_eigenvalues_works() {
+        // A balanced 6×6 sampled-loop matrix (column-major) of a rig layout whose Schur form
+        // keeps a 2×2 block with two real eigenvalues near 1: the Schur form's own list gives
+        // λ = 1 + NaN i there. Checks: every eigenvalue finite; their sum is the trace and
+        // each makes A − λI singular (σ_min ≤ 1e-9 ‖A‖: round-off of a 6×6 at eigenvalues
+        // that are nearly double, whose sensitivity is √ε).
+        let a = DMatrix::from_column_slice(
+            6,
+            6,
+            &[
+                1.0,
+                0.002219768686647045,
+                -0.004871279030672926,
+                0.008,
+                2.3705505558824443e-5,
+                -0.00010412340123637163,
+                0.0,
+                0.9927600707936612,
+                0.015394395572841293,
+                -2.0213705925987416e-15,
+                0.03192268452461658,
+                0.00032905957052387205,
+                0.0,
+                0.004729181827993417,
+                0.977929002474192,
+                -1.599871803491789e-18,
+                5.0543801277397874e-5,
+                0.06352835075847879,
+                0.0,
+                0.5533046638887051,
+                -1.2118848654062633,
+                0.9999999999999998,
+                0.008879074746588228,
+                -0.038970232245382534,
+                0.0,
+                -0.4511848245620266,
+                0.9574245238280537,
+                -1.2618294555112157e-13,
+                0.9927600707937034,
+                0.03078879114568217,
+                0.0,
+                0.14706113787965233,
+                -0.6867871521521441,
+                -9.989392320071523e-17,
+                0.0023645909140280383,
+                0.9779290024744102,
+            ],
+        );
+        let ev = eigenvalues(&a).unwrap();
+        assert_eq!(ev.len(), 6);
+        assert!(
+            ev.iter().all(|l| l.re.is_finite() && l.im.is_finite()),
+            "{ev:?}"
+        );
+        let sum: Complex<f64> = ev.iter().sum();
+        assert!(
+            (sum.re - a.trace()).abs() < 1e-12 && sum.im.abs() < 1e-12,
+            "{sum}"
+        );
+        let norm = a.norm();
+        for l in &ev {
+            let mut m = a.map(|v| Complex::new(v, 0.0));
+            for i in 0..6 {
+                m[(i, i)] -= l;
+            }
+            let sv = m.singular_values();
+            assert!(sv[5] <= 1e-9 * norm, "λ = {l}: σ_min = {:e}", sv[5]);
+        }
+    }
+
+    #[test]
+    fn real_two_by_two_block_works() {
+        // [[p, r], [s, w]] with d > 0: the roots of λ² − (p+w)λ + (pw − rs) = 0, here
+        // [[1, 2], [3, 4]]: (5 ± √33)/2, computed without cancellation.
+        let t = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 3.0, 4.0]);
+        let ev = quasi_triangular_eigenvalues(&t);
+        let (hi, lo) = ((5.0 + 33f64.sqrt()) / 2.0, (5.0 - 33f64.sqrt()) / 2.0);
+        assert!((ev[0].re - hi).abs() < 1e-14 && ev[0].im.abs() < f64::MIN_POSITIVE);
+        assert!((ev[1].re - lo).abs() < 1e-14 && ev[1].im.abs() < f64::MIN_POSITIVE);
+        // d < 0: [[1, −2], [2, 1]] → 1 ± 2i, Im > 0 first.
+        let t = DMatrix::from_row_slice(2, 2, &[1.0, -2.0, 2.0, 1.0]);
+        let ev = quasi_triangular_eigenvalues(&t);
+        assert!((ev[0] - Complex::new(1.0, 2.0)).norm() < 1e-15);
+        assert!((ev[1] - Complex::new(1.0, -2.0)).norm() < 1e-15);
     }
 }
