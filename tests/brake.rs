@@ -20,7 +20,8 @@ use sfm_place::placement::{check_loop, MARGINAL_RADIUS_TOL};
 use sfm_place::sim::{Simulator, TimeHistory};
 use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 
-/// `studies/paper-brake.toml`: the reference study with the brake and the Bryson preset.
+/// The built-in default study with the brake and the Bryson preset: `studies/paper-brake.toml`
+/// without its pinned published κ (so block-force κ, and the rate gain scaled to it).
 fn braked_study() -> Study {
     let mut s = Study::default();
     s.simulation.brake = true;

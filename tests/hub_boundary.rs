@@ -172,7 +172,8 @@ fn clamped_mode_matrix_is_the_model_pencil_works() {
 /// The note a closed-loop command gives for `mesh.boundary = "hub"`, once per run on stderr
 /// and in the command's JSON: `simulate` (its `warnings`), `sweep` with a closed-loop
 /// criterion (`sweep.json` `notes`) and `optimize` with one (`optimize.json` `notes`); a
-/// frequency-only sweep, whose columns do follow the key, gives none.
+/// frequency-only sweep, whose columns do follow the key, gives none; `--quiet` keeps it
+/// off stderr but in the JSON.
 #[test]
 fn hub_boundary_note_in_closed_loop_commands_works() {
     let dir = common::scratch();
@@ -184,7 +185,7 @@ fn hub_boundary_note_in_closed_loop_commands_works() {
     let note = "mesh.boundary = \"hub\" does not change the closed-loop run";
     let run = |out: &str, args: &[&str]| {
         let o = common::sfm(dir.path())
-            .args(["--quiet", "--study", "hub.toml", "--out", out])
+            .args(["--study", "hub.toml", "--out", out])
             .args(args)
             .output()
             .unwrap();
@@ -206,6 +207,9 @@ fn hub_boundary_note_in_closed_loop_commands_works() {
     let err = run("sim", &["simulate"]);
     assert_eq!(err.matches(note).count(), 1, "{err}");
     assert!(in_list(&json("sim", "simulation.json")["warnings"]));
+    let err = run("simq", &["--quiet", "simulate"]);
+    assert_eq!(err.matches(note).count(), 0, "{err}");
+    assert!(in_list(&json("simq", "simulation.json")["warnings"]));
     let sweep = ["sweep", "--pairs", "1", "--step", "0.1"];
     let err = run(
         "sw",

@@ -43,7 +43,7 @@ pub struct GlobalArgs {
     /// Output folder; default: results/<study name>/.
     #[arg(long, global = true, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Print nothing but errors.
+    /// Print only errors and warnings: no progress bars, notes or summaries.
     #[arg(long, short, global = true)]
     pub quiet: bool,
 }

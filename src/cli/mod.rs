@@ -180,6 +180,14 @@ impl Context {
         }
     }
 
+    /// Prints `note: text` on stderr unless `--quiet` (the note is also in the command's
+    /// JSON or report).
+    pub fn note(&self, text: impl std::fmt::Display) {
+        if !self.quiet {
+            eprintln!("note: {text}");
+        }
+    }
+
     /// Prints a line unless `--quiet`.
     pub fn say(&self, text: impl std::fmt::Display) {
         if !self.quiet {

@@ -139,7 +139,7 @@ pub fn run(global: &GlobalArgs, args: &OptimizeArgs) -> anyhow::Result<()> {
     let controller = ControllerKind::from(args.controller);
     // The closed-loop model ignores `mesh.boundary = "hub"`: said once, and in the JSON.
     for note in optimize::notes(study, criterion) {
-        eprintln!("note: {note}");
+        ctx.note(note);
     }
     if criterion.is_closed_loop() {
         ctx.closed_loop_checks(&[controller], true);

@@ -113,7 +113,7 @@ pub fn run(global: &GlobalArgs, args: &SimulateArgs) -> anyhow::Result<()> {
     let controller = ControllerKind::from(args.controller);
     let compare = args.compare.map(ControllerKind::from);
     if let Some(note) = sfm_place::workflow::boundary_note(&ctx.study) {
-        eprintln!("note: {note}");
+        ctx.note(note);
     }
     // The move's feasibility is among the run's warnings; the design check comes first.
     let designs: Vec<ControllerKind> = std::iter::once(controller).chain(compare).collect();

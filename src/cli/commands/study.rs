@@ -62,7 +62,7 @@ pub fn run(global: &GlobalArgs, args: &StudyArgs) -> anyhow::Result<()> {
     }
     let study = &ctx.study;
     if let Some(note) = sfm_place::workflow::boundary_note(study) {
-        eprintln!("note: {note}");
+        ctx.note(note);
     }
     ctx.closed_loop_checks(&[sfm_place::model::ControllerKind::Composite], true);
     let plan = if args.quick {

@@ -161,7 +161,7 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     // The closed-loop columns ignore `mesh.boundary = "hub"`: said once, and in sweep.json.
     let note = sfm_place::workflow::boundary_note(study).filter(|_| closed_loop);
     if let Some(n) = &note {
-        eprintln!("note: {n}");
+        ctx.note(n);
     }
     if closed_loop {
         ctx.closed_loop_checks(&[args.controller.into()], true);
