@@ -93,8 +93,8 @@ pub fn plot_pareto(
             .label_style((FONT, 15))
             .axis_desc_style((FONT, 17))
             .light_line_style(RGBColor(235, 235, 235))
-            .x_label_formatter(&|v| format!("{v:.2}"))
-            .y_label_formatter(&|v| format!("{v:.2}"))
+            .x_label_formatter(&|v| tick_text(*v, x0, x1))
+            .y_label_formatter(&|v| tick_text(*v, y0, y1))
             .draw()
             .map_err(draw_err)?;
         chart
