@@ -184,13 +184,14 @@ pub use crate::placement::Observer as StudyProgress;
 /// The progress observer that shows nothing.
 pub use crate::placement::Silent as NoProgress;
 
-/// Runs the optimiser (Nelder–Mead, `plan`'s starts and budget) on one criterion.
+/// Runs the optimiser (Nelder–Mead, `plan`'s starts and budget) on one criterion; with the
+/// summary, the closed-loop evaluations it rejected (if any).
 fn run_optimise(
     study: &Study,
     plan: &StudyPlan,
     criterion: Criterion,
     progress: &dyn StudyProgress,
-) -> Result<OptimiseSummary> {
+) -> Result<(OptimiseSummary, Option<Rejected>)> {
     let t0 = Instant::now();
     let s = if criterion == Criterion::Controllability {
         damped(study, plan.controllability_zeta)
@@ -206,8 +207,27 @@ fn run_optimise(
         progress,
     )?;
     let res = &search.result;
-    let failed = res.history.iter().filter(|e| e.error.is_some()).count();
-    Ok(OptimiseSummary {
+    let bad: Vec<_> = res.history.iter().filter(|e| e.error.is_some()).collect();
+    let failed = bad.len();
+    // The closed-loop evaluations the search could not rank (failed or outside the
+    // physical limits), listed as the sweeps' rejected rows are.
+    let rejected = (criterion.is_closed_loop() && !bad.is_empty()).then(|| Rejected {
+        stage: format!("optimisers: {criterion}"),
+        controller: ControllerKind::Composite.to_string(),
+        rejected: failed,
+        of: res.history.len(),
+        examples: bad
+            .iter()
+            .take(REJECTED_EXAMPLES)
+            .map(|e| {
+                (
+                    e.layout.starts().to_vec(),
+                    e.error.clone().unwrap_or_default(),
+                )
+            })
+            .collect(),
+    });
+    let summary = OptimiseSummary {
         criterion: criterion.name().to_string(),
         sense: criterion.sense().as_str().to_string(),
         method: format!("grid {} mm + nelder-mead", 1e3 * plan.optimise_grid_step_m),
@@ -218,7 +238,8 @@ fn run_optimise(
         best: search.best,
         grid_best: None,
         wall_s: t0.elapsed().as_secs_f64(),
-    })
+    };
+    Ok((summary, rejected))
 }
 
 /// The name of a chosen layout from the names of the choices that gave it: `study layout`,
@@ -545,9 +566,10 @@ pub fn run_study(
     let mut optimised = Vec::new();
     for c in Criterion::ALL {
         match run_optimise(study, plan, c, progress) {
-            Ok(mut s) => {
+            Ok((mut s, bad)) => {
                 s.grid_best = two_pair.best.get(c.column()).cloned();
                 optimised.push(s);
+                rejected.extend(bad);
             }
             Err(e) if c.is_closed_loop() => {
                 let reason = e.to_string();
