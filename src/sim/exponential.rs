@@ -42,28 +42,36 @@
 //! `O(h⁵)`, global error `O(h⁴)`, with the error constant set by the derivatives of `N`
 //! only (the linear oscillator and the held input are integrated exactly, whatever
 //! `ω h`). Because `N` is small (the nonlinear terms are of relative size `θ'²/ω²`,
-//! `|q|²/J_0`), a step of half a control period is accurate on a single smooth run:
-//! the a-posteriori step-doubling check of the test suite finds J_vib, J_res changes of
-//! 3e-5 … 3.5e-3 relative on the reference layout, consistent with the difference to
-//! the fine RK4. With `J_0 − |m_θq|²` small the hub-free part of `hA` is stiff-ish
-//! (free frequencies well above the clamped ones), and the Cox–Matthews scheme then
-//! loses order (stiff order two): halving the step divides the closed-loop J_res
-//! differences by ≈ 3, not 16. The switching closed loops amplify these differences
-//! (see [`crate::sim::Simulator`]), which is why the scheme is opt-in.
+//! `|q|²/J_0`), one step per control period (the study default,
+//! [`crate::sim::ETDRK4_STEPS_PER_PERIOD`]) is accurate: on the two-pair 5 mm sweep of the
+//! reference arm J_vib and J_res are within 1.7e-5 and 1.5e-4 relative of RK4 at T_c/10
+//! along the default law's inputs, and within 8.6e-8 and 5.8e-7 in the contracting
+//! closed loop; two steps per period divide these by ≈ 16
+//! (docs/simulation.md#accuracy-of-one-step-per-period). A free undamped run keeps its
+//! energy to 2.5e-8 over 3 s. The switching closed loops with the default slow law are
+//! chaotic on some rows, so there any two discretisations (two RK4 steps as much as RK4
+//! and ETDRK4) differ by up to ≈ 20 % in J_res (see [`crate::sim::Simulator`]).
+//!
+//! # Cost
+//!
+//! The coefficient matrices are stored column-major, so every product is a sequence of
+//! column axpys whose rows, for the constant plant sizes of [`Etdrk4::step`] (one to
+//! four modes), unroll into vector lanes; the φ-matrices act on the rates half only.
 //!
 //! # References
 //! S. M. Cox, P. C. Matthews, *Exponential time differencing for stiff systems*,
 //! J. Comput. Phys. 176 (2002) 430–455. M. Hochbruck, A. Ostermann, *Exponential
 //! integrators*, Acta Numerica 19 (2010) 209–286, §2 (the block-matrix formula for φ_k).
 
-// Numeric kernel: small dense matrices as row-major slices, indexed in parallel.
+// Numeric kernel: small dense matrices as flat slices, indexed in parallel.
 #![allow(clippy::needless_range_loop)]
 
 use super::integrator::Rhs;
 use crate::dynamics::ReducedModel;
 use nalgebra::DMatrix;
 
-/// Coefficient matrices of one step length and one hub mode (row-major `ns × ns`).
+/// Coefficient matrices of one step length and one hub mode (column-major `ns × ns`:
+/// entry `(i, j)` at `j ns + i`).
 #[derive(Debug, Clone, Default)]
 struct Coefficients {
     h: f64,
@@ -93,6 +101,10 @@ pub struct Etdrk4 {
     a_free: Vec<f64>,
     /// `A` with the hub locked.
     a_braked: Vec<f64>,
+    /// The rates rows of `a_free` (column-major `ns/2 × ns`).
+    av_free: Vec<f64>,
+    /// The rates rows of `a_braked` (column-major `ns/2 × ns`).
+    av_braked: Vec<f64>,
     cache: Vec<Coefficients>,
     nu: Vec<f64>,
     na: Vec<f64>,
@@ -106,47 +118,78 @@ pub struct Etdrk4 {
 /// Relative tolerance under which two step lengths share coefficients.
 const H_TOL: f64 = 1e-12;
 
-/// `y = M x` for a row-major `rows × cols` matrix (inlined so that the constant sizes
-/// of [`Etdrk4::step`]'s instances unroll the loops).
+/// `y = M x` (`+= M x` with `ADD`) for a column-major `rows × cols` matrix: one axpy per
+/// column. With a constant row count `R` (the sizes of [`Etdrk4::step`]'s instances;
+/// `R = 0`: `rows` at run time) the sums accumulate in a local array that stays in
+/// registers, the rows forming unrolled vector lanes; the order of the additions is
+/// the same either way.
 #[inline(always)]
-fn matvec(m: &[f64], x: &[f64], y: &mut [f64], rows: usize, cols: usize) {
-    let (m, x, y) = (&m[..rows * cols], &x[..cols], &mut y[..rows]);
-    for i in 0..rows {
-        let mut s = 0.0;
-        for j in 0..cols {
-            s += m[i * cols + j] * x[j];
+fn matvec<const R: usize, const ADD: bool>(
+    m: &[f64],
+    x: &[f64],
+    y: &mut [f64],
+    rows: usize,
+    cols: usize,
+) {
+    let (m, x) = (&m[..rows * cols], &x[..cols]);
+    if R == 0 {
+        let y = &mut y[..rows];
+        if !ADD {
+            y.fill(0.0);
         }
-        y[i] = s;
+        for (col, &xj) in m.chunks_exact(rows).zip(x) {
+            for (yi, &mij) in y.iter_mut().zip(col) {
+                *yi += mij * xj;
+            }
+        }
+        return;
     }
+    let y: &mut [f64; R] = (&mut y[..R]).try_into().expect("R rows");
+    let mut acc = if ADD { *y } else { [0.0; R] };
+    for (col, &xj) in m.chunks_exact(R).zip(x) {
+        for i in 0..R {
+            acc[i] += col[i] * xj;
+        }
+    }
+    *y = acc;
 }
 
-/// `y += M x`.
+/// `v −= A_v x` on the rates rows (`A_v` the lower half of `A`, column-major
+/// `rows × cols`; `R` as in [`matvec`]): turns the rates part of `f` into that of
+/// `N = f − A x`. The position rows of `N` vanish identically (`θ'`, `q'` are both the
+/// first half of `f` and of `A x`), so only the rates half of `N` is formed and
+/// multiplied.
 #[inline(always)]
-fn matvec_add(m: &[f64], x: &[f64], y: &mut [f64], rows: usize, cols: usize) {
-    let (m, x, y) = (&m[..rows * cols], &x[..cols], &mut y[..rows]);
-    for i in 0..rows {
-        let mut s = 0.0;
-        for j in 0..cols {
-            s += m[i * cols + j] * x[j];
+fn remove_linear<const R: usize>(av: &[f64], x: &[f64], v: &mut [f64], rows: usize, cols: usize) {
+    let (av, x) = (&av[..rows * cols], &x[..cols]);
+    if R == 0 {
+        let v = &mut v[..rows];
+        for (col, &xj) in av.chunks_exact(rows).zip(x) {
+            for (vi, &aij) in v.iter_mut().zip(col) {
+                *vi -= aij * xj;
+            }
         }
-        y[i] += s;
+        return;
     }
+    let v: &mut [f64; R] = (&mut v[..R]).try_into().expect("R rows");
+    let mut acc = *v;
+    for (col, &xj) in av.chunks_exact(R).zip(x) {
+        for i in 0..R {
+            acc[i] -= col[i] * xj;
+        }
+    }
+    *v = acc;
 }
 
-/// `v −= A_v x` on the rates rows (`A_v` the lower half of `A`, `rows × cols`): turns
-/// the rates part of `f` into that of `N = f − A x`. The position rows of `N` vanish
-/// identically (`θ'`, `q'` are both the first half of `f` and of `A x`), so only the
-/// rates half of `N` is formed and multiplied.
-#[inline(always)]
-fn remove_linear(av: &[f64], x: &[f64], v: &mut [f64], rows: usize, cols: usize) {
-    let (av, x, v) = (&av[..rows * cols], &x[..cols], &mut v[..rows]);
-    for i in 0..rows {
-        let mut s = 0.0;
-        for j in 0..cols {
-            s += av[i * cols + j] * x[j];
+/// The column-major copy of rows `r0..r1` of the row-major `ns × ns` matrix `a`.
+fn rows_column_major(a: &[f64], ns: usize, r0: usize, r1: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity((r1 - r0) * ns);
+    for j in 0..ns {
+        for i in r0..r1 {
+            out.push(a[i * ns + j]);
         }
-        v[i] -= s;
     }
+    out
 }
 
 impl Etdrk4 {
@@ -206,6 +249,8 @@ impl Etdrk4 {
         };
         self.a_free = fill(false);
         self.a_braked = fill(true);
+        self.av_free = rows_column_major(&self.a_free, ns, n + 1, ns);
+        self.av_braked = rows_column_major(&self.a_braked, ns, n + 1, ns);
         self.cache.clear();
         let dim = ns + extra;
         for v in [
@@ -260,12 +305,14 @@ impl Etdrk4 {
             braked,
             ..Default::default()
         };
-        for i in 0..ns {
-            for j in 0..ns {
+        for j in 0..ns {
+            for i in 0..ns {
                 c.e.push(blk(&ew, 0, i, j));
                 c.e2.push(blk(&ew2, 0, i, j));
             }
-            for j in ns / 2..ns {
+        }
+        for j in ns / 2..ns {
+            for i in 0..ns {
                 let (p1, p2, p3) = (blk(&ew, 1, i, j), blk(&ew, 2, i, j), blk(&ew, 3, i, j));
                 c.p.push(0.5 * h * blk(&ew2, 1, i, j));
                 c.f1.push(h * (p1 - 3.0 * p2 + 4.0 * p3));
@@ -289,18 +336,19 @@ impl Etdrk4 {
     pub fn step<R: Rhs + ?Sized>(&mut self, rhs: &R, t: f64, x: &mut [f64], h: f64, braked: bool) {
         // Constant plant sizes (1 to 4 modes) get unrolled instances.
         match self.ns {
-            4 => self.step_sized::<4, R>(rhs, t, x, h, braked),
-            6 => self.step_sized::<6, R>(rhs, t, x, h, braked),
-            8 => self.step_sized::<8, R>(rhs, t, x, h, braked),
-            10 => self.step_sized::<10, R>(rhs, t, x, h, braked),
-            _ => self.step_sized::<0, R>(rhs, t, x, h, braked),
+            4 => self.step_sized::<4, 2, R>(rhs, t, x, h, braked),
+            6 => self.step_sized::<6, 3, R>(rhs, t, x, h, braked),
+            8 => self.step_sized::<8, 4, R>(rhs, t, x, h, braked),
+            10 => self.step_sized::<10, 5, R>(rhs, t, x, h, braked),
+            _ => self.step_sized::<0, 0, R>(rhs, t, x, h, braked),
         }
     }
 
-    /// [`Etdrk4::step`] for plant state length `NS` (0: the runtime length).
+    /// [`Etdrk4::step`] for plant state length `NS` and half length `NH = NS/2` (both 0:
+    /// the runtime lengths).
     #[track_caller]
     #[inline(always)]
-    fn step_sized<const NS: usize, R: Rhs + ?Sized>(
+    fn step_sized<const NS: usize, const NH: usize, R: Rhs + ?Sized>(
         &mut self,
         rhs: &R,
         t: f64,
@@ -322,50 +370,53 @@ impl Etdrk4 {
         };
         let ns = if NS == 0 { self.ns } else { NS };
         let nh = ns / 2;
-        let a = if braked { &self.a_braked } else { &self.a_free };
-        let av = &a[nh * ns..];
+        let av = if braked {
+            &self.av_braked
+        } else {
+            &self.av_free
+        };
         let c = &self.cache[idx];
         let (nu, na, nb, nc) = (&mut self.nu, &mut self.na, &mut self.nb, &mut self.nc);
         let (sa, sb, sc) = (&mut self.sa, &mut self.sb, &mut self.sc);
         let hh = 0.5 * h;
         // Stage u: N(u) (rates half in nu[nh..ns], integrands in nu[ns..]).
         rhs.eval(t, x, nu);
-        remove_linear(av, &x[..ns], &mut nu[nh..ns], nh, ns);
+        remove_linear::<NH>(av, &x[..ns], &mut nu[nh..ns], nh, ns);
         // Stage a = e^{Z/2} u + P N(u); sb keeps e^{Z/2} u for stage b.
-        matvec(&c.e2, &x[..ns], &mut sb[..ns], ns, ns);
+        matvec::<NS, false>(&c.e2, &x[..ns], &mut sb[..ns], ns, ns);
         sa[..ns].copy_from_slice(&sb[..ns]);
-        matvec_add(&c.p, &nu[nh..ns], &mut sa[..ns], ns, nh);
+        matvec::<NS, true>(&c.p, &nu[nh..ns], &mut sa[..ns], ns, nh);
         for i in ns..dim {
             sa[i] = x[i] + hh * nu[i];
         }
         rhs.eval(t + hh, sa, na);
-        remove_linear(av, &sa[..ns], &mut na[nh..ns], nh, ns);
+        remove_linear::<NH>(av, &sa[..ns], &mut na[nh..ns], nh, ns);
         // Stage b = e^{Z/2} u + P N(a).
-        matvec_add(&c.p, &na[nh..ns], &mut sb[..ns], ns, nh);
+        matvec::<NS, true>(&c.p, &na[nh..ns], &mut sb[..ns], ns, nh);
         for i in ns..dim {
             sb[i] = x[i] + hh * na[i];
         }
         rhs.eval(t + hh, sb, nb);
-        remove_linear(av, &sb[..ns], &mut nb[nh..ns], nh, ns);
+        remove_linear::<NH>(av, &sb[..ns], &mut nb[nh..ns], nh, ns);
         // Stage c = e^{Z/2} a + P (2 N(b) − N(u)); nc[nh..ns] is scratch for 2N(b) − N(u).
         for i in nh..ns {
             nc[i] = 2.0 * nb[i] - nu[i];
         }
-        matvec(&c.e2, &sa[..ns], &mut sc[..ns], ns, ns);
-        matvec_add(&c.p, &nc[nh..ns], &mut sc[..ns], ns, nh);
+        matvec::<NS, false>(&c.e2, &sa[..ns], &mut sc[..ns], ns, ns);
+        matvec::<NS, true>(&c.p, &nc[nh..ns], &mut sc[..ns], ns, nh);
         for i in ns..dim {
             sc[i] = x[i] + h * nb[i];
         }
         rhs.eval(t + h, sc, nc);
-        remove_linear(av, &sc[..ns], &mut nc[nh..ns], nh, ns);
+        remove_linear::<NH>(av, &sc[..ns], &mut nc[nh..ns], nh, ns);
         // u⁺ = e^Z u + F1 N(u) + F2 (N(a) + N(b)) + F3 N(c); sa[nh..ns] is scratch.
         for i in nh..ns {
             sa[i] = na[i] + nb[i];
         }
-        matvec(&c.e, &x[..ns], &mut sb[..ns], ns, ns);
-        matvec_add(&c.f1, &nu[nh..ns], &mut sb[..ns], ns, nh);
-        matvec_add(&c.f2, &sa[nh..ns], &mut sb[..ns], ns, nh);
-        matvec_add(&c.f3, &nc[nh..ns], &mut sb[..ns], ns, nh);
+        matvec::<NS, false>(&c.e, &x[..ns], &mut sb[..ns], ns, ns);
+        matvec::<NS, true>(&c.f1, &nu[nh..ns], &mut sb[..ns], ns, nh);
+        matvec::<NS, true>(&c.f2, &sa[nh..ns], &mut sb[..ns], ns, nh);
+        matvec::<NS, true>(&c.f3, &nc[nh..ns], &mut sb[..ns], ns, nh);
         x[..ns].copy_from_slice(&sb[..ns]);
         let h6 = h / 6.0;
         for i in ns..dim {
@@ -445,31 +496,28 @@ mod tests {
             e.prepare(h, braked);
             let c = &e.cache[e.find(h, braked).unwrap()];
             let a = e.linear_part(braked);
+            // Column-major storage: (i, j) at j ns + i, the rates columns at jj ns + i.
+            let e = |i: usize, j: usize| c.e[j * ns + i];
+            let e2 = |i: usize, j: usize| c.e2[j * ns + i];
             for i in 0..ns {
                 for j in 0..ns {
                     let id = f64::from(u8::from(i == j));
-                    let scale = c.e[i * ns + j].abs().max(1.0);
-                    let ee: f64 = (0..ns).map(|k| c.e2[i * ns + k] * c.e2[k * ns + j]).sum();
-                    assert!((ee - c.e[i * ns + j]).abs() < 1e-12 * scale, "{i},{j}");
+                    let scale = e(i, j).abs().max(1.0);
+                    let ee: f64 = (0..ns).map(|k| e2(i, k) * e2(k, j)).sum();
+                    assert!((ee - e(i, j)).abs() < 1e-12 * scale, "{i},{j}");
                     if j < nh {
                         continue;
                     }
                     let jj = j - nh;
                     let za: f64 = (0..ns)
                         .map(|k| {
-                            let w = c.f1[k * nh + jj] + 2.0 * c.f2[k * nh + jj] + c.f3[k * nh + jj];
+                            let w = c.f1[jj * ns + k] + 2.0 * c.f2[jj * ns + k] + c.f3[jj * ns + k];
                             a[i * ns + k] * w
                         })
                         .sum();
-                    assert!(
-                        (za - (c.e[i * ns + j] - id)).abs() < 1e-12 * scale,
-                        "{i},{j}"
-                    );
-                    let zp: f64 = (0..ns).map(|k| a[i * ns + k] * c.p[k * nh + jj]).sum();
-                    assert!(
-                        (zp - (c.e2[i * ns + j] - id)).abs() < 1e-12 * scale,
-                        "{i},{j}"
-                    );
+                    assert!((za - (e(i, j) - id)).abs() < 1e-12 * scale, "{i},{j}");
+                    let zp: f64 = (0..ns).map(|k| a[i * ns + k] * c.p[jj * ns + k]).sum();
+                    assert!((zp - (e2(i, j) - id)).abs() < 1e-12 * scale, "{i},{j}");
                 }
             }
         }

@@ -160,11 +160,27 @@ impl Rhs for LoopRhs<'_> {
     }
     #[inline]
     fn eval(&self, t: f64, x: &[f64], dx: &mut [f64]) {
+        // Constant mode counts (1 to 4) get unrolled instances.
+        match self.kernel.n {
+            1 => self.eval_sized::<1>(t, x, dx),
+            2 => self.eval_sized::<2>(t, x, dx),
+            3 => self.eval_sized::<3>(t, x, dx),
+            4 => self.eval_sized::<4>(t, x, dx),
+            _ => self.eval_sized::<0>(t, x, dx),
+        }
+    }
+}
+
+impl LoopRhs<'_> {
+    /// [`Rhs::eval`] for `N` modes (0: the runtime count); the same operations in the
+    /// same order for every `N`.
+    #[inline(always)]
+    fn eval_sized<const N: usize>(&self, t: f64, x: &[f64], dx: &mut [f64]) {
         let kn = self.kernel;
-        let n = kn.n;
+        let n = if N == 0 { kn.n } else { N };
         let ns = 2 * n + 2;
         let x = &x[..ns];
-        let (dx, dxi) = dx.split_at_mut(ns);
+        let (dx, dxi) = dx[..ns + INTEGRALS].split_at_mut(ns);
         let q = &x[1..=n];
         let thd = x[n + 1];
         let qd = &x[n + 2..];
@@ -173,17 +189,24 @@ impl Rhs for LoopRhs<'_> {
             *d = *v;
         }
         let (head, qdd) = dx.split_at_mut(n + 2);
+        let (f_u, c, w2s, m, phi) = (
+            &kn.f_u[..n],
+            &kn.c[..n],
+            &kn.w2[..n],
+            &kn.m[..n],
+            &kn.phi[..n],
+        );
         let (mut qq, mut qqd, mut mf, mut ev, mut w) = (0.0, 0.0, 0.0, 0.0, 0.0);
         let th2 = if kn.braked { 0.0 } else { thd * thd };
         for k in 0..n {
-            let (qk, qdk, w2) = (q[k], qd[k], kn.w2[k]);
-            let fk = kn.f_u[k] + th2 * qk - kn.c[k] * qdk - w2 * qk;
+            let (qk, qdk, w2) = (q[k], qd[k], w2s[k]);
+            let fk = f_u[k] + th2 * qk - c[k] * qdk - w2 * qk;
             qdd[k] = fk;
-            mf += kn.m[k] * fk;
+            mf += m[k] * fk;
             qq += qk * qk;
             qqd += qk * qdk;
             ev += qdk * qdk + w2 * qk * qk;
-            w += kn.phi[k] * qk;
+            w += phi[k] * qk;
         }
         if kn.braked {
             head[0] = 0.0;
@@ -191,8 +214,8 @@ impl Rhs for LoopRhs<'_> {
         } else {
             let thdd = (kn.f_tau - 2.0 * thd * qqd - mf) / (kn.j0 + qq - kn.mm);
             head[n + 1] = thdd;
-            for (a, m) in qdd.iter_mut().zip(&kn.m) {
-                *a -= m * thdd;
+            for (a, mk) in qdd.iter_mut().zip(m) {
+                *a -= mk * thdd;
             }
         }
         let ev = 0.5 * ev;
