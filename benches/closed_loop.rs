@@ -1,10 +1,11 @@
 //! Cost of one closed-loop evaluation (FE modes, reduced model, controller design, 2 s
 //! sampled-data run at 2 kHz, loop spectral radius) on the reference arm, per
-//! controller, with the default RK4 at 1e-4 s, as `reference-one-step` RK4 at one step
-//! per control period (`simulation.step = 5e-4`, the fast setting) and, as
-//! `reference-etdrk4`, the opt-in ETDRK4 (two steps per control period). The `parts` group splits it: the FE modes and
-//! reduced model (`plant_model`) and the run on a ready model (`simulate_model`: design,
-//! 4000 samples, 20000 RK4 steps, spectral radius).
+//! controller: `reference` with the default integrator (ETDRK4, one step per control
+//! period), `reference-rk4` with RK4 at 1e-4 s (the fine cross-check) and
+//! `reference-rk4-one-step` with RK4 at one step per period (`simulation.step = 5e-4`).
+//! The `parts` group splits the default: the FE modes and reduced model (`plant_model`)
+//! and the run on a ready model (`simulate_model`: design, 4000 samples, 4000 ETDRK4
+//! steps, spectral radius).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::model::{ControllerKind, IntegratorKind, Study};
@@ -13,40 +14,27 @@ use std::hint::black_box;
 
 fn closed_loop(c: &mut Criterion) {
     let mut group = c.benchmark_group("evaluate");
+    let kinds = [
+        ControllerKind::Smc,
+        ControllerKind::SmcPzt,
+        ControllerKind::Composite,
+    ];
     let study = Study::default();
-    for kind in [
-        ControllerKind::Smc,
-        ControllerKind::SmcPzt,
-        ControllerKind::Composite,
-    ] {
-        let mut ws = EvalWorkspace::new();
-        group.bench_with_input(BenchmarkId::new("reference", kind), &kind, |b, &kind| {
-            b.iter(|| evaluate(black_box(&study), &study.layout, kind, &mut ws).unwrap())
-        });
-    }
-    let mut one = Study::default();
-    one.simulation.step = 1.0 / one.simulation.control_rate;
-    for kind in [
-        ControllerKind::Smc,
-        ControllerKind::SmcPzt,
-        ControllerKind::Composite,
-    ] {
-        let mut ws = EvalWorkspace::new();
-        group.bench_with_input(
-            BenchmarkId::new("reference-one-step", kind),
-            &kind,
-            |b, &kind| b.iter(|| evaluate(black_box(&one), &one.layout, kind, &mut ws).unwrap()),
-        );
-    }
     let mut rk4 = Study::default();
-    rk4.simulation.integrator = IntegratorKind::Etdrk4;
-    for kind in [ControllerKind::Smc, ControllerKind::Composite] {
-        let mut ws = EvalWorkspace::new();
-        group.bench_with_input(
-            BenchmarkId::new("reference-etdrk4", kind),
-            &kind,
-            |b, &kind| b.iter(|| evaluate(black_box(&rk4), &rk4.layout, kind, &mut ws).unwrap()),
-        );
+    rk4.simulation.integrator = IntegratorKind::Rk4;
+    let mut one = rk4.clone();
+    one.simulation.step = 1.0 / one.simulation.control_rate;
+    for (name, st) in [
+        ("reference", &study),
+        ("reference-rk4", &rk4),
+        ("reference-rk4-one-step", &one),
+    ] {
+        for kind in kinds {
+            let mut ws = EvalWorkspace::new();
+            group.bench_with_input(BenchmarkId::new(name, kind), &kind, |b, &kind| {
+                b.iter(|| evaluate(black_box(st), &st.layout, kind, &mut ws).unwrap())
+            });
+        }
     }
     group.finish();
 }

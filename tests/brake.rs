@@ -33,7 +33,7 @@ fn braked_study() -> Study {
 /// the driver splits that period at t_e). The energy is constant before and after the lock
 /// to 1e-6 relative, and the jump equals the kinetic energy the lock removes.
 ///
-/// RK4 step 2.5e-5 s: at the default 1e-4 s the fourth mode (≈ 0.2 rad per step) loses
+/// RK4 step 2.5e-5 s (pinned): at 1e-4 s the fourth mode (≈ 0.2 rad per step) loses
 /// ≈ (ωh)⁶/72 of its energy per step to RK4's dissipation, a 2e-4 relative drift of the
 /// total here — the integrator's error, not the model's; a quarter of the step cuts the
 /// per-time error by 4⁵.
@@ -45,6 +45,9 @@ fn braked_stop_mid_period_energy_works() {
     study.simulation.initial_q = vec![0.002, -0.0002, 0.00002];
     study.simulation.initial_rate = 0.5;
     study.simulation.step = 2.5e-5;
+    // The fine RK4 (the default ETDRK4 at one step per period drifts by 1.9e-6 before
+    // the lock on this four-mode plant, ω_4 T_c ≈ 1: the model is what is tested here).
+    study.simulation.integrator = sfm_place::model::IntegratorKind::Rk4;
     let mut ws = EvalWorkspace::new();
     let plant = plant_model(&study, &study.layout, &mut ws.solver).unwrap();
     assert_eq!(plant.modes(), 4);

@@ -3,35 +3,37 @@
 //! the braked stop (`studies/paper.toml`, `studies/paper-brake.toml`: brake + Bryson LQR
 //! preset). Every reference value is computed here, none is stored.
 //!
-//! **One RK4 step per 2 kHz control period** (`simulation.step = 5e-4`, the fast setting;
-//! the default stays 1e-4). The metrics of the
-//! default slow law are ill-conditioned: its fuzzy gain reads the backward difference
-//! `s' = (s_k − s_{k−1})/T_c` (`smc.k2 = 0.025`), and on many layouts the sampled loop
-//! chatters chaotically in the boundary layer, so a perturbation of 1e-9 rad/s in θ'(0)
-//! changes J_res by up to 19 % and RK4 at 1e-4 s and at 5e-5 s differ by as much
-//! (docs/simulation.md#accuracy-of-one-step-per-period). No integrator can be within 0.5 %
-//! of one particular discretisation there. The 0.5 % bound is therefore verified on the two
-//! parts that are well posed:
+//! **One step per 2 kHz control period**: the default ETDRK4 (`simulation.integrator =
+//! "etdrk4"`, [`ETDRK4_STEPS_PER_PERIOD`] = 1) and, as a cross-check, RK4 at
+//! `simulation.step = 5e-4`. The metrics of the default slow law are ill-conditioned: its
+//! fuzzy gain reads the backward difference `s' = (s_k − s_{k−1})/T_c` (`smc.k2 = 0.025`),
+//! and on many layouts the sampled loop chatters chaotically in the boundary layer, so a
+//! perturbation of 1e-9 rad/s in θ'(0) changes J_res by up to 19 % and RK4 at 1e-4 s and
+//! at 5e-5 s differ by as much (docs/simulation.md#accuracy-of-one-step-per-period). No
+//! integrator can be within 0.5 % of one particular discretisation there. The 0.5 % bound
+//! is therefore verified on the two parts that are well posed:
 //!
 //! 1. the integrator along the default law's own trajectory: the inputs applied in the
 //!    one-step run are recorded and replayed open-loop with RK4 at T_c/10; J_vib and
-//!    J_res agree within 0.5 % (measured on the subset: 1.2e-4 J_vib, 9.7e-4 J_res, the
-//!    largest on chattering rows, whose input jumps every sample);
+//!    J_res agree within 0.5 % (measured on the subset: ETDRK4 1.7e-5 J_vib, 1.5e-4
+//!    J_res; RK4 1.2e-4, 9.7e-4; the largest on chattering rows, whose input jumps every
+//!    sample);
 //! 2. the closed loop with a contracting slow law (`smc.k2 = 0`, the same law without the
 //!    s' input): one step per period against RK4 at T_c/10 (converged: the step-halving
-//!    differences fall by 16 per halving, 1.2e-5 at T_c, 8e-8 at T_c/2), within 0.5 %
-//!    and the same best layout.
+//!    differences fall by 16 per halving), within 0.5 % and the same best layout
+//!    (measured: ETDRK4 8.6e-8 J_vib, 5.8e-7 J_res; RK4 5.6e-6, 1.2e-5).
 //!
 //! The ill-conditioning itself is pinned by [`default_law_is_ill_conditioned_works`].
 //!
 //! The normal suite runs a deterministic subset (every 43rd rank: 50 rows); the full grid
-//! is `#[ignore]`d (`cargo test --release --test integrator_accuracy -- --ignored`).
+//! is `#[ignore]`d (`cargo test --release --test integrator_accuracy -- --ignored`;
+//! measured for ETDRK4: 2.5e-5 J_vib, 2.0e-4 J_res replayed, 8.9e-8, 5.8e-7 contracting,
+//! the same best layout everywhere).
 //!
-//! **ETDRK4** (`simulation.integrator = "etdrk4"`, two steps per period, opt-in) is
-//! compared with the fine RK4 (1e-4 s) on the default law; its differences (5.8 % J_vib,
-//! 19.9 % J_res on the subset) are the same ill-conditioning; the test pins that level
-//! (10 % and 30 %; an absolute floor of 1e-12 J s covers rows whose J_res vanishes) so
-//! that a broken scheme (errors of order one) fails it.
+//! On the default law directly, ETDRK4 is also compared with the fine RK4 (1e-4 s); its
+//! differences there are the ill-conditioning; the test pins that level (10 % and 30 %;
+//! an absolute floor of 1e-12 J s covers rows whose J_res vanishes) so that a broken
+//! scheme (errors of order one) fails it.
 
 use sfm_place::control::Command;
 use sfm_place::model::{
@@ -52,8 +54,12 @@ const KINDS: [ControllerKind; 3] = [
     ControllerKind::SmcPzt,
 ];
 
-/// The study of a configuration at one step per control period (`simulation.step =
-/// 5e-4`), with the default slow law or the contracting one (`k2 = 0`).
+/// The one-step-per-period schemes checked: the default ETDRK4 and RK4 at `T_c`.
+const ETD_ONE: Integration = Integration::Etdrk4 { per_period: 1 };
+const RK4_ONE: Integration = Integration::Rk4;
+
+/// The study of a configuration, with the default slow law or the contracting one
+/// (`k2 = 0`); the RK4 step is one control period (used by [`RK4_ONE`] only).
 fn period_step_study(brake: bool, contracting: bool) -> Study {
     let mut s = Study::default();
     s.arm.actuator.kappa_model = KappaModel::Paper;
@@ -68,9 +74,19 @@ fn period_step_study(brake: bool, contracting: bool) -> Study {
     s
 }
 
-/// The converged step: T_c/10.
-fn converged(mut s: Study) -> Study {
-    s.simulation.step = 0.1 / s.simulation.control_rate;
+/// The run settings of `st` with the integrator `fast`.
+fn with_scheme(st: &Study, fast: Integration) -> RunSettings {
+    let mut s = RunSettings::from_study(st);
+    s.integration = fast;
+    s
+}
+
+/// The converged reference: RK4 at T_c/10.
+fn converged(st: &Study) -> RunSettings {
+    let mut s = RunSettings::from_study(st);
+    s.integration = Integration::Rk4;
+    s.step = 0.1 / s.control_rate;
+    assert_eq!(s.substeps().unwrap(), 10);
     s
 }
 
@@ -95,25 +111,28 @@ fn rel(reference: f64, value: f64) -> f64 {
     (value - reference).abs() / reference.abs().max(1e-12)
 }
 
-/// Part 2: the contracting law, one step per period against converged RK4, every controller and
-/// brake setting; asserts [`BOUND`] and the same best (smallest J_res) layout. Returns the
-/// worst relative J_vib, J_res differences.
-fn contracting_loop(ranks: &[u64]) -> (f64, f64) {
+/// Part 2: the contracting law, `fast` against converged RK4, every controller and brake
+/// setting; asserts `bound` and the same best (smallest J_res) layout. Returns the worst
+/// relative J_vib, J_res differences.
+fn contracting_loop(ranks: &[u64], fast: Integration, bound: f64) -> (f64, f64) {
     let mut ws = EvalWorkspace::new();
+    let mut sim = Simulator::new();
     let rows = layouts(ranks);
     let (mut wv, mut wr) = (0.0f64, 0.0f64);
     for brake in [false, true] {
-        let fast = period_step_study(brake, true);
-        let fine = converged(fast.clone());
+        let st = period_step_study(brake, true);
+        let (quick, fine) = (with_scheme(&st, fast), converged(&st));
         for kind in KINDS {
             let (mut best_fine, mut best_fast) = ((f64::INFINITY, 0), (f64::INFINITY, 0));
             for (r, layout) in &rows {
-                let a = evaluate(&fine, layout, kind, &mut ws).unwrap();
-                let b = evaluate(&fast, layout, kind, &mut ws).unwrap();
+                let plant = plant_model(&st, layout, &mut ws.solver).unwrap();
+                let mut c = build_controller(kind, &st, &plant).unwrap();
+                let a = sim.run(&plant, c.as_mut(), &fine, None).unwrap();
+                let b = sim.run(&plant, c.as_mut(), &quick, None).unwrap();
                 let (dv, dr) = (rel(a.j_vib, b.j_vib), rel(a.j_res, b.j_res));
                 assert!(
-                    dv < BOUND && dr < BOUND,
-                    "{kind:?} brake {brake} rank {r}: J_vib {} vs {}, J_res {} vs {}",
+                    dv < bound && dr < bound,
+                    "{fast:?} {kind:?} brake {brake} rank {r}: J_vib {} vs {}, J_res {} vs {}",
                     a.j_vib,
                     b.j_vib,
                     a.j_res,
@@ -129,12 +148,13 @@ fn contracting_loop(ranks: &[u64]) -> (f64, f64) {
             }
             assert_eq!(
                 best_fine.1, best_fast.1,
-                "{kind:?} brake {brake}: best layout"
+                "{fast:?} {kind:?} brake {brake}: best layout"
             );
         }
     }
     println!(
-        "contracting law, one step per period vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}"
+        "contracting law, {fast:?} vs RK4 at T_c/10 ({} rows): worst J_vib {wv:.2e}, J_res {wr:.2e}",
+        ranks.len()
     );
     (wv, wr)
 }
@@ -171,24 +191,20 @@ impl Actuator for Replay<'_> {
     }
 }
 
-/// Part 1: the default law at one step per period, its inputs replayed with RK4 at T_c/10;
-/// asserts [`BOUND`]. Returns the worst relative J_vib, J_res differences.
-fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
+/// Part 1: the default law under `fast`, its inputs replayed with RK4 at T_c/10; asserts
+/// `bound`. Returns the worst relative J_vib, J_res differences.
+fn replayed_default_law(ranks: &[u64], fast: Integration, bound: f64) -> (f64, f64) {
     let mut ws = EvalWorkspace::new();
     let mut sim = Simulator::new();
     let rows = layouts(ranks);
     let (mut wv, mut wr) = (0.0f64, 0.0f64);
     for brake in [false, true] {
         let st = period_step_study(brake, false);
-        let fast = RunSettings::from_study(&st);
-        let fine = RunSettings::from_study(&converged(st.clone()));
-        assert_eq!(
-            (fast.substeps().unwrap(), fine.substeps().unwrap()),
-            (1, 10)
-        );
+        let (quick, fine) = (with_scheme(&st, fast), converged(&st));
+        assert_eq!(quick.substeps().unwrap(), 1);
         let limits = Saturation {
-            max_torque: fast.max_torque,
-            max_voltage: fast.max_voltage,
+            max_torque: quick.max_torque,
+            max_voltage: quick.max_voltage,
         };
         for kind in KINDS {
             for (r, layout) in &rows {
@@ -199,9 +215,9 @@ fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
                     log: Vec::new(),
                 };
                 let a = sim
-                    .run_with(&plant, c.as_mut(), &mut rec, &fast, None)
+                    .run_with(&plant, c.as_mut(), &mut rec, &quick, None)
                     .unwrap();
-                assert_eq!(rec.log.len(), fast.samples() * (1 + plant.pairs()));
+                assert_eq!(rec.log.len(), quick.samples() * (1 + plant.pairs()));
                 let mut replay = Replay {
                     log: &rec.log,
                     k: 0,
@@ -211,8 +227,8 @@ fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
                     .unwrap();
                 let (dv, dr) = (rel(b.j_vib, a.j_vib), rel(b.j_res, a.j_res));
                 assert!(
-                    dv < BOUND && dr < BOUND,
-                    "{kind:?} brake {brake} rank {r}: J_vib {} vs {}, J_res {} vs {}",
+                    dv < bound && dr < bound,
+                    "{fast:?} {kind:?} brake {brake} rank {r}: J_vib {} vs {}, J_res {} vs {}",
                     b.j_vib,
                     a.j_vib,
                     b.j_res,
@@ -223,7 +239,8 @@ fn replayed_default_law(ranks: &[u64]) -> (f64, f64) {
         }
     }
     println!(
-        "default law replayed, one step per period vs T_c/10: worst J_vib {wv:.2e}, J_res {wr:.2e}"
+        "default law replayed, {fast:?} vs RK4 at T_c/10 ({} rows): worst J_vib {wv:.2e}, J_res {wr:.2e}",
+        ranks.len()
     );
     (wv, wr)
 }
@@ -234,22 +251,38 @@ fn subset() -> Vec<u64> {
 
 #[test]
 fn one_step_per_period_contracting_loop_subset_works() {
-    let (v, r) = contracting_loop(&subset());
-    // Measured 1.2e-5; an order-four scheme that lost an order would be far above 1e-4.
-    assert!(v < 1e-4 && r < 1e-4, "{v:e} {r:e}");
+    // Measured: ETDRK4 8.6e-8 J_vib, 5.8e-7 J_res; RK4 at T_c 5.6e-6, 1.2e-5. A scheme
+    // that lost an order (or the exact linear part) would be far above these limits.
+    for (fast, limit) in [(ETD_ONE, 1e-5), (RK4_ONE, 1e-4)] {
+        let (v, r) = contracting_loop(&subset(), fast, BOUND);
+        assert!(v < limit && r < limit, "{fast:?}: {v:e} {r:e}");
+    }
 }
 
 #[test]
 fn one_step_per_period_replayed_inputs_subset_works() {
-    replayed_default_law(&subset());
+    // Measured: ETDRK4 1.7e-5 J_vib, 1.5e-4 J_res; RK4 at T_c 1.2e-4, 9.7e-4. (The
+    // default law's trajectory is chaotic, so another summation order moves these:
+    // 1.9e-5, 1.6e-4 with the φ-matrices stored row-major.)
+    for fast in [ETD_ONE, RK4_ONE] {
+        replayed_default_law(&subset(), fast, BOUND);
+    }
 }
 
 #[test]
-#[ignore = "full 2145-row grid, 6 configurations (17 minutes on the loaded 2-core machine)"]
+fn default_is_etdrk4_one_step_per_period_works() {
+    // The checks above are of the default study integrator.
+    let s = RunSettings::from_study(&Study::default());
+    assert_eq!(s.integration, ETD_ONE);
+    assert_eq!(ETDRK4_STEPS_PER_PERIOD, 1);
+}
+
+#[test]
+#[ignore = "full 2145-row grid, 6 configurations (15 minutes on the loaded 2-core machine)"]
 fn one_step_per_period_full_sweep_works() {
     let ranks: Vec<u64> = (0..2145).collect();
-    contracting_loop(&ranks);
-    replayed_default_law(&ranks);
+    contracting_loop(&ranks, ETD_ONE, BOUND);
+    replayed_default_law(&ranks, ETD_ONE, BOUND);
 }
 
 /// The ill-conditioning of the default law that the two checks above step around: with
@@ -263,6 +296,7 @@ fn default_law_is_ill_conditioned_works() {
     for (contracting, low, high) in [(false, 1e-2, f64::INFINITY), (true, 0.0, 1e-6)] {
         let mut a = period_step_study(false, contracting);
         assert!((Study::default().simulation.step - 1e-4).abs() < 1e-20);
+        a.simulation.integrator = IntegratorKind::Rk4;
         a.simulation.step = 1e-4;
         let mut b = a.clone();
         b.simulation.step = 5e-5;
@@ -422,8 +456,11 @@ fn integrator_key_parses_works() {
     let parse = |t: &str| parse_study(t, "t.toml").and_then(|f| f.into_study("t.toml"));
     assert_eq!(
         parse("").unwrap().simulation.integrator,
-        IntegratorKind::Rk4
+        IntegratorKind::Etdrk4
     );
+    let r = parse("[simulation]\nintegrator = \"rk4\"\n").unwrap();
+    assert_eq!(r.simulation.integrator, IntegratorKind::Rk4);
+    assert_eq!(RunSettings::from_study(&r).integration, Integration::Rk4);
     let s = parse("[simulation]\nintegrator = \"etdrk4\"\n").unwrap();
     assert_eq!(s.simulation.integrator, IntegratorKind::Etdrk4);
     assert_eq!(

@@ -78,36 +78,59 @@ fn braked_arm_conserves_energy_works() {
 }
 
 /// The same free motion with the default closed-loop integrator, ETDRK4 at one control
-/// period (h = 5e-4 s, 6000 steps over 3 s): the linear part is exact and the error comes
-/// from the small nonlinear hub coupling only (order four), so the energy still holds to
-/// 1e-6 relative at a five times longer step than the RK4 above.
+/// period (h = T_c = 5e-4 s, 6000 steps over 3 s), on the hand-made model and on the
+/// reference arm, free and locked at 1 s: the linear part is exact and the error comes
+/// from the small nonlinear hub coupling only (order four), so the energy holds to 1e-6
+/// relative at a five times longer step than the RK4 above (measured 2.1e-9 hand-made, 2.5e-8 reference arm; a locked
+/// run is linear and exact to round-off).
 #[test]
 fn free_arm_conserves_energy_with_etdrk4_works() {
-    use sfm_place::sim::Etdrk4;
-    let model = ReducedModel::hand_made();
-    let n = model.modes();
-    let mut x = vec![0.0; 2 * n + 2];
-    x[1] = 0.001;
-    x[n + 1] = 0.5;
-    let u = vec![0.0; model.pairs()];
-    let rhs = PlantRhs {
-        model: &model,
-        tau: 0.0,
-        u: &u,
-        braked: false,
-    };
-    let mut etd = Etdrk4::new();
-    etd.load(&model, 0);
-    let h = 5e-4;
-    let e0 = model.energy(&x);
-    let mut worst: f64 = 0.0;
-    for k in 0..6000 {
-        etd.step(&rhs, k as f64 * h, &mut x, h, false);
-        worst = worst.max((model.energy(&x) - e0).abs() / e0);
+    use sfm_place::model::Study;
+    use sfm_place::sim::{plant_model, Etdrk4, EvalWorkspace, RunSettings};
+    let study = Study::default();
+    let settings = RunSettings::from_study(&study);
+    let h = settings.max_step();
+    assert!((h - 1.0 / study.simulation.control_rate).abs() < 1e-15);
+    let reference = plant_model(&study, &study.layout, &mut EvalWorkspace::new().solver).unwrap();
+    for (name, model) in [
+        ("hand-made", ReducedModel::hand_made()),
+        ("reference arm", reference),
+    ] {
+        let n = model.modes();
+        let u = vec![0.0; model.pairs()];
+        let mut etd = Etdrk4::new();
+        etd.load(&model, 0);
+        for brake_at in [None, Some(2000)] {
+            let mut x = vec![0.0; 2 * n + 2];
+            x[1] = 0.001;
+            x[n + 1] = 0.5;
+            let mut e0 = model.energy(&x);
+            let mut worst: f64 = 0.0;
+            let mut braked = false;
+            for k in 0..6000 {
+                if brake_at == Some(k) {
+                    model.lock_hub(&mut x);
+                    e0 = model.energy(&x);
+                    braked = true;
+                }
+                let rhs = PlantRhs {
+                    model: &model,
+                    tau: 0.0,
+                    u: &u,
+                    braked,
+                };
+                etd.step(&rhs, k as f64 * h, &mut x, h, braked);
+                worst = worst.max((model.energy(&x) - e0).abs() / e0);
+            }
+            println!(
+                "{name}, ETDRK4 h = {h:e} s, brake {brake_at:?}: max relative energy drift = {worst:.3e}"
+            );
+            assert!(worst < 1e-6, "{name} {brake_at:?}: drift {worst:e}");
+            assert!(x[0].abs() > 0.1);
+            // The beam still vibrates (the test is not vacuous after the lock).
+            assert!(x[1..=n].iter().any(|q| q.abs() > 1e-5));
+        }
     }
-    println!("hand-made model, ETDRK4 h = 5e-4 s: max relative energy drift = {worst:.3e}");
-    assert!(worst < 1e-6, "drift {worst:e}");
-    assert!(x[0].abs() > 0.1);
 }
 
 /// The same free motion at one RK4 step per control period (`simulation.step = 5e-4` at
@@ -117,7 +140,7 @@ fn free_arm_conserves_energy_with_etdrk4_works() {
 /// per step, so the energy of the fastest mode decays by at most `N (ω_f h)⁶/72` relative
 /// over N steps; that bound is asserted. It is far above the 1e-6 of the default 1e-4 s (the
 /// drift grows as h⁵: measured 1.2e-4 on the hand-made model against 3.9e-8 at 1e-4 s),
-/// which is why one step per period is not the default
+/// which is why the default at one step per period is ETDRK4, not RK4
 /// (docs/simulation.md#accuracy-of-one-step-per-period).
 #[test]
 fn free_arm_energy_at_one_step_per_period_works() {
@@ -126,6 +149,7 @@ fn free_arm_energy_at_one_step_per_period_works() {
     let mut study = Study::default();
     let tc = 1.0 / study.simulation.control_rate;
     study.simulation.step = tc;
+    study.simulation.integrator = sfm_place::model::IntegratorKind::Rk4;
     let settings = RunSettings::from_study(&study);
     let reference = plant_model(&study, &study.layout, &mut EvalWorkspace::new().solver).unwrap();
     for (name, model) in [

@@ -63,9 +63,9 @@ impl Default for TrajectorySettings {
 pub struct SimulationSettings {
     /// Simulated time T (s). Defaults to 2.
     pub duration: f64,
-    /// Integrator step (s); must divide the control period. Defaults to 1e-4
-    /// ([`SimulationSettings::default_step`]); the control period itself (one RK4 step per
-    /// sample) is the fast setting (docs/simulation.md#accuracy-of-one-step-per-period).
+    /// RK4 step (s); must divide the control period. Used by `integrator = "rk4"`, and by
+    /// the default ETDRK4 only as the sub-step bound under drive lags. Defaults to 1e-4
+    /// ([`SimulationSettings::default_step`]).
     pub step: f64,
     /// Controller sample rate (Hz). Defaults to 2000.
     pub control_rate: f64,
@@ -75,7 +75,7 @@ pub struct SimulationSettings {
     pub initial_rate: f64,
     /// Hub locks at t_e (docs/simulation.md#braked-stop). Defaults to false.
     pub brake: bool,
-    /// Plant integrator between control samples. Defaults to [`IntegratorKind::Rk4`].
+    /// Plant integrator between control samples. Defaults to [`IntegratorKind::Etdrk4`].
     pub integrator: IntegratorKind,
 }
 
@@ -83,12 +83,13 @@ pub struct SimulationSettings {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum IntegratorKind {
-    /// Classical RK4 at `simulation.step` (fine reference).
-    #[default]
+    /// Classical RK4 at `simulation.step`: the fine cross-check.
     Rk4,
-    /// Exponential RK4 (Cox–Matthews) with the linear part at rest solved exactly, two
-    /// steps per control period (`simulation.step` unused). Opt-in: see the accuracy
-    /// notes of `sim::Etdrk4`.
+    /// Exponential RK4 (Cox–Matthews) with the linear part at rest solved exactly, one
+    /// step per control period (`simulation.step` bounds the sub-steps only under drive
+    /// lags); within 2e-4 relative of the converged RK4 on J_vib and J_res
+    /// (docs/simulation.md#accuracy-of-one-step-per-period). The default.
+    #[default]
     Etdrk4,
 }
 
@@ -101,7 +102,7 @@ impl Default for SimulationSettings {
             initial_q: Vec::new(),
             initial_rate: 0.0,
             brake: false,
-            integrator: IntegratorKind::Rk4,
+            integrator: IntegratorKind::Etdrk4,
         }
     }
 }
@@ -420,10 +421,10 @@ impl SimulationSettings {
     /// The default step for a control rate: [`Self::REFERENCE_STEP`] if it divides the
     /// control period, else the nearest step that does. Defaults to 1e-4 at 2000 Hz.
     ///
-    /// One step per period (`T_c`) is within 0.5 % on the closed-loop metrics wherever
-    /// they are well posed and about five times cheaper, but a free undamped run then
-    /// loses ~1e-4 … 8e-4 of its energy over 3 s
-    /// (docs/simulation.md#accuracy-of-one-step-per-period), so it is not the default.
+    /// One RK4 step per period (`T_c`) is within 0.5 % on the closed-loop metrics wherever
+    /// they are well posed, but a free undamped run then loses ~1e-4 … 8e-4 of its energy
+    /// over 3 s (docs/simulation.md#accuracy-of-one-step-per-period); the default
+    /// integrator, ETDRK4 at one step per period, is not subject to that.
     pub fn default_step(control_rate: f64) -> f64 {
         if Self::divides(Self::REFERENCE_STEP, control_rate) {
             Self::REFERENCE_STEP

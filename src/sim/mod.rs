@@ -1,9 +1,10 @@
 //! Sampled-data closed-loop simulation, trajectories and metrics (docs/simulation.md#scenario).
 //!
 //! - [`Quintic`]: the desired rest-to-rest motion;
-//! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the fine integrator and the plant's right-hand side;
-//! - [`Etdrk4`]: the exponential integrator (linear part at rest exact), two steps per
-//!   control period, opt-in ([`Integration`]);
+//! - [`Etdrk4`]: the default integrator (exponential RK4, linear part at rest exact), one
+//!   step per control period ([`Integration`]);
+//! - [`Rk4`], [`Rhs`], [`PlantRhs`]: the fine cross-check integrator and the plant's
+//!   right-hand side;
 //! - [`Actuator`], [`Saturation`], [`observe`]: the measurement and actuator stages of
 //!   the per-sample loop;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked

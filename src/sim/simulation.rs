@@ -7,18 +7,19 @@
 //! period with the applied input held per sub-step.
 //!
 //! Two integrators ([`Integration`], study key `simulation.integrator`):
-//! - `rk4` (default): classical RK4 at `simulation.step` (dividing `T_c`; default 1e-4 s,
-//!   one step per period is the fast setting), refined per run to `ω_f h ≤`
-//!   [`RK4_MAX_OMEGA_STEP`] on the plant's [`fastest_frequency`]
-//!   (docs/simulation.md#accuracy-of-one-step-per-period);
-//! - `etdrk4` (opt-in): the exponential RK4 of [`Etdrk4`], [`ETDRK4_STEPS_PER_PERIOD`]
-//!   steps per control period;
-//!   the linear part at rest (modal oscillator and hub coupling of the mass matrix at
-//!   rest) and the held input are integrated exactly, the small nonlinear remainder at
-//!   order four. It is not the default: on the two-pair 5 mm sweep the switching loops
-//!   (`smc`, `smc-pzt`, chattering) amplify its small per-step differences to the fine
-//!   RK4 into J_res differences of up to ≈ 20 % on some rows (J_vib ≈ 6 %); the
-//!   step-doubling estimate on the reference layout is 3e-5 … 3.5e-3 relative.
+//! - `etdrk4` (default): the exponential RK4 of [`Etdrk4`], [`ETDRK4_STEPS_PER_PERIOD`]
+//!   (one) step per control period: the linear part at rest (modal oscillator and hub
+//!   coupling of the mass matrix at rest) and the held input are integrated exactly, the
+//!   small nonlinear remainder at order four. On the two-pair 5 mm sweep (reference arm,
+//!   `smc`, `composite`, `smc-pzt`, with and without the brake) J_vib and J_res are within
+//!   the 0.5 % bound of RK4 at T_c/10 wherever the metrics are well posed (measured ≤ 2e-4)
+//!   (docs/simulation.md#accuracy-of-one-step-per-period), and a free undamped run keeps
+//!   its energy to 2.5e-8 over 3 s. With an actuator stage that does not hold its input
+//!   (drive lags), the period is split into sub-steps of at most the RK4 step so that
+//!   the lags are resolved as finely as under `rk4`;
+//! - `rk4`: classical RK4 at `simulation.step` (dividing `T_c`; default 1e-4 s), refined
+//!   per run to `ω_f h ≤` [`RK4_MAX_OMEGA_STEP`] on the plant's [`fastest_frequency`]: the
+//!   fine cross-check.
 //!
 //! Steps are split at `t_e` so that the residual integrals start exactly there and, with
 //! `brake`, the hub locks exactly at `t_e` (impulsive lock, `q'⁺ = q'⁻ + m_θqᵀ θ'⁻`, then
@@ -76,17 +77,21 @@ fn record(
     );
 }
 
-/// ETDRK4 steps per control period of a study run (`simulation.integrator = "etdrk4"`):
-/// two, h = T_c/2 = 2.5e-4 s at 2 kHz (one step per period leaves the step-doubling
-/// estimate of J_res at 3e-3 on the reference layout with `smc`; two bring it to 1e-3).
-pub const ETDRK4_STEPS_PER_PERIOD: usize = 2;
+/// ETDRK4 steps per control period of a study run (`simulation.integrator = "etdrk4"`,
+/// the default): one, h = T_c = 5e-4 s at 2 kHz. Measured on the two-pair 5 mm grid
+/// (50-row subset) against RK4 at T_c/10: J_vib, J_res within 1.7e-5, 1.5e-4 relative
+/// along the default law's inputs and within 8.6e-8, 5.8e-7 in the contracting closed
+/// loop (the full grid in docs/simulation.md#accuracy-of-one-step-per-period); two steps
+/// divide these by about 16 (order four).
+pub const ETDRK4_STEPS_PER_PERIOD: usize = 1;
 
 /// How the plant is integrated over a control period.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Integration {
     /// Classical RK4 at [`RunSettings::step`] (which must divide the period).
     Rk4,
-    /// ETDRK4 ([`Etdrk4`]) with `per_period` equal steps per control period (≥ 1).
+    /// ETDRK4 ([`Etdrk4`]) with `per_period` equal steps per control period (≥ 1; more,
+    /// of at most [`RunSettings::step`], under an actuator stage that does not hold).
     Etdrk4 {
         /// Steps per control period ([`ETDRK4_STEPS_PER_PERIOD`] in studies).
         per_period: usize,
@@ -100,7 +105,8 @@ pub struct RunSettings {
     pub trajectory: Quintic,
     /// Simulated time T (s).
     pub duration: f64,
-    /// RK4 step (s), dividing the control period (used by [`Integration::Rk4`]).
+    /// RK4 step (s), dividing the control period (used by [`Integration::Rk4`], and as
+    /// the sub-step bound of [`Integration::Etdrk4`] under drive lags).
     pub step: f64,
     /// Plant integrator between samples.
     pub integration: Integration,
@@ -194,7 +200,7 @@ impl RunSettings {
 
     /// Largest integrator sub-step (s): [`RunSettings::step`] for RK4, the period over
     /// `per_period` for ETDRK4. The run on a plant may use a shorter RK4 step
-    /// ([`RunSettings::rk4_substeps`]).
+    /// ([`RunSettings::rk4_substeps`]), and ETDRK4 under drive lags at most that RK4 step.
     pub fn max_step(&self) -> f64 {
         match self.integration {
             Integration::Rk4 => self.step,
@@ -292,6 +298,8 @@ pub struct Simulator {
     zc: Vec<f64>,
     mem: Vec<f64>,
     kernel: Kernel,
+    /// Per mode `(c_k², ω_k²)` of the quasi-static floor, `c_k = −m_k/(J_0 ω_k²)`.
+    qs: Vec<(f64, f64)>,
     probes: Option<StrainProbes>,
     extremes: RunExtremes,
 }
@@ -347,6 +355,23 @@ impl Simulator {
         self.applied.u.resize(p, 0.0);
         self.kernel.load(plant);
         self.etd.load(plant, INTEGRALS);
+        self.qs.clear();
+        self.qs.extend((0..plant.modes()).map(|k| {
+            let w = plant.omega[k];
+            let c = -plant.m_theta_q[k] / (plant.j0 * w * w);
+            (c * c, w * w)
+        }));
+    }
+
+    /// The sub-step bound of the run (s): the RK4 step of the plant for `rk4`; for
+    /// `etdrk4` the period over its steps, and at most the RK4 step when the actuator
+    /// stage does not hold its input (`holds` false: drive lags are advanced per sub-step).
+    fn step_bound(&self, s: &RunSettings, holds: bool) -> f64 {
+        match s.integration {
+            Integration::Rk4 => self.rk_step,
+            Integration::Etdrk4 { .. } if holds => s.max_step(),
+            Integration::Etdrk4 { .. } => s.max_step().min(self.rk_step),
+        }
     }
 
     /// Saturates `cmd` into (τ, self.u); returns (τ, saturated?).
@@ -382,16 +407,12 @@ impl Simulator {
         tb: f64,
         tr: &mut Tracker,
     ) {
-        let max_step = match s.integration {
-            Integration::Rk4 => self.rk_step,
-            Integration::Etdrk4 { .. } => s.max_step(),
-        };
-        let Some((steps, h)) = s.segment_steps(ta, tb, max_step) else {
+        let holds = actuator.holds();
+        let Some((steps, h)) = s.segment_steps(ta, tb, self.step_bound(s, holds)) else {
             return;
         };
         let te = s.trajectory.t_end;
         let residual = ta >= te - TIME_TOL * te;
-        let holds = actuator.holds();
         self.kernel.hold(self.applied.tau, &self.applied.u, braked);
         for k in 0..steps {
             let t = ta + k as f64 * h;
@@ -427,15 +448,16 @@ impl Simulator {
 
     /// Computes the ETDRK4 coefficients of every sub-step length of the run before the
     /// sample loop (the loop itself then allocates nothing).
-    fn prepare_exponential(&mut self, s: &RunSettings) {
+    fn prepare_exponential(&mut self, s: &RunSettings, holds: bool) {
         if !matches!(s.integration, Integration::Etdrk4 { .. }) {
             return;
         }
+        let bound = self.step_bound(s, holds);
         let te = s.trajectory.t_end;
         let period = s.period();
         let samples = s.samples();
         let lengths = |ta: f64, tb: f64, etd: &mut Etdrk4| {
-            if let Some((_, h)) = s.segment_steps(ta, tb, s.max_step()) {
+            if let Some((_, h)) = s.segment_steps(ta, tb, bound) {
                 let after = ta >= te - TIME_TOL * te;
                 etd.prepare(h, false);
                 if s.brake && after {
@@ -544,7 +566,7 @@ impl Simulator {
             assert_eq!(p.modes(), plant.modes(), "strain probes of another plant");
         }
         self.size(plant);
-        self.prepare_exponential(s);
+        self.prepare_exponential(s, actuator.holds());
         controller.reset();
         let n = plant.modes();
         let ns = plant.state_len();
@@ -608,7 +630,10 @@ impl Simulator {
             }
             let sat = actuator.sample(&self.cmd, braked, &mut self.applied);
             let tau = self.applied.tau;
-            self.u.copy_from_slice(&self.applied.u);
+            // Element-wise (a runtime-length copy_from_slice calls memmove).
+            for (d, &v) in self.u.iter_mut().zip(&self.applied.u) {
+                *d = v;
+            }
             n_sat += sat as usize;
             n_sat_tau += (!braked && self.cmd.tau.abs() > s.max_torque) as usize;
             n_sat_u += self.cmd.u.iter().any(|c| c.abs() > s.max_voltage) as usize;
@@ -631,10 +656,8 @@ impl Simulator {
             let tsd = prev_tau_s.map_or(0.0, |p| (ts - p) / period);
             prev_tau_s = Some(ts);
             let mut eq = 0.0;
-            for kk in 0..n {
-                let w = plant.omega[kk];
-                let c = -plant.m_theta_q[kk] / (plant.j0 * w * w);
-                eq += c * c * (tsd * tsd + w * w * ts * ts);
+            for &(c2, w2) in &self.qs {
+                eq += c2 * (tsd * tsd + w2 * ts * ts);
             }
             j_qs += 0.5 * eq * dt;
             if let Some(h) = history.as_deref_mut() {
