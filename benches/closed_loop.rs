@@ -4,9 +4,12 @@
 //! per control period (`simulation.step = 5e-4`, the fast setting) and, as
 //! `reference-etdrk4`, the opt-in ETDRK4 (two steps per control period). The `parts` group splits it: the FE modes and
 //! reduced model (`plant_model`) and the run on a ready model (`simulate_model`: design,
-//! 4000 samples, 20000 RK4 steps, spectral radius).
+//! 4000 samples, 20000 RK4 steps, spectral radius). The `fuzzy` group times the Mamdani
+//! switching gain Ψ(S, DS) alone, over a fixed grid of inputs that covers every pair of
+//! firing terms.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use sfm_place::control::fuzzy_gain;
 use sfm_place::model::{ControllerKind, IntegratorKind, Study};
 use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
@@ -73,5 +76,30 @@ fn parts(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, closed_loop, parts);
+fn fuzzy(c: &mut Criterion) {
+    let mut group = c.benchmark_group("fuzzy");
+    // 1024 inputs on [−1.1, 1.1]²: every pair of neighbouring terms, and the clamped shoulders.
+    let inputs: Vec<(f64, f64)> = (0..1024)
+        .map(|k| {
+            let (i, j) = (k % 32, k / 32);
+            (
+                -1.1 + 2.2 * i as f64 / 31.0 + 1e-3,
+                -1.1 + 2.2 * j as f64 / 31.0 + 3e-4,
+            )
+        })
+        .collect();
+    group.throughput(criterion::Throughput::Elements(inputs.len() as u64));
+    group.bench_function("fuzzy_gain", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &(s, ds) in &inputs {
+                acc += fuzzy_gain(black_box(s), black_box(ds));
+            }
+            acc
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, closed_loop, parts, fuzzy);
 criterion_main!(benches);

@@ -9,10 +9,12 @@
 //!   restricted to the universe [0, 1];
 //! - min for AND, min clipping (implication), max aggregation, centroid
 //!   defuzzification, integrated exactly: on each interval `[j/6, (j+1)/6]` only the
-//!   output terms j and j+1 are nonzero, the aggregated membership is the max of mins of
-//!   the four lines `w_j, 1 − u, w_{j+1}, u` (`u` the local coordinate), so it is
-//!   linear between their pairwise crossings, and the trapezoid rule on each linear piece
-//!   integrates `∫μ` and `∫yμ` exactly.
+//!   output terms j and j+1 are nonzero and the aggregated membership is
+//!   `max(min(w_j, 1 − u), min(w_{j+1}, u))` (`u` the local coordinate), whose area and
+//!   first moment have a closed form (see [`fuzzy_gain`]).
+//!
+//! Per call: the four rules of the two firing terms of each input, and the closed form on
+//! the (at most four) intervals with a nonzero clip level; no table, no quadrature.
 //!
 //! Rule table [`RULES`] `Ψ(DS row, S column)` as in docs/control.md#fuzzy-switching-gain.
 
@@ -41,21 +43,33 @@ pub fn input_membership(x: f64, i: usize) -> f64 {
     (1.0 - 3.0 * (x - c).abs()).max(0.0)
 }
 
+/// Index of the lower of the (at most two) firing terms of a clamped input `x ∈ [−1, 1]`
+/// and the local coordinate `t ∈ [0, 1]` between its centre and the next one:
+/// `x = c_i + t/3`, so the memberships are `1 − t` (term i) and `t` (term i + 1).
+#[inline]
+fn cell(x: f64) -> (usize, f64) {
+    let v = (x + 1.0) * 3.0;
+    // v ≥ 0, so truncation is the floor (no libm call); x = 1 falls in the last cell.
+    let i = (v as usize).min(TERMS - 2);
+    (i, v - i as f64)
+}
+
 /// Clip levels `w_j` of the seven output terms for inputs `(S, DS)` (clamped to [−1, 1]).
+///
+/// Only the (at most two) neighbouring terms of each input fire, so only the four rules
+/// of their cells are evaluated.
+#[inline]
 pub fn clip_levels(s: f64, ds: f64) -> [f64; TERMS] {
-    let s = s.clamp(-1.0, 1.0);
-    let ds = ds.clamp(-1.0, 1.0);
-    // Only the (at most two) neighbouring terms of each input are nonzero.
-    let lower = |x: f64| (((x + 1.0) * 3.0).floor().max(0.0) as usize).min(TERMS - 2);
-    let (is, id) = (lower(s), lower(ds));
+    let (is, ts) = cell(s.clamp(-1.0, 1.0));
+    let (id, td) = cell(ds.clamp(-1.0, 1.0));
+    let mu_s = [1.0 - ts, ts];
+    let mu_ds = [1.0 - td, td];
     let mut w = [0.0; TERMS];
-    for (r, row) in RULES.iter().enumerate().skip(id).take(2) {
-        let mu_ds = input_membership(ds, r);
-        if mu_ds <= 0.0 {
-            continue;
-        }
-        for (c, &out) in row.iter().enumerate().skip(is).take(2) {
-            let fire = mu_ds.min(input_membership(s, c));
+    for (r, &md) in mu_ds.iter().enumerate() {
+        let row = &RULES[id + r];
+        for (c, &ms) in mu_s.iter().enumerate() {
+            let out = row[is + c];
+            let fire = md.min(ms);
             if fire > w[out] {
                 w[out] = fire;
             }
@@ -75,57 +89,67 @@ pub fn aggregated_membership(w: &[f64; TERMS], y: f64) -> f64 {
     mu
 }
 
+/// `(∫ g, ∫ u g)` over `u ∈ [0, 1]` of `g(u) = max(min(a, 1 − u), min(b, u))` for clip
+/// levels `a ≥ b` in [0, 1]:
+///
+/// - `b ≤ ½`: `g = a` on `[0, 1 − a]`, `1 − u` on `[1 − a, 1 − b]`, `b` on `[1 − b, 1]`;
+/// - `b > ½`: `g = a` on `[0, 1 − a]`, `1 − u` on `[1 − a, ½]`, `u` on `[½, b]`, `b` on `[b, 1]`.
+#[inline]
+fn interval_moments_ordered(a: f64, b: f64) -> (f64, f64) {
+    // Antiderivatives: ∫(1 − u) = u − u²/2, ∫u(1 − u) = u²/2 − u³/3, ∫u = u²/2, ∫u² = u³/3.
+    let falling = |p: f64, q: f64| {
+        let (p2, q2) = (p * p, q * q);
+        let d2 = 0.5 * (q2 - p2);
+        (q - p - d2, d2 - (q2 * q - p2 * p) / 3.0)
+    };
+    let p = 1.0 - a;
+    let (mut area, mut moment) = (a * p, 0.5 * a * p * p);
+    if b <= 0.5 {
+        let q = 1.0 - b;
+        let (fa, fm) = falling(p, q);
+        area += fa + b * b;
+        moment += fm + 0.5 * b * (1.0 - q * q);
+    } else {
+        let (fa, fm) = falling(p, 0.5);
+        let b2 = b * b;
+        area += fa + 0.5 * (b2 - 0.25) + b * (1.0 - b);
+        moment += fm + (b2 * b - 0.125) / 3.0 + 0.5 * b * (1.0 - b2);
+    }
+    (area, moment)
+}
+
 /// Normalised switching gain `Ψ(S, DS) ∈ [0, 1]`: Mamdani inference and exact centroid.
+///
+/// On the interval `[j/6, (j+1)/6]` (local coordinate `u`, `y = (j + u)/6`) only the
+/// output terms j and j + 1 are nonzero and the aggregated membership is
+/// `g(u) = max(min(w_j, 1 − u), min(w_{j+1}, u))`; its area and first moment are the
+/// closed forms of [`interval_moments_ordered`] (for `w_j < w_{j+1}` by the reflection
+/// `u → 1 − u`: the area is kept and the moment becomes area − moment), so
+/// `∫μ dy = Σ A_j/6` and `∫yμ dy = Σ (j A_j + M_j)/36`. Intervals with both levels 0 are
+/// skipped.
 ///
 /// Returns 0 if no rule fires (impossible for inputs in [−1, 1], as the terms cover it).
 pub fn fuzzy_gain(s: f64, ds: f64) -> f64 {
     let w = clip_levels(s, ds);
-    let mut area = 0.0;
-    let mut moment = 0.0;
-    let h = 1.0 / 6.0;
+    // Σ A_j and Σ (j A_j + M_j); the common factors 1/6 and 1/36 give the centroid
+    // (Σ (j A_j + M_j)/36) / (Σ A_j/6) = (Σ (j A_j + M_j)) / (6 Σ A_j).
+    let (mut area, mut moment) = (0.0, 0.0);
     for j in 0..TERMS - 1 {
         let (a, b) = (w[j], w[j + 1]);
         if a <= 0.0 && b <= 0.0 {
             continue;
         }
-        // Breakpoints in the local coordinate u ∈ [0, 1]: pairwise crossings of the lines
-        // a, 1 − u, b, u. Between them μ is linear, so the trapezoid rule is exact:
-        // ∫μ = Σ Δ (μ0 + μ1)/2, ∫yμ = Σ Δ (y0 (2μ0 + μ1) + y1 (μ0 + 2μ1))/6.
-        let mut pts = [
-            0.0,
-            1.0,
-            (1.0 - a).clamp(0.0, 1.0),
-            b.clamp(0.0, 1.0),
-            0.5,
-            a.clamp(0.0, 1.0),
-            (1.0 - b).clamp(0.0, 1.0),
-        ];
-        // Insertion sort of seven numbers (no allocation, no comparator calls).
-        for i in 1..pts.len() {
-            let v = pts[i];
-            let mut k = i;
-            while k > 0 && pts[k - 1] > v {
-                pts[k] = pts[k - 1];
-                k -= 1;
-            }
-            pts[k] = v;
-        }
-        let mu = |u: f64| a.min(1.0 - u).max(b.min(u));
-        let y0 = j as f64 * h;
-        let (mut u0, mut m0) = (pts[0], mu(pts[0]));
-        for &u1 in &pts[1..] {
-            let m1 = mu(u1);
-            let len = (u1 - u0) * h;
-            if len > 0.0 {
-                let (ya, yb) = (y0 + u0 * h, y0 + u1 * h);
-                area += 0.5 * len * (m0 + m1);
-                moment += len / 6.0 * (ya * (2.0 * m0 + m1) + yb * (m0 + 2.0 * m1));
-            }
-            (u0, m0) = (u1, m1);
-        }
+        let (aj, mj) = if a >= b {
+            interval_moments_ordered(a, b)
+        } else {
+            let (ar, mr) = interval_moments_ordered(b, a);
+            (ar, ar - mr)
+        };
+        area += aj;
+        moment += j as f64 * aj + mj;
     }
     if area > 0.0 {
-        moment / area
+        moment / (6.0 * area)
     } else {
         0.0
     }
