@@ -1,7 +1,8 @@
 //! The per-candidate modal path allocates nothing once warm (issue 2): a counting global
 //! allocator (per thread, so the test harness's own threads do not count) around
 //! [`ModalSolver::frequencies`] and [`ModalSolver::frequencies_and_shapes`] over a row of
-//! sweep-like layouts, after a warm-up pass over the same layouts.
+//! sweep-like layouts, after a warm-up pass over the same layouts; and the per-sample
+//! controller side of the closed loop (observe, command, actuator stage) allocates nothing.
 
 use sfm_place::fe::ModalSolver;
 use sfm_place::model::{Arm, Boundary, Layout};
@@ -128,5 +129,62 @@ fn warm_transfer_solves_do_not_allocate() {
             counted, 0,
             "{boundary:?}: {counted} allocations in 160 warm solves"
         );
+    }
+}
+
+#[test]
+fn controller_samples_do_not_allocate() {
+    use sfm_place::control::{Command, Reference};
+    use sfm_place::model::{ActuatorDynamics, ControllerKind, Study};
+    use sfm_place::sim::{build_controller, observe, plant_model, Actuator, Applied, Drives};
+    let study = Study::default();
+    let plant = plant_model(&study, &study.layout, &mut ModalSolver::new()).unwrap();
+    let p = plant.pairs();
+    let ns = plant.state_len();
+    let limits = sfm_place::sim::Saturation {
+        max_torque: 5.0,
+        max_voltage: 200.0,
+    };
+    let lagged = ActuatorDynamics {
+        motor_bandwidth_hz: 200.0,
+        pzt_bandwidth_hz: 500.0,
+        pzt_slew_rate: 1e4,
+    };
+    for kind in [
+        ControllerKind::Smc,
+        ControllerKind::SmcPzt,
+        ControllerKind::Composite,
+    ] {
+        let mut c = build_controller(kind, &study, &plant).unwrap();
+        let mut ideal = Drives::new(limits, &ActuatorDynamics::default(), p);
+        let mut lag = Drives::new(limits, &lagged, p);
+        let mut cmd = Command::zeros(p);
+        let mut out = Applied {
+            tau: 0.0,
+            u: vec![0.0; p],
+        };
+        let mut x = vec![0.0; ns];
+        c.reset();
+        let before = allocations();
+        for k in 0..200 {
+            let t = k as f64 * 5e-4;
+            // A state that moves (so every branch of the laws is taken) without a plant.
+            for (i, xi) in x.iter_mut().enumerate() {
+                *xi = 1e-3 * ((k * (i + 1)) as f64 * 0.37).sin();
+            }
+            let r = Reference {
+                angle: 0.1 * t,
+                rate: 0.1,
+                accel: 0.0,
+            };
+            let braked = k >= 150;
+            c.command(&observe(t, r, &x, braked), &mut cmd);
+            ideal.sample(&cmd, braked, &mut out);
+            lag.sample(&cmd, braked, &mut out);
+            lag.advance(t, 1e-4, &mut out);
+            assert!(out.tau.is_finite() && out.u.iter().all(|u| u.is_finite()));
+        }
+        let counted = allocations() - before;
+        assert_eq!(counted, 0, "{kind}: {counted} allocations in 200 samples");
     }
 }

@@ -261,12 +261,21 @@ fn coupled_model(
 }
 
 /// `composite`: slow sliding mode plus the fast LQR.
+///
+/// The gains of the design are copied at construction into contiguous rows (one per
+/// input), so a sample is two dot products per input and no allocation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompositeController {
     /// The slow law.
     pub slow: SlidingMode,
-    /// The fast design.
-    pub design: CompositeDesign,
+    design: CompositeDesign,
+    /// `gain_modal` row-major: row i (input i) at `[2n i, 2n (i + 1))`.
+    modal_rows: Vec<f64>,
+    /// `gain_rigid` rows `[θ̃, θ̃']` per input.
+    rigid_rows: Vec<[f64; 2]>,
+    /// Quasi-static deflection per unit slow torque c (n).
+    q_bar: Vec<f64>,
+    /// The modal deviations `[q − q̄, q']` of the sample (2n).
     z: Vec<f64>,
 }
 
@@ -274,11 +283,44 @@ impl CompositeController {
     /// The controller from a slow law and a fast design.
     pub fn new(slow: SlidingMode, design: CompositeDesign) -> Self {
         let n = design.q_bar_per_torque.len();
+        let g = &design.gain_modal;
+        let gr = &design.gain_rigid;
+        assert!(
+            g.ncols() == 2 * n && gr.nrows() == g.nrows() && gr.ncols() == 2,
+            "composite gains: {}×{} modal, {}×{} rigid for {n} modes",
+            g.nrows(),
+            g.ncols(),
+            gr.nrows(),
+            gr.ncols()
+        );
+        let modal_rows = (0..g.nrows())
+            .flat_map(|i| (0..2 * n).map(move |j| g[(i, j)]))
+            .collect();
+        let rigid_rows = (0..gr.nrows()).map(|i| [gr[(i, 0)], gr[(i, 1)]]).collect();
         CompositeController {
             slow,
+            q_bar: design.q_bar_per_torque.iter().copied().collect(),
             design,
+            modal_rows,
+            rigid_rows,
             z: vec![0.0; 2 * n],
         }
+    }
+
+    /// The fast design.
+    pub fn design(&self) -> &CompositeDesign {
+        &self.design
+    }
+
+    /// `Σ_j K_ij z_j` for input row `i` of the modal gain.
+    #[inline]
+    fn modal_feedback(&self, i: usize) -> f64 {
+        let m = self.z.len();
+        self.modal_rows[i * m..(i + 1) * m]
+            .iter()
+            .zip(&self.z)
+            .map(|(g, z)| g * z)
+            .sum::<f64>()
     }
 }
 
@@ -288,33 +330,35 @@ impl Controller for CompositeController {
     }
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
-        let n = self.design.q_bar_per_torque.len();
+        let n = self.q_bar.len();
         assert!(
             obs.plant_modes() >= n,
             "controller has more modes than the plant"
         );
+        assert_eq!(
+            out.u.len() + 1,
+            self.rigid_rows.len(),
+            "composite: voltages"
+        );
         let (q, qd) = (obs.q(), obs.q_rate());
-        let g = &self.design.gain_modal;
-        let gr = &self.design.gain_rigid;
         if obs.braked {
             self.z[..n].copy_from_slice(&q[..n]);
             self.z[n..].copy_from_slice(&qd[..n]);
-            for (i, ui) in out.u.iter_mut().enumerate() {
-                *ui = -(0..2 * n).map(|j| g[(1 + i, j)] * self.z[j]).sum::<f64>();
+            for i in 0..out.u.len() {
+                out.u[i] = -self.modal_feedback(1 + i);
             }
             return;
         }
         let o = self.slow.command(obs, out);
         for k in 0..n {
-            self.z[k] = q[k] - self.design.q_bar_per_torque[k] * o.tau_s;
+            self.z[k] = q[k] - self.q_bar[k] * o.tau_s;
             self.z[n + k] = qd[k];
         }
         let th = obs.theta() - obs.reference.angle;
         let thd = obs.theta_rate() - obs.reference.rate;
         let uf = |i: usize| -> f64 {
-            -(0..2 * n).map(|j| g[(i, j)] * self.z[j]).sum::<f64>()
-                - gr[(i, 0)] * th
-                - gr[(i, 1)] * thd
+            let r = &self.rigid_rows[i];
+            -self.modal_feedback(i) - r[0] * th - r[1] * thd
         };
         out.tau_f = uf(0);
         for i in 0..out.u.len() {

@@ -33,8 +33,14 @@ impl PztRateFeedback {
     pub fn voltages(&self, q_rate: &[f64], u: &mut [f64]) {
         let (n, p) = self.directions.shape();
         assert!(q_rate.len() == n && u.len() == p, "PZT feedback sizes");
+        // Column i of the (column-major) directions is contiguous: r'_i = Σ_k d_ki q'_k.
+        let d = self.directions.as_slice();
         for (i, ui) in u.iter_mut().enumerate() {
-            let rd: f64 = (0..n).map(|k| self.directions[(k, i)] * q_rate[k]).sum();
+            let rd: f64 = d[i * n..(i + 1) * n]
+                .iter()
+                .zip(q_rate)
+                .map(|(d, v)| d * v)
+                .sum();
             *ui = -self.gain * rd;
         }
     }

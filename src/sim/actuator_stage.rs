@@ -118,6 +118,12 @@ impl Drives {
 
 impl Actuator for Drives {
     fn sample(&mut self, cmd: &Command, braked: bool, out: &mut Applied) -> bool {
+        if self.holds() {
+            // Ideal drives: the lags' output is the saturated command itself.
+            let sat = self.limits.sample(cmd, braked, out);
+            self.bank.set_command(out.tau, &out.u);
+            return sat;
+        }
         let sat = self.limits.sample(cmd, braked, &mut self.clamped);
         self.bank.set_command(self.clamped.tau, &self.clamped.u);
         // The applied input at the sample is the lags' present output.
