@@ -60,22 +60,29 @@ fn cell(x: f64) -> (usize, f64) {
 /// of their cells are evaluated.
 #[inline]
 pub fn clip_levels(s: f64, ds: f64) -> [f64; TERMS] {
+    clip_levels_and_span(s, ds).0
+}
+
+/// [`clip_levels`] and the smallest and largest output term of the four rules evaluated
+/// (every other level is 0).
+#[inline]
+fn clip_levels_and_span(s: f64, ds: f64) -> ([f64; TERMS], usize, usize) {
     let (is, ts) = cell(s.clamp(-1.0, 1.0));
     let (id, td) = cell(ds.clamp(-1.0, 1.0));
     let mu_s = [1.0 - ts, ts];
     let mu_ds = [1.0 - td, td];
-    let mut w = [0.0; TERMS];
+    let mut w = [0.0f64; TERMS];
+    let (mut lo, mut hi) = (TERMS - 1, 0);
     for (r, &md) in mu_ds.iter().enumerate() {
         let row = &RULES[id + r];
         for (c, &ms) in mu_s.iter().enumerate() {
             let out = row[is + c];
-            let fire = md.min(ms);
-            if fire > w[out] {
-                w[out] = fire;
-            }
+            w[out] = w[out].max(md.min(ms));
+            lo = lo.min(out);
+            hi = hi.max(out);
         }
     }
-    w
+    (w, lo, hi)
 }
 
 /// Aggregated output membership `μ(y) = max_j min(w_j, tri_j(y))` at `y ∈ [0, 1]`.
@@ -90,61 +97,53 @@ pub fn aggregated_membership(w: &[f64; TERMS], y: f64) -> f64 {
 }
 
 /// `(∫ g, ∫ u g)` over `u ∈ [0, 1]` of `g(u) = max(min(a, 1 − u), min(b, u))` for clip
-/// levels `a ≥ b` in [0, 1]:
+/// levels in [0, 1]. For `a ≥ b`:
 ///
 /// - `b ≤ ½`: `g = a` on `[0, 1 − a]`, `1 − u` on `[1 − a, 1 − b]`, `b` on `[1 − b, 1]`;
-/// - `b > ½`: `g = a` on `[0, 1 − a]`, `1 − u` on `[1 − a, ½]`, `u` on `[½, b]`, `b` on `[b, 1]`.
+/// - `b > ½`: `g = a` on `[0, 1 − a]`, `1 − u` on `[1 − a, ½]`, `u` on `[½, b]`, `b` on `[b, 1]`;
+///
+/// i.e. with `q = max(1 − b, ½)`, `r = max(b, ½)`, `e = max(b, 1 − b)`: `a` on `[0, 1 − a]`,
+/// `1 − u` on `[1 − a, q]`, `u` on `[½, r]` (empty for `b ≤ ½`), `b` on `[e, 1]` — one
+/// branch-free formula. `a < b` is its mirror image `u → 1 − u`: the same area, moment
+/// `area − moment`. Both levels 0 give (0, 0).
 #[inline]
-fn interval_moments_ordered(a: f64, b: f64) -> (f64, f64) {
+fn interval_moments(a: f64, b: f64) -> (f64, f64) {
+    let (hi, lo) = (a.max(b), a.min(b));
+    let p = 1.0 - hi;
+    let q = (1.0 - lo).max(0.5);
+    let r = lo.max(0.5);
+    let e = lo.max(1.0 - lo);
     // Antiderivatives: ∫(1 − u) = u − u²/2, ∫u(1 − u) = u²/2 − u³/3, ∫u = u²/2, ∫u² = u³/3.
-    let falling = |p: f64, q: f64| {
-        let (p2, q2) = (p * p, q * q);
-        let d2 = 0.5 * (q2 - p2);
-        (q - p - d2, d2 - (q2 * q - p2 * p) / 3.0)
-    };
-    let p = 1.0 - a;
-    let (mut area, mut moment) = (a * p, 0.5 * a * p * p);
-    if b <= 0.5 {
-        let q = 1.0 - b;
-        let (fa, fm) = falling(p, q);
-        area += fa + b * b;
-        moment += fm + 0.5 * b * (1.0 - q * q);
+    let (p2, q2, r2, e2) = (p * p, q * q, r * r, e * e);
+    let fall = 0.5 * (q2 - p2);
+    let area = hi * p + (q - p - fall) + 0.5 * (r2 - 0.25) + lo * (1.0 - e);
+    // The two cubic terms −(q³ − p³)/3 and (r³ − ⅛)/3 share one division.
+    let moment =
+        0.5 * hi * p2 + fall + (r2 * r - 0.125 - q2 * q + p2 * p) / 3.0 + 0.5 * lo * (1.0 - e2);
+    if a >= b {
+        (area, moment)
     } else {
-        let (fa, fm) = falling(p, 0.5);
-        let b2 = b * b;
-        area += fa + 0.5 * (b2 - 0.25) + b * (1.0 - b);
-        moment += fm + (b2 * b - 0.125) / 3.0 + 0.5 * b * (1.0 - b2);
+        (area, area - moment)
     }
-    (area, moment)
 }
 
 /// Normalised switching gain `Ψ(S, DS) ∈ [0, 1]`: Mamdani inference and exact centroid.
 ///
 /// On the interval `[j/6, (j+1)/6]` (local coordinate `u`, `y = (j + u)/6`) only the
 /// output terms j and j + 1 are nonzero and the aggregated membership is
-/// `g(u) = max(min(w_j, 1 − u), min(w_{j+1}, u))`; its area and first moment are the
-/// closed forms of [`interval_moments_ordered`] (for `w_j < w_{j+1}` by the reflection
-/// `u → 1 − u`: the area is kept and the moment becomes area − moment), so
-/// `∫μ dy = Σ A_j/6` and `∫yμ dy = Σ (j A_j + M_j)/36`. Intervals with both levels 0 are
-/// skipped.
+/// `g(u) = max(min(w_j, 1 − u), min(w_{j+1}, u))`; its area `A_j` and first moment `M_j`
+/// are the closed forms of [`interval_moments`], so `∫μ dy = Σ A_j/6` and
+/// `∫yμ dy = Σ (j A_j + M_j)/36`. Only the intervals next to the fired output terms are
+/// visited (the others are 0).
 ///
 /// Returns 0 if no rule fires (impossible for inputs in [−1, 1], as the terms cover it).
 pub fn fuzzy_gain(s: f64, ds: f64) -> f64 {
-    let w = clip_levels(s, ds);
+    let (w, lo, hi) = clip_levels_and_span(s, ds);
     // Σ A_j and Σ (j A_j + M_j); the common factors 1/6 and 1/36 give the centroid
     // (Σ (j A_j + M_j)/36) / (Σ A_j/6) = (Σ (j A_j + M_j)) / (6 Σ A_j).
     let (mut area, mut moment) = (0.0, 0.0);
-    for j in 0..TERMS - 1 {
-        let (a, b) = (w[j], w[j + 1]);
-        if a <= 0.0 && b <= 0.0 {
-            continue;
-        }
-        let (aj, mj) = if a >= b {
-            interval_moments_ordered(a, b)
-        } else {
-            let (ar, mr) = interval_moments_ordered(b, a);
-            (ar, ar - mr)
-        };
+    for j in lo.saturating_sub(1)..hi.min(TERMS - 2) + 1 {
+        let (aj, mj) = interval_moments(w[j], w[j + 1]);
         area += aj;
         moment += j as f64 * aj + mj;
     }
@@ -186,6 +185,32 @@ mod tests {
                 for k in 0..TERMS {
                     assert!((w[k] - fast[k]).abs() < 1e-15);
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn interval_moments_match_quadrature_works() {
+        // Midpoint rule on 20 000 cells of g(u) = max(min(a, 1 − u), min(b, u)): exact on
+        // each linear piece, ≤ 2 h²/8 per kink (slope jump ≤ 2, h = 5e-5), at most four
+        // kinks: ≤ 3e-9. Levels on a 1/20 grid (0, ½, 1, a = b included).
+        let n = 20_000;
+        for i in 0..=20 {
+            for k in 0..=20 {
+                let (a, b) = (i as f64 / 20.0, k as f64 / 20.0);
+                let (mut qa, mut qm) = (0.0, 0.0);
+                for c in 0..n {
+                    let u = (c as f64 + 0.5) / n as f64;
+                    let g = a.min(1.0 - u).max(b.min(u));
+                    qa += g / n as f64;
+                    qm += u * g / n as f64;
+                }
+                let (area, moment) = interval_moments(a, b);
+                assert!((area - qa).abs() < 3e-9, "a {a} b {b}: area {area} vs {qa}");
+                assert!(
+                    (moment - qm).abs() < 3e-9,
+                    "a {a} b {b}: moment {moment} vs {qm}"
+                );
             }
         }
     }
