@@ -154,8 +154,12 @@ fn issue_7_quick_study_agrees_with_committed_results_works() {
         let (a, b) = (&q["two_pair"]["best"][col], &c["two_pair"]["best"][col]);
         near(col, &layout(&a["placement"]), &layout(&b["placement"]), s2);
         let (va, vb) = (f(&a["value"]), f(&b["value"]));
+        // At the same layout the two are one computation up to rounding, which the
+        // default sliding-mode law amplifies (docs/simulation.md): a change of the fuzzy
+        // centroid's integration by ≤ 1.1e-15 moved this J_vib by 2.8e-11 relative, so
+        // 1e-9 relative (a different layout differs by far more).
         assert!(
-            sense * (vb - va) >= -1e-12 * vb.abs(),
+            sense * (vb - va) >= -1e-9 * vb.abs(),
             "{col}: committed {vb} worse than quick {va}"
         );
         close(col, va, vb, rel);

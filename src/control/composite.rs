@@ -311,17 +311,12 @@ impl CompositeController {
     pub fn design(&self) -> &CompositeDesign {
         &self.design
     }
+}
 
-    /// `Σ_j K_ij z_j` for input row `i` of the modal gain.
-    #[inline]
-    fn modal_feedback(&self, i: usize) -> f64 {
-        let m = self.z.len();
-        self.modal_rows[i * m..(i + 1) * m]
-            .iter()
-            .zip(&self.z)
-            .map(|(g, z)| g * z)
-            .sum::<f64>()
-    }
+/// `Σ_j g_j z_j` (in index order).
+#[inline]
+fn dot(g: &[f64], z: &[f64]) -> f64 {
+    g.iter().zip(z).map(|(g, z)| g * z).sum::<f64>()
 }
 
 impl Controller for CompositeController {
@@ -331,6 +326,7 @@ impl Controller for CompositeController {
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
         let n = self.q_bar.len();
+        let m = 2 * n;
         assert!(
             obs.plant_modes() >= n,
             "controller has more modes than the plant"
@@ -341,28 +337,38 @@ impl Controller for CompositeController {
             "composite: voltages"
         );
         let (q, qd) = (obs.q(), obs.q_rate());
+        // Row 0 is the torque, rows 1… the pair voltages.
         if obs.braked {
             self.z[..n].copy_from_slice(&q[..n]);
             self.z[n..].copy_from_slice(&qd[..n]);
-            for i in 0..out.u.len() {
-                out.u[i] = -self.modal_feedback(1 + i);
+            for (ui, g) in out
+                .u
+                .iter_mut()
+                .zip(self.modal_rows.chunks_exact(m).skip(1))
+            {
+                *ui = -dot(g, &self.z);
             }
             return;
         }
         let o = self.slow.command(obs, out);
-        for k in 0..n {
-            self.z[k] = q[k] - self.q_bar[k] * o.tau_s;
-            self.z[n + k] = qd[k];
+        let (z_q, z_rate) = self.z.split_at_mut(n);
+        for ((zk, &qk), &ck) in z_q.iter_mut().zip(&q[..n]).zip(&self.q_bar) {
+            *zk = qk - ck * o.tau_s;
         }
+        z_rate.copy_from_slice(&qd[..n]);
         let th = obs.theta() - obs.reference.angle;
         let thd = obs.theta_rate() - obs.reference.rate;
-        let uf = |i: usize| -> f64 {
-            let r = &self.rigid_rows[i];
-            -self.modal_feedback(i) - r[0] * th - r[1] * thd
-        };
-        out.tau_f = uf(0);
-        for i in 0..out.u.len() {
-            out.u[i] = uf(1 + i);
+        let z = &self.z;
+        let uf = |g: &[f64], r: &[f64; 2]| -> f64 { -dot(g, z) - r[0] * th - r[1] * thd };
+        out.tau_f = uf(&self.modal_rows[..m], &self.rigid_rows[0]);
+        let voltage_rows = self.modal_rows.chunks_exact(m).skip(1);
+        for ((ui, g), r) in out
+            .u
+            .iter_mut()
+            .zip(voltage_rows)
+            .zip(&self.rigid_rows[1..])
+        {
+            *ui = uf(g, r);
         }
         out.tau = o.tau_s + out.tau_f;
     }
