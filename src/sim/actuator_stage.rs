@@ -9,8 +9,9 @@
 //! An actuator with dynamics (amplifier or motor lag, slew limit) returns `false` from
 //! [`Actuator::holds`]; the driver then calls [`Actuator::advance`] before every
 //! integrator sub-step and holds the input it writes over that sub-step, so the applied
-//! input is piecewise constant at sub-step granularity (use `rk4`, or `etdrk4` with
-//! several steps per period, to resolve a lag). The integrators need no change: they see
+//! input is piecewise constant at sub-step granularity (the default `etdrk4` then splits
+//! the period into sub-steps of at most `simulation.step`, as `rk4` does, so a lag is
+//! resolved as finely under either integrator). The integrators need no change: they see
 //! a held input per step either way.
 
 use crate::control::{ActuatorBank, Command, Observation};
@@ -118,6 +119,12 @@ impl Drives {
 
 impl Actuator for Drives {
     fn sample(&mut self, cmd: &Command, braked: bool, out: &mut Applied) -> bool {
+        if self.holds() {
+            // Ideal drives: the lags' output is the saturated command itself.
+            let sat = self.limits.sample(cmd, braked, out);
+            self.bank.set_command(out.tau, &out.u);
+            return sat;
+        }
         let sat = self.limits.sample(cmd, braked, &mut self.clamped);
         self.bank.set_command(self.clamped.tau, &self.clamped.u);
         // The applied input at the sample is the lags' present output.
