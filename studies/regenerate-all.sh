@@ -11,7 +11,7 @@
 #   study       results/paper/study/           (README "Results")
 #   arms        results/steel-long/study, results/alu-hub/study           (README "Your own arm")
 #   methods     results/paper/optimize-methods/methods.md   studies/optimize-methods.sh  (long)
-#   many-pairs  results/paper/sweep-3pair/1mm, sweep-4pair/1mm (shard 1/400)          (long)
+#   many-pairs  results/paper/sweep-3pair/1mm, sweep-4pair/1mm (40 shards, merged)   (long)
 #
 #   studies/regenerate-all.sh                     # everything
 #   studies/regenerate-all.sh --quick             # without the long parts: no methods, no
@@ -125,9 +125,14 @@ part_many_pairs() {
     "$bin" -q --out "$d3" sweep --pairs 3 --step 1mm --criteria max-freq --keep best:100 \
         --method exact
     rm "$d3/sweep.digest.json" # 0.5 MB, not committed; the two CSVs are its content
-    "$bin" -q --out "$d4" sweep --pairs 4 --step 1mm --criteria max-freq --keep best:100 \
-        --method exact --shard 1/400
-    rm "$d4/sweep.shard-1-of-400.digest.json" "$d4/sweep.shard-1-of-400.marginal.csv"
+    # Four pairs: 40 shards one after another (each resumable on its own), then the merge.
+    local k
+    for k in $(seq 1 40); do
+        "$bin" -q --out "$d4" sweep --pairs 4 --step 1mm --criteria max-freq --keep best:100 \
+            --method exact --shard "$k/40"
+    done
+    "$bin" -q --out "$d4" merge "$d4"/sweep.shard-*-of-40.digest.json
+    rm "$d4"/sweep.shard-*-of-40.* "$d4/sweep.digest.json" # 0.7 MB, not committed
 }
 
 times=()
