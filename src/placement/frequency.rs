@@ -151,6 +151,12 @@ impl FrequencyEvaluator {
     pub fn bare_frequencies(&self) -> &[f64] {
         &self.bare_hz
     }
+
+    /// Number of value columns, `columns().len()` without building the names (called
+    /// once per evaluated layout).
+    pub fn column_count(&self) -> usize {
+        self.bare_hz.len() + usize::from(self.weights.is_some())
+    }
 }
 
 impl Evaluator for FrequencyEvaluator {
@@ -239,5 +245,22 @@ impl Evaluator for FrequencyEvaluator {
                 .sum();
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn column_count_works() {
+        // The count without names equals the named columns, with and without max_freq.
+        let study = Study::default();
+        let e = FrequencyEvaluator::new(&study, 3).unwrap();
+        assert_eq!(e.column_count(), e.columns().len());
+        assert_eq!(e.column_count(), 4);
+        let e = e.with_max_freq(None).unwrap();
+        assert_eq!(e.column_count(), e.columns().len());
+        assert_eq!(e.column_count(), 3);
     }
 }

@@ -404,7 +404,7 @@ impl Evaluator for CriteriaEvaluator {
         shapes: &mut [f64],
     ) -> Result<()> {
         ws.note = None;
-        let nf = self.freq.columns().len();
+        let nf = self.freq.column_count();
         self.freq
             .evaluate(&mut ws.solver, layout, &mut values[..nf], shapes)?;
         let mut col = nf;
