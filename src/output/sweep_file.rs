@@ -297,12 +297,110 @@ pub fn format_sweep_f64(v: f64) -> String {
     s
 }
 
+/// Appends `v` as [`format_sweep_f64`] gives it: the text of `{}` on f64 (the shortest
+/// decimal that parses back to the same value, in plain notation: `0.00004121107041763197`,
+/// `100000000000000000000`, `1`, `-0`), built from the shortest digits of Ryū (the `ryu`
+/// crate, several times faster than the formatter of `{}`) and laid out here without an
+/// exponent. Both give the shortest round-trip digits, the ones nearest the exact value
+/// when several are shortest; they differ only on an exact tie, a value exactly halfway
+/// between two shortest candidates (e.g. 2⁻²⁵ = 2.98023223876953125e-8), where Ryū takes
+/// the even last digit and `{}` the larger one: such a tie is detected exactly
+/// ([`is_decimal`]) and the digit raised. The tests compare the two on millions of values.
 fn push_f64(s: &mut String, v: f64) {
     if v.is_nan() {
         return;
     }
-    // `{}` on f64 is the shortest string that parses back to the same value.
-    write!(s, "{v}").expect("writing to a String cannot fail");
+    if !v.is_finite() || v == 0.0 {
+        // `inf`, `-inf`, `0`, `-0`.
+        write!(s, "{v}").expect("writing to a String cannot fail");
+        return;
+    }
+    let mut buf = ryu::Buffer::new();
+    // Ryū's text: `[-]d[.ddd][e[-]x]`, i.e. digits D with the point after the first
+    // `point` of them (`point` may be ≤ 0 or beyond D).
+    let text = buf.format_finite(v);
+    let (mantissa, exp) = match text.split_once('e') {
+        Some((m, e)) => (m, e.parse::<i32>().expect("Ryū writes a decimal exponent")),
+        None => (text, 0),
+    };
+    let (negative, mantissa) = match mantissa.strip_prefix('-') {
+        Some(m) => (true, m),
+        None => (false, mantissa),
+    };
+    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
+    let mut digits = [0u8; 40];
+    let mut n = 0;
+    for &b in int.as_bytes().iter().chain(frac.as_bytes()) {
+        digits[n] = b;
+        n += 1;
+    }
+    let mut point = int.len() as i32 + exp;
+    // Leading zeros (Ryū writes `0.000…` for some small values) and trailing zeros (`1.0`)
+    // are not digits of D.
+    let lead = digits[..n].iter().take_while(|&&b| b == b'0').count();
+    point -= lead as i32;
+    let digits = &digits[lead..n];
+    let len = digits.len() - digits.iter().rev().take_while(|&&b| b == b'0').count();
+    let mut digits_buf = [0u8; 40];
+    digits_buf[..len].copy_from_slice(&digits[..len]);
+    let last = digits_buf[len - 1] - b'0';
+    if last % 2 == 0 && len < 18 {
+        // A tie with the next candidate: |v| = (D + ½)·10^q exactly, q the place of
+        // D's last digit.
+        let d = digits_buf[..len]
+            .iter()
+            .fold(0u64, |a, &b| 10 * a + u64::from(b - b'0'));
+        if is_decimal(v.abs(), 10 * d + 5, point - len as i32 - 1) {
+            digits_buf[len - 1] += 1;
+        }
+    }
+    let digits = std::str::from_utf8(&digits_buf[..len]).expect("ASCII digits");
+    if negative {
+        s.push('-');
+    }
+    if point <= 0 {
+        s.push_str("0.");
+        s.extend(std::iter::repeat_n('0', (-point) as usize));
+        s.push_str(digits);
+    } else if (point as usize) < digits.len() {
+        let (a, b) = digits.split_at(point as usize);
+        s.push_str(a);
+        s.push('.');
+        s.push_str(b);
+    } else {
+        s.push_str(digits);
+        s.extend(std::iter::repeat_n('0', point as usize - digits.len()));
+    }
+}
+
+/// True when `v` (finite, > 0) equals `n · 10^k` exactly, `n` odd. With `v = m · 2^e`,
+/// `m` odd (a unique form): for `k ≥ 0`, `n · 10^k = (n · 5^k) · 2^k` with `n · 5^k` odd,
+/// so `m = n · 5^k` and `e = k`; for `k < 0`, `n · 10^k = (n / 5^{−k}) · 2^k` is dyadic
+/// only when `5^{−k}` divides `n`, and then `m = n / 5^{−k}`, `e = k`.
+fn is_decimal(v: f64, n: u64, k: i32) -> bool {
+    let bits = v.to_bits();
+    let (frac, biased) = (bits & ((1 << 52) - 1), (bits >> 52) as i32);
+    let (mut m, mut e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1 << 52), biased - 1075)
+    };
+    let tz = m.trailing_zeros();
+    m >>= tz;
+    e += tz as i32;
+    if e != k || n % 2 == 0 {
+        return false;
+    }
+    // 5^27 > 2^62 > m and > every 18-digit n: larger powers cannot match.
+    if k.unsigned_abs() > 26 {
+        return false;
+    }
+    let p5 = 5u128.pow(k.unsigned_abs());
+    if k >= 0 {
+        u128::from(n) * p5 == u128::from(m)
+    } else {
+        u128::from(n) % p5 == 0 && u128::from(n) / p5 == u128::from(m)
+    }
 }
 
 fn format_row(
@@ -463,4 +561,94 @@ pub(crate) fn check_candidate_rows(
         rows += 1;
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `push_f64` against std's `{}` (the definition of the sweep number text), exactly.
+    fn check(v: f64) {
+        let mut s = String::new();
+        push_f64(&mut s, v);
+        let want = if v.is_nan() {
+            String::new()
+        } else {
+            format!("{v}")
+        };
+        assert_eq!(s, want, "bits {:#018x}", v.to_bits());
+    }
+
+    #[test]
+    fn push_f64_works() {
+        // Every layout branch: point ≤ 0 (`0.0000…`), inside the digits, beyond them;
+        // powers of ten and two (asymmetric rounding intervals), the extremes,
+        // subnormals, signed zero, infinities, NaN.
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.1,
+            0.3,
+            4.121107041763197e-5,
+            5.969127020024181,
+            56.058879091724,
+            1e-7,
+            1e15,
+            1e16,
+            1e20,
+            1e21,
+            1e22,
+            1e23,
+            123456789012345680.0,
+            f64::MAX,
+            f64::MIN_POSITIVE,
+            f64::MIN_POSITIVE / 3.0,
+            5e-324,
+            f64::EPSILON,
+            // Exact ties (Ryū: ...312, ...182.2; `{}`: ...313, ...182.3).
+            2.9802322387695312e-8,
+            2127524128142182.2,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        for v in special {
+            check(v);
+            check(-v);
+        }
+        for e in -330..=310 {
+            for m in [1.0, 2.0, 5.0, 9.999999999999999, 1.2345678901234567] {
+                check(m * 10f64.powi(e));
+            }
+        }
+        for e in -1074..=1023 {
+            check(2f64.powi(e));
+        }
+    }
+
+    #[test]
+    fn push_f64_random_works() {
+        // Two million values: random bit patterns (every exponent) and random values of
+        // the sweep's ranges (frequencies, ratios, MAC near 1, positions), against `{}`.
+        let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+        let mut next = || {
+            // xorshift64*
+            x ^= x >> 12;
+            x ^= x << 25;
+            x ^= x >> 27;
+            x.wrapping_mul(0x2545_f491_4f6c_dd1d)
+        };
+        for _ in 0..1_000_000 {
+            check(f64::from_bits(next()));
+            let u = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let scale = [1e-3, 1.0, 60.0, 1e3][(next() % 4) as usize];
+            check(u * scale);
+            check(1.0 - u * 1e-6);
+            // 53-bit integers over small powers of two: exact decimals of 17–18 digits,
+            // where the ties of `is_decimal` occur.
+            check((next() >> 11) as f64 / (1u64 << (next() % 64)) as f64);
+        }
+    }
 }
