@@ -22,7 +22,6 @@
 //! [`merge_shards`]: super::merge_shards
 //! [`sweep_rows`]: crate::placement::sweep_rows
 
-use std::fmt::Write as _;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -164,21 +163,22 @@ pub fn run_sweep<E: Evaluator>(
         timing: Some(timing),
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
     };
-    // The CSV is made durable (tens of ms for a few MB) while its summary is built and
-    // written; both are done when this returns.
+    // The CSV is made durable (tens of ms for a few MB, mostly waiting for the disk) on a
+    // thread of its own, so that the wait overlaps the summary even on a pool of one
+    // thread; both are done when this returns.
     let path = csv_path.clone();
-    let (synced, summary) = rayon::join(
-        || sync(file),
-        || {
-            let table = match kept {
-                Some(t) => t.into_table(),
-                None => SweepTable::read(&path)?,
-            };
-            summarise(table, ctx, path, json_path)
-        },
-    );
-    synced?;
-    summary
+    std::thread::scope(|scope| {
+        let synced = scope.spawn(|| sync(file));
+        let table = match kept {
+            Some(t) => t.into_table(),
+            None => SweepTable::read(&path)?,
+        };
+        let summary = summarise(table, ctx, path, json_path);
+        synced
+            .join()
+            .unwrap_or_else(|p| std::panic::resume_unwind(p))?;
+        summary
+    })
 }
 
 /// Summarises the rows of the sweep file `csv_path` (`table`) into `json_path`.
@@ -227,9 +227,9 @@ struct CsvSink<'a> {
 
 impl CsvSink<'_> {
     /// The text of the buffered rows `r0..r1`.
-    fn format_rows(&self, r0: usize, r1: usize) -> String {
+    fn format_rows(&self, r0: usize, r1: usize) -> Vec<u8> {
         let (p, c) = (self.pairs, self.n_cols);
-        let mut text = String::with_capacity((r1 - r0) * (8 * p + 20 * c + 4));
+        let mut text = Vec::with_capacity((r1 - r0) * (8 * p + 20 * c + 4));
         for r in r0..r1 {
             format_row(
                 &mut text,
@@ -265,13 +265,13 @@ impl RowSink for CsvSink<'_> {
         let rows = self.status.len();
         let block =
             (rows / (4 * rayon::current_num_threads())).clamp(MIN_FORMAT_BLOCK, FORMAT_BLOCK);
-        let blocks: Vec<String> = (0..rows.div_ceil(block))
+        let blocks: Vec<Vec<u8>> = (0..rows.div_ceil(block))
             .into_par_iter()
             .map(|b| self.format_rows(b * block, ((b + 1) * block).min(rows)))
             .collect();
         let io = |e| Error::io(self.path, e);
         for text in &blocks {
-            self.file.write_all(text.as_bytes()).map_err(io)?;
+            self.file.write_all(text).map_err(io)?;
         }
         self.idx.clear();
         self.values.clear();
@@ -307,69 +307,116 @@ pub fn format_sweep_f64(v: f64) -> String {
 /// the even last digit and `{}` the larger one: such a tie is detected exactly
 /// ([`is_decimal`]) and the digit raised. The tests compare the two on millions of values.
 fn push_f64(s: &mut String, v: f64) {
+    let mut out = Vec::with_capacity(32);
+    push_f64_bytes(&mut out, v);
+    s.push_str(std::str::from_utf8(&out).expect("number text is ASCII"));
+}
+
+/// [`push_f64`] into bytes (the CSV sink's buffers).
+fn push_f64_bytes(out: &mut Vec<u8>, v: f64) {
     if v.is_nan() {
         return;
     }
     if !v.is_finite() || v == 0.0 {
         // `inf`, `-inf`, `0`, `-0`.
-        write!(s, "{v}").expect("writing to a String cannot fail");
+        write!(out, "{v}").expect("writing to a Vec cannot fail");
         return;
     }
     let mut buf = ryu::Buffer::new();
-    // Ryū's text: `[-]d[.ddd][e[-]x]`, i.e. digits D with the point after the first
-    // `point` of them (`point` may be ≤ 0 or beyond D).
-    let text = buf.format_finite(v);
-    let (mantissa, exp) = match text.split_once('e') {
-        Some((m, e)) => (m, e.parse::<i32>().expect("Ryū writes a decimal exponent")),
-        None => (text, 0),
-    };
-    let (negative, mantissa) = match mantissa.strip_prefix('-') {
-        Some(m) => (true, m),
-        None => (false, mantissa),
-    };
-    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
-    let mut digits = [0u8; 40];
-    let mut n = 0;
-    for &b in int.as_bytes().iter().chain(frac.as_bytes()) {
-        digits[n] = b;
-        n += 1;
-    }
-    let mut point = int.len() as i32 + exp;
-    // Leading zeros (Ryū writes `0.000…` for some small values) and trailing zeros (`1.0`)
-    // are not digits of D.
-    let lead = digits[..n].iter().take_while(|&&b| b == b'0').count();
-    point -= lead as i32;
-    let digits = &digits[lead..n];
-    let len = digits.len() - digits.iter().rev().take_while(|&&b| b == b'0').count();
-    let mut digits_buf = [0u8; 40];
-    digits_buf[..len].copy_from_slice(&digits[..len]);
-    let last = digits_buf[len - 1] - b'0';
-    if last % 2 == 0 && len < 18 {
-        // A tie with the next candidate: |v| = (D + ½)·10^q exactly, q the place of
-        // D's last digit.
-        let d = digits_buf[..len]
-            .iter()
-            .fold(0u64, |a, &b| 10 * a + u64::from(b - b'0'));
-        if is_decimal(v.abs(), 10 * d + 5, point - len as i32 - 1) {
-            digits_buf[len - 1] += 1;
+    let text = buf.format_finite(v).as_bytes();
+    // The common cases, `[-]i.f` (i ≠ 0 or f with leading zeros) and `[-]i.0`, are std's
+    // text already (`[-]i` for the second) unless they are a tie: a tie needs
+    // |v| = (D + ½)·10^q exactly, so v's odd binary mantissa has the exponent q − 1
+    // ([`is_decimal`]); any other exponent rules it out.
+    if !text.contains(&b'e') {
+        let e = odd_exponent(v);
+        if let Some(int) = text.strip_suffix(b".0") {
+            let zeros = int.iter().rev().take_while(|&&b| b == b'0').count();
+            if e != zeros as i32 - 1 {
+                out.extend_from_slice(int);
+                return;
+            }
+        } else if let Some(dot) = text.iter().position(|&b| b == b'.') {
+            let frac = (text.len() - dot - 1) as i32;
+            if e != -frac - 1 || text[text.len() - 1] % 2 == 1 {
+                out.extend_from_slice(text);
+                return;
+            }
         }
     }
-    let digits = std::str::from_utf8(&digits_buf[..len]).expect("ASCII digits");
+    push_f64_general(out, v, text);
+}
+
+/// The general layout of [`push_f64_bytes`]: Ryū's `text` of `v` in any form.
+fn push_f64_general(out: &mut Vec<u8>, v: f64, text: &[u8]) {
+    // Ryū's text: `[-]ddd[.ddd][e[-]x]`: the digits D (after dropping leading zeros,
+    // `0.000…`, and trailing ones, `1.0`) with the decimal point after the first `point`
+    // of them (`point` may be ≤ 0 or beyond D).
+    let negative = text[0] == b'-';
+    let mut digits = [0u8; 24];
+    let (mut n, mut point, mut seen_point) = (0usize, 0i32, false);
+    let mut at = usize::from(negative);
+    while at < text.len() {
+        match text[at] {
+            b'.' => seen_point = true,
+            b'e' => break,
+            b'0' if n == 0 => {
+                // A leading zero moves the point, it is not a digit of D.
+                if seen_point {
+                    point -= 1;
+                }
+            }
+            d => {
+                digits[n] = d;
+                n += 1;
+                if !seen_point {
+                    point += 1;
+                }
+            }
+        }
+        at += 1;
+    }
+    if at < text.len() {
+        // The exponent `e[-]x`.
+        let (mut exp, mut sign) = (0i32, 1);
+        for &b in &text[at + 1..] {
+            if b == b'-' {
+                sign = -1;
+            } else {
+                exp = 10 * exp + i32::from(b - b'0');
+            }
+        }
+        point += sign * exp;
+    }
+    while digits[n - 1] == b'0' {
+        n -= 1;
+    }
+    if digits[n - 1] % 2 == 0 && n < 18 {
+        // A tie with the next candidate: |v| = (D + ½)·10^q exactly, q the place of
+        // D's last digit.
+        let d = digits[..n]
+            .iter()
+            .fold(0u64, |a, &b| 10 * a + u64::from(b - b'0'));
+        if is_decimal(v.abs(), 10 * d + 5, point - n as i32 - 1) {
+            digits[n - 1] += 1;
+        }
+    }
+    let digits = &digits[..n];
     if negative {
-        s.push('-');
+        out.push(b'-');
     }
     if point <= 0 {
-        s.push_str("0.");
-        s.extend(std::iter::repeat_n('0', (-point) as usize));
-        s.push_str(digits);
-    } else if (point as usize) < digits.len() {
+        out.extend_from_slice(b"0.");
+        out.resize(out.len() + (-point) as usize, b'0');
+        out.extend_from_slice(digits);
+    } else if (point as usize) < n {
         let (a, b) = digits.split_at(point as usize);
-        s.push_str(a);
-        s.push('.');
-        s.push_str(b);
+        out.extend_from_slice(a);
+        out.push(b'.');
+        out.extend_from_slice(b);
     } else {
-        s.push_str(digits);
-        s.extend(std::iter::repeat_n('0', point as usize - digits.len()));
+        out.extend_from_slice(digits);
+        out.resize(out.len() + point as usize - n, b'0');
     }
 }
 
@@ -378,16 +425,7 @@ fn push_f64(s: &mut String, v: f64) {
 /// so `m = n · 5^k` and `e = k`; for `k < 0`, `n · 10^k = (n / 5^{−k}) · 2^k` is dyadic
 /// only when `5^{−k}` divides `n`, and then `m = n / 5^{−k}`, `e = k`.
 fn is_decimal(v: f64, n: u64, k: i32) -> bool {
-    let bits = v.to_bits();
-    let (frac, biased) = (bits & ((1 << 52) - 1), (bits >> 52) as i32);
-    let (mut m, mut e) = if biased == 0 {
-        (frac, -1074)
-    } else {
-        (frac | (1 << 52), biased - 1075)
-    };
-    let tz = m.trailing_zeros();
-    m >>= tz;
-    e += tz as i32;
+    let (m, e) = odd_form(v);
     if e != k || n % 2 == 0 {
         return false;
     }
@@ -403,37 +441,55 @@ fn is_decimal(v: f64, n: u64, k: i32) -> bool {
     }
 }
 
+/// `(m, e)` with `|v| = m · 2^e`, `m` odd (`v` finite, ≠ 0).
+fn odd_form(v: f64) -> (u64, i32) {
+    let bits = v.to_bits() & !(1 << 63);
+    let (frac, biased) = (bits & ((1 << 52) - 1), (bits >> 52) as i32);
+    let (m, e) = if biased == 0 {
+        (frac, -1074)
+    } else {
+        (frac | (1 << 52), biased - 1075)
+    };
+    let tz = m.trailing_zeros();
+    (m >> tz, e + tz as i32)
+}
+
+/// The exponent of [`odd_form`].
+fn odd_exponent(v: f64) -> i32 {
+    odd_form(v).1
+}
+
 fn format_row(
-    text: &mut String,
+    text: &mut Vec<u8>,
     idx: &[usize],
     point_text: &[String],
     values: &[f64],
     status: Option<&str>,
 ) {
     for &i in idx {
-        text.push_str(&point_text[i]);
-        text.push(',');
+        text.extend_from_slice(point_text[i].as_bytes());
+        text.push(b',');
     }
     for &v in values {
-        push_f64(text, v);
-        text.push(',');
+        push_f64_bytes(text, v);
+        text.push(b',');
     }
     match status {
-        None => text.push_str("ok"),
+        None => text.extend_from_slice(b"ok"),
         Some(msg) => push_csv_field(text, msg),
     }
-    text.push('\n');
+    text.push(b'\n');
 }
 
 /// A CSV field: one line, quoted when it holds a comma or a quote.
-fn push_csv_field(text: &mut String, msg: &str) {
+fn push_csv_field(text: &mut Vec<u8>, msg: &str) {
     let one_line = msg.replace(['\n', '\r'], " ");
     if one_line.contains([',', '"']) {
-        text.push('"');
-        text.push_str(&one_line.replace('"', "\"\""));
-        text.push('"');
+        text.push(b'"');
+        text.extend_from_slice(one_line.replace('"', "\"\"").as_bytes());
+        text.push(b'"');
     } else {
-        text.push_str(&one_line);
+        text.extend_from_slice(one_line.as_bytes());
     }
 }
 
