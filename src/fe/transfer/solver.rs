@@ -287,7 +287,7 @@ impl TransferSolver {
         let mut x0 = 0.0;
         for seg in &self.segs {
             let beta = (w2 * seg.m / seg.e).sqrt().sqrt();
-            let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
+            let n = pieces(beta * seg.len);
             let plen = seg.len / n as f64;
             let tr = Transfer::new(seg.e, seg.m, omega, plen);
             let stiff = tr.stiffness();
@@ -490,7 +490,7 @@ impl TransferSolver {
         let mut x0 = 0.0;
         for seg in &self.segs {
             let beta = root_omega * seg.scale;
-            let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
+            let n = pieces(beta * seg.len);
             let plen = seg.len / n as f64;
             let tr = Transfer::with_beta(seg.e, beta, plen);
             let dual = tr.dual(omega);
@@ -551,7 +551,7 @@ impl TransferSolver {
         let mut elim = Elimination::new();
         for seg in &self.segs {
             let beta = (w2 * seg.m / seg.e).sqrt().sqrt();
-            let n = ((beta * seg.len / Z_MAX).ceil() as usize).max(1);
+            let n = pieces(beta * seg.len);
             let tr = Transfer::new(seg.e, seg.m, omega, seg.len / n as f64);
             let k = tr.stiffness();
             for _ in 0..n {
@@ -917,6 +917,16 @@ impl Elimination {
     }
 }
 
+/// Pieces of a segment of wavenumber length `z = β ℓ`: `max(1, ⌈z / Z_MAX⌉)`, with the
+/// ceiling by a truncating cast and one comparison (exactly `f64::ceil` for every
+/// `z ≥ 0`, NaN and ∞ included, without a call into the maths library).
+fn pieces(z: f64) -> usize {
+    let x = z / Z_MAX;
+    let t = x as usize;
+    let n = if (t as f64) < x { t.saturating_add(1) } else { t };
+    n.max(1)
+}
+
 /// Orthonormalises two 4-vectors (classical Gram–Schmidt with one re-orthogonalisation):
 /// `((q1, r11), (q2, r12, r22))` with `[c1 c2] = [q1 q2] [[r11, r12], [0, r22]]`.
 /// `((q1, r11), (q2, r12, r22))` of [`gram_schmidt_r`].
@@ -987,4 +997,25 @@ fn mul(a: &[[f64; 2]; 2], b: &[[f64; 2]; 2]) -> [[f64; 2]; 2] {
             a[1][0] * b[0][1] + a[1][1] * b[1][1],
         ],
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pieces_works() {
+        // The cast-and-compare ceiling equals `f64::ceil` (then max 1), exactly, at the
+        // piece boundaries (multiples of Z_MAX and their float neighbours), between them,
+        // and at 0, NaN and ∞.
+        let reference = |z: f64| ((z / Z_MAX).ceil() as usize).max(1);
+        let mut zs = vec![0.0, -0.0, 1e-300, f64::NAN, f64::INFINITY, 1e30];
+        for k in 0..200 {
+            let z = Z_MAX * f64::from(k);
+            zs.extend([z, z.next_up(), z.next_down(), z + 0.5, z + 1.7]);
+        }
+        for z in zs {
+            assert_eq!(pieces(z), reference(z), "z = {z:e}");
+        }
+    }
 }
