@@ -156,8 +156,9 @@ impl Transfer {
         for i in 0..4 {
             for j in 0..4 {
                 let n = (j + 4 - i) % 4;
-                km[i][j] = f[n];
-                gm[i][j] = half * ((i as f64 - j as f64) * f[n] + self.z * f[(n + 3) % 4]);
+                // Stored by columns (`km[j][i] = K_ij`), for `apply`.
+                km[j][i] = f[n];
+                gm[j][i] = half * ((i as f64 - j as f64) * f[n] + self.z * f[(n + 3) % 4]);
             }
         }
         Dual { d, km, gm }
@@ -229,7 +230,9 @@ impl Transfer {
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Dual {
     d: [f64; 4],
+    /// `K` by columns: `km[j][i] = K_ij`.
     km: [[f64; 4]; 4],
+    /// `G` by columns.
     gm: [[f64; 4]; 4],
 }
 
@@ -240,18 +243,22 @@ impl Dual {
         let d = self.d;
         let u = [y[0], y[1] / d[1], y[2] / d[2], y[3] / d[3]];
         let du = [dy[0], dy[1] / d[1], dy[2] / d[2], dy[3] / d[3]];
+        // Column by column, the four rows at once (vector lanes): row i's sums are formed
+        // in the order j = 0 … 3, `a += K_ij u_j`, `b += K_ij du_j + G_ij u_j`.
+        let mut a = [0.0; 4];
+        let mut b = [0.0; 4];
+        for j in 0..4 {
+            let (k, g) = (&self.km[j], &self.gm[j]);
+            for i in 0..4 {
+                a[i] += k[i] * u[j];
+                b[i] += k[i] * du[j] + g[i] * u[j];
+            }
+        }
         let mut out = [0.0; 4];
         let mut dout = [0.0; 4];
         for i in 0..4 {
-            let (k, g) = (&self.km[i], &self.gm[i]);
-            let mut a = 0.0;
-            let mut b = 0.0;
-            for j in 0..4 {
-                a += k[j] * u[j];
-                b += k[j] * du[j] + g[j] * u[j];
-            }
-            out[i] = d[i] * a;
-            dout[i] = d[i] * b;
+            out[i] = d[i] * a[i];
+            dout[i] = d[i] * b[i];
         }
         (out, dout)
     }
