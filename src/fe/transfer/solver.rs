@@ -948,7 +948,11 @@ impl Elimination {
 fn pieces(z: f64) -> usize {
     let x = z / Z_MAX;
     let t = x as usize;
-    let n = if (t as f64) < x { t.saturating_add(1) } else { t };
+    let n = if (t as f64) < x {
+        t.saturating_add(1)
+    } else {
+        t
+    };
     n.max(1)
 }
 
