@@ -87,8 +87,8 @@
 //! Steps 2–3 are a function of the cell, so a cold result is the same, bit for bit, from
 //! any start. The cold solve after a [`TransferSolver::reset`] (a sweep chain's first)
 //! therefore starts step 2 from the roots solved before the reset instead of step 1
-//! (about half the passes of a search from scratch, the same result; from scratch if
-//! that search fails).
+//! (no doubling and bisection from Ω = 1; the same result; from scratch if that search
+//! fails).
 //!
 //! # Piece functions
 //! The Krylov–Duncan functions of a piece (`z ≤ 3`) come from their power series in
