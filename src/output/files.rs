@@ -71,7 +71,8 @@ where
     result
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+/// Writes `bytes` to `path` atomically (temporary file, fsync, rename). The one fsync is
+/// that of [`write_atomic_with`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |tmp| {
         let mut f = OpenOptions::new()
@@ -79,8 +80,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
             .create_new(true)
             .open(tmp)
             .map_err(|e| Error::io(tmp, e))?;
-        f.write_all(bytes).map_err(|e| Error::io(tmp, e))?;
-        f.sync_all().map_err(|e| Error::io(tmp, e))
+        f.write_all(bytes).map_err(|e| Error::io(tmp, e))
     })
 }
 
