@@ -7,7 +7,7 @@
 #   simulate    results/paper/simulate/        studies/regenerate-simulate.sh
 #   brake       results/paper-brake/           FINE2=1 studies/regenerate-brake.sh (the
 #                                              1 mm two-pair sweep in it is long)
-#   rig         results/paper-rig/simulate/    studies/regenerate-rig.sh (simulate part)
+#   rig         results/paper-rig/             studies/regenerate-rig.sh --all
 #   study       results/paper/study/           (README "Results")
 #   arms        results/steel-long/study, results/alu-hub/study           (README "Your own arm")
 #   methods     results/paper/optimize-methods/methods.md   studies/optimize-methods.sh  (long)
@@ -109,7 +109,7 @@ part_simulate() { studies/regenerate-simulate.sh >/dev/null; }
 
 part_brake() { FINE2=$fine2 studies/regenerate-brake.sh >/dev/null; }
 
-part_rig() { studies/regenerate-rig.sh; }
+part_rig() { studies/regenerate-rig.sh --all; }
 
 part_study() { "$bin" -q --out results/paper/study study; }
 

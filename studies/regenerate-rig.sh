@@ -9,7 +9,8 @@
 #   sweep-output/, sweep-state/          braked two-pair residual vibration (smc-pzt), 5 mm
 #                                        (2145 layouts), output feedback and full state
 #   optimize-output/, optimize-state/    J_res (smc-pzt, two pairs, PSO seed 0), both feedbacks
-#   study --quick (output feedback) is run and fails on this study (see below); nothing kept
+#   study/                               study --quick (output feedback): runs, ranks no closed-loop
+#                                        stage (exit status 3, see below), keeps the rest
 #
 #   studies/regenerate-rig.sh            # simulate part: seconds
 #   studies/regenerate-rig.sh --all      # also the sweeps, optimize and study --quick
