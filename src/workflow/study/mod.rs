@@ -41,7 +41,7 @@ use crate::output::{
     REJECTED_EXAMPLES,
 };
 use crate::placement::{
-    check_loop, CriteriaEvaluator, Criterion, Grid, Sense, SweepSpec, SweepTable,
+    check_loop, CriteriaEvaluator, Criterion, Evaluation, Grid, Sense, SweepSpec, SweepTable,
     CLOSED_LOOP_FAILED_PREFIX, INVALID_PREFIX,
 };
 use crate::sim::remedy;
@@ -184,6 +184,29 @@ pub use crate::placement::Observer as StudyProgress;
 /// The progress observer that shows nothing.
 pub use crate::placement::Silent as NoProgress;
 
+/// The closed-loop evaluations of a search that could not be ranked (failed, or outside
+/// the physical limits: their `error`), listed as the sweeps' rejected rows are; `None`
+/// for a frequency criterion or when every evaluation ranked.
+fn rejected_evaluations(criterion: Criterion, history: &[Evaluation]) -> Option<Rejected> {
+    let bad: Vec<&Evaluation> = history.iter().filter(|e| e.error.is_some()).collect();
+    (criterion.is_closed_loop() && !bad.is_empty()).then(|| Rejected {
+        stage: format!("optimisers: {criterion}"),
+        controller: ControllerKind::Composite.to_string(),
+        rejected: bad.len(),
+        of: history.len(),
+        examples: bad
+            .iter()
+            .take(REJECTED_EXAMPLES)
+            .map(|e| {
+                (
+                    e.layout.starts().to_vec(),
+                    e.error.clone().unwrap_or_default(),
+                )
+            })
+            .collect(),
+    })
+}
+
 /// Runs the optimiser (Nelder–Mead, `plan`'s starts and budget) on one criterion; with the
 /// summary, the closed-loop evaluations it rejected (if any).
 fn run_optimise(
@@ -207,26 +230,8 @@ fn run_optimise(
         progress,
     )?;
     let res = &search.result;
-    let bad: Vec<_> = res.history.iter().filter(|e| e.error.is_some()).collect();
-    let failed = bad.len();
-    // The closed-loop evaluations the search could not rank (failed or outside the
-    // physical limits), listed as the sweeps' rejected rows are.
-    let rejected = (criterion.is_closed_loop() && !bad.is_empty()).then(|| Rejected {
-        stage: format!("optimisers: {criterion}"),
-        controller: ControllerKind::Composite.to_string(),
-        rejected: failed,
-        of: res.history.len(),
-        examples: bad
-            .iter()
-            .take(REJECTED_EXAMPLES)
-            .map(|e| {
-                (
-                    e.layout.starts().to_vec(),
-                    e.error.clone().unwrap_or_default(),
-                )
-            })
-            .collect(),
-    });
+    let failed = res.history.iter().filter(|e| e.error.is_some()).count();
+    let rejected = rejected_evaluations(criterion, &res.history);
     let summary = OptimiseSummary {
         criterion: criterion.name().to_string(),
         sense: criterion.sense().as_str().to_string(),
@@ -891,6 +896,36 @@ fn write_closed_loop_csv(path: &Path, runs: &[ClosedLoopRun]) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rejected_evaluations_works() {
+        let eval = |i: usize, a2: f64, error: Option<&str>| Evaluation {
+            index: i,
+            start: 0,
+            layout: Layout::new(vec![0.0, a2]),
+            value: if error.is_some() { f64::INFINITY } else { 1e-4 },
+            error: error.map(str::to_string),
+            seconds: 0.0,
+            elapsed: 0.0,
+            best_so_far: 1e-4,
+            replayed: false,
+        };
+        let bad = "invalid: peak tracking error 0.138 rad > 0.100 rad (limits.max_peak_error)";
+        let history: Vec<Evaluation> = (0..6)
+            .map(|i| eval(i, 0.04 + 0.01 * i as f64, (i % 2 == 1).then_some(bad)))
+            .collect();
+        let r = rejected_evaluations(Criterion::ResidualVibration, &history).unwrap();
+        assert_eq!(r.stage, "optimisers: residual-vibration");
+        assert_eq!((r.rejected, r.of), (3, 6));
+        // The first rejected ones, in history order, with their reasons.
+        assert_eq!(r.examples.len(), 3.min(REJECTED_EXAMPLES));
+        assert_eq!(r.examples[0], (vec![0.0, 0.05], bad.to_string()));
+        assert_eq!(r.examples[1].0, vec![0.0, 0.07]);
+        // A frequency criterion's failures are not closed-loop rejections; none failed: none.
+        assert!(rejected_evaluations(Criterion::MaxFreq, &history).is_none());
+        let ok: Vec<Evaluation> = history.into_iter().filter(|e| e.error.is_none()).collect();
+        assert!(rejected_evaluations(Criterion::ResidualVibration, &ok).is_none());
+    }
 
     #[test]
     fn spearman_works() {
