@@ -273,8 +273,6 @@ pub struct CompositeController {
     modal_rows: Vec<f64>,
     /// `gain_rigid` rows `[θ̃, θ̃']` per input.
     rigid_rows: Vec<[f64; 2]>,
-    /// Quasi-static deflection per unit slow torque c (n).
-    q_bar: Vec<f64>,
     /// The modal deviations `[q − q̄, q']` of the sample (2n).
     z: Vec<f64>,
 }
@@ -299,7 +297,6 @@ impl CompositeController {
         let rigid_rows = (0..gr.nrows()).map(|i| [gr[(i, 0)], gr[(i, 1)]]).collect();
         CompositeController {
             slow,
-            q_bar: design.q_bar_per_torque.iter().copied().collect(),
             design,
             modal_rows,
             rigid_rows,
@@ -325,7 +322,7 @@ impl Controller for CompositeController {
     }
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
         out.clear();
-        let n = self.q_bar.len();
+        let n = self.design.q_bar_per_torque.len();
         let m = 2 * n;
         assert!(
             obs.plant_modes() >= n,
@@ -352,7 +349,8 @@ impl Controller for CompositeController {
         }
         let o = self.slow.command(obs, out);
         let (z_q, z_rate) = self.z.split_at_mut(n);
-        for ((zk, &qk), &ck) in z_q.iter_mut().zip(&q[..n]).zip(&self.q_bar) {
+        let q_bar = self.design.q_bar_per_torque.as_slice();
+        for ((zk, &qk), &ck) in z_q.iter_mut().zip(&q[..n]).zip(q_bar) {
             *zk = qk - ck * o.tau_s;
         }
         z_rate.copy_from_slice(&qd[..n]);

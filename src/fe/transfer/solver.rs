@@ -305,10 +305,7 @@ impl TransferSolver {
             for p in 0..n {
                 let c1 = tr.apply(basis[0]);
                 let c2 = tr.apply(basis[1]);
-                let ((q1, r11), (q2, r12, r22)) = {
-                    let (a, b) = gram_schmidt_r(c1, c2);
-                    (a, b)
-                };
+                let ((q1, r11), (q2, r12, r22)) = gram_schmidt_r(c1, c2);
                 if store {
                     self.records.push(Record {
                         x0: x0 + p as f64 * plen,
