@@ -143,6 +143,9 @@ pub fn closed_loop(
     };
     let mut drives = Drives::new(limits, &study.drives, plant.pairs());
     let ideal = drives.holds();
+    // Ideal drives apply the saturated command itself: the saturation stage alone.
+    let mut saturation = limits;
+    let stage: &mut dyn Actuator = if ideal { &mut saturation } else { &mut drives };
     let t_e = study.trajectory.t_end;
     let rest = Reference {
         angle: study.trajectory.theta_end,
@@ -152,8 +155,8 @@ pub fn closed_loop(
     let period = settings.period();
     match study.control.feedback {
         FeedbackKind::State => {
-            let mut m =
-                sim.run_observed(plant, c.as_mut(), &mut drives, None, &settings, history)?;
+            // The driver's own (full-state) radius only when it is the loop's.
+            let mut m = sim.run_loop(plant, c.as_mut(), stage, None, &settings, history, ideal)?;
             if !ideal {
                 let t = t_e.max(0.0) + period;
                 m.loop_spectral_radius = sampled_loop(
@@ -208,13 +211,15 @@ pub fn closed_loop(
                 settings.max_torque,
                 settings.max_voltage,
             )?;
-            let mut m = sim.run_observed(
+            // The radius is the estimated loop's (below), not the driver's full-state one.
+            let mut m = sim.run_loop(
                 plant,
                 c.as_mut(),
-                &mut drives,
+                stage,
                 Some(&mut fb),
                 &settings,
                 history,
+                false,
             )?;
             let t = t_e.max(0.0) + period;
             m.loop_spectral_radius = sampled_loop(

@@ -229,7 +229,7 @@ impl RunSettings {
         if tb - ta <= TIME_TOL * self.duration {
             return None;
         }
-        let steps = ((tb - ta) / max_step - 1e-9).ceil().max(1.0) as usize;
+        let steps = ceil_count((tb - ta) / max_step - 1e-9);
         Some((steps, (tb - ta) / steps as f64))
     }
 
@@ -237,6 +237,20 @@ impl RunSettings {
     pub fn samples(&self) -> usize {
         (self.duration * self.control_rate - 1e-9).ceil().max(1.0) as usize
     }
+}
+
+/// `⌈x⌉` as a count of at least 1 (`x.ceil().max(1.0) as usize`, 1 for NaN) without the
+/// libm call that `f64::ceil` is on plain x86-64: the truncation is exact, and one more
+/// when it lies below `x`.
+#[inline]
+fn ceil_count(x: f64) -> usize {
+    let i = x as usize;
+    let c = if (i as f64) < x {
+        i.saturating_add(1)
+    } else {
+        i
+    };
+    c.max(1)
 }
 
 /// Largest `ω_f h` of an RK4 step, `ω_f` the plant's fastest frequency at rest
@@ -397,17 +411,18 @@ impl Simulator {
     /// Integrates `[ta, tb]` with equal sub-steps of at most [`RunSettings::max_step`]
     /// (RK4 or ETDRK4), the applied input held over each sub-step (evolved by `actuator`
     /// before each one unless it holds), updating the extremes after each sub-step.
+    /// `holds` is [`Actuator::holds`] of `actuator` (fixed over a run).
     #[allow(clippy::too_many_arguments)]
     fn segment(
         &mut self,
         s: &RunSettings,
         actuator: &mut dyn Actuator,
+        holds: bool,
         braked: bool,
         ta: f64,
         tb: f64,
         tr: &mut Tracker,
     ) {
-        let holds = actuator.holds();
         let Some((steps, h)) = s.segment_steps(ta, tb, self.step_bound(s, holds)) else {
             return;
         };
@@ -435,9 +450,11 @@ impl Simulator {
             let w = self.kernel.tip(&self.x).abs();
             tr.peak_tip = tr.peak_tip.max(w);
             if let Some(p) = &self.probes {
-                let (b, pz) = p.peaks(&self.x[1..]);
-                tr.peak_beam_strain = tr.peak_beam_strain.max(b);
-                tr.peak_patch_strain = tr.peak_patch_strain.max(pz);
+                p.raise(
+                    &self.x[1..],
+                    &mut tr.peak_beam_strain,
+                    &mut tr.peak_patch_strain,
+                );
             }
             if residual {
                 tr.residual_tip = tr.residual_tip.max(w);
@@ -483,15 +500,18 @@ impl Simulator {
         }
     }
 
-    fn check(plant: &ReducedModel, x: &[f64], t: f64) -> Result<()> {
+    /// The blow-up tests on the state after a period ending at `t` (the tip from the
+    /// kernel: the same sum as [`ReducedModel::tip_deflection`]).
+    fn check(&self, plant: &ReducedModel, t: f64) -> Result<()> {
         let n = plant.modes();
+        let x = &self.x;
         if let Some(i) = x[..plant.state_len()].iter().position(|v| !v.is_finite()) {
             return Err(Error::SimulationDiverged {
                 time: t,
                 reason: format!("non-finite state entry {i}"),
             });
         }
-        let w = plant.tip_deflection(x);
+        let w = self.kernel.tip(x);
         if w.abs() > plant.tip_radius {
             return Err(Error::SimulationDiverged {
                 time: t,
@@ -550,9 +570,26 @@ impl Simulator {
         plant: &ReducedModel,
         controller: &mut dyn Controller,
         actuator: &mut dyn Actuator,
+        feedback: Option<&mut OutputFeedback>,
+        s: &RunSettings,
+        history: Option<&mut TimeHistory>,
+    ) -> Result<Metrics> {
+        self.run_loop(plant, controller, actuator, feedback, s, history, true)
+    }
+
+    /// [`Simulator::run_observed`]; without `own_radius` the loop spectral radii are left
+    /// at 0 and `None` (for a caller that computes the radius of the loop it closes, with
+    /// the estimator or the drive lags, instead of the full-state one).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn run_loop(
+        &mut self,
+        plant: &ReducedModel,
+        controller: &mut dyn Controller,
+        actuator: &mut dyn Actuator,
         mut feedback: Option<&mut OutputFeedback>,
         s: &RunSettings,
         mut history: Option<&mut TimeHistory>,
+        own_radius: bool,
     ) -> Result<Metrics> {
         plant.validate()?;
         self.rk_step = s.period() / s.rk4_substeps(plant)? as f64;
@@ -566,7 +603,8 @@ impl Simulator {
             assert_eq!(p.modes(), plant.modes(), "strain probes of another plant");
         }
         self.size(plant);
-        self.prepare_exponential(s, actuator.holds());
+        let holds = actuator.holds();
+        self.prepare_exponential(s, holds);
         controller.reset();
         let n = plant.modes();
         let ns = plant.state_len();
@@ -599,8 +637,8 @@ impl Simulator {
         let mut braked = false;
         let (mut j_qs, mut u2, mut peak_tau, mut peak_u) = (0.0, 0.0, 0.0f64, 0.0f64);
         let (mut n_sat, mut n_chatter) = (0usize, 0usize);
-        let mut prev_tau: Option<f64> = None;
-        let mut prev_tau_s: Option<f64> = None;
+        // τ and τ_s of the previous sample (read from the second sample on).
+        let (mut prev_tau, mut prev_tau_s) = (0.0f64, 0.0f64);
         let quiet = 1e-9 * s.max_torque;
         for k in 0..samples {
             let t0 = k as f64 * period;
@@ -630,31 +668,34 @@ impl Simulator {
             }
             let sat = actuator.sample(&self.cmd, braked, &mut self.applied);
             let tau = self.applied.tau;
-            // Element-wise (a runtime-length copy_from_slice calls memmove).
-            for (d, &v) in self.u.iter_mut().zip(&self.applied.u) {
-                *d = v;
-            }
             n_sat += sat as usize;
             n_sat_tau += (!braked && self.cmd.tau.abs() > s.max_torque) as usize;
-            n_sat_u += self.cmd.u.iter().any(|c| c.abs() > s.max_voltage) as usize;
-            if let Some(pt) = prev_tau {
-                if pt * tau < 0.0 && (pt.abs() > quiet || tau.abs() > quiet) {
-                    n_chatter += 1;
-                }
+            if k > 0 && prev_tau * tau < 0.0 && (prev_tau.abs() > quiet || tau.abs() > quiet) {
+                n_chatter += 1;
             }
-            prev_tau = Some(tau);
+            prev_tau = tau;
             peak_tau = peak_tau.max(tau.abs());
             let dt = t1 - t0;
+            // One pass over the pairs: the held copy (element-wise: a runtime-length
+            // copy_from_slice calls memmove), Σ U², peak |U|, a commanded |U_i| > U_max.
             let mut uu = 0.0;
-            for &ui in &self.u {
+            let mut sat_u = false;
+            for ((d, &ui), &c) in self.u.iter_mut().zip(&self.applied.u).zip(&self.cmd.u) {
+                *d = ui;
                 uu += ui * ui;
                 peak_u = peak_u.max(ui.abs());
+                sat_u |= c.abs() > s.max_voltage;
             }
+            n_sat_u += sat_u as usize;
             u2 += uu * dt;
             // Quasi-static floor: q̄ = c τ_s, c_k = −m_k/(J_0 ω_k²) (docs/model.md#quasi-static-deflection, U_s = 0).
             let ts = self.cmd.tau_s;
-            let tsd = prev_tau_s.map_or(0.0, |p| (ts - p) / period);
-            prev_tau_s = Some(ts);
+            let tsd = if k > 0 {
+                (ts - prev_tau_s) / period
+            } else {
+                0.0
+            };
+            prev_tau_s = ts;
             let mut eq = 0.0;
             for &(c2, w2) in &self.qs {
                 eq += c2 * (tsd * tsd + w2 * ts * ts);
@@ -668,24 +709,25 @@ impl Simulator {
             }
             // Integrate the period, split at t_e.
             if t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te {
-                self.segment(s, actuator, braked, t0, te, &mut tr);
+                self.segment(s, actuator, holds, braked, t0, te, &mut tr);
                 if s.brake {
                     plant.lock_hub(&mut self.x);
                     braked = true;
                     self.applied.tau = 0.0;
                 }
-                self.segment(s, actuator, braked, te, t1, &mut tr);
+                self.segment(s, actuator, holds, braked, te, t1, &mut tr);
             } else {
-                self.segment(s, actuator, braked, t0, t1, &mut tr);
+                self.segment(s, actuator, holds, braked, t0, t1, &mut tr);
             }
-            Self::check(plant, &self.x, t1)?;
+            self.check(plant, t1)?;
         }
         let t_final = s.duration;
         if let Some(h) = history {
             // The final state, with the command held over the last period.
             let x = &self.x[..ns];
             let angle = s.trajectory.at(t_final).angle;
-            let tau = if braked { 0.0 } else { prev_tau.unwrap_or(0.0) };
+            // The last sample's τ (`samples` ≥ 1).
+            let tau = if braked { 0.0 } else { prev_tau };
             record(h, plant, t_final, angle, x, &self.cmd, tau, &self.u);
         }
         let band = 0.02 * tr.peak_tip;
@@ -724,10 +766,12 @@ impl Simulator {
             loop_spectral_radius: 0.0,
             loop_spectral_radius_after_stop: None,
         };
-        m.loop_spectral_radius = self.loop_spectral_radius(plant, controller, s, false)?;
-        if s.brake {
-            m.loop_spectral_radius_after_stop =
-                Some(self.loop_spectral_radius(plant, controller, s, true)?);
+        if own_radius {
+            m.loop_spectral_radius = self.loop_spectral_radius(plant, controller, s, false)?;
+            if s.brake {
+                m.loop_spectral_radius_after_stop =
+                    Some(self.loop_spectral_radius(plant, controller, s, true)?);
+            }
         }
         controller.reset();
         Ok(m)
@@ -735,11 +779,14 @@ impl Simulator {
 
     /// One control period of the loop from `z = [x, memory]` at rest time `t_e` into
     /// `out` (plant integrated without the metric integrals).
+    /// `steps` RK4 steps per period ([`RunSettings::rk4_substeps`]).
+    #[allow(clippy::too_many_arguments)]
     fn period_map(
         &mut self,
         plant: &ReducedModel,
         controller: &mut dyn Controller,
         s: &RunSettings,
+        steps: usize,
         braked: bool,
         z: &[f64],
         out: &mut [f64],
@@ -757,7 +804,6 @@ impl Simulator {
         controller.command(&obs, &mut self.cmd);
         let (tau, _) = Self::saturate(&self.cmd, &mut self.u, s, braked);
         out[..ns].copy_from_slice(&z[..ns]);
-        let steps = s.rk4_substeps(plant).unwrap_or(1);
         let h = s.period() / steps as f64;
         let rhs = PlantRhs {
             model: plant,
@@ -806,6 +852,7 @@ impl Simulator {
         self.zc.resize(ns + nm, 0.0);
         self.mem.resize(nm, 0.0);
         let h = 1e-7;
+        let steps = s.rk4_substeps(plant).unwrap_or(1);
         let mut jac = DMatrix::zeros(d, d);
         for (c, &j) in idx.iter().enumerate() {
             let mut za = std::mem::take(&mut self.za);
@@ -813,9 +860,9 @@ impl Simulator {
             let mut zc = std::mem::take(&mut self.zc);
             za.copy_from_slice(&z0);
             za[j] += h;
-            self.period_map(plant, controller, s, braked, &za, &mut zb);
+            self.period_map(plant, controller, s, steps, braked, &za, &mut zb);
             za[j] -= 2.0 * h;
-            self.period_map(plant, controller, s, braked, &za, &mut zc);
+            self.period_map(plant, controller, s, steps, braked, &za, &mut zc);
             for (r, &i) in idx.iter().enumerate() {
                 jac[(r, c)] = (zb[i] - zc[i]) / (2.0 * h);
             }

@@ -45,7 +45,22 @@ pub struct StrainProbes {
     modes: usize,
     beam: Vec<f64>,
     patch: Vec<f64>,
+    /// Largest squared row norm `max_j |c_j|²` of the beam rows and of the patch rows
+    /// (infinite, i.e. no skipping in [`StrainProbes::raise`], above [`SKIP_MAX_NORM2`]).
+    norm2: (f64, f64),
 }
+
+/// Largest squared row norm for which [`StrainProbes::raise`] skips rows (beyond it the
+/// underflow guard of the bound would not hold).
+const SKIP_MAX_NORM2: f64 = 1e100;
+
+/// Smallest squared running peak for which [`StrainProbes::raise`] skips rows.
+const SKIP_MIN_PEAK2: f64 = 1e-200;
+
+/// Relative margin of the skip bound of [`StrainProbes::raise`] over the rounding of the
+/// row sums and of the bound itself (`(4n + 6) u` for n modes, u = 2⁻⁵³: 1e-8 covers
+/// n up to 10⁷).
+const SKIP_MARGIN: f64 = 1e-8;
 
 impl StrainProbes {
     /// Probes over `modes` modes: `beam` and `patch` hold rows of `modes` coefficients
@@ -61,7 +76,24 @@ impl StrainProbes {
         } else {
             (beam, patch)
         };
-        StrainProbes { modes, beam, patch }
+        let norm2 = |rows: &[f64]| {
+            let r2 = rows
+                .chunks_exact(modes)
+                .map(|r| r.iter().map(|c| c * c).sum::<f64>())
+                .fold(0.0, f64::max);
+            if r2 <= SKIP_MAX_NORM2 {
+                r2
+            } else {
+                f64::INFINITY
+            }
+        };
+        let norm2 = (norm2(&beam), norm2(&patch));
+        StrainProbes {
+            modes,
+            beam,
+            patch,
+            norm2,
+        }
     }
 
     /// Number of rows kept (beam, patch).
@@ -100,6 +132,39 @@ impl StrainProbes {
             best
         };
         (peak(&self.beam), peak(&self.patch))
+    }
+
+    /// Raises the running peaks `beam`, `patch` (≥ 0) to the peaks of
+    /// [`StrainProbes::peaks`] at `q`: exactly `beam.max(peaks(q).0)` and
+    /// `patch.max(peaks(q).1)`, but a set of rows is skipped when no row can exceed its
+    /// running peak. By Cauchy–Schwarz `|c_j · q| ≤ |c_j| |q|`, and the rounded sum of n
+    /// products exceeds the exact one by at most the factor `(1 + u)^(n+1)`, so with
+    /// `R² = max_j |c_j|²` the test `R² |q|² (1 + 1e-8) < peak²` (each side rounded)
+    /// proves every rounded `|c_j · q| < peak` (margin `SKIP_MARGIN`; the guards on R²
+    /// and peak² keep underflow of `|q|²` out of the bound). After the move, when the
+    /// vibration has decayed below its peak, most sub-steps skip both sets.
+    #[inline]
+    pub fn raise(&self, q: &[f64], beam: &mut f64, patch: &mut f64) {
+        let n = self.modes.min(q.len());
+        let mut qq = 0.0;
+        for v in &q[..n] {
+            qq += v * v;
+        }
+        let skip = |r2: f64, peak: f64| {
+            let p2 = peak * peak;
+            p2 >= SKIP_MIN_PEAK2 && r2 * qq * (1.0 + SKIP_MARGIN) < p2
+        };
+        let (skip_beam, skip_patch) = (skip(self.norm2.0, *beam), skip(self.norm2.1, *patch));
+        if skip_beam && skip_patch {
+            return;
+        }
+        let (b, p) = self.peaks(q);
+        if !skip_beam {
+            *beam = beam.max(b);
+        }
+        if !skip_patch {
+            *patch = patch.max(p);
+        }
     }
 }
 
@@ -468,6 +533,64 @@ mod tests {
         assert!(b.abs() < 1e-300);
         assert!((pz - (2.0 * 0.3 - 4.0 * 0.7f64).abs()).abs() < 1e-15);
         assert_eq!(z.rows().1, 1);
+    }
+
+    /// [`StrainProbes::raise`] against the running maximum of [`StrainProbes::peaks`],
+    /// bit for bit, along a growing then decaying oscillation (most late steps skip), and
+    /// at the bound's edge: `q` along the longest row, scaled so that `|c_j · q|` is the
+    /// running peak times `1 ± 1e-15` (equal bits, or the larger value, must come out).
+    #[test]
+    fn strain_raise_matches_peaks_works() {
+        for n in [2usize, 3, 5] {
+            let rows = |count: usize, seed: f64| -> Vec<f64> {
+                (0..n * count)
+                    .map(|i| ((i as f64 * 0.7548 + seed).fract() - 0.5) * 1e-3)
+                    .collect()
+            };
+            let p = StrainProbes::new(n, rows(41, 0.1), rows(10, 0.37));
+            // Running peaks [raised beam, raised patch, max beam, max patch].
+            let mut run = [0.0f64; 4];
+            let check = |q: &[f64], run: &mut [f64; 4]| {
+                let [rb, rp, mb, mp] = run;
+                p.raise(q, rb, rp);
+                let (b, pz) = p.peaks(q);
+                *mb = mb.max(b);
+                *mp = mp.max(pz);
+                assert_eq!(rb.to_bits(), mb.to_bits(), "beam {n} {q:?}");
+                assert_eq!(rp.to_bits(), mp.to_bits(), "patch {n} {q:?}");
+            };
+            for k in 0..4000 {
+                let t = k as f64 * 5e-4;
+                let amp = if t < 0.5 {
+                    t
+                } else {
+                    0.5 * (-(t - 0.5) * 3.0).exp()
+                };
+                let q: Vec<f64> = (0..n)
+                    .map(|j| amp * (t * (40.0 + 97.0 * j as f64)).sin() / (1.0 + j as f64))
+                    .collect();
+                check(&q, &mut run);
+            }
+            check(&vec![0.0; n], &mut run);
+            check(&vec![f64::NAN; n], &mut run);
+            // Along the longest beam row, at the running peak to ±1e-15.
+            let longest = p
+                .beam
+                .chunks_exact(n)
+                .max_by(|a, b| {
+                    let a2: f64 = a.iter().map(|c| c * c).sum();
+                    let b2: f64 = b.iter().map(|c| c * c).sum();
+                    a2.total_cmp(&b2)
+                })
+                .unwrap()
+                .to_vec();
+            let r2: f64 = longest.iter().map(|c| c * c).sum();
+            for f in [1.0 - 1e-15, 1.0, 1.0 + 1e-15, 1.0 + 1e-12] {
+                let scale = f * run[0] / r2;
+                let q: Vec<f64> = longest.iter().map(|c| c * scale).collect();
+                check(&q, &mut run);
+            }
+        }
     }
 
     /// The closed-form peak acceleration against the quintic's own acceleration sampled on
