@@ -311,6 +311,66 @@ impl CompositeController {
 }
 
 /// `Σ_j g_j z_j` (in index order).
+impl CompositeController {
+    /// The fast part of [`Controller::command`] for `N` controller modes (`M = 2N`)
+    /// with fixed-size arrays: `τ_f` and the voltages from `z = [q − q̄ τ_s, q']` (hub
+    /// free) or `z = [q, q']` (hub locked: voltages only), the same sums in the same order
+    /// as the runtime-length path (each dot product from −0.0, as `Iterator::sum`).
+    #[inline(always)]
+    fn fast_sized<const N: usize, const M: usize>(
+        &self,
+        obs: &Observation<'_>,
+        tau_s: f64,
+        out: &mut Command,
+    ) {
+        let np = obs.plant_modes();
+        let x = obs.state;
+        let q: &[f64; N] = x[1..1 + N].try_into().expect("plant modes");
+        let qd: &[f64; N] = x[np + 2..np + 2 + N].try_into().expect("plant modes");
+        let q_bar: &[f64; N] = self
+            .design
+            .q_bar_per_torque
+            .as_slice()
+            .try_into()
+            .expect("controller modes");
+        let mut z = [0.0; M];
+        for k in 0..N {
+            z[k] = if obs.braked {
+                q[k]
+            } else {
+                q[k] - q_bar[k] * tau_s
+            };
+            z[N + k] = qd[k];
+        }
+        let row_dot = |i: usize| {
+            let g: &[f64; M] = self.modal_rows[i * M..(i + 1) * M]
+                .try_into()
+                .expect("gain row");
+            let mut d = -0.0;
+            for j in 0..M {
+                d += g[j] * z[j];
+            }
+            d
+        };
+        if obs.braked {
+            for (i, ui) in out.u.iter_mut().enumerate() {
+                *ui = -row_dot(i + 1);
+            }
+            return;
+        }
+        let th = obs.theta() - obs.reference.angle;
+        let thd = obs.theta_rate() - obs.reference.rate;
+        let uf = |i: usize| {
+            let r = &self.rigid_rows[i];
+            -row_dot(i) - r[0] * th - r[1] * thd
+        };
+        out.tau_f = uf(0);
+        for (i, ui) in out.u.iter_mut().enumerate() {
+            *ui = uf(i + 1);
+        }
+    }
+}
+
 #[inline]
 fn dot(g: &[f64], z: &[f64]) -> f64 {
     g.iter().zip(z).map(|(g, z)| g * z).sum::<f64>()
@@ -321,7 +381,7 @@ impl Controller for CompositeController {
         "composite"
     }
     fn command(&mut self, obs: &Observation<'_>, out: &mut Command) {
-        out.clear();
+        // Every entry is written below (the voltages row by row: no clearing first).
         let n = self.design.q_bar_per_torque.len();
         let m = 2 * n;
         assert!(
@@ -333,11 +393,36 @@ impl Controller for CompositeController {
             self.rigid_rows.len(),
             "composite: voltages"
         );
+        // Row 0 is the torque, rows 1… the pair voltages. One to four modes: fixed sizes.
+        let sized = |c: &Self, tau_s: f64, out: &mut Command| match n {
+            1 => c.fast_sized::<1, 2>(obs, tau_s, out),
+            2 => c.fast_sized::<2, 4>(obs, tau_s, out),
+            3 => c.fast_sized::<3, 6>(obs, tau_s, out),
+            4 => c.fast_sized::<4, 8>(obs, tau_s, out),
+            _ => unreachable!("sized fast part of {n} modes"),
+        };
+        if (1..=4).contains(&n) {
+            if obs.braked {
+                (out.tau, out.tau_s, out.tau_f, out.s, out.psi) = (0.0, 0.0, 0.0, 0.0, 0.0);
+                sized(self, 0.0, out);
+            } else {
+                let o = self.slow.command(obs, out);
+                sized(self, o.tau_s, out);
+                out.tau = o.tau_s + out.tau_f;
+            }
+            return;
+        }
         let (q, qd) = (obs.q(), obs.q_rate());
-        // Row 0 is the torque, rows 1… the pair voltages.
+        // Element-wise copies (a runtime-length copy_from_slice calls memcpy).
+        let (z_q, z_rate) = self.z.split_at_mut(n);
+        for (zk, &v) in z_rate.iter_mut().zip(&qd[..n]) {
+            *zk = v;
+        }
         if obs.braked {
-            self.z[..n].copy_from_slice(&q[..n]);
-            self.z[n..].copy_from_slice(&qd[..n]);
+            (out.tau, out.tau_s, out.tau_f, out.s, out.psi) = (0.0, 0.0, 0.0, 0.0, 0.0);
+            for (zk, &v) in z_q.iter_mut().zip(&q[..n]) {
+                *zk = v;
+            }
             for (ui, g) in out
                 .u
                 .iter_mut()
@@ -348,12 +433,10 @@ impl Controller for CompositeController {
             return;
         }
         let o = self.slow.command(obs, out);
-        let (z_q, z_rate) = self.z.split_at_mut(n);
         let q_bar = self.design.q_bar_per_torque.as_slice();
         for ((zk, &qk), &ck) in z_q.iter_mut().zip(&q[..n]).zip(q_bar) {
             *zk = qk - ck * o.tau_s;
         }
-        z_rate.copy_from_slice(&qd[..n]);
         let th = obs.theta() - obs.reference.angle;
         let thd = obs.theta_rate() - obs.reference.rate;
         let z = &self.z;

@@ -87,6 +87,7 @@ impl SlidingMode {
 
     /// One sample of the law on the observation `obs`, written into `out` as the slow
     /// part of a command (`τ = τ_s`, `s`, `ψ`; the other entries are left as they are).
+    #[inline]
     pub fn command(&mut self, obs: &Observation<'_>, out: &mut Command) -> SlowOutput {
         let o = self.update(&obs.reference, obs.theta(), obs.theta_rate());
         out.tau = o.tau_s;
@@ -97,6 +98,7 @@ impl SlidingMode {
     }
 
     /// One sample: the law for reference `r` and hub angle/rate `theta`, `theta_rate`.
+    #[inline]
     pub fn update(&mut self, r: &Reference, theta: f64, theta_rate: f64) -> SlowOutput {
         let c = &self.settings;
         let e = r.angle - theta;
