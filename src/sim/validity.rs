@@ -45,20 +45,21 @@ pub struct StrainProbes {
     modes: usize,
     beam: Vec<f64>,
     patch: Vec<f64>,
-    /// Largest squared row norm `max_j |c_j|²` of the beam rows and of the patch rows
-    /// (infinite, i.e. no skipping in [`StrainProbes::raise`], above [`SKIP_MAX_NORM2`]).
-    norm2: (f64, f64),
+    /// Per mode k the largest `|c_jk|` over the beam rows and over the patch rows,
+    /// interleaved `[beam_0, patch_0, beam_1, …]` (infinite, i.e. no skipping in
+    /// [`StrainProbes::raise`], above [`SKIP_MAX_COEFF`]).
+    coeff_max: Vec<f64>,
 }
 
-/// Largest squared row norm for which [`StrainProbes::raise`] skips rows (beyond it the
-/// underflow guard of the bound would not hold).
-const SKIP_MAX_NORM2: f64 = 1e100;
+/// Largest coefficient for which [`StrainProbes::raise`] skips rows (with
+/// [`SKIP_MIN_PEAK`], underflow in the bound stays far below its margin).
+const SKIP_MAX_COEFF: f64 = 1e100;
 
-/// Smallest squared running peak for which [`StrainProbes::raise`] skips rows.
-const SKIP_MIN_PEAK2: f64 = 1e-200;
+/// Smallest running peak for which [`StrainProbes::raise`] skips rows.
+const SKIP_MIN_PEAK: f64 = 1e-100;
 
 /// Relative margin of the skip bound of [`StrainProbes::raise`] over the rounding of the
-/// row sums and of the bound itself (`(4n + 6) u` for n modes, u = 2⁻⁵³: 1e-8 covers
+/// row sums and of the bound itself (`(2n + 2) u` for n modes, u = 2⁻⁵³: 1e-8 covers
 /// n up to 10⁷).
 const SKIP_MARGIN: f64 = 1e-8;
 
@@ -76,23 +77,25 @@ impl StrainProbes {
         } else {
             (beam, patch)
         };
-        let norm2 = |rows: &[f64]| {
-            let r2 = rows
+        let col_max = |rows: &[f64], k: usize| {
+            let a = rows
                 .chunks_exact(modes)
-                .map(|r| r.iter().map(|c| c * c).sum::<f64>())
+                .map(|r| r[k].abs())
                 .fold(0.0, f64::max);
-            if r2 <= SKIP_MAX_NORM2 {
-                r2
+            if a <= SKIP_MAX_COEFF {
+                a
             } else {
                 f64::INFINITY
             }
         };
-        let norm2 = (norm2(&beam), norm2(&patch));
+        let coeff_max = (0..modes)
+            .flat_map(|k| [col_max(&beam, k), col_max(&patch, k)])
+            .collect();
         StrainProbes {
             modes,
             beam,
             patch,
-            norm2,
+            coeff_max,
         }
     }
 
@@ -137,24 +140,24 @@ impl StrainProbes {
     /// Raises the running peaks `beam`, `patch` (≥ 0) to the peaks of
     /// [`StrainProbes::peaks`] at `q`: exactly `beam.max(peaks(q).0)` and
     /// `patch.max(peaks(q).1)`, but a set of rows is skipped when no row can exceed its
-    /// running peak. By Cauchy–Schwarz `|c_j · q| ≤ |c_j| |q|`, and the rounded sum of n
-    /// products exceeds the exact one by at most the factor `(1 + u)^(n+1)`, so with
-    /// `R² = max_j |c_j|²` the test `R² |q|² (1 + 1e-8) < peak²` (each side rounded)
-    /// proves every rounded `|c_j · q| < peak` (margin `SKIP_MARGIN`; the guards on R²
-    /// and peak² keep underflow of `|q|²` out of the bound). After the move, when the
-    /// vibration has decayed below its peak, most sub-steps skip both sets.
+    /// running peak. With `A_k = max_j |c_jk|`, `|c_j · q| ≤ B = Σ_k A_k |q_k|`; the
+    /// rounded sum of n products exceeds the exact one by at most the factor `(1 + u)^n`
+    /// and the rounded B (non-negative terms) falls short of the exact one by at most
+    /// `(1 − u)^n`, so the test `B (1 + 1e-8) < peak` (rounded) proves every rounded
+    /// `|c_j · q| < peak` (the guards on `A_k` and the peak keep underflow out of the
+    /// bound; NaN never skips). After the move, when the vibration has decayed below its
+    /// peak, most sub-steps skip both sets.
     #[inline]
     pub fn raise(&self, q: &[f64], beam: &mut f64, patch: &mut f64) {
         let n = self.modes.min(q.len());
-        let mut qq = 0.0;
-        for v in &q[..n] {
-            qq += v * v;
+        let (mut bb, mut bp) = (0.0, 0.0);
+        for (a, v) in self.coeff_max.chunks_exact(2).zip(&q[..n]) {
+            bb += a[0] * v.abs();
+            bp += a[1] * v.abs();
         }
-        let skip = |r2: f64, peak: f64| {
-            let p2 = peak * peak;
-            p2 >= SKIP_MIN_PEAK2 && r2 * qq * (1.0 + SKIP_MARGIN) < p2
-        };
-        let (skip_beam, skip_patch) = (skip(self.norm2.0, *beam), skip(self.norm2.1, *patch));
+        let skip =
+            |bound: f64, peak: f64| peak >= SKIP_MIN_PEAK && bound * (1.0 + SKIP_MARGIN) < peak;
+        let (skip_beam, skip_patch) = (skip(bb, *beam), skip(bp, *patch));
         if skip_beam && skip_patch {
             return;
         }
@@ -541,6 +544,16 @@ mod tests {
     /// running peak times `1 ± 1e-15` (equal bits, or the larger value, must come out).
     #[test]
     fn strain_raise_matches_peaks_works() {
+        // Running peaks `run = [raised beam, raised patch, max beam, max patch]`.
+        fn step(p: &StrainProbes, q: &[f64], run: &mut [f64; 4]) {
+            let [rb, rp, mb, mp] = run;
+            p.raise(q, rb, rp);
+            let (b, pz) = p.peaks(q);
+            *mb = mb.max(b);
+            *mp = mp.max(pz);
+            assert_eq!(rb.to_bits(), mb.to_bits(), "beam {q:?}");
+            assert_eq!(rp.to_bits(), mp.to_bits(), "patch {q:?}");
+        }
         for n in [2usize, 3, 5] {
             let rows = |count: usize, seed: f64| -> Vec<f64> {
                 (0..n * count)
@@ -548,17 +561,8 @@ mod tests {
                     .collect()
             };
             let p = StrainProbes::new(n, rows(41, 0.1), rows(10, 0.37));
-            // Running peaks [raised beam, raised patch, max beam, max patch].
             let mut run = [0.0f64; 4];
-            let check = |q: &[f64], run: &mut [f64; 4]| {
-                let [rb, rp, mb, mp] = run;
-                p.raise(q, rb, rp);
-                let (b, pz) = p.peaks(q);
-                *mb = mb.max(b);
-                *mp = mp.max(pz);
-                assert_eq!(rb.to_bits(), mb.to_bits(), "beam {n} {q:?}");
-                assert_eq!(rp.to_bits(), mp.to_bits(), "patch {n} {q:?}");
-            };
+            let check = |q: &[f64], run: &mut [f64; 4]| step(&p, q, run);
             for k in 0..4000 {
                 let t = k as f64 * 5e-4;
                 let amp = if t < 0.5 {
@@ -573,22 +577,22 @@ mod tests {
             }
             check(&vec![0.0; n], &mut run);
             check(&vec![f64::NAN; n], &mut run);
-            // Along the longest beam row, at the running peak to ±1e-15.
-            let longest = p
-                .beam
-                .chunks_exact(n)
-                .max_by(|a, b| {
-                    let a2: f64 = a.iter().map(|c| c * c).sum();
-                    let b2: f64 = b.iter().map(|c| c * c).sum();
-                    a2.total_cmp(&b2)
-                })
-                .unwrap()
-                .to_vec();
-            let r2: f64 = longest.iter().map(|c| c * c).sum();
-            for f in [1.0 - 1e-15, 1.0, 1.0 + 1e-15, 1.0 + 1e-12] {
-                let scale = f * run[0] / r2;
-                let q: Vec<f64> = longest.iter().map(|c| c * scale).collect();
-                check(&q, &mut run);
+            // A beam row at the column maxima (bound attained: `c · q = Σ A_k |q_k|` for
+            // q along +1), q scaled so that this row's value is the running peak times
+            // 1 ± 1e-15 and 1 + 1e-12.
+            let mut beam = rows(41, 0.1);
+            let top: Vec<f64> = (0..n)
+                .map(|k| beam.chunks(n).map(|r| r[k].abs()).fold(0.0, f64::max))
+                .collect();
+            beam.extend_from_slice(&top);
+            let p = StrainProbes::new(n, beam, rows(10, 0.37));
+            let mut run = [0.0f64; 4];
+            let check = |q: &[f64], run: &mut [f64; 4]| step(&p, q, run);
+            check(&vec![0.5; n], &mut run);
+            let sum: f64 = top.iter().sum();
+            for f in [1.0 - 1e-15, 1.0, 1.0 + 1e-15, 1.0 - 1e-12, 1.0 + 1e-12] {
+                let t = f * run[0] / sum;
+                check(&vec![t; n], &mut run);
             }
         }
     }
