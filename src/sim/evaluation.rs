@@ -136,6 +136,21 @@ pub fn closed_loop(
     candidate: u64,
 ) -> Result<LoopRun> {
     let mut c = build_controller(kind, study, plant)?;
+    closed_loop_with(study, plant, sensing, c.as_mut(), sim, history, candidate)
+}
+
+/// [`closed_loop`] with a controller built by the caller (by [`build_controller`] for
+/// `study` and `plant`; it is reset before the run), e.g. to report a design error of
+/// its own before the run without designing twice.
+pub fn closed_loop_with(
+    study: &Study,
+    plant: &ReducedModel,
+    sensing: Option<(&Layout, &Modes)>,
+    c: &mut dyn Controller,
+    sim: &mut Simulator,
+    history: Option<&mut TimeHistory>,
+    candidate: u64,
+) -> Result<LoopRun> {
     let settings = RunSettings::from_study(study);
     let limits = Saturation {
         max_torque: settings.max_torque,
@@ -156,24 +171,16 @@ pub fn closed_loop(
     match study.control.feedback {
         FeedbackKind::State => {
             // The driver's own (full-state) radius only when it is the loop's.
-            let mut m = sim.run_loop(plant, c.as_mut(), stage, None, &settings, history, ideal)?;
+            let mut m = sim.run_loop(plant, c, stage, None, &settings, history, ideal)?;
             if !ideal {
                 let t = t_e.max(0.0) + period;
-                m.loop_spectral_radius = sampled_loop(
-                    plant,
-                    c.as_mut(),
-                    rest,
-                    t,
-                    period,
-                    &study.drives,
-                    Feedback::State,
-                )?
-                .radius;
+                m.loop_spectral_radius =
+                    sampled_loop(plant, c, rest, t, period, &study.drives, Feedback::State)?.radius;
                 if settings.brake {
                     m.loop_spectral_radius_after_stop = Some(
                         sampled_loop_after_stop(
                             plant,
-                            c.as_mut(),
+                            c,
                             rest,
                             t,
                             period,
@@ -212,19 +219,11 @@ pub fn closed_loop(
                 settings.max_voltage,
             )?;
             // The radius is the estimated loop's (below), not the driver's full-state one.
-            let mut m = sim.run_loop(
-                plant,
-                c.as_mut(),
-                stage,
-                Some(&mut fb),
-                &settings,
-                history,
-                false,
-            )?;
+            let mut m = sim.run_loop(plant, c, stage, Some(&mut fb), &settings, history, false)?;
             let t = t_e.max(0.0) + period;
             m.loop_spectral_radius = sampled_loop(
                 plant,
-                c.as_mut(),
+                c,
                 rest,
                 t,
                 period,
@@ -243,7 +242,7 @@ pub fn closed_loop(
                 m.loop_spectral_radius_after_stop = Some(
                     sampled_loop_after_stop(
                         plant,
-                        c.as_mut(),
+                        c,
                         rest,
                         t,
                         period,

@@ -26,9 +26,10 @@ mod sweep;
 
 pub use crate::output::{SensitivityRow, SimRun, SimulationReport};
 pub use crate::sim::{
-    assess_run, build_controller, closed_loop, composite_design, evaluate, evaluate_checked,
-    layout_index, move_check, plant_and_modes, plant_model, simulate_checked, simulate_model,
-    strain_probes, EvalWorkspace, LoopRun, ObserverRun, STRAIN_BEAM_POINTS, STRAIN_PATCH_POINTS,
+    assess_run, build_controller, closed_loop, closed_loop_with, composite_design, evaluate,
+    evaluate_checked, layout_index, move_check, plant_and_modes, plant_model, simulate_checked,
+    simulate_model, strain_probes, EvalWorkspace, LoopRun, ObserverRun, STRAIN_BEAM_POINTS,
+    STRAIN_PATCH_POINTS,
 };
 pub use boundary::boundary_note;
 pub use merge::{merge, MergeRequest, Merged};

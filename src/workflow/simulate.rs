@@ -33,7 +33,7 @@ use crate::model::{ControllerKind, FastDesign, FastState, LqrKind, LqrPreset, St
 use crate::output::{write_atomic, CsvTable, SimRun, SimulationReport};
 use crate::sim::{Metrics, MoveCheck, RunSettings, Simulator, TimeHistory, MARGINAL_RADIUS_TOL};
 use crate::workflow::{
-    assess_run, build_controller, closed_loop, composite_design, layout_index, move_check,
+    assess_run, build_controller, closed_loop_with, composite_design, layout_index, move_check,
     plant_and_modes, strain_probes, ObserverRun,
 };
 
@@ -245,13 +245,15 @@ impl SimulationReport {
         sim.set_strain_probes(Some(strain_probes(study, &study.layout, &plant, &modes)));
         let moves: MoveCheck = move_check(study, &plant);
         let mut one = |kind: ControllerKind| -> Result<SimRun> {
-            build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
+            // Designed once: a design error names the layout, then the run uses it.
+            let mut c =
+                build_controller(kind, study, &plant).map_err(|e| layout_error(e, study))?;
             let mut history = TimeHistory::new(every);
-            let run = closed_loop(
+            let run = closed_loop_with(
                 study,
                 &plant,
                 Some((&study.layout, &modes)),
-                kind,
+                c.as_mut(),
                 &mut sim,
                 Some(&mut history),
                 layout_index(&study.layout),
