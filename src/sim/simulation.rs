@@ -300,6 +300,8 @@ pub fn fastest_frequency(plant: &ReducedModel) -> f64 {
 pub struct Simulator {
     /// RK4 sub-step bound of the current run (s).
     rk_step: f64,
+    /// Sub-step bound of the current run ([`Simulator::step_bound`], fixed over a run).
+    bound: f64,
     rk: Rk4,
     etd: Etdrk4,
     x: Vec<f64>,
@@ -423,7 +425,7 @@ impl Simulator {
         tb: f64,
         tr: &mut Tracker,
     ) {
-        let Some((steps, h)) = s.segment_steps(ta, tb, self.step_bound(s, holds)) else {
+        let Some((steps, h)) = s.segment_steps(ta, tb, self.bound) else {
             return;
         };
         let te = s.trajectory.t_end;
@@ -604,6 +606,7 @@ impl Simulator {
         }
         self.size(plant);
         let holds = actuator.holds();
+        self.bound = self.step_bound(s, holds);
         self.prepare_exponential(s, holds);
         controller.reset();
         let n = plant.modes();
