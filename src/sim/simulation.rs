@@ -896,6 +896,35 @@ pub(crate) fn spectral_radius(a: &DMatrix<f64>) -> f64 {
 mod tests {
     use super::*;
 
+    /// The libm-free count against `f64::ceil` (the definition it replaces) on integers,
+    /// their neighbours one ulp away, fractions, values below 1, NaN and ±∞.
+    #[test]
+    fn ceil_count_works() {
+        let mut xs = vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -3.5,
+            -0.0,
+            0.0,
+            1e-300,
+        ];
+        for k in [1.0f64, 2.0, 10.0, 4000.0, 1e15] {
+            xs.extend([
+                k,
+                k.next_up(),
+                k.next_down(),
+                k + 0.5,
+                k - 1e-9,
+                k * (1.0 + 1e-12),
+            ]);
+        }
+        for x in xs {
+            let expected = x.ceil().max(1.0) as usize;
+            assert_eq!(ceil_count(x), expected, "{x:e}");
+        }
+    }
+
     #[test]
     fn fastest_frequency_works() {
         // Independent value: the free-hub modes solve det(K − ω² M) = 0 with the full
