@@ -6,10 +6,12 @@
 //! The `parts` group splits the default: the FE modes and reduced model (`plant_model`)
 //! and the run on a ready model (`simulate_model`: design, 4000 samples, 4000 ETDRK4
 //! steps, spectral radius). The `fuzzy` group times the Mamdani switching gain Ψ(S, DS)
-//! alone, over a fixed grid of inputs that covers every pair of firing terms.
+//! alone, over a fixed grid of inputs that covers every pair of firing terms: the
+//! precomputed polynomial form the controller uses (`fuzzy_gain`) and the exact closed
+//! form from the rules (`fuzzy_gain_exact`, its reference).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use sfm_place::control::fuzzy_gain;
+use sfm_place::control::{fuzzy_gain, fuzzy_gain_exact};
 use sfm_place::model::{ControllerKind, IntegratorKind, Study};
 use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
@@ -76,11 +78,22 @@ fn fuzzy(c: &mut Criterion) {
         })
         .collect();
     group.throughput(criterion::Throughput::Elements(inputs.len() as u64));
+    // Direct calls (not through a function pointer), so each form is inlined as in the
+    // controller.
     group.bench_function("fuzzy_gain", |b| {
         b.iter(|| {
             let mut acc = 0.0;
             for &(s, ds) in &inputs {
                 acc += fuzzy_gain(black_box(s), black_box(ds));
+            }
+            acc
+        })
+    });
+    group.bench_function("fuzzy_gain_exact", |b| {
+        b.iter(|| {
+            let mut acc = 0.0;
+            for &(s, ds) in &inputs {
+                acc += fuzzy_gain_exact(black_box(s), black_box(ds));
             }
             acc
         })

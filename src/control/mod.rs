@@ -2,7 +2,7 @@
 //!
 //! - [`Controller`]: the sampled-data controller role; [`NoControl`], [`SmcController`],
 //!   [`SmcPztController`], [`CompositeController`];
-//! - [`fuzzy_gain`]: the Mamdani switching gain Ψ(S, DS);
+//! - [`fuzzy_gain`]: the Mamdani switching gain Ψ(S, DS) ([`fuzzy_gain_exact`]: its reference);
 //! - [`SlidingMode`]: the fuzzy sliding-mode slow law;
 //! - [`PztRateFeedback`]: collocated PZT rate feedback;
 //! - [`OutputModel`]: the sensors' output matrices; [`Estimator`]: steady-state Kalman
@@ -31,7 +31,10 @@ pub use controller::{Command, Controller, NoControl, Observation};
 pub use discretise::{expm, zoh};
 pub use drive_lag::{ActuatorBank, Lag};
 pub use estimator::{Estimator, EstimatorForm};
-pub use fuzzy::{aggregated_membership, clip_levels, fuzzy_gain, input_membership, RULES, TERMS};
+pub use fuzzy::{
+    aggregated_membership, clip_levels, fuzzy_gain, fuzzy_gain_exact, input_membership, RULES,
+    TERMS,
+};
 pub use gramian::{
     controllability_gramian, hac_liu_index, solve_lyapunov, solve_stein, ModalGramian,
 };
