@@ -67,19 +67,29 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::integrator::Rhs;
+use super::system::INTEGRALS;
 use crate::dynamics::ReducedModel;
 use nalgebra::DMatrix;
 
-/// Coefficient matrices of one step length and one hub mode (column-major `ns × ns`:
-/// entry `(i, j)` at `j ns + i`).
+/// Coefficient matrices of one step length and one hub mode, column-major.
+///
+/// `e` and `e2` keep only the `2n` flexible columns (`q`, `q'`; `ns × 2n`): the columns
+/// of θ and θ' are known in closed form. `A` does not depend on θ (its column 0 is zero),
+/// so `e^{hA} e_θ = e_θ`; with the hub free `A e_θ' = e_θ` (θ' only drives θ), so
+/// `e^{hA} e_θ' = e_θ' + h e_θ`, and with the hub locked the θ and θ' rows and columns
+/// of `A` vanish, so `e^{hA} e_θ' = e_θ'`.
 #[derive(Debug, Clone, Default)]
 struct Coefficients {
     h: f64,
     braked: bool,
-    /// `e^{hA}`.
+    /// `e^{hA}` on the flexible columns.
     e: Vec<f64>,
-    /// `e^{hA/2}`.
+    /// `e^{hA/2}` on the flexible columns.
     e2: Vec<f64>,
+    /// The θ-row entry of the θ' column of `e^{hA}`: `h` with the hub free, 0 locked.
+    e_rate: f64,
+    /// The same of `e^{hA/2}`.
+    e2_rate: f64,
     /// `(h/2) φ_1(hA/2)`; this and `f1`, `f2`, `f3` keep only the columns of the rates
     /// half (`ns × ns/2`): they act on `N`, whose position half vanishes.
     p: Vec<f64>,
@@ -154,17 +164,21 @@ fn matvec<const R: usize, const ADD: bool>(
     *y = acc;
 }
 
-/// `v −= A_v x` on the rates rows (`A_v` the lower half of `A`, column-major
-/// `rows × cols`; `R` as in [`matvec`]): turns the rates part of `f` into that of
-/// `N = f − A x`. The position rows of `N` vanish identically (`θ'`, `q'` are both the
+/// `v −= A_v x` on the rates rows (`A_v` the lower half of `A` on the flexible columns,
+/// column-major `rows × 2n`; `R` as in [`matvec`]): turns the rates part of `f` into that
+/// of `N = f − A x`. The position rows of `N` vanish identically (`θ'`, `q'` are both the
 /// first half of `f` and of `A x`), so only the rates half of `N` is formed and
-/// multiplied.
+/// multiplied; the θ and θ' columns of `A_v` vanish (no force depends on θ, and the hub
+/// has no damping of its own).
 #[inline(always)]
-fn remove_linear<const R: usize>(av: &[f64], x: &[f64], v: &mut [f64], rows: usize, cols: usize) {
-    let (av, x) = (&av[..rows * cols], &x[..cols]);
+fn remove_linear<const R: usize>(av: &[f64], x: &[f64], v: &mut [f64], rows: usize, n: usize) {
+    let cols = 2 * n;
+    let av = &av[..rows * cols];
+    let (q, qd) = (&x[1..=n], &x[n + 2..2 * n + 2]);
+    let xs = q.iter().chain(qd);
     if R == 0 {
         let v = &mut v[..rows];
-        for (col, &xj) in av.chunks_exact(rows).zip(x) {
+        for (col, &xj) in av.chunks_exact(rows).zip(xs) {
             for (vi, &aij) in v.iter_mut().zip(col) {
                 *vi -= aij * xj;
             }
@@ -173,7 +187,7 @@ fn remove_linear<const R: usize>(av: &[f64], x: &[f64], v: &mut [f64], rows: usi
     }
     let v: &mut [f64; R] = (&mut v[..R]).try_into().expect("R rows");
     let mut acc = *v;
-    for (col, &xj) in av.chunks_exact(R).zip(x) {
+    for (col, &xj) in av.chunks_exact(R).zip(xs) {
         for i in 0..R {
             acc[i] -= col[i] * xj;
         }
@@ -181,15 +195,56 @@ fn remove_linear<const R: usize>(av: &[f64], x: &[f64], v: &mut [f64], rows: usi
     *v = acc;
 }
 
-/// The column-major copy of rows `r0..r1` of the row-major `ns × ns` matrix `a`.
+/// `y = e^{Z} x` (or `e^{Z/2} x`) for the state `x` of length `ns`: the stored flexible
+/// columns `m`, then the closed-form θ and θ' columns (`rate` the θ-row entry of the θ'
+/// column, see [`Coefficients`]); `R` as in [`matvec`].
+#[inline(always)]
+fn exp_times<const R: usize>(m: &[f64], rate: f64, x: &[f64], y: &mut [f64], ns: usize) {
+    let n = ns / 2 - 1;
+    matvec_flex::<R, false>(m, x, y, ns, n);
+    y[0] += x[0] + rate * x[n + 1];
+    y[n + 1] += x[n + 1];
+}
+
+/// `s = x + c k` on the extra states (the run integrals' RK4 stages).
+#[inline(always)]
+fn extra_stage(s: &mut [f64], x: &[f64], c: f64, k: &[f64]) {
+    for ((si, &xi), &ki) in s.iter_mut().zip(x).zip(k) {
+        *si = xi + c * ki;
+    }
+}
+
+/// The flexible columns of a plant state of `n` modes: `q` (1..=n), then `q'`
+/// (n+2..2n+2); θ (0) and θ' (n+1) are left out.
+fn flexible_columns(n: usize) -> impl Iterator<Item = usize> {
+    (1..=n).chain(n + 2..2 * n + 2)
+}
+
+/// The column-major copy of rows `r0..r1` and the flexible columns of the row-major
+/// `ns × ns` matrix `a`.
 fn rows_column_major(a: &[f64], ns: usize, r0: usize, r1: usize) -> Vec<f64> {
     let mut out = Vec::with_capacity((r1 - r0) * ns);
-    for j in 0..ns {
+    for j in flexible_columns(ns / 2 - 1) {
         for i in r0..r1 {
             out.push(a[i * ns + j]);
         }
     }
     out
+}
+
+/// `y = M x_f` (`+=` with `ADD`) for the column-major `rows × 2n` matrix `m` on the
+/// flexible columns ([`flexible_columns`]) of the state `x`; `R` as in [`matvec`].
+#[inline(always)]
+fn matvec_flex<const R: usize, const ADD: bool>(
+    m: &[f64],
+    x: &[f64],
+    y: &mut [f64],
+    rows: usize,
+    n: usize,
+) {
+    let (mq, mv) = m[..2 * rows * n].split_at(rows * n);
+    matvec::<R, ADD>(mq, &x[1..=n], y, rows, n);
+    matvec::<R, true>(mv, &x[n + 2..2 * n + 2], y, rows, n);
 }
 
 impl Etdrk4 {
@@ -305,12 +360,26 @@ impl Etdrk4 {
             braked,
             ..Default::default()
         };
-        for j in 0..ns {
+        let n = ns / 2 - 1;
+        for j in flexible_columns(n) {
             for i in 0..ns {
                 c.e.push(blk(&ew, 0, i, j));
                 c.e2.push(blk(&ew2, 0, i, j));
             }
         }
+        (c.e_rate, c.e2_rate) = if braked { (0.0, 0.0) } else { (h, 0.5 * h) };
+        debug_assert!(
+            (0..ns).all(|i| {
+                let unit = |j: usize| f64::from(u8::from(i == j));
+                let rate = |r: f64| unit(n + 1) + if i == 0 { r } else { 0.0 };
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + b.abs());
+                close(blk(&ew, 0, i, 0), unit(0))
+                    && close(blk(&ew2, 0, i, 0), unit(0))
+                    && close(blk(&ew, 0, i, n + 1), rate(c.e_rate))
+                    && close(blk(&ew2, 0, i, n + 1), rate(c.e2_rate))
+            }),
+            "closed-form θ, θ' columns of the exponential"
+        );
         for j in ns / 2..ns {
             for i in 0..ns {
                 let (p1, p2, p3) = (blk(&ew, 1, i, j), blk(&ew, 2, i, j), blk(&ew, 3, i, j));
@@ -334,21 +403,27 @@ impl Etdrk4 {
     /// [`Etdrk4::prepare`]d (computed here otherwise, which allocates).
     #[track_caller]
     pub fn step<R: Rhs + ?Sized>(&mut self, rhs: &R, t: f64, x: &mut [f64], h: f64, braked: bool) {
-        // Constant plant sizes (1 to 4 modes) get unrolled instances.
-        match self.ns {
-            4 => self.step_sized::<4, 2, R>(rhs, t, x, h, braked),
-            6 => self.step_sized::<6, 3, R>(rhs, t, x, h, braked),
-            8 => self.step_sized::<8, 4, R>(rhs, t, x, h, braked),
-            10 => self.step_sized::<10, 5, R>(rhs, t, x, h, braked),
-            _ => self.step_sized::<0, 0, R>(rhs, t, x, h, braked),
+        // Constant plant sizes (1 to 4 modes), with the closed loop's run integrals or
+        // without extra states, get unrolled instances.
+        const I: usize = INTEGRALS;
+        match (self.ns, rhs.dim().saturating_sub(self.ns)) {
+            (4, I) => self.step_sized::<4, 2, I, R>(rhs, t, x, h, braked),
+            (6, I) => self.step_sized::<6, 3, I, R>(rhs, t, x, h, braked),
+            (8, I) => self.step_sized::<8, 4, I, R>(rhs, t, x, h, braked),
+            (10, I) => self.step_sized::<10, 5, I, R>(rhs, t, x, h, braked),
+            (4, _) => self.step_sized::<4, 2, 0, R>(rhs, t, x, h, braked),
+            (6, _) => self.step_sized::<6, 3, 0, R>(rhs, t, x, h, braked),
+            (8, _) => self.step_sized::<8, 4, 0, R>(rhs, t, x, h, braked),
+            (10, _) => self.step_sized::<10, 5, 0, R>(rhs, t, x, h, braked),
+            _ => self.step_sized::<0, 0, 0, R>(rhs, t, x, h, braked),
         }
     }
 
-    /// [`Etdrk4::step`] for plant state length `NS` and half length `NH = NS/2` (both 0:
-    /// the runtime lengths).
+    /// [`Etdrk4::step`] for plant state length `NS`, half length `NH = NS/2` (both 0:
+    /// the runtime lengths) and `X` extra states (0: the runtime count, with `NS` given).
     #[track_caller]
     #[inline(always)]
-    fn step_sized<const NS: usize, const NH: usize, R: Rhs + ?Sized>(
+    fn step_sized<const NS: usize, const NH: usize, const X: usize, R: Rhs + ?Sized>(
         &mut self,
         rhs: &R,
         t: f64,
@@ -356,7 +431,8 @@ impl Etdrk4 {
         h: f64,
         braked: bool,
     ) {
-        let dim = rhs.dim();
+        let dim = if NS != 0 && X != 0 { NS + X } else { rhs.dim() };
+        debug_assert_eq!(dim, rhs.dim());
         assert!(
             x.len() == dim && self.nu.len() == dim && dim >= self.ns,
             "ETDRK4 workspace size"
@@ -370,6 +446,7 @@ impl Etdrk4 {
         };
         let ns = if NS == 0 { self.ns } else { NS };
         let nh = ns / 2;
+        let n = nh - 1;
         let av = if braked {
             &self.av_braked
         } else {
@@ -381,46 +458,47 @@ impl Etdrk4 {
         let hh = 0.5 * h;
         // Stage u: N(u) (rates half in nu[nh..ns], integrands in nu[ns..]).
         rhs.eval(t, x, nu);
-        remove_linear::<NH>(av, &x[..ns], &mut nu[nh..ns], nh, ns);
+        remove_linear::<NH>(av, x, &mut nu[nh..ns], nh, n);
         // Stage a = e^{Z/2} u + P N(u); sb keeps e^{Z/2} u for stage b.
-        matvec::<NS, false>(&c.e2, &x[..ns], &mut sb[..ns], ns, ns);
+        exp_times::<NS>(&c.e2, c.e2_rate, x, sb, ns);
         sa[..ns].copy_from_slice(&sb[..ns]);
         matvec::<NS, true>(&c.p, &nu[nh..ns], &mut sa[..ns], ns, nh);
-        for i in ns..dim {
-            sa[i] = x[i] + hh * nu[i];
-        }
+        extra_stage(&mut sa[ns..dim], &x[ns..dim], hh, &nu[ns..dim]);
         rhs.eval(t + hh, sa, na);
-        remove_linear::<NH>(av, &sa[..ns], &mut na[nh..ns], nh, ns);
+        remove_linear::<NH>(av, sa, &mut na[nh..ns], nh, n);
         // Stage b = e^{Z/2} u + P N(a).
         matvec::<NS, true>(&c.p, &na[nh..ns], &mut sb[..ns], ns, nh);
-        for i in ns..dim {
-            sb[i] = x[i] + hh * na[i];
-        }
+        extra_stage(&mut sb[ns..dim], &x[ns..dim], hh, &na[ns..dim]);
         rhs.eval(t + hh, sb, nb);
-        remove_linear::<NH>(av, &sb[..ns], &mut nb[nh..ns], nh, ns);
+        remove_linear::<NH>(av, sb, &mut nb[nh..ns], nh, n);
         // Stage c = e^{Z/2} a + P (2 N(b) − N(u)); nc[nh..ns] is scratch for 2N(b) − N(u).
         for i in nh..ns {
             nc[i] = 2.0 * nb[i] - nu[i];
         }
-        matvec::<NS, false>(&c.e2, &sa[..ns], &mut sc[..ns], ns, ns);
+        exp_times::<NS>(&c.e2, c.e2_rate, sa, sc, ns);
         matvec::<NS, true>(&c.p, &nc[nh..ns], &mut sc[..ns], ns, nh);
-        for i in ns..dim {
-            sc[i] = x[i] + h * nb[i];
-        }
+        extra_stage(&mut sc[ns..dim], &x[ns..dim], h, &nb[ns..dim]);
         rhs.eval(t + h, sc, nc);
-        remove_linear::<NH>(av, &sc[..ns], &mut nc[nh..ns], nh, ns);
+        remove_linear::<NH>(av, sc, &mut nc[nh..ns], nh, n);
         // u⁺ = e^Z u + F1 N(u) + F2 (N(a) + N(b)) + F3 N(c); sa[nh..ns] is scratch.
         for i in nh..ns {
             sa[i] = na[i] + nb[i];
         }
-        matvec::<NS, false>(&c.e, &x[..ns], &mut sb[..ns], ns, ns);
+        exp_times::<NS>(&c.e, c.e_rate, x, sb, ns);
         matvec::<NS, true>(&c.f1, &nu[nh..ns], &mut sb[..ns], ns, nh);
         matvec::<NS, true>(&c.f2, &sa[nh..ns], &mut sb[..ns], ns, nh);
         matvec::<NS, true>(&c.f3, &nc[nh..ns], &mut sb[..ns], ns, nh);
         x[..ns].copy_from_slice(&sb[..ns]);
         let h6 = h / 6.0;
-        for i in ns..dim {
-            x[i] += h6 * (nu[i] + 2.0 * (na[i] + nb[i]) + nc[i]);
+        let (xe, ue, ae, be, ce) = (
+            &mut x[ns..dim],
+            &nu[ns..dim],
+            &na[ns..dim],
+            &nb[ns..dim],
+            &nc[ns..dim],
+        );
+        for i in 0..xe.len() {
+            xe[i] += h6 * (ue[i] + 2.0 * (ae[i] + be[i]) + ce[i]);
         }
     }
 }
@@ -496,9 +574,23 @@ mod tests {
             e.prepare(h, braked);
             let c = &e.cache[e.find(h, braked).unwrap()];
             let a = e.linear_part(braked);
-            // Column-major storage: (i, j) at j ns + i, the rates columns at jj ns + i.
-            let e = |i: usize, j: usize| c.e[j * ns + i];
-            let e2 = |i: usize, j: usize| c.e2[j * ns + i];
+            // Column-major storage: (i, j) at j ns + i, the rates columns at jj ns + i;
+            // e, e2 on the flexible columns, the θ and θ' columns in closed form.
+            let full = |m: &[f64], rate: f64, i: usize, j: usize| {
+                let n = nh - 1;
+                match j {
+                    0 => f64::from(u8::from(i == 0)),
+                    j if j == n + 1 => {
+                        f64::from(u8::from(i == n + 1)) + if i == 0 { rate } else { 0.0 }
+                    }
+                    j => {
+                        let col = flexible_columns(n).position(|c| c == j).unwrap();
+                        m[col * ns + i]
+                    }
+                }
+            };
+            let e = |i: usize, j: usize| full(&c.e, c.e_rate, i, j);
+            let e2 = |i: usize, j: usize| full(&c.e2, c.e2_rate, i, j);
             for i in 0..ns {
                 for j in 0..ns {
                     let id = f64::from(u8::from(i == j));
