@@ -29,12 +29,15 @@
 //! u⁺ = e^Z u + h [(φ_1 − 3φ_2 + 4φ_3) N(u) + 2 (φ_2 − 2φ_3)(N(a) + N(b)) + (4φ_3 − φ_2) N(c)]
 //! ```
 //!
-//! (stage times t, t + h/2, t + h/2, t + h). The φ-functions are read off one matrix
-//! exponential of the block matrix `[[Z, I, 0, 0], [0, 0, I, 0], [0, 0, 0, I], 0]`, whose
-//! first block row is `[e^Z, φ_1, φ_2, φ_3]` (and of `[[Z/2, I], 0]` for the half step);
-//! they depend only on the plant and `h`, so [`Etdrk4::prepare`] computes them once per
-//! run and step length and the step itself is a few small matrix–vector products and
-//! four evaluations of `f`.
+//! (stage times t, t + h/2, t + h/2, t + h). `N` has no position half, so the φ-functions
+//! are only needed on the rates columns: they are read off one matrix exponential of the
+//! block matrix `[[Z, C, 0, 0], [0, 0, I, 0], [0, 0, 0, I], 0]` (`C` the `ns × ns/2`
+//! selection of the rates columns, `I` of size `ns/2`), whose first block row is
+//! `[e^Z, φ_1 C, φ_2 C, φ_3 C]` (and of `[[Z/2, C], 0]` for the half step); they depend
+//! only on the plant and `h`, so [`Etdrk4::prepare`] computes them once per run and step
+//! length and the step itself is a few small matrix–vector products and four evaluations
+//! of `f`. Of `e^Z` only the `2n` flexible columns are stored: the θ and θ' columns have
+//! a closed form ([`Coefficients`]).
 //!
 //! # Accuracy
 //!
@@ -339,22 +342,36 @@ impl Etdrk4 {
         }
         let ns = self.ns;
         let a = self.linear_part(braked);
-        // φ_0 … φ_3 of Z = hA from exp of the 4-block matrix.
-        let mut w = DMatrix::<f64>::zeros(4 * ns, 4 * ns);
-        let mut w2 = DMatrix::<f64>::zeros(2 * ns, 2 * ns);
+        // φ_0 … φ_3 of Z = hA, on the rates columns only, from the exponential of the
+        // block matrix W = [[Z, C, 0, 0], [0, 0, I, 0], [0, 0, 0, I], 0] (C: the ns × nh
+        // selection of the rates columns, I: nh × nh), whose first block row is
+        // [e^Z, φ_1 C, φ_2 C, φ_3 C]; likewise [[Z/2, C], 0] for the half step.
+        let nh = ns / 2;
+        let mut w = DMatrix::<f64>::zeros(ns + 3 * nh, ns + 3 * nh);
+        let mut w2 = DMatrix::<f64>::zeros(ns + nh, ns + nh);
         for i in 0..ns {
             for j in 0..ns {
                 w[(i, j)] = h * a[i * ns + j];
                 w2[(i, j)] = 0.5 * h * a[i * ns + j];
             }
-            for b in 0..3 {
-                w[(b * ns + i, (b + 1) * ns + i)] = 1.0;
+        }
+        for r in 0..nh {
+            w[(nh + r, ns + r)] = 1.0;
+            w2[(nh + r, ns + r)] = 1.0;
+            for b in 0..2 {
+                w[(ns + b * nh + r, ns + (b + 1) * nh + r)] = 1.0;
             }
-            w2[(i, ns + i)] = 1.0;
         }
         let ew = w.exp();
         let ew2 = w2.exp();
-        let blk = |m: &DMatrix<f64>, b: usize, i: usize, j: usize| m[(i, b * ns + j)];
+        // Block b ≥ 1 of the first block row, rates column j (nh ≤ j < ns).
+        let blk = |m: &DMatrix<f64>, b: usize, i: usize, j: usize| {
+            if b == 0 {
+                m[(i, j)]
+            } else {
+                m[(i, ns + (b - 1) * nh + j - nh)]
+            }
+        };
         let mut c = Coefficients {
             h,
             braked,

@@ -119,15 +119,32 @@ impl Kernel {
     pub(crate) fn hold(&mut self, tau: f64, u: &[f64], braked: bool) {
         let p = self.gt.len();
         assert_eq!(u.len(), p, "held voltages");
-        self.f_tau = tau + self.gt.iter().zip(u).map(|(g, v)| g * v).sum::<f64>();
-        for (f, row) in self.f_u.iter_mut().zip(self.gq.chunks_exact(p.max(1))) {
-            *f = if p == 0 {
-                0.0
-            } else {
-                row.iter().zip(u).map(|(g, v)| g * v).sum()
-            };
+        match p {
+            1 => self.hold_sized::<1>(tau, u),
+            2 => self.hold_sized::<2>(tau, u),
+            3 => self.hold_sized::<3>(tau, u),
+            4 => self.hold_sized::<4>(tau, u),
+            _ => self.hold_sized::<0>(tau, u),
         }
         self.braked = braked;
+    }
+
+    /// [`Kernel::hold`]'s sums for `P` pairs (0: the runtime count): each dot product
+    /// starts from −0.0 and adds in pair order, as `Iterator::sum` does.
+    #[inline(always)]
+    fn hold_sized<const P: usize>(&mut self, tau: f64, u: &[f64]) {
+        let p = if P == 0 { self.gt.len() } else { P };
+        let dot = |g: &[f64]| {
+            let mut v = -0.0;
+            for (gj, uj) in g[..p].iter().zip(&u[..p]) {
+                v += gj * uj;
+            }
+            v
+        };
+        self.f_tau = tau + dot(&self.gt);
+        for (k, f) in self.f_u.iter_mut().enumerate() {
+            *f = dot(&self.gq[k * p..]);
+        }
     }
 
     /// Tip deflection `φ(L) q` of the state `x`.
