@@ -15,8 +15,8 @@
 //!
 //! 1. the integrator along the default law's own trajectory: the inputs applied in the
 //!    one-step run are recorded and replayed open-loop with RK4 at T_c/10; J_vib and
-//!    J_res agree within 0.5 % (measured on the subset: ETDRK4 1.7e-5 J_vib, 1.5e-4
-//!    J_res; RK4 1.2e-4, 9.7e-4; the largest on chattering rows, whose input jumps every
+//!    J_res agree within 0.5 % (measured on the subset: ETDRK4 1.9e-5 J_vib, 1.6e-4
+//!    J_res; RK4 9.8e-5, 8.3e-4; the largest on chattering rows, whose input jumps every
 //!    sample);
 //! 2. the closed loop with a contracting slow law (`smc.k2 = 0`, the same law without the
 //!    s' input): one step per period against RK4 at T_c/10 (converged: the step-halving
@@ -261,9 +261,9 @@ fn one_step_per_period_contracting_loop_subset_works() {
 
 #[test]
 fn one_step_per_period_replayed_inputs_subset_works() {
-    // Measured: ETDRK4 1.7e-5 J_vib, 1.5e-4 J_res; RK4 at T_c 1.2e-4, 9.7e-4. (The
-    // default law's trajectory is chaotic, so another summation order moves these:
-    // 1.9e-5, 1.6e-4 with the φ-matrices stored row-major.)
+    // Measured: ETDRK4 1.9e-5 J_vib, 1.6e-4 J_res; RK4 at T_c 9.8e-5, 8.3e-4. (The
+    // default law's trajectory is chaotic, so another summation order moves these by
+    // 10–20 %: an earlier ETDRK4 step gave 1.7e-5, 1.5e-4.)
     for fast in [ETD_ONE, RK4_ONE] {
         replayed_default_law(&subset(), fast, BOUND);
     }

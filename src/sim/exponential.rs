@@ -47,7 +47,7 @@
 //! `ω h`). Because `N` is small (the nonlinear terms are of relative size `θ'²/ω²`,
 //! `|q|²/J_0`), one step per control period (the study default,
 //! [`crate::sim::ETDRK4_STEPS_PER_PERIOD`]) is accurate: on the two-pair 5 mm sweep of the
-//! reference arm J_vib and J_res are within 1.7e-5 and 1.5e-4 relative of RK4 at T_c/10
+//! reference arm J_vib and J_res are within 1.9e-5 and 1.6e-4 relative of RK4 at T_c/10
 //! along the default law's inputs, and within 8.6e-8 and 5.8e-7 in the contracting
 //! closed loop; two steps per period divide these by ≈ 16
 //! (docs/simulation.md#accuracy-of-one-step-per-period). A free undamped run keeps its

@@ -79,7 +79,7 @@ fn record(
 
 /// ETDRK4 steps per control period of a study run (`simulation.integrator = "etdrk4"`,
 /// the default): one, h = T_c = 5e-4 s at 2 kHz. Measured on the two-pair 5 mm grid
-/// (50-row subset) against RK4 at T_c/10: J_vib, J_res within 1.7e-5, 1.5e-4 relative
+/// (50-row subset) against RK4 at T_c/10: J_vib, J_res within 1.9e-5, 1.6e-4 relative
 /// along the default law's inputs and within 8.6e-8, 5.8e-7 in the contracting closed
 /// loop (the full grid in docs/simulation.md#accuracy-of-one-step-per-period); two steps
 /// divide these by about 16 (order four).
