@@ -12,7 +12,10 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::control::{fuzzy_gain, fuzzy_gain_exact};
+use sfm_place::fe::ModalSolver;
+use sfm_place::model::Layout;
 use sfm_place::model::{ControllerKind, IntegratorKind, Study};
+use sfm_place::sim::{build_controller, Lockstep, LockstepRun, RunSettings, Simulator};
 use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
 
@@ -101,5 +104,51 @@ fn fuzzy(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, closed_loop, parts, fuzzy);
+/// Four candidates' runs (composite, reference arm, two pairs; design and loop radius
+/// included): one after another with the single-run driver, and together in lockstep.
+fn lockstep(c: &mut Criterion) {
+    let mut group = c.benchmark_group("lockstep");
+    let study = Study::default();
+    let mut solver = ModalSolver::new();
+    let plants: Vec<_> = [(0.0, 0.1), (0.04, 0.255), (0.1, 0.3), (0.2, 0.35)]
+        .into_iter()
+        .map(|(a, b)| plant_model(&study, &Layout::new(vec![a, b]), &mut solver).unwrap())
+        .collect();
+    let s = RunSettings::from_study(&study);
+    let kind = ControllerKind::Composite;
+    let mut sim = Simulator::new();
+    group.bench_function("single_x4", |b| {
+        b.iter(|| {
+            for p in &plants {
+                let mut c = build_controller(kind, &study, p).unwrap();
+                black_box(sim.run(p, c.as_mut(), &s, None).unwrap());
+            }
+        })
+    });
+    let mut ls = Lockstep::new();
+    group.bench_function("lockstep_x4", |b| {
+        b.iter(|| {
+            let mut cs: Vec<_> = plants
+                .iter()
+                .map(|p| build_controller(kind, &study, p).unwrap())
+                .collect();
+            let mut runs: Vec<_> = plants
+                .iter()
+                .zip(cs.iter_mut())
+                .map(|(plant, c)| LockstepRun {
+                    plant,
+                    controller: c.as_mut(),
+                    probes: None,
+                })
+                .collect();
+            black_box(ls.run(&mut runs, &s));
+            for (p, c) in plants.iter().zip(cs.iter_mut()) {
+                black_box(sim.loop_spectral_radius(p, c.as_mut(), &s, false).unwrap());
+            }
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, closed_loop, parts, fuzzy, lockstep);
 criterion_main!(benches);

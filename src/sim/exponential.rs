@@ -104,6 +104,20 @@ struct Coefficients {
     f3: Vec<f64>,
 }
 
+/// A borrowed [`Coefficients`] set (for the lockstep integrator, which interleaves the
+/// sets of several plants).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CoefficientsView<'a> {
+    pub e: &'a [f64],
+    pub e2: &'a [f64],
+    pub e_rate: f64,
+    pub e2_rate: f64,
+    pub p: &'a [f64],
+    pub f1: &'a [f64],
+    pub f2: &'a [f64],
+    pub f3: &'a [f64],
+}
+
 /// The ETDRK4 integrator of the plant: linear parts, cached coefficients and stage
 /// buffers. Allocates only in [`Etdrk4::load`] and [`Etdrk4::prepare`].
 #[derive(Debug, Clone, Default)]
@@ -407,6 +421,40 @@ impl Etdrk4 {
             }
         }
         self.cache.push(c);
+    }
+
+    /// The cached coefficients of `(h, braked)` ([`Etdrk4::prepare`]), in the layouts of
+    /// [`Coefficients`]: `e`, `e2` on the flexible columns (`ns × 2n`), `p`, `f1`, `f2`,
+    /// `f3` on the rates columns (`ns × ns/2`), all column-major.
+    pub(crate) fn coefficients(&self, h: f64, braked: bool) -> Option<CoefficientsView<'_>> {
+        self.find(h, braked).map(|i| {
+            let c = &self.cache[i];
+            CoefficientsView {
+                e: &c.e,
+                e2: &c.e2,
+                e_rate: c.e_rate,
+                e2_rate: c.e2_rate,
+                p: &c.p,
+                f1: &c.f1,
+                f2: &c.f2,
+                f3: &c.f3,
+            }
+        })
+    }
+
+    /// The rates rows of `A` on the flexible columns (column-major `ns/2 × 2n`), with the
+    /// hub free or locked.
+    pub(crate) fn rates_linear(&self, braked: bool) -> &[f64] {
+        if braked {
+            &self.av_braked
+        } else {
+            &self.av_free
+        }
+    }
+
+    /// The `(h, braked)` of the cached coefficient sets, in caching order.
+    pub(crate) fn cached(&self) -> impl Iterator<Item = (f64, bool)> + '_ {
+        self.cache.iter().map(|c| (c.h, c.braked))
     }
 
     fn find(&self, h: f64, braked: bool) -> Option<usize> {

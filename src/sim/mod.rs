@@ -26,6 +26,7 @@ mod evaluation;
 mod exponential;
 mod health;
 mod integrator;
+mod lockstep;
 mod metrics;
 mod output_feedback;
 mod sensors;
@@ -44,6 +45,7 @@ pub use evaluation::{
 pub use exponential::Etdrk4;
 pub use health::{check_loop, MARGINAL_RADIUS_TOL};
 pub use integrator::{Rhs, Rk4};
+pub use lockstep::{Lockstep, LockstepRun, LANES};
 pub use metrics::{Metrics, TimeHistory};
 pub use output_feedback::{EstimationError, OutputFeedback};
 pub use sensors::{NoiseSource, SensorBank};

@@ -320,9 +320,9 @@ pub struct Simulator {
     extremes: RunExtremes,
 }
 
-/// Running extremes and sums of a run.
+/// Running extremes of a run, raised after every sub-step.
 #[derive(Debug, Clone, Copy, Default)]
-struct Tracker {
+pub(super) struct Tracker {
     max_error: f64,
     peak_tip: f64,
     residual_tip: f64,
@@ -330,7 +330,254 @@ struct Tracker {
     peak_patch_strain: f64,
 }
 
-const TIME_TOL: f64 = 1e-12;
+impl Tracker {
+    /// The extremes of the initial state `x` of `plant` (tracking error against the
+    /// reference angle at t = 0, tip deflection, strains).
+    pub(super) fn start(
+        s: &RunSettings,
+        plant: &ReducedModel,
+        x: &[f64],
+        probes: Option<&StrainProbes>,
+    ) -> Self {
+        let mut tr = Tracker {
+            max_error: (s.trajectory.at(0.0).angle - x[0]).abs(),
+            peak_tip: plant.tip_deflection(x).abs(),
+            residual_tip: 0.0,
+            ..Tracker::default()
+        };
+        if let Some(p) = probes {
+            (tr.peak_beam_strain, tr.peak_patch_strain) = p.peaks(&x[1..=plant.modes()]);
+        }
+        tr
+    }
+
+    /// Raises the extremes after a sub-step ending at `t1` in the state `x`: `e` the
+    /// tracking error |θ_d − θ|, `w` the tip deflection |w_L|; in the residual phase also
+    /// the residual tip and the settling envelope.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn raise(
+        &mut self,
+        e: f64,
+        w: f64,
+        x: &[f64],
+        probes: Option<&StrainProbes>,
+        residual: bool,
+        t1: f64,
+        envelope: &mut Vec<(f64, f64)>,
+    ) {
+        self.max_error = self.max_error.max(e);
+        self.peak_tip = self.peak_tip.max(w);
+        if let Some(p) = probes {
+            p.raise(
+                &x[1..],
+                &mut self.peak_beam_strain,
+                &mut self.peak_patch_strain,
+            );
+        }
+        if residual {
+            self.residual_tip = self.residual_tip.max(w);
+            envelope.push((t1, w));
+        }
+    }
+}
+
+/// The per-sample books of a run: saturation and chatter counts, peaks, and the sums of
+/// U² and of the quasi-static floor.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct Books {
+    n_sat: usize,
+    n_sat_tau: usize,
+    n_sat_u: usize,
+    n_chatter: usize,
+    j_qs: f64,
+    u2: f64,
+    peak_tau: f64,
+    peak_u: f64,
+    /// τ and τ_s of the previous sample (read from the second sample on).
+    prev_tau: f64,
+    prev_tau_s: f64,
+}
+
+impl Books {
+    /// Books sample `k` of length `dt`: the command `cmd`, its applied input `applied`
+    /// (`sat`: the actuator stage saturated it), copied into `held`; `quiet` the
+    /// torque below which a sign change is no chatter, `qs` the per-mode `(c_k², ω_k²)`
+    /// of the quasi-static floor.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn sample(
+        &mut self,
+        k: usize,
+        s: &RunSettings,
+        braked: bool,
+        sat: bool,
+        cmd: &Command,
+        applied: &Applied,
+        held: &mut [f64],
+        qs: &[(f64, f64)],
+        dt: f64,
+    ) {
+        let tau = applied.tau;
+        let quiet = 1e-9 * s.max_torque;
+        self.n_sat += sat as usize;
+        self.n_sat_tau += (!braked && cmd.tau.abs() > s.max_torque) as usize;
+        if k > 0 && self.prev_tau * tau < 0.0 && (self.prev_tau.abs() > quiet || tau.abs() > quiet)
+        {
+            self.n_chatter += 1;
+        }
+        self.prev_tau = tau;
+        self.peak_tau = self.peak_tau.max(tau.abs());
+        // One pass over the pairs: the held copy (element-wise: a runtime-length
+        // copy_from_slice calls memmove), Σ U², peak |U|, a commanded |U_i| > U_max.
+        let mut uu = 0.0;
+        let mut sat_u = false;
+        for ((d, &ui), &c) in held.iter_mut().zip(&applied.u).zip(&cmd.u) {
+            *d = ui;
+            uu += ui * ui;
+            self.peak_u = self.peak_u.max(ui.abs());
+            sat_u |= c.abs() > s.max_voltage;
+        }
+        self.n_sat_u += sat_u as usize;
+        self.u2 += uu * dt;
+        // Quasi-static floor: q̄ = c τ_s, c_k = −m_k/(J_0 ω_k²) (docs/model.md#quasi-static-deflection, U_s = 0).
+        let ts = cmd.tau_s;
+        let tsd = if k > 0 {
+            (ts - self.prev_tau_s) / s.period()
+        } else {
+            0.0
+        };
+        self.prev_tau_s = ts;
+        let mut eq = 0.0;
+        for &(c2, w2) in qs {
+            eq += c2 * (tsd * tsd + w2 * ts * ts);
+        }
+        self.j_qs += 0.5 * eq * dt;
+    }
+
+    /// The applied torque of the last sample.
+    pub(super) fn last_tau(&self) -> f64 {
+        self.prev_tau
+    }
+}
+
+/// The metrics and extremes of a finished run: `xi` the run integrals
+/// `[J_vib, J_res, ∫e², ∫w_L²]`, `theta` the final hub angle; the loop radii are left at
+/// 0 and `None`.
+pub(super) fn finish(
+    s: &RunSettings,
+    books: &Books,
+    tr: &Tracker,
+    envelope: &[(f64, f64)],
+    xi: &[f64],
+    theta: f64,
+    strain_tracked: bool,
+) -> (Metrics, RunExtremes) {
+    let samples = s.samples();
+    let te = s.trajectory.t_end;
+    let t_final = s.duration;
+    let band = 0.02 * tr.peak_tip;
+    let settling = match envelope.iter().rev().find(|(_, w)| *w > band) {
+        Some(&(t, _)) => (t - te).max(0.0),
+        None => 0.0,
+    };
+    let extremes = RunExtremes {
+        peak_tip_m: tr.peak_tip,
+        peak_beam_strain: tr.peak_beam_strain,
+        peak_patch_strain: tr.peak_patch_strain,
+        torque_saturation: books.n_sat_tau as f64 / samples as f64,
+        voltage_saturation: books.n_sat_u as f64 / samples as f64,
+        strain_tracked,
+    };
+    let m = Metrics {
+        j_vib: xi[0],
+        j_res: xi[1],
+        j_qs: books.j_qs,
+        rms_error_rad: (xi[2] / t_final).sqrt(),
+        max_error_rad: tr.max_error,
+        final_error_rad: (s.trajectory.at(t_final).angle - theta).abs(),
+        residual_tip_m: tr.residual_tip,
+        settling_time_s: settling,
+        rms_tip_m: (xi[3] / t_final).sqrt(),
+        peak_torque_nm: books.peak_tau,
+        peak_voltage_v: books.peak_u,
+        control_energy_v2s: books.u2,
+        saturation_fraction: books.n_sat as f64 / samples as f64,
+        chatter_fraction: if samples > 1 {
+            books.n_chatter as f64 / (samples - 1) as f64
+        } else {
+            0.0
+        },
+        loop_spectral_radius: 0.0,
+        loop_spectral_radius_after_stop: None,
+    };
+    (m, extremes)
+}
+
+/// The blow-up tests on the state `x` of `plant` after a period ending at `t` (the tip
+/// from `kernel`: the same sum as [`ReducedModel::tip_deflection`]).
+pub(super) fn check_state(plant: &ReducedModel, kernel: &Kernel, x: &[f64], t: f64) -> Result<()> {
+    let n = plant.modes();
+    if let Some(i) = x[..plant.state_len()].iter().position(|v| !v.is_finite()) {
+        return Err(Error::SimulationDiverged {
+            time: t,
+            reason: format!("non-finite state entry {i}"),
+        });
+    }
+    let w = kernel.tip(x);
+    if w.abs() > plant.tip_radius {
+        return Err(Error::SimulationDiverged {
+            time: t,
+            reason: format!(
+                "tip deflection {w:e} m exceeds the arm's length {} m",
+                plant.tip_radius
+            ),
+        });
+    }
+    if x[n + 1].abs() > 1e4 {
+        return Err(Error::SimulationDiverged {
+            time: t,
+            reason: format!("hub rate {:e} rad/s beyond 1e4", x[n + 1]),
+        });
+    }
+    Ok(())
+}
+
+/// Caches in `etd` the coefficients of every sub-step length (at most `bound`) of a run
+/// under `s`: the regular periods, the period split at t_e (hub free, and locked after
+/// it with the brake) and the last, possibly short, period.
+pub(super) fn prepare_exponential(etd: &mut Etdrk4, s: &RunSettings, bound: f64) {
+    let te = s.trajectory.t_end;
+    let period = s.period();
+    let samples = s.samples();
+    let lengths = |ta: f64, tb: f64, etd: &mut Etdrk4| {
+        if let Some((_, h)) = s.segment_steps(ta, tb, bound) {
+            let after = ta >= te - TIME_TOL * te;
+            etd.prepare(h, false);
+            if s.brake && after {
+                etd.prepare(h, true);
+            }
+        }
+    };
+    // Regular periods, the period split at t_e and the last (possibly short) period.
+    lengths(0.0, period.min(s.duration), etd);
+    let k_e = (te / period).floor() as usize;
+    for k in [k_e, k_e + 1, samples.saturating_sub(1)] {
+        if k >= samples {
+            continue;
+        }
+        let t0 = k as f64 * period;
+        let t1 = ((k + 1) as f64 * period).min(s.duration);
+        if t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te {
+            lengths(t0, te, etd);
+            lengths(te, t1, etd);
+        } else {
+            lengths(t0, t1, etd);
+        }
+    }
+}
+
+pub(super) const TIME_TOL: f64 = 1e-12;
 
 impl Simulator {
     /// An empty simulator (buffers grow on first use).
@@ -448,88 +695,19 @@ impl Simulator {
             }
             let t1 = if k + 1 == steps { tb } else { t + h };
             let e = (s.trajectory.angle(t1) - self.x[0]).abs();
-            tr.max_error = tr.max_error.max(e);
             let w = self.kernel.tip(&self.x).abs();
-            tr.peak_tip = tr.peak_tip.max(w);
-            if let Some(p) = &self.probes {
-                p.raise(
-                    &self.x[1..],
-                    &mut tr.peak_beam_strain,
-                    &mut tr.peak_patch_strain,
-                );
-            }
-            if residual {
-                tr.residual_tip = tr.residual_tip.max(w);
-                self.envelope.push((t1, w));
-            }
+            let probes = self.probes.as_ref();
+            tr.raise(e, w, &self.x, probes, residual, t1, &mut self.envelope);
         }
     }
 
     /// Computes the ETDRK4 coefficients of every sub-step length of the run before the
     /// sample loop (the loop itself then allocates nothing).
     fn prepare_exponential(&mut self, s: &RunSettings, holds: bool) {
-        if !matches!(s.integration, Integration::Etdrk4 { .. }) {
-            return;
+        if matches!(s.integration, Integration::Etdrk4 { .. }) {
+            let bound = self.step_bound(s, holds);
+            prepare_exponential(&mut self.etd, s, bound);
         }
-        let bound = self.step_bound(s, holds);
-        let te = s.trajectory.t_end;
-        let period = s.period();
-        let samples = s.samples();
-        let lengths = |ta: f64, tb: f64, etd: &mut Etdrk4| {
-            if let Some((_, h)) = s.segment_steps(ta, tb, bound) {
-                let after = ta >= te - TIME_TOL * te;
-                etd.prepare(h, false);
-                if s.brake && after {
-                    etd.prepare(h, true);
-                }
-            }
-        };
-        // Regular periods, the period split at t_e and the last (possibly short) period.
-        lengths(0.0, period.min(s.duration), &mut self.etd);
-        let k_e = (te / period).floor() as usize;
-        for k in [k_e, k_e + 1, samples.saturating_sub(1)] {
-            if k >= samples {
-                continue;
-            }
-            let t0 = k as f64 * period;
-            let t1 = ((k + 1) as f64 * period).min(s.duration);
-            if t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te {
-                lengths(t0, te, &mut self.etd);
-                lengths(te, t1, &mut self.etd);
-            } else {
-                lengths(t0, t1, &mut self.etd);
-            }
-        }
-    }
-
-    /// The blow-up tests on the state after a period ending at `t` (the tip from the
-    /// kernel: the same sum as [`ReducedModel::tip_deflection`]).
-    fn check(&self, plant: &ReducedModel, t: f64) -> Result<()> {
-        let n = plant.modes();
-        let x = &self.x;
-        if let Some(i) = x[..plant.state_len()].iter().position(|v| !v.is_finite()) {
-            return Err(Error::SimulationDiverged {
-                time: t,
-                reason: format!("non-finite state entry {i}"),
-            });
-        }
-        let w = self.kernel.tip(x);
-        if w.abs() > plant.tip_radius {
-            return Err(Error::SimulationDiverged {
-                time: t,
-                reason: format!(
-                    "tip deflection {w:e} m exceeds the arm's length {} m",
-                    plant.tip_radius
-                ),
-            });
-        }
-        if x[n + 1].abs() > 1e4 {
-            return Err(Error::SimulationDiverged {
-                time: t,
-                reason: format!("hub rate {:e} rad/s beyond 1e4", x[n + 1]),
-            });
-        }
-        Ok(())
     }
 
     /// Runs the closed loop of `plant` under `controller` (reset first) and returns the
@@ -627,22 +805,9 @@ impl Simulator {
         if let Some(h) = history.as_deref_mut() {
             h.start(plant.pairs(), n);
         }
-        let mut tr = Tracker {
-            max_error: (s.trajectory.at(0.0).angle - self.x[0]).abs(),
-            peak_tip: plant.tip_deflection(&self.x).abs(),
-            residual_tip: 0.0,
-            ..Tracker::default()
-        };
-        if let Some(p) = &self.probes {
-            (tr.peak_beam_strain, tr.peak_patch_strain) = p.peaks(&self.x[1..=n]);
-        }
-        let (mut n_sat_tau, mut n_sat_u) = (0usize, 0usize);
+        let mut tr = Tracker::start(s, plant, &self.x, self.probes.as_ref());
+        let mut books = Books::default();
         let mut braked = false;
-        let (mut j_qs, mut u2, mut peak_tau, mut peak_u) = (0.0, 0.0, 0.0f64, 0.0f64);
-        let (mut n_sat, mut n_chatter) = (0usize, 0usize);
-        // τ and τ_s of the previous sample (read from the second sample on).
-        let (mut prev_tau, mut prev_tau_s) = (0.0f64, 0.0f64);
-        let quiet = 1e-9 * s.max_torque;
         for k in 0..samples {
             let t0 = k as f64 * period;
             let t1 = ((k + 1) as f64 * period).min(s.duration);
@@ -671,39 +836,18 @@ impl Simulator {
             }
             let sat = actuator.sample(&self.cmd, braked, &mut self.applied);
             let tau = self.applied.tau;
-            n_sat += sat as usize;
-            n_sat_tau += (!braked && self.cmd.tau.abs() > s.max_torque) as usize;
-            if k > 0 && prev_tau * tau < 0.0 && (prev_tau.abs() > quiet || tau.abs() > quiet) {
-                n_chatter += 1;
-            }
-            prev_tau = tau;
-            peak_tau = peak_tau.max(tau.abs());
-            let dt = t1 - t0;
-            // One pass over the pairs: the held copy (element-wise: a runtime-length
-            // copy_from_slice calls memmove), Σ U², peak |U|, a commanded |U_i| > U_max.
-            let mut uu = 0.0;
-            let mut sat_u = false;
-            for ((d, &ui), &c) in self.u.iter_mut().zip(&self.applied.u).zip(&self.cmd.u) {
-                *d = ui;
-                uu += ui * ui;
-                peak_u = peak_u.max(ui.abs());
-                sat_u |= c.abs() > s.max_voltage;
-            }
-            n_sat_u += sat_u as usize;
-            u2 += uu * dt;
-            // Quasi-static floor: q̄ = c τ_s, c_k = −m_k/(J_0 ω_k²) (docs/model.md#quasi-static-deflection, U_s = 0).
-            let ts = self.cmd.tau_s;
-            let tsd = if k > 0 {
-                (ts - prev_tau_s) / period
-            } else {
-                0.0
-            };
-            prev_tau_s = ts;
-            let mut eq = 0.0;
-            for &(c2, w2) in &self.qs {
-                eq += c2 * (tsd * tsd + w2 * ts * ts);
-            }
-            j_qs += 0.5 * eq * dt;
+            let (cmd, applied) = (&self.cmd, &self.applied);
+            books.sample(
+                k,
+                s,
+                braked,
+                sat,
+                cmd,
+                applied,
+                &mut self.u,
+                &self.qs,
+                t1 - t0,
+            );
             if let Some(h) = history.as_deref_mut() {
                 if k % h.every == 0 {
                     let x = &self.x[..ns];
@@ -722,7 +866,7 @@ impl Simulator {
             } else {
                 self.segment(s, actuator, holds, braked, t0, t1, &mut tr);
             }
-            self.check(plant, t1)?;
+            check_state(plant, &self.kernel, &self.x, t1)?;
         }
         let t_final = s.duration;
         if let Some(h) = history {
@@ -730,45 +874,19 @@ impl Simulator {
             let x = &self.x[..ns];
             let angle = s.trajectory.at(t_final).angle;
             // The last sample's τ (`samples` ≥ 1).
-            let tau = if braked { 0.0 } else { prev_tau };
+            let tau = if braked { 0.0 } else { books.last_tau() };
             record(h, plant, t_final, angle, x, &self.cmd, tau, &self.u);
         }
-        let band = 0.02 * tr.peak_tip;
-        let settling = match self.envelope.iter().rev().find(|(_, w)| *w > band) {
-            Some(&(t, _)) => (t - te).max(0.0),
-            None => 0.0,
-        };
-        self.extremes = RunExtremes {
-            peak_tip_m: tr.peak_tip,
-            peak_beam_strain: tr.peak_beam_strain,
-            peak_patch_strain: tr.peak_patch_strain,
-            torque_saturation: n_sat_tau as f64 / samples as f64,
-            voltage_saturation: n_sat_u as f64 / samples as f64,
-            strain_tracked: self.probes.is_some(),
-        };
-        let xi = &self.x[ns..];
-        let mut m = Metrics {
-            j_vib: xi[0],
-            j_res: xi[1],
-            j_qs,
-            rms_error_rad: (xi[2] / t_final).sqrt(),
-            max_error_rad: tr.max_error,
-            final_error_rad: (s.trajectory.at(t_final).angle - self.x[0]).abs(),
-            residual_tip_m: tr.residual_tip,
-            settling_time_s: settling,
-            rms_tip_m: (xi[3] / t_final).sqrt(),
-            peak_torque_nm: peak_tau,
-            peak_voltage_v: peak_u,
-            control_energy_v2s: u2,
-            saturation_fraction: n_sat as f64 / samples as f64,
-            chatter_fraction: if samples > 1 {
-                n_chatter as f64 / (samples - 1) as f64
-            } else {
-                0.0
-            },
-            loop_spectral_radius: 0.0,
-            loop_spectral_radius_after_stop: None,
-        };
+        let (mut m, extremes) = finish(
+            s,
+            &books,
+            &tr,
+            &self.envelope,
+            &self.x[ns..],
+            self.x[0],
+            self.probes.is_some(),
+        );
+        self.extremes = extremes;
         if own_radius {
             m.loop_spectral_radius = self.loop_spectral_radius(plant, controller, s, false)?;
             if s.brake {

@@ -55,28 +55,28 @@ pub(crate) const INTEGRALS: usize = 4;
 /// [`Kernel::hold`] folds them once per period: `f_τ = τ + g_θ U`, `f_u = g_q U`.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Kernel {
-    n: usize,
-    j0: f64,
+    pub(super) n: usize,
+    pub(super) j0: f64,
     /// `m_θq m_θqᵀ`.
-    mm: f64,
+    pub(super) mm: f64,
     /// `m_θq` (n).
-    m: Vec<f64>,
+    pub(super) m: Vec<f64>,
     /// `ω_k²` (n).
-    w2: Vec<f64>,
+    pub(super) w2: Vec<f64>,
     /// `2 ζ_k ω_k` (n).
-    c: Vec<f64>,
+    pub(super) c: Vec<f64>,
     /// `φ_k(L)` (n).
-    phi: Vec<f64>,
+    pub(super) phi: Vec<f64>,
     /// `g_q` row-major (n × p).
-    gq: Vec<f64>,
+    pub(super) gq: Vec<f64>,
     /// `g_θ` (p).
-    gt: Vec<f64>,
+    pub(super) gt: Vec<f64>,
     /// Held `τ + g_θ U`.
-    f_tau: f64,
+    pub(super) f_tau: f64,
     /// Held `g_q U` (n).
-    f_u: Vec<f64>,
+    pub(super) f_u: Vec<f64>,
     /// Hub locked for the held period.
-    braked: bool,
+    pub(super) braked: bool,
 }
 
 impl Kernel {

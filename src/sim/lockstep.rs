@@ -1,0 +1,624 @@
+//! Lockstep closed loops: the runs of up to [`LANES`] plants (the candidates of a sweep)
+//! advanced together, control period by control period (docs/simulation.md#lockstep-runs).
+//!
+//! Every candidate's run is the one of [`crate::sim::Simulator`] with full-state feedback,
+//! the saturation stage (ideal drives) and ETDRK4 ([`crate::sim::Etdrk4`]): the same
+//! sample loop (its books, extremes and blow-up tests are the driver's own functions),
+//! the same controller calls, and the same ETDRK4 step. Only the memory layout of the
+//! integration differs: each entry of the state, of the plant constants and of the
+//! ETDRK4 coefficient matrices holds its value for all lanes side by side (`[f64; LANES]`),
+//! and the step is written as one loop over the lanes whose body is the single-plant step.
+//! That body performs, lane by lane, the same floating-point operations in the same order
+//! as the single run, so every lane's result is bit for bit the single run's (tested); the
+//! compiler turns the lane loop into vector instructions, so that one instruction advances
+//! several candidates. Lanes that fail (a design the plant rejects, a blow-up) stop being
+//! booked and report their error; the other lanes go on.
+//!
+//! The controller and actuator stages stay per candidate (`dyn` [`Controller`]), on a
+//! contiguous copy of each lane's state.
+
+// Numeric kernel: lane-interleaved arrays indexed in parallel.
+#![allow(clippy::needless_range_loop)]
+
+use super::actuator_stage::{observe, Actuator, Applied, Saturation};
+use super::exponential::Etdrk4;
+use super::metrics::Metrics;
+use super::simulation::{
+    check_state, finish, prepare_exponential, Books, Integration, RunSettings, Tracker, TIME_TOL,
+};
+use super::system::{Kernel, INTEGRALS};
+use super::validity::{RunExtremes, StrainProbes};
+use crate::control::{Command, Controller, Quintic};
+use crate::dynamics::ReducedModel;
+use crate::error::Result;
+
+/// Candidates advanced together by [`Lockstep::run`].
+pub const LANES: usize = 4;
+
+/// One value per lane, with the arithmetic of `f64` lane by lane (so that an expression
+/// on lanes performs, in every lane, the operations the same expression performs on
+/// `f64`; the compiler maps each to a vector instruction).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Lane([f64; LANES]);
+
+impl Lane {
+    /// The value `v` in every lane.
+    #[inline(always)]
+    fn splat(v: f64) -> Self {
+        Lane([v; LANES])
+    }
+}
+
+macro_rules! lane_op {
+    ($tr:ident, $f:ident, $atr:ident, $af:ident, $op:tt) => {
+        impl std::ops::$tr for Lane {
+            type Output = Lane;
+            #[inline(always)]
+            fn $f(self, o: Lane) -> Lane {
+                let mut r = [0.0; LANES];
+                for l in 0..LANES {
+                    r[l] = self.0[l] $op o.0[l];
+                }
+                Lane(r)
+            }
+        }
+        impl std::ops::$atr for Lane {
+            #[inline(always)]
+            fn $af(&mut self, o: Lane) {
+                *self = *self $op o;
+            }
+        }
+    };
+}
+lane_op!(Add, add, AddAssign, add_assign, +);
+lane_op!(Sub, sub, SubAssign, sub_assign, -);
+lane_op!(Mul, mul, MulAssign, mul_assign, *);
+lane_op!(Div, div, DivAssign, div_assign, /);
+
+/// One candidate of a lockstep run.
+pub struct LockstepRun<'a> {
+    /// The plant.
+    pub plant: &'a ReducedModel,
+    /// Its controller (reset before and after the run).
+    pub controller: &'a mut dyn Controller,
+    /// Strain probes of the plant, if strain is tracked.
+    pub probes: Option<&'a StrainProbes>,
+}
+
+/// One ETDRK4 coefficient set `(h, braked)` of all lanes, in the layouts of the
+/// single-plant sets (column-major, flexible columns for `e`, `e2`, rates columns for
+/// `p`, `f1`, `f2`, `f3`), entry by entry.
+#[derive(Debug, Clone, Default)]
+struct LaneSet {
+    h: f64,
+    braked: bool,
+    e_rate: f64,
+    e2_rate: f64,
+    e: Vec<Lane>,
+    e2: Vec<Lane>,
+    p: Vec<Lane>,
+    f1: Vec<Lane>,
+    f2: Vec<Lane>,
+    f3: Vec<Lane>,
+}
+
+/// The plant constants and held inputs of all lanes (see [`Kernel`]).
+#[derive(Debug, Clone, Default)]
+struct LaneKernel {
+    j0: Lane,
+    mm: Lane,
+    m: Vec<Lane>,
+    w2: Vec<Lane>,
+    c: Vec<Lane>,
+    phi: Vec<Lane>,
+    f_tau: Lane,
+    f_u: Vec<Lane>,
+}
+
+/// Reusable buffers of lockstep runs (no allocation in the sample loop once sized).
+#[derive(Debug, Clone, Default)]
+pub struct Lockstep {
+    etd: Vec<Etdrk4>,
+    kernels: Vec<Kernel>,
+    lanes: LaneKernel,
+    sets: Vec<LaneSet>,
+    av_free: Vec<Lane>,
+    av_braked: Vec<Lane>,
+    envelopes: Vec<Vec<(f64, f64)>>,
+    cmds: Vec<Command>,
+    applied: Vec<Applied>,
+    held: Vec<Vec<f64>>,
+    qs: Vec<Vec<(f64, f64)>>,
+}
+
+/// Lanes of `v` interleaved from the single-plant slices `src(l)` (the same length).
+fn interleave<'a>(v: &mut Vec<Lane>, src: impl Fn(usize) -> &'a [f64]) {
+    let len = src(0).len();
+    v.clear();
+    v.extend((0..len).map(|i| Lane(std::array::from_fn(|l| src(l)[i]))));
+}
+
+impl Lockstep {
+    /// Empty buffers.
+    pub fn new() -> Self {
+        Lockstep::default()
+    }
+
+    /// Whether runs under `s` of `plants` go in lockstep: ETDRK4, one to [`LANES`]
+    /// plants of one to four modes, all with the same mode and pair counts. (The caller
+    /// also guarantees full-state feedback and the saturation stage.)
+    pub fn supports(s: &RunSettings, plants: &[&ReducedModel]) -> bool {
+        let Some(first) = plants.first() else {
+            return false;
+        };
+        matches!(s.integration, Integration::Etdrk4 { per_period } if per_period >= 1)
+            && plants.len() <= LANES
+            && (1..=4).contains(&first.modes())
+            && plants
+                .iter()
+                .all(|p| p.modes() == first.modes() && p.pairs() == first.pairs())
+    }
+
+    /// Runs the closed loops of `runs` under `s` ([`Lockstep::supports`] must hold) and
+    /// returns each candidate's metrics (loop radii left at 0 and `None`) and extremes, or
+    /// its error: the results of [`crate::sim::Simulator::run`] on each, bit for bit.
+    #[track_caller]
+    pub fn run(
+        &mut self,
+        runs: &mut [LockstepRun<'_>],
+        s: &RunSettings,
+    ) -> Vec<Result<(Metrics, RunExtremes)>> {
+        let plants: Vec<&ReducedModel> = runs.iter().map(|r| r.plant).collect();
+        assert!(Self::supports(s, &plants), "lockstep run not supported");
+        match plants[0].modes() {
+            1 => self.run_sized::<1, 4, 2>(runs, s),
+            2 => self.run_sized::<2, 6, 3>(runs, s),
+            3 => self.run_sized::<3, 8, 4>(runs, s),
+            4 => self.run_sized::<4, 10, 5>(runs, s),
+            n => unreachable!("lockstep run of {n} modes"),
+        }
+    }
+
+    /// Sizes the per-lane buffers for `p` pairs.
+    fn size(&mut self, p: usize) {
+        self.etd.resize_with(LANES, Etdrk4::default);
+        self.kernels.resize_with(LANES, Kernel::default);
+        self.envelopes.resize_with(LANES, Vec::new);
+        self.qs.resize_with(LANES, Vec::new);
+        self.cmds.resize_with(LANES, Command::default);
+        self.applied.resize_with(LANES, Applied::default);
+        self.held.resize_with(LANES, Vec::new);
+        for l in 0..LANES {
+            if self.cmds[l].u.len() != p {
+                self.cmds[l] = Command::zeros(p);
+            }
+            self.applied[l].tau = 0.0;
+            self.applied[l].u.clear();
+            self.applied[l].u.resize(p, 0.0);
+            self.held[l].clear();
+            self.held[l].resize(p, 0.0);
+            self.envelopes[l].clear();
+        }
+    }
+
+    /// Loads lane `l` from `plant` (the kernel, the ETDRK4 coefficients of the run's
+    /// step lengths, the quasi-static floor).
+    fn load(&mut self, l: usize, plant: &ReducedModel, s: &RunSettings) {
+        self.kernels[l].load(plant);
+        self.etd[l].load(plant, INTEGRALS);
+        prepare_exponential(&mut self.etd[l], s, s.max_step());
+        self.qs[l].clear();
+        self.qs[l].extend((0..plant.modes()).map(|k| {
+            let w = plant.omega[k];
+            let c = -plant.m_theta_q[k] / (plant.j0 * w * w);
+            (c * c, w * w)
+        }));
+    }
+
+    /// Interleaves the lanes' constants and coefficient sets; lane `l` takes those of
+    /// `src[l]` (a live lane: padding and failed lanes copy one).
+    fn interleave(&mut self, src: &[usize; LANES]) {
+        let k = &self.kernels;
+        let lk = &mut self.lanes;
+        lk.j0 = Lane(std::array::from_fn(|l| k[src[l]].j0));
+        lk.mm = Lane(std::array::from_fn(|l| k[src[l]].mm));
+        interleave(&mut lk.m, |l| &k[src[l]].m);
+        interleave(&mut lk.w2, |l| &k[src[l]].w2);
+        interleave(&mut lk.c, |l| &k[src[l]].c);
+        interleave(&mut lk.phi, |l| &k[src[l]].phi);
+        interleave(&mut lk.f_u, |l| &k[src[l]].f_u);
+        lk.f_tau = Lane::default();
+        let etd = &self.etd;
+        interleave(&mut self.av_free, |l| etd[src[l]].rates_linear(false));
+        interleave(&mut self.av_braked, |l| etd[src[l]].rates_linear(true));
+        let keys: Vec<(f64, bool)> = etd[src[0]].cached().collect();
+        self.sets.resize_with(keys.len(), LaneSet::default);
+        for (set, &(h, braked)) in self.sets.iter_mut().zip(&keys) {
+            let view = |l: usize| {
+                etd[src[l]]
+                    .coefficients(h, braked)
+                    .expect("every lane caches the run's step lengths")
+            };
+            let v0 = view(0);
+            (set.h, set.braked, set.e_rate, set.e2_rate) = (h, braked, v0.e_rate, v0.e2_rate);
+            interleave(&mut set.e, |l| view(l).e);
+            interleave(&mut set.e2, |l| view(l).e2);
+            interleave(&mut set.p, |l| view(l).p);
+            interleave(&mut set.f1, |l| view(l).f1);
+            interleave(&mut set.f2, |l| view(l).f2);
+            interleave(&mut set.f3, |l| view(l).f3);
+        }
+    }
+
+    /// The coefficient set of `(h, braked)` (as [`Etdrk4`] looks its sets up).
+    fn set(&self, h: f64, braked: bool) -> usize {
+        self.sets
+            .iter()
+            .position(|c| c.braked == braked && (c.h - h).abs() <= 1e-12 * h.abs())
+            .expect("coefficients of every step length of the run are prepared")
+    }
+
+    /// [`Lockstep::run`] for `N` modes (plant state `NS = 2N + 2`, half `NH = N + 1`).
+    fn run_sized<const N: usize, const NS: usize, const NH: usize>(
+        &mut self,
+        runs: &mut [LockstepRun<'_>],
+        s: &RunSettings,
+    ) -> Vec<Result<(Metrics, RunExtremes)>> {
+        let p = runs[0].plant.pairs();
+        let mut out: Vec<Option<Result<(Metrics, RunExtremes)>>> =
+            (0..runs.len()).map(|_| None).collect();
+        self.size(p);
+        // Set-up, as the single run: the plant's data, then the run settings.
+        for (l, r) in runs.iter_mut().enumerate() {
+            if let Err(e) = r.plant.validate().and_then(|()| s.substeps().map(|_| ())) {
+                out[l] = Some(Err(e));
+                continue;
+            }
+            if let Some(pr) = r.probes {
+                assert_eq!(pr.modes(), N, "strain probes of another plant");
+            }
+            self.load(l, r.plant, s);
+            r.controller.reset();
+        }
+        let alive = |out: &[Option<_>], l: usize| l < out.len() && out[l].is_none();
+        let Some(first) = (0..runs.len()).find(|&l| alive(&out, l)) else {
+            return out.into_iter().map(|r| r.expect("failed")).collect();
+        };
+        let mut src = [first; LANES];
+        for (l, sl) in src.iter_mut().enumerate() {
+            if alive(&out, l) {
+                *sl = l;
+            }
+        }
+        self.interleave(&src);
+        let mut live = [false; LANES];
+        for (l, v) in live.iter_mut().enumerate() {
+            *v = alive(&out, l);
+        }
+        // Initial states (dead lanes stay at rest) and trackers.
+        let mut x = [Lane::default(); NS];
+        let mut xi = [Lane::default(); INTEGRALS];
+        let mut xs = [[0.0; NS]; LANES];
+        let mut tr = [Tracker::default(); LANES];
+        let mut books = [Books::default(); LANES];
+        for l in (0..LANES).filter(|&l| live[l]) {
+            let xl = &mut xs[l];
+            xl[0] = s.trajectory.theta0;
+            for (k, &v) in s.initial_q.iter().take(N).enumerate() {
+                xl[1 + k] = v;
+            }
+            xl[N + 1] = s.initial_rate;
+            scatter(&mut x, xl, l);
+            tr[l] = Tracker::start(s, runs[l].plant, xl, runs[l].probes);
+        }
+        let te = s.trajectory.t_end;
+        let period = s.period();
+        let samples = s.samples();
+        let mut stage = Saturation {
+            max_torque: s.max_torque,
+            max_voltage: s.max_voltage,
+        };
+        let mut braked = false;
+        for k in 0..samples {
+            let t0 = k as f64 * period;
+            let t1 = ((k + 1) as f64 * period).min(s.duration);
+            if s.brake && !braked && t0 >= te - TIME_TOL * te {
+                self.lock(runs, &live, &mut x, &mut xs);
+                braked = true;
+            }
+            let reference = s.trajectory.at(t0);
+            for l in (0..LANES).filter(|&l| live[l]) {
+                let obs = observe(t0, reference, &xs[l], braked);
+                let cmd = &mut self.cmds[l];
+                runs[l].controller.command(&obs, cmd);
+                let applied = &mut self.applied[l];
+                let sat = stage.sample(cmd, braked, applied);
+                let held = &mut self.held[l];
+                books[l].sample(k, s, braked, sat, cmd, applied, held, &self.qs[l], t1 - t0);
+            }
+            let split = t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te;
+            let (ta, tb) = (t0, if split { te } else { t1 });
+            self.segment::<N, NS, NH>(
+                runs,
+                s,
+                &live,
+                braked,
+                (ta, tb),
+                &mut x,
+                &mut xi,
+                &mut xs,
+                &mut tr,
+            );
+            if split {
+                if s.brake {
+                    self.lock(runs, &live, &mut x, &mut xs);
+                    braked = true;
+                    for a in &mut self.applied {
+                        a.tau = 0.0;
+                    }
+                }
+                self.segment::<N, NS, NH>(
+                    runs,
+                    s,
+                    &live,
+                    braked,
+                    (te, t1),
+                    &mut x,
+                    &mut xi,
+                    &mut xs,
+                    &mut tr,
+                );
+            }
+            for l in 0..LANES {
+                if !live[l] {
+                    continue;
+                }
+                if let Err(e) = check_state(runs[l].plant, &self.kernels[l], &xs[l], t1) {
+                    out[l] = Some(Err(e));
+                    live[l] = false;
+                    // At rest with no input from here on (its values are no longer read).
+                    xs[l] = [0.0; NS];
+                    scatter(&mut x, &xs[l], l);
+                    self.lanes.f_tau.0[l] = 0.0;
+                    for f in &mut self.lanes.f_u {
+                        f.0[l] = 0.0;
+                    }
+                }
+            }
+        }
+        for l in (0..LANES).filter(|&l| live[l]) {
+            let xil: [f64; INTEGRALS] = std::array::from_fn(|i| xi[i].0[l]);
+            let tracked = runs[l].probes.is_some();
+            let r = finish(
+                s,
+                &books[l],
+                &tr[l],
+                &self.envelopes[l],
+                &xil,
+                xs[l][0],
+                tracked,
+            );
+            runs[l].controller.reset();
+            out[l] = Some(Ok(r));
+        }
+        out.into_iter()
+            .map(|r| r.expect("every lane finished or failed"))
+            .collect()
+    }
+
+    /// Locks the hub of every live lane ([`ReducedModel::lock_hub`]).
+    fn lock<const NS: usize>(
+        &self,
+        runs: &[LockstepRun<'_>],
+        live: &[bool; LANES],
+        x: &mut [Lane; NS],
+        xs: &mut [[f64; NS]; LANES],
+    ) {
+        for l in (0..LANES).filter(|&l| live[l]) {
+            runs[l].plant.lock_hub(&mut xs[l]);
+            scatter(x, &xs[l], l);
+        }
+    }
+
+    /// Integrates `[ta, tb]` in equal sub-steps (as the single run's segment) and raises
+    /// the extremes of the live lanes after each.
+    #[allow(clippy::too_many_arguments)]
+    fn segment<const N: usize, const NS: usize, const NH: usize>(
+        &mut self,
+        runs: &[LockstepRun<'_>],
+        s: &RunSettings,
+        live: &[bool; LANES],
+        braked: bool,
+        (ta, tb): (f64, f64),
+        x: &mut [Lane; NS],
+        xi: &mut [Lane; INTEGRALS],
+        xs: &mut [[f64; NS]; LANES],
+        tr: &mut [Tracker; LANES],
+    ) {
+        let Some((steps, h)) = s.segment_steps(ta, tb, s.max_step()) else {
+            return;
+        };
+        let te = s.trajectory.t_end;
+        let residual = ta >= te - TIME_TOL * te;
+        for l in (0..LANES).filter(|&l| live[l]) {
+            let a = &self.applied[l];
+            let kl = &mut self.kernels[l];
+            kl.hold(a.tau, &a.u, braked);
+            self.lanes.f_tau.0[l] = kl.f_tau;
+            for (f, &v) in self.lanes.f_u.iter_mut().zip(&kl.f_u) {
+                f.0[l] = v;
+            }
+        }
+        let set = &self.sets[self.set(h, braked)];
+        let av = if braked {
+            &self.av_braked
+        } else {
+            &self.av_free
+        };
+        for k in 0..steps {
+            let t = ta + k as f64 * h;
+            let stage = Stage {
+                kernel: &self.lanes,
+                trajectory: &s.trajectory,
+                braked,
+                residual,
+            };
+            step::<N, NS, NH>(&stage, set, av, t, h, x, xi);
+            let t1 = if k + 1 == steps { tb } else { t + h };
+            let angle = s.trajectory.angle(t1);
+            for l in (0..LANES).filter(|&l| live[l]) {
+                let xl = &mut xs[l];
+                for (v, xe) in xl.iter_mut().zip(x.iter()) {
+                    *v = xe.0[l];
+                }
+                let e = (angle - xl[0]).abs();
+                let w = self.kernels[l].tip(xl).abs();
+                let env = &mut self.envelopes[l];
+                tr[l].raise(e, w, xl, runs[l].probes, residual, t1, env);
+            }
+        }
+    }
+}
+
+/// Writes the single-lane state `xl` into lane `l` of `x`.
+fn scatter<const NS: usize>(x: &mut [Lane; NS], xl: &[f64; NS], l: usize) {
+    for (xe, &v) in x.iter_mut().zip(xl) {
+        xe.0[l] = v;
+    }
+}
+
+/// What the right-hand side of a step reads besides the state.
+struct Stage<'a> {
+    kernel: &'a LaneKernel,
+    trajectory: &'a Quintic,
+    braked: bool,
+    residual: bool,
+}
+
+/// The rates half of `N = f − A x` (θ'', q'' less the linear part) and the run
+/// integrands of every lane at the state `x`, `angle` = θ_d at the stage time: the
+/// single run's [`crate::sim::Etdrk4`] stage on [`super::system::LoopRhs`], operation by
+/// operation.
+#[inline(always)]
+fn stage_rates<const N: usize, const NS: usize, const NH: usize>(
+    st: &Stage<'_>,
+    av: &[Lane],
+    angle: f64,
+    x: &[Lane; NS],
+) -> ([Lane; NH], [Lane; INTEGRALS]) {
+    let kn = st.kernel;
+    let zero = Lane::splat(0.0);
+    let thd = x[N + 1];
+    let (mut qq, mut qqd, mut mf, mut ev, mut w) = (zero, zero, zero, zero, zero);
+    let th2 = if st.braked { zero } else { thd * thd };
+    let mut r = [zero; NH];
+    for k in 0..N {
+        let (qk, qdk, w2) = (x[1 + k], x[N + 2 + k], kn.w2[k]);
+        let fk = kn.f_u[k] + th2 * qk - kn.c[k] * qdk - w2 * qk;
+        r[1 + k] = fk;
+        mf += kn.m[k] * fk;
+        qq += qk * qk;
+        qqd += qk * qdk;
+        ev += qdk * qdk + w2 * qk * qk;
+        w += kn.phi[k] * qk;
+    }
+    if !st.braked {
+        let thdd = (kn.f_tau - Lane::splat(2.0) * thd * qqd - mf) / (kn.j0 + qq - kn.mm);
+        r[0] = thdd;
+        for k in 0..N {
+            r[1 + k] -= kn.m[k] * thdd;
+        }
+    }
+    let ev = Lane::splat(0.5) * ev;
+    let e = Lane::splat(angle) - x[0];
+    let integrands = [ev, if st.residual { ev } else { zero }, e * e, w * w];
+    // Less the linear part on the flexible columns (q, then q').
+    for j in 0..2 * N {
+        let xj = if j < N { x[1 + j] } else { x[2 + j] };
+        for i in 0..NH {
+            r[i] -= av[j * NH + i] * xj;
+        }
+    }
+    (r, integrands)
+}
+
+/// `e^{Z} x` of every lane from the stored flexible columns `m` and the closed-form θ,
+/// θ' columns (`rate`), as [`crate::sim::Etdrk4`]'s.
+#[inline(always)]
+fn exp_times<const N: usize, const NS: usize>(m: &[Lane], rate: f64, x: &[Lane; NS]) -> [Lane; NS] {
+    let mut acc = [Lane::splat(0.0); NS];
+    for j in 0..2 * N {
+        let xj = if j < N { x[1 + j] } else { x[2 + j] };
+        for i in 0..NS {
+            acc[i] += m[j * NS + i] * xj;
+        }
+    }
+    acc[0] += x[0] + Lane::splat(rate) * x[N + 1];
+    acc[N + 1] += x[N + 1];
+    acc
+}
+
+/// `y += M v` for a rates-column matrix `m` (column-major `NS × NH`).
+#[inline(always)]
+fn add_rates<const NS: usize, const NH: usize>(m: &[Lane], v: &[Lane; NH], y: &mut [Lane; NS]) {
+    for j in 0..NH {
+        for i in 0..NS {
+            y[i] += m[j * NS + i] * v[j];
+        }
+    }
+}
+
+/// One ETDRK4 step of length `h` from `t` of every lane (`x`, `xi` overwritten): the
+/// single-plant step of [`crate::sim::Etdrk4`], lane by lane.
+#[inline(always)]
+fn step<const N: usize, const NS: usize, const NH: usize>(
+    st: &Stage<'_>,
+    set: &LaneSet,
+    av: &[Lane],
+    t: f64,
+    h: f64,
+    x: &mut [Lane; NS],
+    xi: &mut [Lane; INTEGRALS],
+) {
+    let hh = 0.5 * h;
+    let (a0, a1, a2) = (
+        st.trajectory.angle(t),
+        st.trajectory.angle(t + hh),
+        st.trajectory.angle(t + h),
+    );
+    let (e, e2, p) = (
+        &set.e[..2 * N * NS],
+        &set.e2[..2 * N * NS],
+        &set.p[..NH * NS],
+    );
+    let (f1, f2, f3) = (&set.f1[..NH * NS], &set.f2[..NH * NS], &set.f3[..NH * NS]);
+    let av = &av[..2 * N * NH];
+    let u = *x;
+    // Stage u.
+    let (nu, iu) = stage_rates::<N, NS, NH>(st, av, a0, &u);
+    // Stage a = e^{Z/2} u + P N(u); b starts from e^{Z/2} u too.
+    let mut sb = exp_times::<N, NS>(e2, set.e2_rate, &u);
+    let mut sa = sb;
+    add_rates::<NS, NH>(p, &nu, &mut sa);
+    let (na, ia) = stage_rates::<N, NS, NH>(st, av, a1, &sa);
+    // Stage b = e^{Z/2} u + P N(a).
+    add_rates::<NS, NH>(p, &na, &mut sb);
+    let (nb, ib) = stage_rates::<N, NS, NH>(st, av, a1, &sb);
+    // Stage c = e^{Z/2} a + P (2 N(b) − N(u)).
+    let two = Lane::splat(2.0);
+    let d: [Lane; NH] = std::array::from_fn(|i| two * nb[i] - nu[i]);
+    let mut sc = exp_times::<N, NS>(e2, set.e2_rate, &sa);
+    add_rates::<NS, NH>(p, &d, &mut sc);
+    let (nc, ic) = stage_rates::<N, NS, NH>(st, av, a2, &sc);
+    // u⁺ = e^Z u + F1 N(u) + F2 (N(a) + N(b)) + F3 N(c).
+    let s2: [Lane; NH] = std::array::from_fn(|i| na[i] + nb[i]);
+    let mut y = exp_times::<N, NS>(e, set.e_rate, &u);
+    add_rates::<NS, NH>(f1, &nu, &mut y);
+    add_rates::<NS, NH>(f2, &s2, &mut y);
+    add_rates::<NS, NH>(f3, &nc, &mut y);
+    *x = y;
+    let h6 = Lane::splat(h / 6.0);
+    for i in 0..INTEGRALS {
+        xi[i] += h6 * (iu[i] + two * (ia[i] + ib[i]) + ic[i]);
+    }
+}
