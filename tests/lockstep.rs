@@ -10,8 +10,8 @@ use sfm_place::fe::ModalSolver;
 use sfm_place::model::{ControllerKind, Layout, Study};
 use sfm_place::sim::StrainProbes;
 use sfm_place::sim::{
-    build_controller, plant_and_modes, strain_probes, Lockstep, LockstepRun, Metrics, RunExtremes,
-    RunSettings, Simulator, LANES,
+    build_controller, evaluate_checked, evaluate_checked_many, plant_and_modes, strain_probes,
+    EvalWorkspace, Lockstep, LockstepRun, Metrics, RunExtremes, RunSettings, Simulator, LANES,
 };
 
 /// The plants and strain probes of `layouts` on `study`.
@@ -177,4 +177,35 @@ plant = 3
             same(g, &single(&study, kind, p, &p.0));
         }
     }
+}
+
+/// [`evaluate_checked_many`] against [`evaluate_checked`] one by one: metrics (loop radii
+/// included), validity and errors, bit for bit.
+fn many_equals_single(study: &Study, kind: ControllerKind, layouts: &[Layout]) {
+    let mut ws = EvalWorkspace::new();
+    let got = evaluate_checked_many(study, layouts, kind, &mut ws);
+    let mut ws1 = EvalWorkspace::new();
+    for (g, l) in got.iter().zip(layouts) {
+        let one = evaluate_checked(study, l, kind, &mut ws1);
+        assert_eq!(format!("{g:?}"), format!("{one:?}"), "{l:?}");
+    }
+}
+
+#[test]
+fn evaluate_checked_many_works() {
+    let mut ls = layouts();
+    // Overlapping pairs: the plant cannot be built, the row fails before its run.
+    ls[2] = Layout::new(vec![0.1, 0.11]);
+    for brake in [false, true] {
+        let mut study = Study::default();
+        study.simulation.brake = brake;
+        for kind in [ControllerKind::Composite, ControllerKind::SmcPzt] {
+            many_equals_single(&study, kind, &ls);
+            many_equals_single(&study, kind, &ls[..3]);
+        }
+    }
+    // Where the single path is not the plain run (RK4), each candidate goes alone.
+    let mut rk4 = Study::default();
+    rk4.simulation.integrator = sfm_place::model::IntegratorKind::Rk4;
+    many_equals_single(&rk4, ControllerKind::Smc, &ls[..2]);
 }

@@ -19,8 +19,8 @@ use crate::error::{Error, Result};
 use crate::fe::{ModalSolver, Modes};
 use crate::model::{Boundary, ControllerKind, FeedbackKind, Layout, Study};
 use crate::sim::{
-    Actuator, Drives, EstimationError, Metrics, MoveCheck, OutputFeedback, RunSettings, Saturation,
-    SensorBank, Simulator, StrainProbes, TimeHistory, Validity,
+    Actuator, Drives, EstimationError, Lockstep, LockstepRun, Metrics, MoveCheck, OutputFeedback,
+    RunSettings, Saturation, SensorBank, Simulator, StrainProbes, TimeHistory, Validity, LANES,
 };
 
 /// The fast design of the composite controller of `study` for the plant `plant` (on its
@@ -392,6 +392,100 @@ pub fn evaluate_checked(
     .map(|(run, v)| (run.metrics, v))
 }
 
+/// Candidates a lockstep closed-loop evaluation takes at once ([`evaluate_checked_many`]).
+pub const LOCKSTEP_LANES: usize = LANES;
+
+/// [`evaluate_checked`] of every layout of `layouts` (at most [`LOCKSTEP_LANES`]), in
+/// order: the results of evaluating them one after another with `ws`, bit for bit. With
+/// full-state feedback, ideal drives and the ETDRK4 integrator (the sweep default) the
+/// closed loops of the candidates whose plant and controller could be built run together
+/// in a [`Lockstep`] run, the loop radii and validity then per candidate as
+/// [`simulate_checked`] does; otherwise each is [`evaluate_checked`].
+pub fn evaluate_checked_many(
+    study: &Study,
+    layouts: &[Layout],
+    controller: ControllerKind,
+    ws: &mut EvalWorkspace,
+) -> Vec<Result<(Metrics, Validity)>> {
+    assert!(
+        layouts.len() <= LOCKSTEP_LANES,
+        "at most {LOCKSTEP_LANES} layouts"
+    );
+    let settings = RunSettings::from_study(study);
+    let ideal = |pairs: usize| {
+        let limits = Saturation {
+            max_torque: settings.max_torque,
+            max_voltage: settings.max_voltage,
+        };
+        Drives::new(limits, &study.drives, pairs).holds()
+    };
+    let plain = study.control.feedback == FeedbackKind::State
+        && layouts.len() > 1
+        && layouts.iter().all(|l| ideal(l.pairs()));
+    if !plain {
+        return layouts
+            .iter()
+            .map(|l| evaluate_checked(study, l, controller, ws))
+            .collect();
+    }
+    // Plants, strain probes and controllers, in order; a candidate that fails here has
+    // its error (as the single path, which fails before its run).
+    let mut out: Vec<Option<Result<(Metrics, Validity)>>> = Vec::with_capacity(layouts.len());
+    let mut ready = Vec::with_capacity(layouts.len());
+    for layout in layouts {
+        let built = plant_and_modes(study, layout, &mut ws.solver).and_then(|(plant, modes)| {
+            let probes = strain_probes(study, layout, &plant, &modes);
+            build_controller(controller, study, &plant).map(|c| (plant, probes, c))
+        });
+        match built {
+            Ok(b) => {
+                ready.push((out.len(), b));
+                out.push(None);
+            }
+            Err(e) => out.push(Some(Err(e))),
+        }
+    }
+    let plants: Vec<&ReducedModel> = ready.iter().map(|(_, (p, _, _))| p).collect();
+    if Lockstep::supports(&settings, &plants) {
+        let mut runs: Vec<LockstepRun<'_>> = ready
+            .iter_mut()
+            .map(|(_, (plant, probes, c))| LockstepRun {
+                plant,
+                controller: c.as_mut(),
+                probes: Some(probes),
+            })
+            .collect();
+        let results = ws.lockstep.run(&mut runs, &settings);
+        for ((i, (plant, _, c)), r) in ready.iter_mut().zip(results) {
+            out[*i] = Some(r.and_then(|(mut m, extremes)| {
+                let sim = &mut ws.sim;
+                m.loop_spectral_radius =
+                    sim.loop_spectral_radius(plant, c.as_mut(), &settings, false)?;
+                if settings.brake {
+                    m.loop_spectral_radius_after_stop =
+                        Some(sim.loop_spectral_radius(plant, c.as_mut(), &settings, true)?);
+                }
+                c.reset();
+                let v = Validity::assess(
+                    &m,
+                    &extremes,
+                    study.arm.beam.length,
+                    study.arm.beam.youngs_modulus,
+                    &study.limits,
+                );
+                Ok((m, v))
+            }));
+        }
+    } else {
+        for (i, _) in &ready {
+            out[*i] = Some(evaluate_checked(study, &layouts[*i], controller, ws));
+        }
+    }
+    out.into_iter()
+        .map(|r| r.expect("every candidate evaluated"))
+        .collect()
+}
+
 /// Reusable buffers of [`evaluate`] (modal solver and simulator). One per thread.
 #[derive(Debug, Clone, Default)]
 pub struct EvalWorkspace {
@@ -399,6 +493,8 @@ pub struct EvalWorkspace {
     pub solver: ModalSolver,
     /// The closed-loop simulator.
     pub sim: Simulator,
+    /// The lockstep simulator of [`evaluate_checked_many`].
+    pub lockstep: Lockstep,
 }
 
 impl EvalWorkspace {

@@ -79,7 +79,8 @@ lane_op!(Div, div, DivAssign, div_assign, /);
 pub struct LockstepRun<'a> {
     /// The plant.
     pub plant: &'a ReducedModel,
-    /// Its controller (reset before and after the run).
+    /// Its controller (reset before the run and left in its final state, as the single
+    /// run leaves it for its loop radius: reset it after that).
     pub controller: &'a mut dyn Controller,
     /// Strain probes of the plant, if strain is tracked.
     pub probes: Option<&'a StrainProbes>,
@@ -111,6 +112,13 @@ struct LaneKernel {
     w2: Vec<Lane>,
     c: Vec<Lane>,
     phi: Vec<Lane>,
+    /// `g_θ` (p).
+    gt: Vec<Lane>,
+    /// `g_q` row-major (n × p).
+    gq: Vec<Lane>,
+    /// Held torque and voltages of the period (scratch of [`Lockstep::segment`]).
+    tau: Lane,
+    u: Vec<Lane>,
     f_tau: Lane,
     f_u: Vec<Lane>,
 }
@@ -129,6 +137,10 @@ pub struct Lockstep {
     applied: Vec<Applied>,
     held: Vec<Vec<f64>>,
     qs: Vec<Vec<(f64, f64)>>,
+    /// The step in 256-bit vector instructions (AVX2, detected at run time).
+    avx2: bool,
+    /// Never use AVX2 (tests of the baseline path).
+    baseline_only: bool,
 }
 
 /// Lanes of `v` interleaved from the single-plant slices `src(l)` (the same length).
@@ -170,6 +182,10 @@ impl Lockstep {
     ) -> Vec<Result<(Metrics, RunExtremes)>> {
         let plants: Vec<&ReducedModel> = runs.iter().map(|r| r.plant).collect();
         assert!(Self::supports(s, &plants), "lockstep run not supported");
+        #[cfg(target_arch = "x86_64")]
+        {
+            self.avx2 = !self.baseline_only && is_x86_feature_detected!("avx2");
+        }
         match plants[0].modes() {
             1 => self.run_sized::<1, 4, 2>(runs, s),
             2 => self.run_sized::<2, 6, 3>(runs, s),
@@ -227,7 +243,11 @@ impl Lockstep {
         interleave(&mut lk.c, |l| &k[src[l]].c);
         interleave(&mut lk.phi, |l| &k[src[l]].phi);
         interleave(&mut lk.f_u, |l| &k[src[l]].f_u);
+        interleave(&mut lk.gt, |l| &k[src[l]].gt);
+        interleave(&mut lk.gq, |l| &k[src[l]].gq);
         lk.f_tau = Lane::default();
+        lk.u.clear();
+        lk.u.resize(lk.gt.len(), Lane::default());
         let etd = &self.etd;
         interleave(&mut self.av_free, |l| etd[src[l]].rates_linear(false));
         interleave(&mut self.av_braked, |l| etd[src[l]].rates_linear(true));
@@ -379,10 +399,6 @@ impl Lockstep {
                     // At rest with no input from here on (its values are no longer read).
                     xs[l] = [0.0; NS];
                     scatter(&mut x, &xs[l], l);
-                    self.lanes.f_tau.0[l] = 0.0;
-                    for f in &mut self.lanes.f_u {
-                        f.0[l] = 0.0;
-                    }
                 }
             }
         }
@@ -398,12 +414,37 @@ impl Lockstep {
                 xs[l][0],
                 tracked,
             );
-            runs[l].controller.reset();
             out[l] = Some(Ok(r));
         }
         out.into_iter()
             .map(|r| r.expect("every lane finished or failed"))
             .collect()
+    }
+
+    /// Folds the held inputs of the live lanes (failed lanes: none), as [`Kernel::hold`]:
+    /// `f_τ = τ + g_θ U`, `f_u = g_q U`, each dot product from −0.0 in pair order.
+    fn hold<const N: usize>(&mut self, live: &[bool; LANES]) {
+        let lk = &mut self.lanes;
+        let p = lk.gt.len();
+        for l in 0..LANES {
+            let a = &self.applied[l];
+            lk.tau.0[l] = if live[l] { a.tau } else { 0.0 };
+            for (u, &v) in lk.u.iter_mut().zip(&a.u) {
+                u.0[l] = if live[l] { v } else { 0.0 };
+            }
+        }
+        let u = &lk.u[..p];
+        let dot = |g: &[Lane]| {
+            let mut v = Lane::splat(-0.0);
+            for (&gj, &uj) in g[..p].iter().zip(u) {
+                v += gj * uj;
+            }
+            v
+        };
+        lk.f_tau = lk.tau + dot(&lk.gt);
+        for k in 0..N {
+            lk.f_u[k] = dot(&lk.gq[k * p..]);
+        }
     }
 
     /// Locks the hub of every live lane ([`ReducedModel::lock_hub`]).
@@ -440,15 +481,7 @@ impl Lockstep {
         };
         let te = s.trajectory.t_end;
         let residual = ta >= te - TIME_TOL * te;
-        for l in (0..LANES).filter(|&l| live[l]) {
-            let a = &self.applied[l];
-            let kl = &mut self.kernels[l];
-            kl.hold(a.tau, &a.u, braked);
-            self.lanes.f_tau.0[l] = kl.f_tau;
-            for (f, &v) in self.lanes.f_u.iter_mut().zip(&kl.f_u) {
-                f.0[l] = v;
-            }
-        }
+        self.hold::<N>(live);
         let set = &self.sets[self.set(h, braked)];
         let av = if braked {
             &self.av_braked
@@ -463,6 +496,14 @@ impl Lockstep {
                 braked,
                 residual,
             };
+            #[cfg(target_arch = "x86_64")]
+            if self.avx2 {
+                // SAFETY: the CPU has AVX2 (`is_x86_feature_detected!` in `run`).
+                unsafe { step_avx2::<N, NS, NH>(&stage, set, av, t, h, x, xi) };
+            } else {
+                step::<N, NS, NH>(&stage, set, av, t, h, x, xi);
+            }
+            #[cfg(not(target_arch = "x86_64"))]
             step::<N, NS, NH>(&stage, set, av, t, h, x, xi);
             let t1 = if k + 1 == steps { tb } else { t + h };
             let angle = s.trajectory.angle(t1);
@@ -621,4 +662,21 @@ fn step<const N: usize, const NS: usize, const NH: usize>(
     for i in 0..INTEGRALS {
         xi[i] += h6 * (iu[i] + two * (ia[i] + ib[i]) + ic[i]);
     }
+}
+
+/// [`step`] compiled with AVX2, four lanes a vector instruction instead of two: the same
+/// operations lane by lane (no fused multiply–add: Rust does not contract `a * b + c`),
+/// so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn step_avx2<const N: usize, const NS: usize, const NH: usize>(
+    st: &Stage<'_>,
+    set: &LaneSet,
+    av: &[Lane],
+    t: f64,
+    h: f64,
+    x: &mut [Lane; NS],
+    xi: &mut [Lane; INTEGRALS],
+) {
+    step::<N, NS, NH>(st, set, av, t, h, x, xi);
 }

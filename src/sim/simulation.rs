@@ -516,7 +516,22 @@ pub(super) fn finish(
 
 /// The blow-up tests on the state `x` of `plant` after a period ending at `t` (the tip
 /// from `kernel`: the same sum as [`ReducedModel::tip_deflection`]).
+#[inline]
 pub(super) fn check_state(plant: &ReducedModel, kernel: &Kernel, x: &[f64], t: f64) -> Result<()> {
+    let n = plant.modes();
+    // The passing case in one branch-free pass (the tests below, negated).
+    let ns = plant.state_len();
+    let finite = x[..ns].iter().fold(true, |ok, v| ok & v.is_finite());
+    if finite & !(kernel.tip(x).abs() > plant.tip_radius) & !(x[n + 1].abs() > 1e4) {
+        return Ok(());
+    }
+    check_failed(plant, kernel, x, t)
+}
+
+/// [`check_state`]'s error (`Ok` if none after all).
+#[cold]
+#[inline(never)]
+fn check_failed(plant: &ReducedModel, kernel: &Kernel, x: &[f64], t: f64) -> Result<()> {
     let n = plant.modes();
     if let Some(i) = x[..plant.state_len()].iter().position(|v| !v.is_finite()) {
         return Err(Error::SimulationDiverged {
