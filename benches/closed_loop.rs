@@ -15,7 +15,10 @@ use sfm_place::control::{fuzzy_gain, fuzzy_gain_exact};
 use sfm_place::fe::ModalSolver;
 use sfm_place::model::Layout;
 use sfm_place::model::{ControllerKind, IntegratorKind, Study};
-use sfm_place::sim::{build_controller, Lockstep, LockstepRun, RunSettings, Simulator};
+use sfm_place::sim::{
+    build_controller, evaluate_checked, evaluate_checked_many, Lockstep, LockstepRun, RunSettings,
+    Simulator,
+};
 use sfm_place::workflow::{evaluate, plant_model, simulate_model, EvalWorkspace};
 use std::hint::black_box;
 
@@ -146,6 +149,21 @@ fn lockstep(c: &mut Criterion) {
                 black_box(sim.loop_spectral_radius(p, c.as_mut(), &s, false).unwrap());
             }
         })
+    });
+    let layouts: Vec<Layout> = [(0.0, 0.1), (0.04, 0.255), (0.1, 0.3), (0.2, 0.35)]
+        .into_iter()
+        .map(|(a, b)| Layout::new(vec![a, b]))
+        .collect();
+    let mut ws = EvalWorkspace::new();
+    group.bench_function("evaluate_checked_x4", |b| {
+        b.iter(|| {
+            for l in &layouts {
+                black_box(evaluate_checked(&study, l, kind, &mut ws).unwrap());
+            }
+        })
+    });
+    group.bench_function("evaluate_checked_many_x4", |b| {
+        b.iter(|| black_box(evaluate_checked_many(&study, &layouts, kind, &mut ws)))
     });
     group.finish();
 }

@@ -135,7 +135,6 @@ pub struct Lockstep {
     envelopes: Vec<Vec<(f64, f64)>>,
     cmds: Vec<Command>,
     applied: Vec<Applied>,
-    held: Vec<Vec<f64>>,
     qs: Vec<Vec<(f64, f64)>>,
     /// The step in 256-bit vector instructions (AVX2, detected at run time).
     avx2: bool,
@@ -203,7 +202,6 @@ impl Lockstep {
         self.qs.resize_with(LANES, Vec::new);
         self.cmds.resize_with(LANES, Command::default);
         self.applied.resize_with(LANES, Applied::default);
-        self.held.resize_with(LANES, Vec::new);
         for l in 0..LANES {
             if self.cmds[l].u.len() != p {
                 self.cmds[l] = Command::zeros(p);
@@ -211,8 +209,6 @@ impl Lockstep {
             self.applied[l].tau = 0.0;
             self.applied[l].u.clear();
             self.applied[l].u.resize(p, 0.0);
-            self.held[l].clear();
-            self.held[l].resize(p, 0.0);
             self.envelopes[l].clear();
         }
     }
@@ -320,7 +316,7 @@ impl Lockstep {
         let mut xi = [Lane::default(); INTEGRALS];
         let mut xs = [[0.0; NS]; LANES];
         let mut tr = [Tracker::default(); LANES];
-        let mut books = [Books::default(); LANES];
+        let mut books = [Books::new(s); LANES];
         for l in (0..LANES).filter(|&l| live[l]) {
             let xl = &mut xs[l];
             xl[0] = s.trajectory.theta0;
@@ -353,8 +349,7 @@ impl Lockstep {
                 runs[l].controller.command(&obs, cmd);
                 let applied = &mut self.applied[l];
                 let sat = stage.sample(cmd, braked, applied);
-                let held = &mut self.held[l];
-                books[l].sample(k, s, braked, sat, cmd, applied, held, &self.qs[l], t1 - t0);
+                books[l].sample(k, s, braked, sat, cmd, applied, &self.qs[l], t1 - t0);
             }
             let split = t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te;
             let (ta, tb) = (t0, if split { te } else { t1 });

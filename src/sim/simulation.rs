@@ -386,6 +386,10 @@ impl Tracker {
 /// U² and of the quasi-static floor.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Books {
+    /// The control period (s).
+    period: f64,
+    /// Applied torques below this (N m) are no sign change for the chatter count.
+    quiet: f64,
     n_sat: usize,
     n_sat_tau: usize,
     n_sat_u: usize,
@@ -400,10 +404,18 @@ pub(super) struct Books {
 }
 
 impl Books {
-    /// Books sample `k` of length `dt`: the command `cmd`, its applied input `applied`
-    /// (`sat`: the actuator stage saturated it), copied into `held`; `quiet` the
-    /// torque below which a sign change is no chatter, `qs` the per-mode `(c_k², ω_k²)`
-    /// of the quasi-static floor.
+    /// Empty books of a run under `s`.
+    pub(super) fn new(s: &RunSettings) -> Self {
+        Books {
+            period: s.period(),
+            quiet: 1e-9 * s.max_torque,
+            ..Books::default()
+        }
+    }
+
+    /// Books sample `k` of length `dt`: the command `cmd` and its applied input `applied`
+    /// (`sat`: the actuator stage saturated it); `qs` the per-mode `(c_k², ω_k²)` of the
+    /// quasi-static floor.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub(super) fn sample(
@@ -414,12 +426,11 @@ impl Books {
         sat: bool,
         cmd: &Command,
         applied: &Applied,
-        held: &mut [f64],
         qs: &[(f64, f64)],
         dt: f64,
     ) {
         let tau = applied.tau;
-        let quiet = 1e-9 * s.max_torque;
+        let quiet = self.quiet;
         self.n_sat += sat as usize;
         self.n_sat_tau += (!braked && cmd.tau.abs() > s.max_torque) as usize;
         if k > 0 && self.prev_tau * tau < 0.0 && (self.prev_tau.abs() > quiet || tau.abs() > quiet)
@@ -428,12 +439,10 @@ impl Books {
         }
         self.prev_tau = tau;
         self.peak_tau = self.peak_tau.max(tau.abs());
-        // One pass over the pairs: the held copy (element-wise: a runtime-length
-        // copy_from_slice calls memmove), Σ U², peak |U|, a commanded |U_i| > U_max.
+        // One pass over the pairs: Σ U², peak |U|, a commanded |U_i| > U_max.
         let mut uu = 0.0;
         let mut sat_u = false;
-        for ((d, &ui), &c) in held.iter_mut().zip(&applied.u).zip(&cmd.u) {
-            *d = ui;
+        for (&ui, &c) in applied.u.iter().zip(&cmd.u) {
             uu += ui * ui;
             self.peak_u = self.peak_u.max(ui.abs());
             sat_u |= c.abs() > s.max_voltage;
@@ -443,7 +452,7 @@ impl Books {
         // Quasi-static floor: q̄ = c τ_s, c_k = −m_k/(J_0 ω_k²) (docs/model.md#quasi-static-deflection, U_s = 0).
         let ts = cmd.tau_s;
         let tsd = if k > 0 {
-            (ts - self.prev_tau_s) / s.period()
+            (ts - self.prev_tau_s) / self.period
         } else {
             0.0
         };
@@ -821,7 +830,7 @@ impl Simulator {
             h.start(plant.pairs(), n);
         }
         let mut tr = Tracker::start(s, plant, &self.x, self.probes.as_ref());
-        let mut books = Books::default();
+        let mut books = Books::new(s);
         let mut braked = false;
         for k in 0..samples {
             let t0 = k as f64 * period;
@@ -852,18 +861,13 @@ impl Simulator {
             let sat = actuator.sample(&self.cmd, braked, &mut self.applied);
             let tau = self.applied.tau;
             let (cmd, applied) = (&self.cmd, &self.applied);
-            books.sample(
-                k,
-                s,
-                braked,
-                sat,
-                cmd,
-                applied,
-                &mut self.u,
-                &self.qs,
-                t1 - t0,
-            );
+            books.sample(k, s, braked, sat, cmd, applied, &self.qs, t1 - t0);
             if let Some(h) = history.as_deref_mut() {
+                // The held copy for the records (element-wise: a runtime-length
+                // copy_from_slice calls memmove).
+                for (d, &v) in self.u.iter_mut().zip(&self.applied.u) {
+                    *d = v;
+                }
                 if k % h.every == 0 {
                     let x = &self.x[..ns];
                     record(h, plant, t0, reference.angle, x, &self.cmd, tau, &self.u);
