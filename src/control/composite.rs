@@ -29,6 +29,7 @@
 //! `[q; q']` with `q̄ = 0` (rigid columns dropped: the hub is locked).
 
 use super::controller::{Command, Controller, Observation};
+use super::lanes::LawValue;
 use super::smc::{slow_law_memory, SlidingMode};
 use super::{dlqr, lqr, zoh};
 use crate::dynamics::{ReducedModel, SlowFastSplit};
@@ -325,53 +326,110 @@ impl CompositeController {
     ) {
         let np = obs.plant_modes();
         let x = obs.state;
-        let q: &[f64; N] = x[1..1 + N].try_into().expect("plant modes");
-        let qd: &[f64; N] = x[np + 2..np + 2 + N].try_into().expect("plant modes");
-        let q_bar: &[f64; N] = self
-            .design
-            .q_bar_per_torque
-            .as_slice()
-            .try_into()
-            .expect("controller modes");
-        let mut z = [0.0; M];
-        for k in 0..N {
-            z[k] = if obs.braked {
-                q[k]
-            } else {
-                q[k] - q_bar[k] * tau_s
-            };
-            z[N + k] = qd[k];
-        }
-        let row_dot = |i: usize| {
-            let g: &[f64; M] = self.modal_rows[i * M..(i + 1) * M]
-                .try_into()
-                .expect("gain row");
-            let mut d = -0.0;
-            for j in 0..M {
-                d += g[j] * z[j];
-            }
-            d
-        };
-        if obs.braked {
-            for (i, ui) in out.u.iter_mut().enumerate() {
-                *ui = -row_dot(i + 1);
-            }
-            return;
-        }
-        let th = obs.theta() - obs.reference.angle;
-        let thd = obs.theta_rate() - obs.reference.rate;
-        let uf = |i: usize| {
-            let r = &self.rigid_rows[i];
-            -row_dot(i) - r[0] * th - r[1] * thd
-        };
-        out.tau_f = uf(0);
-        for (i, ui) in out.u.iter_mut().enumerate() {
-            *ui = uf(i + 1);
-        }
+        let q: [f64; N] = x[1..1 + N].try_into().expect("plant modes");
+        let qd: [f64; N] = x[np + 2..np + 2 + N].try_into().expect("plant modes");
+        let relative = (!obs.braked).then(|| {
+            (
+                obs.theta() - obs.reference.angle,
+                obs.theta_rate() - obs.reference.rate,
+            )
+        });
+        let q_bar = self.design.q_bar_per_torque.as_slice();
+        let (rows, rigid) = (&self.modal_rows, &self.rigid_rows);
+        fast_part::<f64, N, M>(q, qd, q_bar, rows, rigid, relative, tau_s, out);
+    }
+
+    /// The slow law, the quasi-static deflection per unit torque, the modal gain rows
+    /// (row-major, `2n` columns) and the rigid gain rows (for the lockstep law).
+    pub(crate) fn parts(&self) -> (&SlidingMode, &[f64], &[f64], &[[f64; 2]]) {
+        (
+            &self.slow,
+            self.design.q_bar_per_torque.as_slice(),
+            &self.modal_rows,
+            &self.rigid_rows,
+        )
     }
 }
 
-#[inline]
+/// What the fast part writes: `τ_f` and the voltages (a [`Command`], or the lanes'
+/// command of a lockstep run).
+pub(crate) trait FastOutput<T> {
+    /// Sets τ_f.
+    fn set_tau_f(&mut self, v: T);
+    /// Sets voltage `i`.
+    fn set_u(&mut self, i: usize, v: T);
+    /// The number of voltages.
+    fn pairs(&self) -> usize;
+}
+
+impl FastOutput<f64> for Command {
+    #[inline(always)]
+    fn set_tau_f(&mut self, v: f64) {
+        self.tau_f = v;
+    }
+    #[inline(always)]
+    fn set_u(&mut self, i: usize, v: f64) {
+        self.u[i] = v;
+    }
+    #[inline(always)]
+    fn pairs(&self) -> usize {
+        self.u.len()
+    }
+}
+
+/// The fast part of the composite law on `T` (`f64`, or lanes: the same operations lane
+/// by lane) for `N` controller modes (`M = 2N`): `z = [q − q̄ τ_s, q']` with the hub free
+/// (`relative` = the tracking errors `(θ − θ_d, θ' − θ_d')`), `u_f = −K_f z − K_r (θ̃, θ̃')`
+/// into τ_f and the voltages; with the hub locked (`relative` = `None`) `z = [q, q']` and
+/// the voltage rows only. Each dot product starts from −0.0 and adds in column order (as
+/// `Iterator::sum`).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fast_part<T: LawValue, const N: usize, const M: usize>(
+    q: [T; N],
+    qd: [T; N],
+    q_bar: &[T],
+    rows: &[T],
+    rigid: &[[T; 2]],
+    relative: Option<(T, T)>,
+    tau_s: T,
+    out: &mut impl FastOutput<T>,
+) {
+    let q_bar: &[T; N] = q_bar.try_into().expect("controller modes");
+    let mut z = [T::splat(0.0); M];
+    for k in 0..N {
+        z[k] = if relative.is_none() {
+            q[k]
+        } else {
+            q[k] - q_bar[k] * tau_s
+        };
+        z[N + k] = qd[k];
+    }
+    let row_dot = |i: usize| {
+        let g: &[T; M] = rows[i * M..(i + 1) * M].try_into().expect("gain row");
+        let mut d = T::splat(-0.0);
+        for j in 0..M {
+            d += g[j] * z[j];
+        }
+        d
+    };
+    let pairs = out.pairs();
+    let Some((th, thd)) = relative else {
+        for i in 0..pairs {
+            out.set_u(i, -row_dot(i + 1));
+        }
+        return;
+    };
+    let uf = |i: usize| {
+        let r = &rigid[i];
+        -row_dot(i) - r[0] * th - r[1] * thd
+    };
+    out.set_tau_f(uf(0));
+    for i in 0..pairs {
+        out.set_u(i, uf(i + 1));
+    }
+}
+
 fn dot(g: &[f64], z: &[f64]) -> f64 {
     g.iter().zip(z).map(|(g, z)| g * z).sum::<f64>()
 }
@@ -452,6 +510,13 @@ impl Controller for CompositeController {
             *ui = uf(g, r);
         }
         out.tau = o.tau_s + out.tau_f;
+    }
+    fn lane_terms(&self) -> Option<super::LaneTerms<'_>> {
+        let (slow, q_bar, rows, rigid) = self.parts();
+        Some(super::LaneTerms {
+            slow,
+            fast: Some((q_bar, rows, rigid)),
+        })
     }
     slow_law_memory!();
 }

@@ -103,6 +103,12 @@ pub trait Controller: Send {
     fn memory(&self, _out: &mut [f64]) {}
     /// Sets the memory states (and marks the memory as valid).
     fn set_memory(&mut self, _m: &[f64]) {}
+    /// The law's parameters for a lockstep run of several candidates
+    /// ([`super::LaneLaw`]); `None`: the lockstep run calls this controller itself.
+    /// Defaults to `None`.
+    fn lane_terms(&self) -> Option<super::LaneTerms<'_>> {
+        None
+    }
 }
 
 /// No control: τ = U = 0.

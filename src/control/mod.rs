@@ -17,6 +17,8 @@ mod drive_lag;
 mod estimator;
 mod fuzzy;
 mod gramian;
+mod lane_law;
+mod lanes;
 mod lqr;
 mod output;
 mod pzt;
@@ -38,6 +40,8 @@ pub use fuzzy::{
 pub use gramian::{
     controllability_gramian, hac_liu_index, solve_lyapunov, solve_stein, ModalGramian,
 };
+pub use lane_law::{lane_terms, LaneCommand, LaneLaw, LaneTerms};
+pub use lanes::{Lane, LawValue, LANES};
 pub use lqr::{dlqr, lqr, LqrGain};
 pub use output::{OutputModel, SensorKind};
 pub use pzt::{PztRateFeedback, SmcPztController};

@@ -10,7 +10,7 @@
 //! (with `sgn(0) = 0`). Since `U_s = 0`, the `− g_θ U_s` term vanishes.
 
 use super::controller::{Command, Controller, Observation};
-use super::fuzzy::fuzzy_gain;
+use super::lanes::LawValue;
 use super::Reference;
 use crate::model::SmcSettings;
 
@@ -100,28 +100,50 @@ impl SlidingMode {
     /// One sample: the law for reference `r` and hub angle/rate `theta`, `theta_rate`.
     #[inline]
     pub fn update(&mut self, r: &Reference, theta: f64, theta_rate: f64) -> SlowOutput {
-        let c = &self.settings;
-        let e = r.angle - theta;
-        let ed = r.rate - theta_rate;
-        let s = ed + c.lambda * e;
-        let sd = match self.s_prev {
-            Some(p) => (s - p) / self.period,
-            None => 0.0,
-        };
+        let (s, psi, tau_s) = slow_law(
+            &self.settings,
+            self.j0,
+            self.period,
+            r,
+            theta,
+            theta_rate,
+            self.s_prev,
+        );
         self.s_prev = Some(s);
-        let psi = c.k3 * fuzzy_gain(c.k1 * s, c.k2 * sd);
-        let switching = if c.boundary_layer > 0.0 {
-            (s / c.boundary_layer).clamp(-1.0, 1.0)
-        } else if s > 0.0 {
-            1.0
-        } else if s < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
-        let tau_s = self.j0 * (r.accel + c.lambda * ed + psi * switching + c.delta * s);
         SlowOutput { s, psi, tau_s }
     }
+
+    /// The rigid inertia J_0 (kg m²) and the control period (s) of the law.
+    pub(crate) fn inertia_and_period(&self) -> (f64, f64) {
+        (self.j0, self.period)
+    }
+}
+
+/// The slow law's arithmetic on `T` (`f64`, or lanes: the same operations lane by lane):
+/// `(s, ψ, τ_s)` of one sample for the reference `r`, the hub angle and rate, and the
+/// previous s (`None` at the first sample: s' = 0).
+#[inline(always)]
+pub(crate) fn slow_law<T: LawValue>(
+    c: &SmcSettings,
+    j0: T,
+    period: f64,
+    r: &Reference,
+    theta: T,
+    theta_rate: T,
+    s_prev: Option<T>,
+) -> (T, T, T) {
+    let k = T::splat;
+    let e = k(r.angle) - theta;
+    let ed = k(r.rate) - theta_rate;
+    let s = ed + k(c.lambda) * e;
+    let sd = match s_prev {
+        Some(p) => (s - p) / k(period),
+        None => k(0.0),
+    };
+    let psi = k(c.k3) * T::fuzzy(k(c.k1) * s, k(c.k2) * sd);
+    let switching = T::switching(s, c.boundary_layer);
+    let tau_s = j0 * (k(r.accel) + k(c.lambda) * ed + psi * switching + k(c.delta) * s);
+    (s, psi, tau_s)
 }
 
 /// `smc`: the slow controller alone (τ = τ_s, U = 0); no torque once the hub is locked.
@@ -140,6 +162,12 @@ impl Controller for SmcController {
         if !obs.braked {
             self.slow.command(obs, out);
         }
+    }
+    fn lane_terms(&self) -> Option<super::LaneTerms<'_>> {
+        Some(super::LaneTerms {
+            slow: &self.slow,
+            fast: None,
+        })
     }
     slow_law_memory!();
 }

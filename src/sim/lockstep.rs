@@ -28,52 +28,12 @@ use super::simulation::{
 };
 use super::system::{Kernel, INTEGRALS};
 use super::validity::{RunExtremes, StrainProbes};
-use crate::control::{Command, Controller, Quintic};
+use crate::control::{lane_terms, Command, Controller, Lane, LaneCommand, LaneLaw, Quintic};
 use crate::dynamics::ReducedModel;
 use crate::error::Result;
 
 /// Candidates advanced together by [`Lockstep::run`].
-pub const LANES: usize = 4;
-
-/// One value per lane, with the arithmetic of `f64` lane by lane (so that an expression
-/// on lanes performs, in every lane, the operations the same expression performs on
-/// `f64`; the compiler maps each to a vector instruction).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct Lane([f64; LANES]);
-
-impl Lane {
-    /// The value `v` in every lane.
-    #[inline(always)]
-    fn splat(v: f64) -> Self {
-        Lane([v; LANES])
-    }
-}
-
-macro_rules! lane_op {
-    ($tr:ident, $f:ident, $atr:ident, $af:ident, $op:tt) => {
-        impl std::ops::$tr for Lane {
-            type Output = Lane;
-            #[inline(always)]
-            fn $f(self, o: Lane) -> Lane {
-                let mut r = [0.0; LANES];
-                for l in 0..LANES {
-                    r[l] = self.0[l] $op o.0[l];
-                }
-                Lane(r)
-            }
-        }
-        impl std::ops::$atr for Lane {
-            #[inline(always)]
-            fn $af(&mut self, o: Lane) {
-                *self = *self $op o;
-            }
-        }
-    };
-}
-lane_op!(Add, add, AddAssign, add_assign, +);
-lane_op!(Sub, sub, SubAssign, sub_assign, -);
-lane_op!(Mul, mul, MulAssign, mul_assign, *);
-lane_op!(Div, div, DivAssign, div_assign, /);
+pub use crate::control::LANES;
 
 /// One candidate of a lockstep run.
 pub struct LockstepRun<'a> {
@@ -136,6 +96,8 @@ pub struct Lockstep {
     cmds: Vec<Command>,
     applied: Vec<Applied>,
     qs: Vec<Vec<(f64, f64)>>,
+    /// The lanes' command of a [`LaneLaw`].
+    lane_cmd: LaneCommand,
     /// The step in 256-bit vector instructions (AVX2, detected at run time).
     avx2: bool,
     /// Never use AVX2 (tests of the baseline path).
@@ -307,6 +269,14 @@ impl Lockstep {
             }
         }
         self.interleave(&src);
+        // The laws on lanes where every controller hands its terms over.
+        let mut law =
+            lane_terms(runs.iter().map(|r| &*r.controller)).and_then(|t| LaneLaw::new(&t));
+        if let Some(law) = &mut law {
+            law.reset();
+            self.lane_cmd.u.clear();
+            self.lane_cmd.u.resize(p, Lane::default());
+        }
         let mut live = [false; LANES];
         for (l, v) in live.iter_mut().enumerate() {
             *v = alive(&out, l);
@@ -343,10 +313,24 @@ impl Lockstep {
                 braked = true;
             }
             let reference = s.trajectory.at(t0);
+            if let Some(law) = &mut law {
+                let lc = &mut self.lane_cmd;
+                law.command::<N, NS>(&reference, &x, braked, lc);
+                for l in (0..LANES).filter(|&l| live[l]) {
+                    let c = &mut self.cmds[l];
+                    (c.tau, c.tau_s, c.tau_f) = (lc.tau.0[l], lc.tau_s.0[l], lc.tau_f.0[l]);
+                    (c.s, c.psi) = (lc.s.0[l], lc.psi.0[l]);
+                    for (ci, ui) in c.u.iter_mut().zip(&lc.u) {
+                        *ci = ui.0[l];
+                    }
+                }
+            }
             for l in (0..LANES).filter(|&l| live[l]) {
-                let obs = observe(t0, reference, &xs[l], braked);
                 let cmd = &mut self.cmds[l];
-                runs[l].controller.command(&obs, cmd);
+                if law.is_none() {
+                    let obs = observe(t0, reference, &xs[l], braked);
+                    runs[l].controller.command(&obs, cmd);
+                }
                 let applied = &mut self.applied[l];
                 let sat = stage.sample(cmd, braked, applied);
                 books[l].sample(k, s, braked, sat, cmd, applied, &self.qs[l], t1 - t0);
@@ -394,6 +378,9 @@ impl Lockstep {
                     // At rest with no input from here on (its values are no longer read).
                     xs[l] = [0.0; NS];
                     scatter(&mut x, &xs[l], l);
+                    if let Some(law) = &mut law {
+                        law.forget(l);
+                    }
                 }
             }
         }
@@ -409,6 +396,10 @@ impl Lockstep {
                 xs[l][0],
                 tracked,
             );
+            // The controller's memory as the single run leaves it.
+            if let Some(m) = law.as_ref().and_then(|law| law.memory(l)) {
+                runs[l].controller.set_memory(&[m]);
+            }
             out[l] = Some(Ok(r));
         }
         out.into_iter()
