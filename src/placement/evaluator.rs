@@ -4,6 +4,11 @@
 //! such as `max_freq`, `controllability`, `j_vib`, `j_res`) and fills one row per layout.
 //! It may also sample mode shapes at fixed points so the sweep can check mode identity
 //! between neighbouring candidates with the modal assurance criterion (MAC).
+//!
+//! An evaluator that computes several candidates faster together (the closed-loop runs of
+//! [`crate::placement::CriteriaEvaluator`], [`crate::sim::LOCKSTEP_LANES`] at once) says so
+//! with [`Evaluator::lanes`] and takes them through [`Evaluator::evaluate_many`]; its results
+//! are those of the candidates evaluated one after another.
 
 use crate::error::Result;
 use crate::model::Layout;
@@ -70,6 +75,59 @@ pub trait Evaluator: Sync {
         values: &mut [f64],
         shapes: &mut [f64],
     ) -> Result<()>;
+
+    /// How many candidates [`Evaluator::evaluate_many`] takes at once to advantage (the
+    /// sweep driver hands it groups of up to this many consecutive candidates). Defaults
+    /// to 1.
+    fn lanes(&self) -> usize {
+        1
+    }
+
+    /// Evaluates the `n = layouts.len()` candidates of `layouts` (n ≥ 1): candidate i's
+    /// values go to `values[i·c .. (i+1)·c]` (`c` = number of columns, `values.len() = n·c`),
+    /// its shapes, when `shapes` is not empty, to `shapes[i·s .. (i+1)·s]`
+    /// (`s = shape_modes · shape_points`, `shapes.len() = n·s`), and `out[i]` is `Ok` with
+    /// the row's [`Evaluator::note`] or the candidate's `Err` (`out.len() = n`).
+    ///
+    /// Contract: every value, shape, note and error equals what [`Evaluator::evaluate`] then
+    /// [`Evaluator::note`] give for the candidates one after another with `ws` (warm starts
+    /// included), and `ws` is left as that sequence leaves it. Defaults to exactly that
+    /// sequence.
+    #[track_caller]
+    fn evaluate_many(
+        &self,
+        ws: &mut Self::Workspace,
+        layouts: &[Layout],
+        values: &mut [f64],
+        shapes: &mut [f64],
+        out: &mut [Result<Option<String>>],
+    ) {
+        let (cols, len) = lane_strides(layouts.len(), values, shapes, out);
+        for (i, layout) in layouts.iter().enumerate() {
+            let vals = &mut values[i * cols..(i + 1) * cols];
+            let shape = &mut shapes[i * len..(i + 1) * len];
+            out[i] = self
+                .evaluate(ws, layout, vals, shape)
+                .map(|()| self.note(ws));
+        }
+    }
+}
+
+/// The per-candidate strides `(columns, shape length)` of the buffers of
+/// [`Evaluator::evaluate_many`] for `n` candidates; panics (a bug) when the buffers do not
+/// split into `n` equal parts or `n` is 0.
+#[track_caller]
+pub(crate) fn lane_strides<T>(
+    n: usize,
+    values: &[f64],
+    shapes: &[f64],
+    out: &[T],
+) -> (usize, usize) {
+    assert!(n > 0, "evaluate_many of no candidate");
+    assert_eq!(out.len(), n, "one result per candidate");
+    assert_eq!(values.len() % n, 0, "values do not split into candidates");
+    assert_eq!(shapes.len() % n, 0, "shapes do not split into candidates");
+    (values.len() / n, shapes.len() / n)
 }
 
 /// Which extreme of a column is best.

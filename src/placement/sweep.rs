@@ -19,6 +19,13 @@
 //! complete, so what the sink receives is the same for any thread count, and a run
 //! stopped between chunks (cancel flag) has handed over every finished row.
 //!
+//! An evaluator with [`Evaluator::lanes`] > 1 (closed-loop criteria, run several at once)
+//! gets a block's own candidates in groups of up to that many consecutive ranks through
+//! [`Evaluator::evaluate_many`]; a group ends before each chain restart, and the silent
+//! chain members and predecessors stay single evaluations at their places in the order.
+//! Since `evaluate_many` equals evaluating its candidates one after another, the rows are
+//! those of one-by-one evaluation, bit for bit.
+//!
 //! A row is the evaluator's columns, then (with [`SweepSpec::with_mac`]) one `mac_fk` per
 //! sampled mode: the modal assurance criterion
 //! `MAC(φ, ψ) = (φᵀψ)² / ((φᵀφ)(ψᵀψ))` of mode k with the neighbouring candidate one grid
@@ -371,24 +378,59 @@ struct Worker<W> {
     scratch: Vec<f64>,
     prev_shape: Vec<f64>,
     shape: Vec<f64>,
+    group: Group,
+}
+
+/// The pending group of consecutive candidates of a block, evaluated together by
+/// [`Evaluator::evaluate_many`] (up to [`Evaluator::lanes`] of them).
+struct Group {
+    /// Members pending.
+    len: usize,
+    layouts: Vec<Layout>,
+    /// Each member's values (`n_eval` apiece) and shapes (`shape_len` apiece).
+    values: Vec<f64>,
+    shapes: Vec<f64>,
+    out: Vec<Result<Option<String>>>,
+    /// Each member's row in the block.
+    rows: Vec<usize>,
+    /// Member 0: whether the MAC of its row has a valid predecessor in `prev_shape`
+    /// (the one-by-one path's `prev_ok` before it); member j > 0: whether member j − 1 is
+    /// its grid neighbour.
+    linked: Vec<bool>,
 }
 
 impl<W> Worker<W> {
     fn new<E: Evaluator<Workspace = W>>(e: &E, pairs: usize, shape_len: usize) -> Self {
+        let n_eval = e.columns().len();
+        let lanes = e.lanes().max(1);
         Worker {
             ws: e.workspace(),
             idx: vec![0; pairs],
             starts: vec![0.0; pairs],
             layout: Layout::new(vec![0.0; pairs]),
-            scratch: vec![0.0; e.columns().len()],
+            scratch: vec![0.0; n_eval],
             prev_shape: vec![0.0; shape_len],
             shape: vec![0.0; shape_len],
+            group: Group {
+                len: 0,
+                layouts: (0..lanes).map(|_| Layout::new(vec![0.0; pairs])).collect(),
+                values: vec![0.0; lanes * n_eval],
+                shapes: vec![0.0; lanes * shape_len],
+                out: (0..lanes).map(|_| Ok(None)).collect(),
+                rows: vec![0; lanes],
+                linked: vec![false; lanes],
+            },
         }
     }
 
     /// Evaluates the candidates of ranks `first ..` into `values` (rows of
     /// `n_eval + modes` values) and `status` (one per candidate). For a warm-starting
     /// evaluator, from the start of `first`'s chain (module docs).
+    ///
+    /// The block's own candidates go to the evaluator in groups of up to
+    /// [`Evaluator::lanes`] consecutive ranks ([`Evaluator::evaluate_many`]); a group is
+    /// cut before every restart and predecessor evaluation, so the evaluator's workspace
+    /// sees the same sequence of calls as when each candidate is evaluated alone.
     #[allow(clippy::too_many_arguments)]
     fn run_block<E: Evaluator<Workspace = W>>(
         &mut self,
@@ -405,6 +447,7 @@ impl<W> Worker<W> {
         let modes = n_cols - n_eval;
         let last = grid.pairs() - 1;
         let chained = e.warm_starts();
+        let lanes = self.group.layouts.len();
         let begin = if chained {
             first - first % CHAIN as u64
         } else {
@@ -415,50 +458,118 @@ impl<W> Worker<W> {
         let mut prev_ok = false;
         for i in 0..silent + n {
             let rank = begin + i as u64;
+            // Whether the previous candidate is the neighbour: only the last index moved by 1.
+            let mut adjacent = false;
             if i > 0 {
                 let was = self.idx[last];
                 grid.advance(&mut self.idx);
-                // The previous candidate is the neighbour iff only the last index moved by 1.
-                prev_ok &= self.idx[last] == was + 1;
+                adjacent = self.idx[last] == was + 1;
             }
-            if chained && rank % CHAIN as u64 == 0 {
+            let restart = chained && rank % CHAIN as u64 == 0;
+            if self.group.len == lanes || (self.group.len > 0 && restart) {
+                prev_ok = self.flush(e, n_eval, points, values, status);
+            }
+            prev_ok &= adjacent;
+            if restart {
                 e.restart(&mut self.ws);
                 prev_ok = self.predecessor(e, grid, rank, modes > 0, true);
             } else if i == 0 {
                 prev_ok = modes > 0 && self.predecessor(e, grid, rank, true, false);
             }
             grid.starts(&self.idx, &mut self.starts);
-            self.layout.set_starts(&self.starts);
-            let shapes: &mut [f64] = if modes > 0 { &mut self.shape } else { &mut [] };
             if i < silent {
                 // Earlier member of the chain: its row belongs to another block.
+                self.layout.set_starts(&self.starts);
+                let shapes: &mut [f64] = if modes > 0 { &mut self.shape } else { &mut [] };
                 prev_ok = e
                     .evaluate(&mut self.ws, &self.layout, &mut self.scratch, shapes)
                     .is_ok();
                 std::mem::swap(&mut self.shape, &mut self.prev_shape);
                 continue;
             }
-            let r = i - silent;
+            let g = &mut self.group;
+            let j = g.len;
+            g.layouts[j].set_starts(&self.starts);
+            g.rows[j] = i - silent;
+            g.linked[j] = if j == 0 { prev_ok } else { adjacent };
+            g.len += 1;
+        }
+        if self.group.len > 0 {
+            self.flush(e, n_eval, points, values, status);
+        }
+    }
+
+    /// Evaluates the pending group and writes its rows (values, MAC against the previous
+    /// candidate, status); returns whether its last member succeeded, its shapes now in
+    /// `prev_shape` (the next candidate's `prev_ok` before the neighbour test).
+    fn flush<E: Evaluator<Workspace = W>>(
+        &mut self,
+        e: &E,
+        n_eval: usize,
+        points: usize,
+        values: &mut [f64],
+        status: &mut [Option<String>],
+    ) -> bool {
+        let g = &mut self.group;
+        let n = std::mem::take(&mut g.len);
+        let n_cols = values.len() / status.len();
+        let len = self.prev_shape.len();
+        let with_shapes = n_cols > n_eval;
+        let shapes: &mut [f64] = if with_shapes {
+            &mut g.shapes[..n * len]
+        } else {
+            &mut []
+        };
+        // The rows' current values go in, as when a row is evaluated in place.
+        for (j, &r) in g.rows[..n].iter().enumerate() {
+            g.values[j * n_eval..(j + 1) * n_eval]
+                .copy_from_slice(&values[r * n_cols..r * n_cols + n_eval]);
+        }
+        e.evaluate_many(
+            &mut self.ws,
+            &g.layouts[..n],
+            &mut g.values[..n * n_eval],
+            shapes,
+            &mut g.out[..n],
+        );
+        let mut ok = false;
+        for j in 0..n {
+            let r = g.rows[j];
             let row = &mut values[r * n_cols..(r + 1) * n_cols];
-            let (vals, macs) = row.split_at_mut(n_eval);
-            match e.evaluate(&mut self.ws, &self.layout, vals, shapes) {
-                Ok(()) => {
-                    status[r] = e.note(&mut self.ws);
+            let linked = g.linked[j] && (j == 0 || ok);
+            match std::mem::replace(&mut g.out[j], Ok(None)) {
+                Ok(note) => {
+                    status[r] = note;
+                    let (vals, macs) = row.split_at_mut(n_eval);
+                    vals.copy_from_slice(&g.values[j * n_eval..(j + 1) * n_eval]);
+                    let cur = &g.shapes[j * len..(j + 1) * len];
+                    let old = if j == 0 {
+                        &self.prev_shape[..]
+                    } else {
+                        &g.shapes[(j - 1) * len..j * len]
+                    };
                     for (k, m) in macs.iter_mut().enumerate() {
-                        let cur = &self.shape[k * points..(k + 1) * points];
-                        let old = &self.prev_shape[k * points..(k + 1) * points];
-                        *m = if prev_ok { mac(cur, old) } else { f64::NAN };
+                        let span = k * points..(k + 1) * points;
+                        *m = if linked {
+                            mac(&cur[span.clone()], &old[span])
+                        } else {
+                            f64::NAN
+                        };
                     }
-                    std::mem::swap(&mut self.shape, &mut self.prev_shape);
-                    prev_ok = true;
+                    ok = true;
                 }
                 Err(err) => {
                     row.fill(f64::NAN);
                     status[r] = Some(err.to_string());
-                    prev_ok = false;
+                    ok = false;
                 }
             }
         }
+        if ok && with_shapes {
+            self.prev_shape
+                .copy_from_slice(&g.shapes[(n - 1) * len..n * len]);
+        }
+        ok
     }
 
     /// Evaluates the candidate of rank `rank − 1` (the current indices are those of

@@ -392,6 +392,23 @@ pub fn evaluate_checked(
     .map(|(run, v)| (run.metrics, v))
 }
 
+/// Candidates a lockstep closed-loop evaluation takes at once.
+pub const LOCKSTEP_LANES: usize = 4;
+
+/// [`evaluate_checked`] of every layout of `layouts` (at most [`LOCKSTEP_LANES`]), in order;
+/// results as if evaluated one after another with `ws`.
+pub fn evaluate_checked_many(
+    study: &Study,
+    layouts: &[Layout],
+    controller: ControllerKind,
+    ws: &mut EvalWorkspace,
+) -> Vec<Result<(Metrics, Validity)>> {
+    layouts
+        .iter()
+        .map(|l| evaluate_checked(study, l, controller, ws))
+        .collect()
+}
+
 /// Reusable buffers of [`evaluate`] (modal solver and simulator). One per thread.
 #[derive(Debug, Clone, Default)]
 pub struct EvalWorkspace {

@@ -37,9 +37,9 @@ pub use actuator_stage::{observe, Actuator, Applied, Drives, Saturation};
 pub use design_check::{design_check, loop_radius, DesignCheck};
 pub use evaluation::{
     assess_run, build_controller, closed_loop, closed_loop_with, composite_design, evaluate,
-    evaluate_checked, layout_index, move_check, plant_and_modes, plant_model, simulate_checked,
-    simulate_model, strain_probes, EvalWorkspace, LoopRun, ObserverRun, STRAIN_BEAM_POINTS,
-    STRAIN_PATCH_POINTS,
+    evaluate_checked, evaluate_checked_many, layout_index, move_check, plant_and_modes,
+    plant_model, simulate_checked, simulate_model, strain_probes, EvalWorkspace, LoopRun,
+    ObserverRun, LOCKSTEP_LANES, STRAIN_BEAM_POINTS, STRAIN_PATCH_POINTS,
 };
 pub use exponential::Etdrk4;
 pub use health::{check_loop, MARGINAL_RADIUS_TOL};

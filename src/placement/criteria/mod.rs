@@ -27,12 +27,14 @@
 //! [`CriteriaEvaluator`] is the sweep's [`Evaluator`]; [`CriteriaEvaluator::value`] is the
 //! optimisers' objective.
 
-use super::evaluator::{Evaluator, Sense};
+use super::evaluator::{lane_strides, Evaluator, Sense};
 use super::frequency::{FrequencyEvaluator, FrequencySolver};
 use crate::error::{Error, Param, Result};
 use crate::fe::ModalSolver;
 use crate::model::{ControllerKind, Layout, Study};
-use crate::sim::{evaluate_checked, EvalWorkspace, Metrics, Validity};
+use crate::sim::{
+    evaluate_checked, evaluate_checked_many, EvalWorkspace, Metrics, Validity, LOCKSTEP_LANES,
+};
 
 /// What a criterion needs computed.
 #[derive(Debug, Clone, Copy)]
@@ -308,9 +310,86 @@ impl CriteriaEvaluator {
         ws: &mut EvalWorkspace,
         layout: &Layout,
     ) -> Result<(Metrics, Validity)> {
-        let (m, v) = evaluate_checked(&self.study, layout, self.controller, ws)?;
-        check_loop(&m)?;
-        Ok((m, v))
+        evaluate_checked(&self.study, layout, self.controller, ws).and_then(loop_checked)
+    }
+
+    /// [`CriteriaEvaluator::checked_metrics`] of every layout of `layouts` (at most
+    /// [`LOCKSTEP_LANES`]) through one [`evaluate_checked_many`], in order: the results of
+    /// the runs one after another with `ws`.
+    pub fn checked_metrics_many(
+        &self,
+        ws: &mut EvalWorkspace,
+        layouts: &[Layout],
+    ) -> Vec<Result<(Metrics, Validity)>> {
+        evaluate_checked_many(&self.study, layouts, self.controller, ws)
+            .into_iter()
+            .map(|r| r.and_then(loop_checked))
+            .collect()
+    }
+
+    /// The part of a row before its closed-loop run: the frequency columns (and `shapes`)
+    /// and the Gramian column, with `solver` (the frequencies' warm start).
+    fn evaluate_open_loop(
+        &self,
+        solver: &mut ModalSolver,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        let nf = self.freq.column_count();
+        self.freq
+            .evaluate(solver, layout, &mut values[..nf], shapes)?;
+        let mut col = nf;
+        for crit in &self.criteria {
+            match crit.descriptor().kind {
+                Kind::Frequencies => continue,
+                Kind::Gramian => values[col] = self.controllability(solver, layout)?,
+                Kind::ClosedLoop(_) => {}
+            }
+            col += 1;
+        }
+        Ok(())
+    }
+
+    /// Fills the closed-loop columns and the radii of a row (a closed-loop criterion is
+    /// requested) from its checked run and returns the row's note: a failed run leaves
+    /// those columns NaN (`closed loop failed: …`, the other columns stay); an invalid one
+    /// keeps its numbers (`invalid: …`).
+    fn fill_closed_loop(
+        &self,
+        values: &mut [f64],
+        run: Result<(Metrics, Validity)>,
+    ) -> Option<String> {
+        let nv = values.len();
+        let (metrics, note) = match run {
+            Ok((m, validity)) => {
+                match m.loop_spectral_radius_after_stop {
+                    Some(after) if self.study.simulation.brake => {
+                        values[nv - 2] = m.loop_spectral_radius;
+                        values[nv - 1] = after;
+                    }
+                    _ => values[nv - 1] = m.loop_spectral_radius,
+                }
+                let note =
+                    (!validity.valid).then(|| format!("{INVALID_PREFIX}{}", validity.summary()));
+                (Some(m), note)
+            }
+            Err(e) => {
+                let radii = if self.study.simulation.brake { 2 } else { 1 };
+                values[nv - radii..].fill(f64::NAN);
+                (None, Some(format!("{CLOSED_LOOP_FAILED_PREFIX}{e}")))
+            }
+        };
+        let mut col = self.freq.column_count();
+        for crit in &self.criteria {
+            match crit.descriptor().kind {
+                Kind::Frequencies => continue,
+                Kind::Gramian => {}
+                Kind::ClosedLoop(read) => values[col] = metrics.as_ref().map_or(f64::NAN, read),
+            }
+            col += 1;
+        }
+        note
     }
 
     /// The Hac–Liu index of `layout` (errors as [`CriteriaEvaluator::new`]).
@@ -346,6 +425,12 @@ impl CriteriaEvaluator {
 
 // The loop-health rule lives below placement (the `simulate` command uses it too).
 pub use crate::sim::{check_loop, MARGINAL_RADIUS_TOL};
+
+/// A checked run kept when its sampled loop is healthy ([`check_loop`]).
+fn loop_checked((m, v): (Metrics, Validity)) -> Result<(Metrics, Validity)> {
+    check_loop(&m)?;
+    Ok((m, v))
+}
 
 impl Evaluator for CriteriaEvaluator {
     type Workspace = CriteriaWorkspace;
@@ -404,51 +489,67 @@ impl Evaluator for CriteriaEvaluator {
         shapes: &mut [f64],
     ) -> Result<()> {
         ws.note = None;
-        let nf = self.freq.column_count();
-        self.freq
-            .evaluate(&mut ws.solver, layout, &mut values[..nf], shapes)?;
-        let mut col = nf;
-        let mut metrics: Option<Metrics> = None;
-        let mut failed = false;
-        for crit in &self.criteria {
-            let v = match crit.descriptor().kind {
-                Kind::Frequencies => continue,
-                Kind::Gramian => self.controllability(&mut ws.solver, layout)?,
-                Kind::ClosedLoop(read) => {
-                    if metrics.is_none() && !failed {
-                        let nv = values.len();
-                        match self.checked_metrics(&mut ws.eval, layout) {
-                            Ok((m, validity)) => {
-                                match m.loop_spectral_radius_after_stop {
-                                    Some(after) if self.study.simulation.brake => {
-                                        values[nv - 2] = m.loop_spectral_radius;
-                                        values[nv - 1] = after;
-                                    }
-                                    _ => values[nv - 1] = m.loop_spectral_radius,
-                                }
-                                if !validity.valid {
-                                    ws.note =
-                                        Some(format!("{INVALID_PREFIX}{}", validity.summary()));
-                                }
-                                metrics = Some(m);
-                            }
-                            Err(e) => {
-                                // Confined to the closed-loop columns: frequencies,
-                                // max_freq and controllability stay.
-                                let radii = if self.study.simulation.brake { 2 } else { 1 };
-                                values[nv - radii..].fill(f64::NAN);
-                                ws.note = Some(format!("{CLOSED_LOOP_FAILED_PREFIX}{e}"));
-                                failed = true;
-                            }
-                        }
-                    }
-                    metrics.as_ref().map_or(f64::NAN, read)
-                }
-            };
-            values[col] = v;
-            col += 1;
+        self.evaluate_open_loop(&mut ws.solver, layout, values, shapes)?;
+        if self.closed_loop() {
+            let run = self.checked_metrics(&mut ws.eval, layout);
+            ws.note = self.fill_closed_loop(values, run);
         }
         Ok(())
+    }
+
+    /// [`LOCKSTEP_LANES`] with a closed-loop criterion, else 1.
+    fn lanes(&self) -> usize {
+        if self.closed_loop() {
+            LOCKSTEP_LANES
+        } else {
+            1
+        }
+    }
+
+    /// The open-loop part of every candidate in order (the frequencies' warm start sees
+    /// the same sequence as one-by-one evaluation), then the closed-loop runs of the
+    /// candidates whose open-loop part succeeded through one
+    /// [`CriteriaEvaluator::checked_metrics_many`]; an open-loop error fails its row.
+    fn evaluate_many(
+        &self,
+        ws: &mut CriteriaWorkspace,
+        layouts: &[Layout],
+        values: &mut [f64],
+        shapes: &mut [f64],
+        out: &mut [Result<Option<String>>],
+    ) {
+        let (cols, len) = lane_strides(layouts.len(), values, shapes, out);
+        ws.note = None;
+        for (i, layout) in layouts.iter().enumerate() {
+            let vals = &mut values[i * cols..(i + 1) * cols];
+            let shape = &mut shapes[i * len..(i + 1) * len];
+            out[i] = self
+                .evaluate_open_loop(&mut ws.solver, layout, vals, shape)
+                .map(|()| None);
+        }
+        if !self.closed_loop() {
+            return;
+        }
+        let runs = if out.iter().all(|r| r.is_ok()) {
+            self.checked_metrics_many(&mut ws.eval, layouts)
+        } else {
+            // Rare (an open-loop failure): the succeeded layouts, copied.
+            let kept: Vec<Layout> = layouts
+                .iter()
+                .zip(out.iter())
+                .filter(|(_, r)| r.is_ok())
+                .map(|(l, _)| l.clone())
+                .collect();
+            if kept.is_empty() {
+                return;
+            }
+            self.checked_metrics_many(&mut ws.eval, &kept)
+        };
+        let mut runs = runs.into_iter();
+        for (i, r) in out.iter_mut().enumerate().filter(|(_, r)| r.is_ok()) {
+            let run = runs.next().expect("one run per open-loop success");
+            *r = Ok(self.fill_closed_loop(&mut values[i * cols..(i + 1) * cols], run));
+        }
     }
 }
 
@@ -608,6 +709,82 @@ mod tests {
         assert!((v[3] - m.loop_spectral_radius).abs() < 1e-15);
         assert!((v[4] - m.loop_spectral_radius_after_stop.unwrap()).abs() < 1e-15);
         assert!(v[3] < 1.0 && v[4] < 1.0);
+    }
+
+    /// `evaluate_many` over a group with failing open-loop parts (a pair past the beam's
+    /// end) and failing closed loops (a rate gain far too high for some layouts) equals
+    /// `evaluate` + `note` one after another with one workspace: values bit for bit, notes
+    /// and errors as strings; and the workspaces end alike (the next row agrees).
+    #[test]
+    fn evaluate_many_equals_one_by_one_works() {
+        let mut study = Study::default();
+        study.control.pzt.rate_gain = 1e4;
+        let e = CriteriaEvaluator::new(
+            &study,
+            2,
+            &[
+                Criterion::ResidualVibration,
+                Criterion::MaxFreq,
+                Criterion::VibrationEnergy,
+            ],
+            ControllerKind::SmcPzt,
+        )
+        .unwrap();
+        assert_eq!(e.lanes(), LOCKSTEP_LANES);
+        let open =
+            CriteriaEvaluator::new(&study, 2, &[Criterion::MaxFreq], ControllerKind::Smc).unwrap();
+        assert_eq!(open.lanes(), 1);
+        let layouts: Vec<Layout> = [[0.0, 0.1], [0.05, 0.39], [0.1, 0.3], [0.2, 0.32]]
+            .iter()
+            .map(|a| Layout::new(a.to_vec()))
+            .collect();
+        let next = Layout::new(vec![0.12, 0.3]);
+        let cols = e.columns().len();
+        let sl = e.shape_modes() * e.shape_points();
+        assert!(sl > 0);
+        let (mut one, mut many) = (e.workspace(), e.workspace());
+        let mut want_v = vec![0.0; 4 * cols];
+        let mut want_s = vec![0.0; 4 * sl];
+        let mut want = Vec::new();
+        for (i, l) in layouts.iter().enumerate() {
+            let r = e.evaluate(
+                &mut one,
+                l,
+                &mut want_v[i * cols..(i + 1) * cols],
+                &mut want_s[i * sl..(i + 1) * sl],
+            );
+            want.push(r.map(|()| e.note(&mut one)).map_err(|x| x.to_string()));
+        }
+        let mut got_v = vec![0.0; 4 * cols];
+        let mut got_s = vec![0.0; 4 * sl];
+        let mut out: Vec<Result<Option<String>>> = (0..4).map(|_| Ok(None)).collect();
+        e.evaluate_many(&mut many, &layouts, &mut got_v, &mut got_s, &mut out);
+        let got: Vec<_> = out
+            .into_iter()
+            .map(|r| r.map_err(|x| x.to_string()))
+            .collect();
+        assert_eq!(got, want);
+        // The cases covered: an open-loop error, a failed closed loop, an ok row.
+        assert!(want[1].is_err(), "{want:?}");
+        assert!(want
+            .iter()
+            .any(|w| matches!(w, Ok(Some(n)) if n.starts_with(CLOSED_LOOP_FAILED_PREFIX))));
+        assert!(want.iter().any(|w| matches!(w, Ok(None))));
+        for i in [0, 2, 3] {
+            let (a, b) = (
+                &want_v[i * cols..(i + 1) * cols],
+                &got_v[i * cols..(i + 1) * cols],
+            );
+            assert!(
+                a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{a:?} {b:?}"
+            );
+            assert_eq!(want_s[i * sl..(i + 1) * sl], got_s[i * sl..(i + 1) * sl]);
+        }
+        let (mut a, mut b) = (vec![0.0; cols], vec![0.0; cols]);
+        e.evaluate(&mut one, &next, &mut a, &mut []).unwrap();
+        e.evaluate(&mut many, &next, &mut b, &mut []).unwrap();
+        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
     }
 
     /// A closed-loop row: frequencies equal the FE's, j_res equals a direct evaluate, the

@@ -50,6 +50,20 @@ impl<E: Evaluator> Evaluator for Counted<'_, E> {
         self.progress.advance(1);
         r
     }
+    fn lanes(&self) -> usize {
+        self.inner.lanes()
+    }
+    fn evaluate_many(
+        &self,
+        ws: &mut E::Workspace,
+        layouts: &[Layout],
+        values: &mut [f64],
+        shapes: &mut [f64],
+        out: &mut [Result<Option<String>>],
+    ) {
+        self.inner.evaluate_many(ws, layouts, values, shapes, out);
+        self.progress.advance(layouts.len() as u64);
+    }
 }
 
 /// Frequencies, `max_freq` and the closed-loop criteria of the study, plus the
