@@ -185,6 +185,60 @@ pub fn mac(a: &[f64], b: &[f64]) -> f64 {
     }
 }
 
+/// Checks the contract of [`Evaluator::evaluate_many`] on `layouts`: against
+/// [`Evaluator::evaluate`] + [`Evaluator::note`] one after another with one workspace,
+/// values and shapes bit for bit (rows that succeeded), notes and errors as strings; then
+/// the workspaces evaluate `next` alike. Returns the results (errors as strings).
+#[cfg(test)]
+#[track_caller]
+pub(crate) fn assert_many_is_one_by_one<E: Evaluator>(
+    e: &E,
+    layouts: &[Layout],
+    next: &Layout,
+) -> Vec<std::result::Result<Option<String>, String>> {
+    let n = layouts.len();
+    let cols = e.columns().len();
+    let sl = e.shape_modes() * e.shape_points();
+    let (mut one, mut many) = (e.workspace(), e.workspace());
+    let (mut want_v, mut want_s) = (vec![0.0; n * cols], vec![0.0; n * sl]);
+    let mut want = Vec::new();
+    for (i, l) in layouts.iter().enumerate() {
+        let vals = &mut want_v[i * cols..(i + 1) * cols];
+        let r = e.evaluate(&mut one, l, vals, &mut want_s[i * sl..(i + 1) * sl]);
+        want.push(r.map(|()| e.note(&mut one)).map_err(|x| x.to_string()));
+    }
+    let (mut got_v, mut got_s) = (vec![0.0; n * cols], vec![0.0; n * sl]);
+    let mut out: Vec<Result<Option<String>>> = (0..n).map(|_| Ok(None)).collect();
+    e.evaluate_many(&mut many, layouts, &mut got_v, &mut got_s, &mut out);
+    let got: Vec<_> = out
+        .into_iter()
+        .map(|r| r.map_err(|x| x.to_string()))
+        .collect();
+    assert_eq!(got, want);
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+    for i in (0..n).filter(|&i| want[i].is_ok()) {
+        let (c, s) = (i * cols..(i + 1) * cols, i * sl..(i + 1) * sl);
+        assert!(
+            same(&want_v[c.clone()], &got_v[c]),
+            "values of candidate {i}"
+        );
+        assert!(
+            same(&want_s[s.clone()], &got_s[s]),
+            "shapes of candidate {i}"
+        );
+    }
+    let (mut a, mut b) = (vec![0.0; cols], vec![0.0; cols]);
+    let ra = e
+        .evaluate(&mut one, next, &mut a, &mut [])
+        .map_err(|x| x.to_string());
+    let rb = e
+        .evaluate(&mut many, next, &mut b, &mut [])
+        .map_err(|x| x.to_string());
+    assert_eq!(ra, rb);
+    assert!(same(&a, &b), "the next row after the group");
+    want
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -21,6 +21,8 @@ pub use criteria::{
     CLOSED_LOOP_FAILED_PREFIX, INVALID_PREFIX, MARGINAL_RADIUS_TOL, REGISTRY,
 };
 pub use enumerate::{shard_range, Feasibility, Grid};
+#[cfg(test)]
+pub(crate) use evaluator::assert_many_is_one_by_one;
 pub use evaluator::{column_sense, is_frequency_column, mac, Evaluator, Sense};
 pub use frequency::{FrequencyEvaluator, FrequencySolver};
 pub use optimise::{

@@ -518,13 +518,38 @@ impl Evaluator for CriteriaEvaluator {
         shapes: &mut [f64],
         out: &mut [Result<Option<String>>],
     ) {
+        self.evaluate_many_with(ws, layouts, values, shapes, out, 0, &|_, _, _| Ok(()));
+    }
+}
+
+/// Fills a decorator's extra columns of a row (its last values) for a layout, with the
+/// frequency solver ([`CriteriaEvaluator::evaluate_many_with`]).
+pub(crate) type ExtraColumns<'a> = dyn Fn(&mut ModalSolver, &Layout, &mut [f64]) -> Result<()> + 'a;
+
+impl CriteriaEvaluator {
+    /// [`Evaluator::evaluate_many`] of a decorator that appends `extra` columns to each
+    /// row, computed by `before` (with the frequency solver, into the candidate's last
+    /// `extra` values) before the candidate's own evaluation, as the decorator's
+    /// `evaluate` does; an error of `before` fails the row without evaluating the rest.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn evaluate_many_with(
+        &self,
+        ws: &mut CriteriaWorkspace,
+        layouts: &[Layout],
+        values: &mut [f64],
+        shapes: &mut [f64],
+        out: &mut [Result<Option<String>>],
+        extra: usize,
+        before: &ExtraColumns<'_>,
+    ) {
         let (cols, len) = lane_strides(layouts.len(), values, shapes, out);
+        let own = cols - extra;
         ws.note = None;
         for (i, layout) in layouts.iter().enumerate() {
-            let vals = &mut values[i * cols..(i + 1) * cols];
+            let (vals, more) = values[i * cols..(i + 1) * cols].split_at_mut(own);
             let shape = &mut shapes[i * len..(i + 1) * len];
-            out[i] = self
-                .evaluate_open_loop(&mut ws.solver, layout, vals, shape)
+            out[i] = before(&mut ws.solver, layout, more)
+                .and_then(|()| self.evaluate_open_loop(&mut ws.solver, layout, vals, shape))
                 .map(|()| None);
         }
         if !self.closed_loop() {
@@ -548,7 +573,7 @@ impl Evaluator for CriteriaEvaluator {
         let mut runs = runs.into_iter();
         for (i, r) in out.iter_mut().enumerate().filter(|(_, r)| r.is_ok()) {
             let run = runs.next().expect("one run per open-loop success");
-            *r = Ok(self.fill_closed_loop(&mut values[i * cols..(i + 1) * cols], run));
+            *r = Ok(self.fill_closed_loop(&mut values[i * cols..i * cols + own], run));
         }
     }
 }
@@ -734,57 +759,25 @@ mod tests {
         let open =
             CriteriaEvaluator::new(&study, 2, &[Criterion::MaxFreq], ControllerKind::Smc).unwrap();
         assert_eq!(open.lanes(), 1);
-        let layouts: Vec<Layout> = [[0.0, 0.1], [0.05, 0.39], [0.1, 0.3], [0.2, 0.32]]
-            .iter()
-            .map(|a| Layout::new(a.to_vec()))
-            .collect();
-        let next = Layout::new(vec![0.12, 0.3]);
-        let cols = e.columns().len();
-        let sl = e.shape_modes() * e.shape_points();
-        assert!(sl > 0);
-        let (mut one, mut many) = (e.workspace(), e.workspace());
-        let mut want_v = vec![0.0; 4 * cols];
-        let mut want_s = vec![0.0; 4 * sl];
-        let mut want = Vec::new();
-        for (i, l) in layouts.iter().enumerate() {
-            let r = e.evaluate(
-                &mut one,
-                l,
-                &mut want_v[i * cols..(i + 1) * cols],
-                &mut want_s[i * sl..(i + 1) * sl],
-            );
-            want.push(r.map(|()| e.note(&mut one)).map_err(|x| x.to_string()));
-        }
-        let mut got_v = vec![0.0; 4 * cols];
-        let mut got_s = vec![0.0; 4 * sl];
-        let mut out: Vec<Result<Option<String>>> = (0..4).map(|_| Ok(None)).collect();
-        e.evaluate_many(&mut many, &layouts, &mut got_v, &mut got_s, &mut out);
-        let got: Vec<_> = out
-            .into_iter()
-            .map(|r| r.map_err(|x| x.to_string()))
-            .collect();
-        assert_eq!(got, want);
+        let want = crate::placement::assert_many_is_one_by_one(
+            &e,
+            &group_layouts(),
+            &Layout::new(vec![0.12, 0.3]),
+        );
         // The cases covered: an open-loop error, a failed closed loop, an ok row.
         assert!(want[1].is_err(), "{want:?}");
         assert!(want
             .iter()
             .any(|w| matches!(w, Ok(Some(n)) if n.starts_with(CLOSED_LOOP_FAILED_PREFIX))));
         assert!(want.iter().any(|w| matches!(w, Ok(None))));
-        for i in [0, 2, 3] {
-            let (a, b) = (
-                &want_v[i * cols..(i + 1) * cols],
-                &got_v[i * cols..(i + 1) * cols],
-            );
-            assert!(
-                a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits()),
-                "{a:?} {b:?}"
-            );
-            assert_eq!(want_s[i * sl..(i + 1) * sl], got_s[i * sl..(i + 1) * sl]);
-        }
-        let (mut a, mut b) = (vec![0.0; cols], vec![0.0; cols]);
-        e.evaluate(&mut one, &next, &mut a, &mut []).unwrap();
-        e.evaluate(&mut many, &next, &mut b, &mut []).unwrap();
-        assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    /// Four layouts of the reference arm, the second with a pair past the beam's end.
+    fn group_layouts() -> Vec<Layout> {
+        [[0.0, 0.1], [0.05, 0.39], [0.1, 0.3], [0.2, 0.32]]
+            .iter()
+            .map(|a| Layout::new(a.to_vec()))
+            .collect()
     }
 
     /// A closed-loop row: frequencies equal the FE's, j_res equals a direct evaluate, the

@@ -3,6 +3,7 @@
 
 use super::StudyProgress;
 use crate::error::Result;
+use crate::fe::ModalSolver;
 use crate::model::{Layout, Study};
 use crate::placement::{CriteriaEvaluator, CriteriaWorkspace, Criterion, Evaluator};
 
@@ -116,6 +117,24 @@ impl Evaluator for WithControllability {
         values[n] = c;
         self.main.evaluate(ws, layout, &mut values[..n], shapes)
     }
+    fn lanes(&self) -> usize {
+        self.main.lanes()
+    }
+    fn evaluate_many(
+        &self,
+        ws: &mut CriteriaWorkspace,
+        layouts: &[Layout],
+        values: &mut [f64],
+        shapes: &mut [f64],
+        out: &mut [Result<Option<String>>],
+    ) {
+        let damped = |solver: &mut ModalSolver, layout: &Layout, last: &mut [f64]| {
+            last[0] = self.damped.controllability(solver, layout)?;
+            Ok(())
+        };
+        self.main
+            .evaluate_many_with(ws, layouts, values, shapes, out, 1, &damped);
+    }
 }
 
 /// The study with every mode damped to ζ (for the controllability criterion).
@@ -123,5 +142,43 @@ pub(crate) fn damped(study: &Study, zeta: f64) -> Study {
     Study {
         damping_ratio: zeta,
         ..study.clone()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::ControllerKind;
+
+    /// The study's two-pair evaluator (damped controllability column) through
+    /// `evaluate_many` equals `evaluate` + `note` one after another: a group with a pair past
+    /// the beam's end (its row fails) and closed loops that fail (a rate gain far too high
+    /// for some layouts).
+    #[test]
+    fn with_controllability_many_is_one_by_one_works() {
+        let mut study = Study::default();
+        study.control.pzt.rate_gain = 1e4;
+        let criteria = [Criterion::MaxFreq, Criterion::ResidualVibration];
+        let kind = ControllerKind::SmcPzt;
+        let e = WithControllability {
+            main: CriteriaEvaluator::new(&study, 2, &criteria, kind).unwrap(),
+            damped: CriteriaEvaluator::new(
+                &damped(&study, 0.01),
+                2,
+                &[Criterion::Controllability],
+                kind,
+            )
+            .unwrap(),
+        };
+        assert_eq!(e.lanes(), crate::sim::LOCKSTEP_LANES);
+        let layouts: Vec<Layout> = [[0.0, 0.1], [0.05, 0.39], [0.1, 0.3], [0.2, 0.32]]
+            .iter()
+            .map(|a| Layout::new(a.to_vec()))
+            .collect();
+        let next = Layout::new(vec![0.12, 0.3]);
+        let want = crate::placement::assert_many_is_one_by_one(&e, &layouts, &next);
+        assert!(want[1].is_err(), "{want:?}");
+        assert!(want.iter().any(|w| matches!(w, Ok(Some(_)))), "{want:?}");
+        assert!(want.iter().any(|w| matches!(w, Ok(None))), "{want:?}");
     }
 }
