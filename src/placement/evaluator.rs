@@ -4,6 +4,11 @@
 //! such as `max_freq`, `controllability`, `j_vib`, `j_res`) and fills one row per layout.
 //! It may also sample mode shapes at fixed points so the sweep can check mode identity
 //! between neighbouring candidates with the modal assurance criterion (MAC).
+//!
+//! An evaluator that computes several candidates faster together (the closed-loop runs of
+//! [`crate::placement::CriteriaEvaluator`], [`crate::sim::LOCKSTEP_LANES`] at once) says so
+//! with [`Evaluator::lanes`] and takes them through [`Evaluator::evaluate_many`]; its results
+//! are those of the candidates evaluated one after another.
 
 use crate::error::Result;
 use crate::model::Layout;
@@ -70,6 +75,59 @@ pub trait Evaluator: Sync {
         values: &mut [f64],
         shapes: &mut [f64],
     ) -> Result<()>;
+
+    /// How many candidates [`Evaluator::evaluate_many`] takes at once to advantage (the
+    /// sweep driver hands it groups of up to this many consecutive candidates). Defaults
+    /// to 1.
+    fn lanes(&self) -> usize {
+        1
+    }
+
+    /// Evaluates the `n = layouts.len()` candidates of `layouts` (n ≥ 1): candidate i's
+    /// values go to `values[i·c .. (i+1)·c]` (`c` = number of columns, `values.len() = n·c`),
+    /// its shapes, when `shapes` is not empty, to `shapes[i·s .. (i+1)·s]`
+    /// (`s = shape_modes · shape_points`, `shapes.len() = n·s`), and `out[i]` is `Ok` with
+    /// the row's [`Evaluator::note`] or the candidate's `Err` (`out.len() = n`).
+    ///
+    /// Contract: every value, shape, note and error equals what [`Evaluator::evaluate`] then
+    /// [`Evaluator::note`] give for the candidates one after another with `ws` (warm starts
+    /// included), and `ws` is left as that sequence leaves it. Defaults to exactly that
+    /// sequence.
+    #[track_caller]
+    fn evaluate_many(
+        &self,
+        ws: &mut Self::Workspace,
+        layouts: &[Layout],
+        values: &mut [f64],
+        shapes: &mut [f64],
+        out: &mut [Result<Option<String>>],
+    ) {
+        let (cols, len) = lane_strides(layouts.len(), values, shapes, out);
+        for (i, layout) in layouts.iter().enumerate() {
+            let vals = &mut values[i * cols..(i + 1) * cols];
+            let shape = &mut shapes[i * len..(i + 1) * len];
+            out[i] = self
+                .evaluate(ws, layout, vals, shape)
+                .map(|()| self.note(ws));
+        }
+    }
+}
+
+/// The per-candidate strides `(columns, shape length)` of the buffers of
+/// [`Evaluator::evaluate_many`] for `n` candidates; panics (a bug) when the buffers do not
+/// split into `n` equal parts or `n` is 0.
+#[track_caller]
+pub(crate) fn lane_strides<T>(
+    n: usize,
+    values: &[f64],
+    shapes: &[f64],
+    out: &[T],
+) -> (usize, usize) {
+    assert!(n > 0, "evaluate_many of no candidate");
+    assert_eq!(out.len(), n, "one result per candidate");
+    assert_eq!(values.len() % n, 0, "values do not split into candidates");
+    assert_eq!(shapes.len() % n, 0, "shapes do not split into candidates");
+    (values.len() / n, shapes.len() / n)
 }
 
 /// Which extreme of a column is best.
@@ -125,6 +183,60 @@ pub fn mac(a: &[f64], b: &[f64]) -> f64 {
     } else {
         f64::NAN
     }
+}
+
+/// Checks the contract of [`Evaluator::evaluate_many`] on `layouts`: against
+/// [`Evaluator::evaluate`] + [`Evaluator::note`] one after another with one workspace,
+/// values and shapes bit for bit (rows that succeeded), notes and errors as strings; then
+/// the workspaces evaluate `next` alike. Returns the results (errors as strings).
+#[cfg(test)]
+#[track_caller]
+pub(crate) fn assert_many_is_one_by_one<E: Evaluator>(
+    e: &E,
+    layouts: &[Layout],
+    next: &Layout,
+) -> Vec<std::result::Result<Option<String>, String>> {
+    let n = layouts.len();
+    let cols = e.columns().len();
+    let sl = e.shape_modes() * e.shape_points();
+    let (mut one, mut many) = (e.workspace(), e.workspace());
+    let (mut want_v, mut want_s) = (vec![0.0; n * cols], vec![0.0; n * sl]);
+    let mut want = Vec::new();
+    for (i, l) in layouts.iter().enumerate() {
+        let vals = &mut want_v[i * cols..(i + 1) * cols];
+        let r = e.evaluate(&mut one, l, vals, &mut want_s[i * sl..(i + 1) * sl]);
+        want.push(r.map(|()| e.note(&mut one)).map_err(|x| x.to_string()));
+    }
+    let (mut got_v, mut got_s) = (vec![0.0; n * cols], vec![0.0; n * sl]);
+    let mut out: Vec<Result<Option<String>>> = (0..n).map(|_| Ok(None)).collect();
+    e.evaluate_many(&mut many, layouts, &mut got_v, &mut got_s, &mut out);
+    let got: Vec<_> = out
+        .into_iter()
+        .map(|r| r.map_err(|x| x.to_string()))
+        .collect();
+    assert_eq!(got, want);
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+    for i in (0..n).filter(|&i| want[i].is_ok()) {
+        let (c, s) = (i * cols..(i + 1) * cols, i * sl..(i + 1) * sl);
+        assert!(
+            same(&want_v[c.clone()], &got_v[c]),
+            "values of candidate {i}"
+        );
+        assert!(
+            same(&want_s[s.clone()], &got_s[s]),
+            "shapes of candidate {i}"
+        );
+    }
+    let (mut a, mut b) = (vec![0.0; cols], vec![0.0; cols]);
+    let ra = e
+        .evaluate(&mut one, next, &mut a, &mut [])
+        .map_err(|x| x.to_string());
+    let rb = e
+        .evaluate(&mut many, next, &mut b, &mut [])
+        .map_err(|x| x.to_string());
+    assert_eq!(ra, rb);
+    assert!(same(&a, &b), "the next row after the group");
+    want
 }
 
 #[cfg(test)]
