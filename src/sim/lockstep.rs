@@ -55,12 +55,41 @@ struct LaneSet {
     braked: bool,
     e_rate: f64,
     e2_rate: f64,
-    e: Vec<Lane>,
-    e2: Vec<Lane>,
-    p: Vec<Lane>,
-    f1: Vec<Lane>,
-    f2: Vec<Lane>,
-    f3: Vec<Lane>,
+    e: Entries<EXP_CAP>,
+    e2: Entries<EXP_CAP>,
+    p: Entries<RATES_CAP>,
+    f1: Entries<RATES_CAP>,
+    f2: Entries<RATES_CAP>,
+    f3: Entries<RATES_CAP>,
+}
+
+/// Entries of `e^{hA}` on the flexible columns of the largest plant (four modes: 10 × 8).
+const EXP_CAP: usize = 80;
+/// Entries of a rates-column matrix of the largest plant (10 × 5).
+const RATES_CAP: usize = 50;
+/// Entries of the rates rows of `A` on the flexible columns of the largest plant (5 × 8).
+const LINEAR_CAP: usize = 40;
+
+/// The lane-interleaved entries of a matrix in a fixed-size array (of the largest plant's
+/// size: with the plant's sizes constant, every index is then known in bounds).
+#[derive(Debug, Clone)]
+struct Entries<const C: usize>([Lane; C]);
+
+impl<const C: usize> Default for Entries<C> {
+    fn default() -> Self {
+        Entries([Lane::default(); C])
+    }
+}
+
+impl<const C: usize> Entries<C> {
+    /// Interleaves the single-plant slices `src(l)` (the same length, at most `C`).
+    fn interleave<'a>(&mut self, src: impl Fn(usize) -> &'a [f64]) {
+        let len = src(0).len();
+        assert!(len <= C, "matrix of {len} entries beyond {C}");
+        for i in 0..len {
+            self.0[i] = Lane(std::array::from_fn(|l| src(l)[i]));
+        }
+    }
 }
 
 /// The plant constants and held inputs of all lanes (see [`Kernel`]).
@@ -90,8 +119,8 @@ pub struct Lockstep {
     kernels: Vec<Kernel>,
     lanes: LaneKernel,
     sets: Vec<LaneSet>,
-    av_free: Vec<Lane>,
-    av_braked: Vec<Lane>,
+    av_free: Entries<LINEAR_CAP>,
+    av_braked: Entries<LINEAR_CAP>,
     envelopes: Vec<Vec<(f64, f64)>>,
     cmds: Vec<Command>,
     applied: Vec<Applied>,
@@ -207,8 +236,9 @@ impl Lockstep {
         lk.u.clear();
         lk.u.resize(lk.gt.len(), Lane::default());
         let etd = &self.etd;
-        interleave(&mut self.av_free, |l| etd[src[l]].rates_linear(false));
-        interleave(&mut self.av_braked, |l| etd[src[l]].rates_linear(true));
+        self.av_free.interleave(|l| etd[src[l]].rates_linear(false));
+        self.av_braked
+            .interleave(|l| etd[src[l]].rates_linear(true));
         let keys: Vec<(f64, bool)> = etd[src[0]].cached().collect();
         self.sets.resize_with(keys.len(), LaneSet::default);
         for (set, &(h, braked)) in self.sets.iter_mut().zip(&keys) {
@@ -219,12 +249,12 @@ impl Lockstep {
             };
             let v0 = view(0);
             (set.h, set.braked, set.e_rate, set.e2_rate) = (h, braked, v0.e_rate, v0.e2_rate);
-            interleave(&mut set.e, |l| view(l).e);
-            interleave(&mut set.e2, |l| view(l).e2);
-            interleave(&mut set.p, |l| view(l).p);
-            interleave(&mut set.f1, |l| view(l).f1);
-            interleave(&mut set.f2, |l| view(l).f2);
-            interleave(&mut set.f3, |l| view(l).f3);
+            set.e.interleave(|l| view(l).e);
+            set.e2.interleave(|l| view(l).e2);
+            set.p.interleave(|l| view(l).p);
+            set.f1.interleave(|l| view(l).f1);
+            set.f2.interleave(|l| view(l).f2);
+            set.f3.interleave(|l| view(l).f3);
         }
     }
 
@@ -470,9 +500,9 @@ impl Lockstep {
         self.hold::<N>(live);
         let set = &self.sets[self.set(h, braked)];
         let av = if braked {
-            &self.av_braked
+            &self.av_braked.0
         } else {
-            &self.av_free
+            &self.av_free.0
         };
         for k in 0..steps {
             let t = ta + k as f64 * h;
@@ -529,7 +559,7 @@ struct Stage<'a> {
 #[inline(always)]
 fn stage_rates<const N: usize, const NS: usize, const NH: usize>(
     st: &Stage<'_>,
-    av: &[Lane],
+    av: &[Lane; LINEAR_CAP],
     angle: f64,
     x: &[Lane; NS],
 ) -> ([Lane; NH], [Lane; INTEGRALS]) {
@@ -572,7 +602,11 @@ fn stage_rates<const N: usize, const NS: usize, const NH: usize>(
 /// `e^{Z} x` of every lane from the stored flexible columns `m` and the closed-form θ,
 /// θ' columns (`rate`), as [`crate::sim::Etdrk4`]'s.
 #[inline(always)]
-fn exp_times<const N: usize, const NS: usize>(m: &[Lane], rate: f64, x: &[Lane; NS]) -> [Lane; NS] {
+fn exp_times<const N: usize, const NS: usize>(
+    m: &[Lane; EXP_CAP],
+    rate: f64,
+    x: &[Lane; NS],
+) -> [Lane; NS] {
     let mut acc = [Lane::splat(0.0); NS];
     for j in 0..2 * N {
         let xj = if j < N { x[1 + j] } else { x[2 + j] };
@@ -587,7 +621,11 @@ fn exp_times<const N: usize, const NS: usize>(m: &[Lane], rate: f64, x: &[Lane; 
 
 /// `y += M v` for a rates-column matrix `m` (column-major `NS × NH`).
 #[inline(always)]
-fn add_rates<const NS: usize, const NH: usize>(m: &[Lane], v: &[Lane; NH], y: &mut [Lane; NS]) {
+fn add_rates<const NS: usize, const NH: usize>(
+    m: &[Lane; RATES_CAP],
+    v: &[Lane; NH],
+    y: &mut [Lane; NS],
+) {
     for j in 0..NH {
         for i in 0..NS {
             y[i] += m[j * NS + i] * v[j];
@@ -601,7 +639,7 @@ fn add_rates<const NS: usize, const NH: usize>(m: &[Lane], v: &[Lane; NH], y: &m
 fn step<const N: usize, const NS: usize, const NH: usize>(
     st: &Stage<'_>,
     set: &LaneSet,
-    av: &[Lane],
+    av: &[Lane; LINEAR_CAP],
     t: f64,
     h: f64,
     x: &mut [Lane; NS],
@@ -613,13 +651,8 @@ fn step<const N: usize, const NS: usize, const NH: usize>(
         st.trajectory.angle(t + hh),
         st.trajectory.angle(t + h),
     );
-    let (e, e2, p) = (
-        &set.e[..2 * N * NS],
-        &set.e2[..2 * N * NS],
-        &set.p[..NH * NS],
-    );
-    let (f1, f2, f3) = (&set.f1[..NH * NS], &set.f2[..NH * NS], &set.f3[..NH * NS]);
-    let av = &av[..2 * N * NH];
+    let (e, e2, p) = (&set.e.0, &set.e2.0, &set.p.0);
+    let (f1, f2, f3) = (&set.f1.0, &set.f2.0, &set.f3.0);
     let u = *x;
     // Stage u.
     let (nu, iu) = stage_rates::<N, NS, NH>(st, av, a0, &u);
@@ -658,7 +691,7 @@ fn step<const N: usize, const NS: usize, const NH: usize>(
 fn step_avx2<const N: usize, const NS: usize, const NH: usize>(
     st: &Stage<'_>,
     set: &LaneSet,
-    av: &[Lane],
+    av: &[Lane; LINEAR_CAP],
     t: f64,
     h: f64,
     x: &mut [Lane; NS],
