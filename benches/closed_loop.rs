@@ -8,7 +8,12 @@
 //! steps, spectral radius). The `fuzzy` group times the Mamdani switching gain Ψ(S, DS)
 //! alone, over a fixed grid of inputs that covers every pair of firing terms: the
 //! precomputed polynomial form the controller uses (`fuzzy_gain`) and the exact closed
-//! form from the rules (`fuzzy_gain_exact`, its reference).
+//! form from the rules (`fuzzy_gain_exact`, its reference). The `lockstep` group runs
+//! four candidates (composite, two pairs at (0, 0.1), (0.04, 0.255), (0.1, 0.3),
+//! (0.2, 0.35) m): their runs one after another (`single_x4`, design and loop radius
+//! included) and in one lockstep run (`lockstep_x4`), and their whole checked
+//! evaluations (FE, design, run, radius, validity) one by one (`evaluate_checked_x4`)
+//! and grouped as a sweep groups them (`evaluate_checked_many_x4`).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use sfm_place::control::{fuzzy_gain, fuzzy_gain_exact};

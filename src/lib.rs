@@ -18,7 +18,8 @@
 //!   composite controller; sensor output model, steady-state Kalman estimator, drive lags
 //!   and the sampled-loop radius with the estimator;
 //! - [`sim`]: sampled-data closed-loop simulation and its metrics; the study → plant →
-//!   controller factory and one closed-loop evaluation ([`sim::evaluate`]);
+//!   controller factory and one closed-loop evaluation ([`sim::evaluate`]); lockstep
+//!   runs of several candidates at once ([`sim::Lockstep`]);
 //! - [`placement`]: grid sweeps, criteria and optimisers over pair layouts;
 //! - [`config`]: the study file (parse, overrides, validation, resolved study);
 //! - [`output`]: result files written atomically, CSV tables, the number format; the

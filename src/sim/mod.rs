@@ -9,6 +9,8 @@
 //!   the per-sample loop;
 //! - [`Simulator`], [`RunSettings`]: the sampled-data loop (ZOH, saturation, braked
 //!   stop, blow-up detection) and its [`Metrics`] and [`TimeHistory`];
+//! - [`Lockstep`]: up to [`LANES`] candidates' loops advanced together, bit for bit
+//!   their single runs ([`evaluate_checked_many`], docs/simulation.md#lockstep-runs);
 //! - [`SensorBank`], [`NoiseSource`]: the rig's sensors on the plant, seeded noise;
 //! - [`plant_model`], [`build_controller`], [`evaluate`], [`EvalWorkspace`]: the study →
 //!   FE modes → reduced model → controller factory and one closed-loop evaluation;
