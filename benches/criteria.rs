@@ -1,12 +1,16 @@
 //! Cost per candidate of the closed-loop placement criterion (`residual-vibration`, the
 //! sweep's [`CriteriaEvaluator`] row: FE frequencies, FE modes of the reduced model,
-//! controller design, the 2 s sampled-data run at 2 kHz with RK4 at 1e-4 s, and the loop
+//! controller design, the 2 s sampled-data run at 2 kHz with ETDRK4 at one step per
+//! control period, and the loop
 //! spectral radius — twice, before and after the stop, with the brake).
 //!
 //! Groups: `residual_vibration/{brake,no_brake}/<controller>` at the reference two-pair
 //! layout (0, 0.255 m), 100 elements; `residual_vibration_elements/<N>` for `smc-pzt`
 //! with the brake over the element count (the FE part grows with N, the run does not);
-//! `frequencies_only` for the open-loop row of the same sweep as a baseline.
+//! `frequencies_only` for the open-loop row of the same sweep as a baseline;
+//! `residual_vibration_grouped_x4/{brake,no_brake}/<controller>`: four neighbouring
+//! layouts (second pair at 0.255 … 0.270 m) evaluated as a sweep evaluates them, in one
+//! group (`Evaluator::evaluate_many`: the closed loops in lockstep), time per group.
 //!
 //! `cargo bench --bench criteria -- --warm-up-time 1 --measurement-time 3`
 
@@ -43,6 +47,42 @@ fn row(c: &mut Criterion) {
                     e.evaluate(&mut ws, black_box(&layout), &mut out, &mut [])
                         .unwrap();
                     black_box(&out);
+                })
+            });
+        }
+    }
+    group.finish();
+
+    // A sweep's rows: four neighbouring layouts of the 5 mm grid in one group
+    // (`Evaluator::evaluate_many`, lockstep closed loops), per group of four.
+    let layouts: Vec<Layout> = [0.255, 0.26, 0.265, 0.27]
+        .into_iter()
+        .map(|a| Layout::new(vec![0.0, a]))
+        .collect();
+    let mut group = c.benchmark_group("residual_vibration_grouped_x4");
+    for brake in [true, false] {
+        let s = study(brake);
+        for kind in [
+            ControllerKind::Smc,
+            ControllerKind::Composite,
+            ControllerKind::SmcPzt,
+        ] {
+            let e = CriteriaEvaluator::new(&s, 2, &[Crit::ResidualVibration], kind).unwrap();
+            let mut ws = e.workspace();
+            let mut values = vec![0.0; layouts.len() * e.columns().len()];
+            let mut status: Vec<sfm_place::Result<Option<String>>> =
+                (0..layouts.len()).map(|_| Ok(None)).collect();
+            let id = format!("{}/{kind}", if brake { "brake" } else { "no_brake" });
+            group.bench_function(BenchmarkId::from_parameter(id), |b| {
+                b.iter(|| {
+                    e.evaluate_many(
+                        &mut ws,
+                        black_box(&layouts),
+                        &mut values,
+                        &mut [],
+                        &mut status,
+                    );
+                    black_box(&values);
                 })
             });
         }
