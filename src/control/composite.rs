@@ -515,7 +515,7 @@ impl Controller for CompositeController {
         let (slow, q_bar, rows, rigid) = self.parts();
         Some(super::LaneTerms {
             slow,
-            fast: Some((q_bar, rows, rigid)),
+            fast: Some(super::FastTerms { q_bar, rows, rigid }),
         })
     }
     slow_law_memory!();

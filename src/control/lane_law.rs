@@ -13,14 +13,24 @@ use super::Reference;
 use crate::model::SmcSettings;
 
 /// What a [`LaneLaw`] takes of one candidate's controller: its slow law and, for the
-/// composite law, the fast part's quasi-static deflection per unit torque (n), modal gain
-/// rows (row-major, `2n` columns, torque first) and rigid gain rows.
+/// composite law, the fast part.
 #[derive(Debug, Clone, Copy)]
 pub struct LaneTerms<'a> {
     /// The slow law.
     pub slow: &'a SlidingMode,
-    /// The composite fast part, if any: `(q̄ per torque, modal rows, rigid rows)`.
-    pub fast: Option<(&'a [f64], &'a [f64], &'a [[f64; 2]])>,
+    /// The composite fast part, if any.
+    pub fast: Option<FastTerms<'a>>,
+}
+
+/// The composite fast part of one candidate.
+#[derive(Debug, Clone, Copy)]
+pub struct FastTerms<'a> {
+    /// Quasi-static deflection per unit slow torque (n).
+    pub q_bar: &'a [f64],
+    /// Modal gain rows, row-major (`2n` columns; the torque first, then the pairs).
+    pub rows: &'a [f64],
+    /// Rigid gain rows `[θ̃, θ̃']`, one per input.
+    pub rigid: &'a [[f64; 2]],
 }
 
 /// The composite fast part of all lanes.
@@ -81,7 +91,8 @@ impl LaneLaw {
     pub fn new(terms: &[LaneTerms<'_>]) -> Option<Self> {
         let first = terms.first()?;
         let (settings, period) = (*first.slow.settings(), first.slow.inertia_and_period().1);
-        let shape = |t: &LaneTerms<'_>| t.fast.map(|(q, r, g)| (q.len(), r.len(), g.len()));
+        let shape =
+            |t: &LaneTerms<'_>| t.fast.map(|f| (f.q_bar.len(), f.rows.len(), f.rigid.len()));
         let same = terms.iter().all(|t| {
             *t.slow.settings() == settings
                 && t.slow.inertia_and_period().1.to_bits() == period.to_bits()
@@ -96,17 +107,26 @@ impl LaneLaw {
         let term = |l: usize| &terms[if l < terms.len() { l } else { 0 }];
         let lanes = |f: &dyn Fn(&LaneTerms<'_>) -> f64| Lane(std::array::from_fn(|l| f(term(l))));
         let j0 = lanes(&|t| t.slow.inertia_and_period().0);
-        let fast = first.fast.map(|(q, r, g)| {
+        let fast = first.fast.map(|f0| {
             let parts: Vec<_> = (0..LANES)
                 .map(|l| term(l).fast.expect("composite"))
                 .collect();
             let entry = |pick: &dyn Fn(usize) -> f64| Lane(std::array::from_fn(pick));
             LaneFast {
-                modes: q.len(),
-                q_bar: (0..q.len()).map(|i| entry(&|l| parts[l].0[i])).collect(),
-                rows: (0..r.len()).map(|i| entry(&|l| parts[l].1[i])).collect(),
-                rigid: (0..g.len())
-                    .map(|i| [entry(&|l| parts[l].2[i][0]), entry(&|l| parts[l].2[i][1])])
+                modes: f0.q_bar.len(),
+                q_bar: (0..f0.q_bar.len())
+                    .map(|i| entry(&|l| parts[l].q_bar[i]))
+                    .collect(),
+                rows: (0..f0.rows.len())
+                    .map(|i| entry(&|l| parts[l].rows[i]))
+                    .collect(),
+                rigid: (0..f0.rigid.len())
+                    .map(|i| {
+                        [
+                            entry(&|l| parts[l].rigid[i][0]),
+                            entry(&|l| parts[l].rigid[i][1]),
+                        ]
+                    })
                     .collect(),
             }
         });

@@ -40,7 +40,7 @@ pub use fuzzy::{
 pub use gramian::{
     controllability_gramian, hac_liu_index, solve_lyapunov, solve_stein, ModalGramian,
 };
-pub use lane_law::{lane_terms, LaneCommand, LaneLaw, LaneTerms};
+pub use lane_law::{lane_terms, FastTerms, LaneCommand, LaneLaw, LaneTerms};
 pub use lanes::{Lane, LawValue, LANES};
 pub use lqr::{dlqr, lqr, LqrGain};
 pub use output::{OutputModel, SensorKind};

@@ -528,10 +528,11 @@ pub(super) fn finish(
 #[inline]
 pub(super) fn check_state(plant: &ReducedModel, kernel: &Kernel, x: &[f64], t: f64) -> Result<()> {
     let n = plant.modes();
-    // The passing case in one branch-free pass (the tests below, negated).
+    // The passing case in one branch-free pass (the tests below, negated; with a finite
+    // state a NaN tip, from overflowing terms, goes to the full tests, which pass it).
     let ns = plant.state_len();
     let finite = x[..ns].iter().fold(true, |ok, v| ok & v.is_finite());
-    if finite & !(kernel.tip(x).abs() > plant.tip_radius) & !(x[n + 1].abs() > 1e4) {
+    if finite & (kernel.tip(x).abs() <= plant.tip_radius) & (x[n + 1].abs() <= 1e4) {
         return Ok(());
     }
     check_failed(plant, kernel, x, t)
