@@ -64,6 +64,21 @@ pub trait Evaluator: Sync {
     /// Defaults to doing nothing.
     fn restart(&self, _ws: &mut Self::Workspace) {}
 
+    /// Evaluates `layout` as far as the candidates after it need it: their warm start and,
+    /// with `shapes`, its sampled shapes for their MAC (a chain member whose row belongs to
+    /// another block, or a block's predecessor: its row is not kept). `Ok` exactly when
+    /// [`Evaluator::evaluate`] would be, and leaves `ws` as it would for the next
+    /// evaluation's result; `values` are scratch. Defaults to [`Evaluator::evaluate`].
+    fn seed(
+        &self,
+        ws: &mut Self::Workspace,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        self.evaluate(ws, layout, values, shapes)
+    }
+
     /// Evaluates `layout` into `values` (len = number of columns). When `shapes` is not
     /// empty (len = `shape_modes · shape_points`), also writes mode k's sampled shape to
     /// `shapes[k·points .. (k+1)·points]`. An `Err` marks this candidate failed; the sweep

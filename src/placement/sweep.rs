@@ -482,7 +482,7 @@ impl<W> Worker<W> {
                 self.layout.set_starts(&self.starts);
                 let shapes: &mut [f64] = if modes > 0 { &mut self.shape } else { &mut [] };
                 prev_ok = e
-                    .evaluate(&mut self.ws, &self.layout, &mut self.scratch, shapes)
+                    .seed(&mut self.ws, &self.layout, &mut self.scratch, shapes)
                     .is_ok();
                 std::mem::swap(&mut self.shape, &mut self.prev_shape);
                 continue;
@@ -611,7 +611,7 @@ impl<W> Worker<W> {
             &mut []
         };
         let ok = e
-            .evaluate(&mut self.ws, &self.layout, &mut self.scratch, out)
+            .seed(&mut self.ws, &self.layout, &mut self.scratch, out)
             .is_ok();
         ok && sample
     }

@@ -314,18 +314,19 @@ impl Lockstep {
         // Initial states (dead lanes stay at rest) and trackers.
         let mut x = [Lane::default(); NS];
         let mut xi = [Lane::default(); INTEGRALS];
-        let mut xs = [[0.0; NS]; LANES];
-        let mut tr = [Tracker::default(); LANES];
+        let mut tr = LaneTracker::default();
         let mut books = [Books::new(s); LANES];
+        let mut tip_radius = Lane::splat(f64::INFINITY);
         for l in (0..LANES).filter(|&l| live[l]) {
-            let xl = &mut xs[l];
+            let mut xl = [0.0; NS];
             xl[0] = s.trajectory.theta0;
             for (k, &v) in s.initial_q.iter().take(N).enumerate() {
                 xl[1 + k] = v;
             }
             xl[N + 1] = s.initial_rate;
-            scatter(&mut x, xl, l);
-            tr[l] = Tracker::start(s, runs[l].plant, xl, runs[l].probes);
+            scatter(&mut x, &xl, l);
+            tr.set(l, &Tracker::start(s, runs[l].plant, &xl, runs[l].probes));
+            tip_radius.0[l] = runs[l].plant.tip_radius;
         }
         let te = s.trajectory.t_end;
         let period = s.period();
@@ -339,7 +340,7 @@ impl Lockstep {
             let t0 = k as f64 * period;
             let t1 = ((k + 1) as f64 * period).min(s.duration);
             if s.brake && !braked && t0 >= te - TIME_TOL * te {
-                self.lock(runs, &live, &mut x, &mut xs);
+                lock(runs, &live, &mut x);
                 braked = true;
             }
             let reference = s.trajectory.at(t0);
@@ -358,7 +359,8 @@ impl Lockstep {
             for l in (0..LANES).filter(|&l| live[l]) {
                 let cmd = &mut self.cmds[l];
                 if law.is_none() {
-                    let obs = observe(t0, reference, &xs[l], braked);
+                    let xl = lane_state(&x, l);
+                    let obs = observe(t0, reference, &xl, braked);
                     runs[l].controller.command(&obs, cmd);
                 }
                 let applied = &mut self.applied[l];
@@ -367,20 +369,10 @@ impl Lockstep {
             }
             let split = t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te;
             let (ta, tb) = (t0, if split { te } else { t1 });
-            self.segment::<N, NS, NH>(
-                runs,
-                s,
-                &live,
-                braked,
-                (ta, tb),
-                &mut x,
-                &mut xi,
-                &mut xs,
-                &mut tr,
-            );
+            self.segment::<N, NS, NH>(runs, s, &live, braked, (ta, tb), &mut x, &mut xi, &mut tr);
             if split {
                 if s.brake {
-                    self.lock(runs, &live, &mut x, &mut xs);
+                    lock(runs, &live, &mut x);
                     braked = true;
                     for a in &mut self.applied {
                         a.tau = 0.0;
@@ -394,20 +386,28 @@ impl Lockstep {
                     (te, t1),
                     &mut x,
                     &mut xi,
-                    &mut xs,
                     &mut tr,
                 );
             }
+            // The blow-up tests: their passing case on the lanes (the tip deflection of
+            // the last sub-step, the state it left), the tests themselves where it fails.
+            let mut fine = [true; LANES];
+            for (i, xe) in x.iter().enumerate() {
+                for l in 0..LANES {
+                    let v = xe.0[l];
+                    fine[l] &= v.is_finite() & (i != N + 1 || v.abs() <= 1e4);
+                }
+            }
             for l in 0..LANES {
-                if !live[l] {
+                if !live[l] || (fine[l] & (tr.w.0[l] <= tip_radius.0[l])) {
                     continue;
                 }
-                if let Err(e) = check_state(runs[l].plant, &self.kernels[l], &xs[l], t1) {
+                let xl = lane_state(&x, l);
+                if let Err(e) = check_state(runs[l].plant, &self.kernels[l], &xl, t1) {
                     out[l] = Some(Err(e));
                     live[l] = false;
                     // At rest with no input from here on (its values are no longer read).
-                    xs[l] = [0.0; NS];
-                    scatter(&mut x, &xs[l], l);
+                    scatter(&mut x, &[0.0; NS], l);
                     if let Some(law) = &mut law {
                         law.forget(l);
                     }
@@ -420,10 +420,10 @@ impl Lockstep {
             let r = finish(
                 s,
                 &books[l],
-                &tr[l],
+                &tr.get(l),
                 &self.envelopes[l],
                 &xil,
-                xs[l][0],
+                x[0].0[l],
                 tracked,
             );
             // The controller's memory as the single run leaves it.
@@ -463,20 +463,6 @@ impl Lockstep {
         }
     }
 
-    /// Locks the hub of every live lane ([`ReducedModel::lock_hub`]).
-    fn lock<const NS: usize>(
-        &self,
-        runs: &[LockstepRun<'_>],
-        live: &[bool; LANES],
-        x: &mut [Lane; NS],
-        xs: &mut [[f64; NS]; LANES],
-    ) {
-        for l in (0..LANES).filter(|&l| live[l]) {
-            runs[l].plant.lock_hub(&mut xs[l]);
-            scatter(x, &xs[l], l);
-        }
-    }
-
     /// Integrates `[ta, tb]` in equal sub-steps (as the single run's segment) and raises
     /// the extremes of the live lanes after each.
     #[allow(clippy::too_many_arguments)]
@@ -489,8 +475,7 @@ impl Lockstep {
         (ta, tb): (f64, f64),
         x: &mut [Lane; NS],
         xi: &mut [Lane; INTEGRALS],
-        xs: &mut [[f64; NS]; LANES],
-        tr: &mut [Tracker; LANES],
+        tr: &mut LaneTracker,
     ) {
         let Some((steps, h)) = s.segment_steps(ta, tb, s.max_step()) else {
             return;
@@ -523,17 +508,98 @@ impl Lockstep {
             step::<N, NS, NH>(&stage, set, av, t, h, x, xi);
             let t1 = if k + 1 == steps { tb } else { t + h };
             let angle = s.trajectory.angle(t1);
-            for l in (0..LANES).filter(|&l| live[l]) {
-                let xl = &mut xs[l];
-                for (v, xe) in xl.iter_mut().zip(x.iter()) {
-                    *v = xe.0[l];
-                }
-                let e = (angle - xl[0]).abs();
-                let w = self.kernels[l].tip(xl).abs();
-                let env = &mut self.envelopes[l];
-                tr[l].raise(e, w, xl, runs[l].probes, residual, t1, env);
-            }
+            let (phi, env) = (&self.lanes.phi[..N], &mut self.envelopes[..]);
+            raise::<N, NS>(phi, env, runs, live, x, (angle, t1), residual, tr);
         }
+    }
+}
+
+/// [`Tracker::raise`] of every live lane after a sub-step ending at `t1` in the state
+/// `x` (`angle` = θ_d(t1)): the error and tip maxima on the lanes (the tip deflection
+/// `φ(L) q` from the lanes' `phi`, summed from −0.0 in mode order as [`Kernel::tip`]),
+/// the strain probes and the settling `envelopes` per lane.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn raise<const N: usize, const NS: usize>(
+    phi: &[Lane],
+    envelopes: &mut [Vec<(f64, f64)>],
+    runs: &[LockstepRun<'_>],
+    live: &[bool; LANES],
+    x: &[Lane; NS],
+    (angle, t1): (f64, f64),
+    residual: bool,
+    tr: &mut LaneTracker,
+) {
+    let e = (Lane::splat(angle) - x[0]).map(f64::abs);
+    let mut w = Lane::splat(-0.0);
+    for k in 0..N {
+        w += phi[k] * x[1 + k];
+    }
+    let w = w.map(f64::abs);
+    tr.w = w;
+    tr.max_error = tr.max_error.zip(e, f64::max);
+    tr.peak_tip = tr.peak_tip.zip(w, f64::max);
+    if residual {
+        tr.residual_tip = tr.residual_tip.zip(w, f64::max);
+    }
+    for l in (0..LANES).filter(|&l| live[l]) {
+        if let Some(p) = runs[l].probes {
+            let q: [f64; N] = std::array::from_fn(|k| x[1 + k].0[l]);
+            p.raise(&q, &mut tr.beam[l], &mut tr.patch[l]);
+        }
+        if residual {
+            envelopes[l].push((t1, w.0[l]));
+        }
+    }
+}
+
+/// The running extremes of all lanes: [`Tracker`]'s error and tip maxima on lanes, its
+/// strain peaks per lane, and the tip deflection |w_L| after the last sub-step (for the
+/// blow-up tests).
+#[derive(Debug, Clone, Copy, Default)]
+struct LaneTracker {
+    max_error: Lane,
+    peak_tip: Lane,
+    residual_tip: Lane,
+    beam: [f64; LANES],
+    patch: [f64; LANES],
+    w: Lane,
+}
+
+impl LaneTracker {
+    /// Lane `l` from the single-run tracker `t`.
+    fn set(&mut self, l: usize, t: &Tracker) {
+        self.max_error.0[l] = t.max_error;
+        self.peak_tip.0[l] = t.peak_tip;
+        self.residual_tip.0[l] = t.residual_tip;
+        self.beam[l] = t.peak_beam_strain;
+        self.patch[l] = t.peak_patch_strain;
+    }
+
+    /// Lane `l` as a single-run tracker.
+    fn get(&self, l: usize) -> Tracker {
+        Tracker {
+            max_error: self.max_error.0[l],
+            peak_tip: self.peak_tip.0[l],
+            residual_tip: self.residual_tip.0[l],
+            peak_beam_strain: self.beam[l],
+            peak_patch_strain: self.patch[l],
+        }
+    }
+}
+
+/// Lane `l` of `x` as a single state.
+#[inline(always)]
+fn lane_state<const NS: usize>(x: &[Lane; NS], l: usize) -> [f64; NS] {
+    std::array::from_fn(|i| x[i].0[l])
+}
+
+/// Locks the hub of every live lane ([`ReducedModel::lock_hub`]).
+fn lock<const NS: usize>(runs: &[LockstepRun<'_>], live: &[bool; LANES], x: &mut [Lane; NS]) {
+    for l in (0..LANES).filter(|&l| live[l]) {
+        let mut xl = lane_state(x, l);
+        runs[l].plant.lock_hub(&mut xl);
+        scatter(x, &xl, l);
     }
 }
 

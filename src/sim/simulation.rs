@@ -323,11 +323,11 @@ pub struct Simulator {
 /// Running extremes of a run, raised after every sub-step.
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Tracker {
-    max_error: f64,
-    peak_tip: f64,
-    residual_tip: f64,
-    peak_beam_strain: f64,
-    peak_patch_strain: f64,
+    pub(super) max_error: f64,
+    pub(super) peak_tip: f64,
+    pub(super) residual_tip: f64,
+    pub(super) peak_beam_strain: f64,
+    pub(super) peak_patch_strain: f64,
 }
 
 impl Tracker {

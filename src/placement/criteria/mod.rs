@@ -481,6 +481,19 @@ impl Evaluator for CriteriaEvaluator {
         self.freq.restart(&mut ws.solver);
     }
 
+    /// The open-loop part only: the warm start lives in the frequency solver and a
+    /// failed closed loop is confined to its columns, so the closed loop is not needed.
+    fn seed(
+        &self,
+        ws: &mut CriteriaWorkspace,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        ws.note = None;
+        self.evaluate_open_loop(&mut ws.solver, layout, values, shapes)
+    }
+
     fn evaluate(
         &self,
         ws: &mut CriteriaWorkspace,

@@ -51,6 +51,17 @@ impl<E: Evaluator> Evaluator for Counted<'_, E> {
         self.progress.advance(1);
         r
     }
+    fn seed(
+        &self,
+        ws: &mut E::Workspace,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        let r = self.inner.seed(ws, layout, values, shapes);
+        self.progress.advance(1);
+        r
+    }
     fn lanes(&self) -> usize {
         self.inner.lanes()
     }
@@ -116,6 +127,17 @@ impl Evaluator for WithControllability {
         let c = self.damped.controllability(&mut ws.solver, layout)?;
         values[n] = c;
         self.main.evaluate(ws, layout, &mut values[..n], shapes)
+    }
+    fn seed(
+        &self,
+        ws: &mut CriteriaWorkspace,
+        layout: &Layout,
+        values: &mut [f64],
+        shapes: &mut [f64],
+    ) -> Result<()> {
+        let n = values.len() - 1;
+        values[n] = self.damped.controllability(&mut ws.solver, layout)?;
+        self.main.seed(ws, layout, &mut values[..n], shapes)
     }
     fn lanes(&self) -> usize {
         self.main.lanes()
