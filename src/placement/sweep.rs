@@ -24,7 +24,9 @@
 //! [`Evaluator::evaluate_many`]; a group ends before each chain restart, and the silent
 //! chain members and predecessors stay single evaluations at their places in the order.
 //! Since `evaluate_many` equals evaluating its candidates one after another, the rows are
-//! those of one-by-one evaluation, bit for bit.
+//! those of one-by-one evaluation, bit for bit. The silent evaluations go through
+//! [`Evaluator::seed`], which only has to leave the warm start and the shapes that a full
+//! evaluation would (the criteria evaluator skips the closed loop there).
 //!
 //! A row is the evaluator's columns, then (with [`SweepSpec::with_mac`]) one `mac_fk` per
 //! sampled mode: the modal assurance criterion
