@@ -765,3 +765,62 @@ fn step_avx2<const N: usize, const NS: usize, const NH: usize>(
 ) {
     step::<N, NS, NH>(st, set, av, t, h, x, xi);
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fe::ModalSolver;
+    use crate::model::{ControllerKind, Layout, Study};
+    use crate::sim::{build_controller, plant_model};
+
+    /// The lockstep run of `kind` on the reference arm at four layouts, with AVX2 (where
+    /// the CPU has it) or the baseline instructions only.
+    fn run(kind: ControllerKind, brake: bool, baseline_only: bool) -> Vec<String> {
+        let mut study = Study::default();
+        study.simulation.brake = brake;
+        let mut solver = ModalSolver::new();
+        let plants: Vec<ReducedModel> = [(0.0, 0.1), (0.04, 0.255), (0.1, 0.3), (0.2, 0.35)]
+            .into_iter()
+            .map(|(a, b)| plant_model(&study, &Layout::new(vec![a, b]), &mut solver).unwrap())
+            .collect();
+        let mut cs: Vec<_> = plants
+            .iter()
+            .map(|p| build_controller(kind, &study, p).unwrap())
+            .collect();
+        let mut runs: Vec<LockstepRun<'_>> = plants
+            .iter()
+            .zip(cs.iter_mut())
+            .map(|(plant, c)| LockstepRun {
+                plant,
+                controller: c.as_mut(),
+                probes: None,
+            })
+            .collect();
+        let mut ls = Lockstep {
+            baseline_only,
+            ..Lockstep::default()
+        };
+        let s = RunSettings::from_study(&study);
+        ls.run(&mut runs, &s)
+            .iter()
+            .map(|r| format!("{r:?}"))
+            .collect()
+    }
+
+    #[test]
+    fn vector_widths_agree_works() {
+        // The AVX2 step and the baseline (SSE2) step perform the same operations lane by
+        // lane: the same bits (Debug of f64 is its shortest round-trip form). On a CPU
+        // without AVX2 both runs take the baseline path and the test is trivially equal.
+        for (kind, brake) in [
+            (ControllerKind::Composite, false),
+            (ControllerKind::Smc, true),
+            (ControllerKind::SmcPzt, false),
+        ] {
+            let wide = run(kind, brake, false);
+            let base = run(kind, brake, true);
+            assert!(wide.iter().all(|r| r.starts_with("Ok")), "{wide:?}");
+            assert_eq!(wide, base, "{kind:?}, brake {brake}");
+        }
+    }
+}
