@@ -20,7 +20,7 @@
 // Numeric kernel: lane-interleaved arrays indexed in parallel.
 #![allow(clippy::needless_range_loop)]
 
-use super::actuator_stage::{observe, Actuator, Applied, Saturation};
+use super::actuator_stage::{observe, Saturation};
 use super::exponential::Etdrk4;
 use super::metrics::Metrics;
 use super::simulation::{
@@ -123,7 +123,6 @@ pub struct Lockstep {
     av_braked: Entries<LINEAR_CAP>,
     envelopes: Vec<Vec<(f64, f64)>>,
     cmds: Vec<Command>,
-    applied: Vec<Applied>,
     qs: Vec<Vec<(f64, f64)>>,
     /// The lanes' command of a [`LaneLaw`].
     lane_cmd: LaneCommand,
@@ -192,14 +191,10 @@ impl Lockstep {
         self.envelopes.resize_with(LANES, Vec::new);
         self.qs.resize_with(LANES, Vec::new);
         self.cmds.resize_with(LANES, Command::default);
-        self.applied.resize_with(LANES, Applied::default);
         for l in 0..LANES {
             if self.cmds[l].u.len() != p {
                 self.cmds[l] = Command::zeros(p);
             }
-            self.applied[l].tau = 0.0;
-            self.applied[l].u.clear();
-            self.applied[l].u.resize(p, 0.0);
             self.envelopes[l].clear();
         }
     }
@@ -304,9 +299,9 @@ impl Lockstep {
             lane_terms(runs.iter().map(|r| &*r.controller)).and_then(|t| LaneLaw::new(&t));
         if let Some(law) = &mut law {
             law.reset();
-            self.lane_cmd.u.clear();
-            self.lane_cmd.u.resize(p, Lane::default());
         }
+        self.lane_cmd.u.clear();
+        self.lane_cmd.u.resize(p, Lane::default());
         let mut live = [false; LANES];
         for (l, v) in live.iter_mut().enumerate() {
             *v = alive(&out, l);
@@ -315,7 +310,7 @@ impl Lockstep {
         let mut x = [Lane::default(); NS];
         let mut xi = [Lane::default(); INTEGRALS];
         let mut tr = LaneTracker::default();
-        let mut books = [Books::new(s); LANES];
+        let mut books = LaneBooks::new(s, &self.qs, &src);
         let mut tip_radius = Lane::splat(f64::INFINITY);
         for l in (0..LANES).filter(|&l| live[l]) {
             let mut xl = [0.0; NS];
@@ -331,7 +326,7 @@ impl Lockstep {
         let te = s.trajectory.t_end;
         let period = s.period();
         let samples = s.samples();
-        let mut stage = Saturation {
+        let stage = Saturation {
             max_torque: s.max_torque,
             max_voltage: s.max_voltage,
         };
@@ -344,29 +339,27 @@ impl Lockstep {
                 braked = true;
             }
             let reference = s.trajectory.at(t0);
-            if let Some(law) = &mut law {
-                let lc = &mut self.lane_cmd;
-                law.command::<N, NS>(&reference, &x, braked, lc);
-                for l in (0..LANES).filter(|&l| live[l]) {
-                    let c = &mut self.cmds[l];
-                    (c.tau, c.tau_s, c.tau_f) = (lc.tau.0[l], lc.tau_s.0[l], lc.tau_f.0[l]);
-                    (c.s, c.psi) = (lc.s.0[l], lc.psi.0[l]);
-                    for (ci, ui) in c.u.iter_mut().zip(&lc.u) {
-                        *ci = ui.0[l];
+            let lc = &mut self.lane_cmd;
+            match &mut law {
+                Some(law) => law.command::<N, NS>(&reference, &x, braked, lc),
+                None => {
+                    for l in (0..LANES).filter(|&l| live[l]) {
+                        let xl = lane_state(&x, l);
+                        let obs = observe(t0, reference, &xl, braked);
+                        let c = &mut self.cmds[l];
+                        runs[l].controller.command(&obs, c);
+                        (lc.tau.0[l], lc.tau_s.0[l], lc.tau_f.0[l]) = (c.tau, c.tau_s, c.tau_f);
+                        (lc.s.0[l], lc.psi.0[l]) = (c.s, c.psi);
+                        for (ui, &ci) in lc.u.iter_mut().zip(&c.u) {
+                            ui.0[l] = ci;
+                        }
                     }
                 }
             }
-            for l in (0..LANES).filter(|&l| live[l]) {
-                let cmd = &mut self.cmds[l];
-                if law.is_none() {
-                    let xl = lane_state(&x, l);
-                    let obs = observe(t0, reference, &xl, braked);
-                    runs[l].controller.command(&obs, cmd);
-                }
-                let applied = &mut self.applied[l];
-                let sat = stage.sample(cmd, braked, applied);
-                books[l].sample(k, s, braked, sat, cmd, applied, &self.qs[l], t1 - t0);
-            }
+            // The applied input of the period: the lanes' held input.
+            let lk = &mut self.lanes;
+            let sat = saturate(&stage, lc, braked, &mut lk.tau, &mut lk.u);
+            books.sample(k, s, braked, sat, lc, lk.tau, &lk.u, t1 - t0);
             let split = t0 < te - TIME_TOL * te && t1 > te + TIME_TOL * te;
             let (ta, tb) = (t0, if split { te } else { t1 });
             self.segment::<N, NS, NH>(runs, s, &live, braked, (ta, tb), &mut x, &mut xi, &mut tr);
@@ -374,9 +367,7 @@ impl Lockstep {
                 if s.brake {
                     lock(runs, &live, &mut x);
                     braked = true;
-                    for a in &mut self.applied {
-                        a.tau = 0.0;
-                    }
+                    self.lanes.tau = Lane::default();
                 }
                 self.segment::<N, NS, NH>(
                     runs,
@@ -419,7 +410,7 @@ impl Lockstep {
             let tracked = runs[l].probes.is_some();
             let r = finish(
                 s,
-                &books[l],
+                &books.get(l),
                 &tr.get(l),
                 &self.envelopes[l],
                 &xil,
@@ -442,11 +433,10 @@ impl Lockstep {
     fn hold<const N: usize>(&mut self, live: &[bool; LANES]) {
         let lk = &mut self.lanes;
         let p = lk.gt.len();
-        for l in 0..LANES {
-            let a = &self.applied[l];
-            lk.tau.0[l] = if live[l] { a.tau } else { 0.0 };
-            for (u, &v) in lk.u.iter_mut().zip(&a.u) {
-                u.0[l] = if live[l] { v } else { 0.0 };
+        for l in (0..LANES).filter(|&l| !live[l]) {
+            lk.tau.0[l] = 0.0;
+            for u in &mut lk.u {
+                u.0[l] = 0.0;
             }
         }
         let u = &lk.u[..p];
@@ -764,6 +754,162 @@ fn step_avx2<const N: usize, const NS: usize, const NH: usize>(
     xi: &mut [Lane; INTEGRALS],
 ) {
     step::<N, NS, NH>(st, set, av, t, h, x, xi);
+}
+
+/// [`Saturation`] of the lanes' command `cmd` into the applied torque `tau` and voltages
+/// `u` (as [`Actuator::sample`] lane by lane); whether each lane saturated.
+#[inline(always)]
+fn saturate(
+    stage: &Saturation,
+    cmd: &LaneCommand,
+    braked: bool,
+    tau: &mut Lane,
+    u: &mut [Lane],
+) -> [bool; LANES] {
+    let (mt, mv) = (stage.max_torque, stage.max_voltage);
+    let mut sat = [false; LANES];
+    for l in 0..LANES {
+        tau.0[l] = if braked {
+            0.0
+        } else {
+            let c = cmd.tau.0[l];
+            sat[l] |= c.abs() > mt;
+            c.clamp(-mt, mt)
+        };
+    }
+    for (ui, ci) in u.iter_mut().zip(&cmd.u) {
+        for l in 0..LANES {
+            let c = ci.0[l];
+            sat[l] |= c.abs() > mv;
+            ui.0[l] = c.clamp(-mv, mv);
+        }
+    }
+    sat
+}
+
+/// [`Books`] of all lanes, sample by sample the same operations as [`Books::sample`] lane
+/// by lane (the counts as `f64`, exact far beyond any sample count).
+#[derive(Debug, Clone)]
+struct LaneBooks {
+    template: Books,
+    n_sat: Lane,
+    n_sat_tau: Lane,
+    n_sat_u: Lane,
+    n_chatter: Lane,
+    j_qs: Lane,
+    u2: Lane,
+    peak_tau: Lane,
+    peak_u: Lane,
+    prev_tau: Lane,
+    prev_tau_s: Lane,
+    /// Per mode the lanes' `c_k²` and `ω_k²` of the quasi-static floor.
+    c2: Vec<Lane>,
+    w2: Vec<Lane>,
+}
+
+/// 1 where `b` holds, else 0, lane by lane.
+#[inline(always)]
+fn count(b: [bool; LANES]) -> Lane {
+    Lane(std::array::from_fn(|l| f64::from(u8::from(b[l]))))
+}
+
+impl LaneBooks {
+    /// Empty books of a run under `s`; lane `l` takes the `(c_k², ω_k²)` of
+    /// `qs[src[l]]` (a loaded lane).
+    fn new(s: &RunSettings, qs: &[Vec<(f64, f64)>], src: &[usize; LANES]) -> Self {
+        let n = qs[src[0]].len();
+        let entry =
+            |k: usize, f: fn(&(f64, f64)) -> f64| Lane(std::array::from_fn(|l| f(&qs[src[l]][k])));
+        let zero = Lane::default();
+        LaneBooks {
+            template: Books::new(s),
+            n_sat: zero,
+            n_sat_tau: zero,
+            n_sat_u: zero,
+            n_chatter: zero,
+            j_qs: zero,
+            u2: zero,
+            peak_tau: zero,
+            peak_u: zero,
+            prev_tau: zero,
+            prev_tau_s: zero,
+            c2: (0..n).map(|k| entry(k, |q| q.0)).collect(),
+            w2: (0..n).map(|k| entry(k, |q| q.1)).collect(),
+        }
+    }
+
+    /// [`Books::sample`] of every lane: the command `cmd`, its applied torque `tau` and
+    /// voltages `u`, `sat` per lane.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn sample(
+        &mut self,
+        k: usize,
+        s: &RunSettings,
+        braked: bool,
+        sat: [bool; LANES],
+        cmd: &LaneCommand,
+        tau: Lane,
+        u: &[Lane],
+        dt: f64,
+    ) {
+        let quiet = self.template.quiet;
+        self.n_sat += count(sat);
+        let over = |c: Lane, limit: f64| -> [bool; LANES] {
+            std::array::from_fn(|l| c.0[l].abs() > limit)
+        };
+        let sat_tau = over(cmd.tau, s.max_torque);
+        self.n_sat_tau += count(std::array::from_fn(|l| !braked && sat_tau[l]));
+        if k > 0 {
+            let p = self.prev_tau;
+            self.n_chatter += count(std::array::from_fn(|l| {
+                p.0[l] * tau.0[l] < 0.0 && (p.0[l].abs() > quiet || tau.0[l].abs() > quiet)
+            }));
+        }
+        self.prev_tau = tau;
+        self.peak_tau = self.peak_tau.zip(tau, |a, t| a.max(t.abs()));
+        let mut uu = Lane::splat(0.0);
+        let mut sat_u = [false; LANES];
+        for (&ui, &ci) in u.iter().zip(&cmd.u) {
+            uu += ui * ui;
+            self.peak_u = self.peak_u.zip(ui, |a, v| a.max(v.abs()));
+            let o = over(ci, s.max_voltage);
+            for l in 0..LANES {
+                sat_u[l] |= o[l];
+            }
+        }
+        self.n_sat_u += count(sat_u);
+        self.u2 += uu * Lane::splat(dt);
+        let ts = cmd.tau_s;
+        let tsd = if k > 0 {
+            (ts - self.prev_tau_s) / Lane::splat(self.template.period)
+        } else {
+            Lane::splat(0.0)
+        };
+        self.prev_tau_s = ts;
+        let mut eq = Lane::splat(0.0);
+        for (&c2, &w2) in self.c2.iter().zip(&self.w2) {
+            eq += c2 * (tsd * tsd + w2 * ts * ts);
+        }
+        self.j_qs += Lane::splat(0.5) * eq * Lane::splat(dt);
+    }
+
+    /// Lane `l`'s books.
+    fn get(&self, l: usize) -> Books {
+        Books {
+            n_sat: self.n_sat.0[l] as usize,
+            n_sat_tau: self.n_sat_tau.0[l] as usize,
+            n_sat_u: self.n_sat_u.0[l] as usize,
+            n_chatter: self.n_chatter.0[l] as usize,
+            j_qs: self.j_qs.0[l],
+            u2: self.u2.0[l],
+            peak_tau: self.peak_tau.0[l],
+            peak_u: self.peak_u.0[l],
+            prev_tau: self.prev_tau.0[l],
+            prev_tau_s: self.prev_tau_s.0[l],
+            ..self.template
+        }
+    }
 }
 
 #[cfg(test)]

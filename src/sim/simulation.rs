@@ -387,20 +387,20 @@ impl Tracker {
 #[derive(Debug, Clone, Copy, Default)]
 pub(super) struct Books {
     /// The control period (s).
-    period: f64,
+    pub(super) period: f64,
     /// Applied torques below this (N m) are no sign change for the chatter count.
-    quiet: f64,
-    n_sat: usize,
-    n_sat_tau: usize,
-    n_sat_u: usize,
-    n_chatter: usize,
-    j_qs: f64,
-    u2: f64,
-    peak_tau: f64,
-    peak_u: f64,
+    pub(super) quiet: f64,
+    pub(super) n_sat: usize,
+    pub(super) n_sat_tau: usize,
+    pub(super) n_sat_u: usize,
+    pub(super) n_chatter: usize,
+    pub(super) j_qs: f64,
+    pub(super) u2: f64,
+    pub(super) peak_tau: f64,
+    pub(super) peak_u: f64,
     /// τ and τ_s of the previous sample (read from the second sample on).
-    prev_tau: f64,
-    prev_tau_s: f64,
+    pub(super) prev_tau: f64,
+    pub(super) prev_tau_s: f64,
 }
 
 impl Books {
