@@ -143,7 +143,7 @@ pub struct Etdrk4 {
 }
 
 /// Relative tolerance under which two step lengths share coefficients.
-const H_TOL: f64 = 1e-12;
+pub(super) const H_TOL: f64 = 1e-12;
 
 /// `y = M x` (`+= M x` with `ADD`) for a column-major `rows × cols` matrix: one axpy per
 /// column. With a constant row count `R` (the sizes of [`Etdrk4::step`]'s instances;

@@ -21,10 +21,11 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::actuator_stage::{observe, Saturation};
-use super::exponential::Etdrk4;
+use super::exponential::{Etdrk4, H_TOL};
 use super::metrics::Metrics;
 use super::simulation::{
-    check_state, finish, prepare_exponential, Books, Integration, RunSettings, Tracker, TIME_TOL,
+    check_state, finish, prepare_exponential, quasi_static_terms, Books, Integration, RunSettings,
+    Tracker, TIME_TOL,
 };
 use super::system::{Kernel, INTEGRALS};
 use super::validity::{RunExtremes, StrainProbes};
@@ -206,11 +207,7 @@ impl Lockstep {
         self.etd[l].load(plant, INTEGRALS);
         prepare_exponential(&mut self.etd[l], s, s.max_step());
         self.qs[l].clear();
-        self.qs[l].extend((0..plant.modes()).map(|k| {
-            let w = plant.omega[k];
-            let c = -plant.m_theta_q[k] / (plant.j0 * w * w);
-            (c * c, w * w)
-        }));
+        self.qs[l].extend(quasi_static_terms(plant));
     }
 
     /// Interleaves the lanes' constants and coefficient sets; lane `l` takes those of
@@ -257,7 +254,7 @@ impl Lockstep {
     fn set(&self, h: f64, braked: bool) -> usize {
         self.sets
             .iter()
-            .position(|c| c.braked == braked && (c.h - h).abs() <= 1e-12 * h.abs())
+            .position(|c| c.braked == braked && (c.h - h).abs() <= H_TOL * h.abs())
             .expect("coefficients of every step length of the run are prepared")
     }
 
@@ -295,11 +292,9 @@ impl Lockstep {
         }
         self.interleave(&src);
         // The laws on lanes where every controller hands its terms over.
+        // (A new law starts with no memory, as the reset controllers.)
         let mut law =
             lane_terms(runs.iter().map(|r| &*r.controller)).and_then(|t| LaneLaw::new(&t));
-        if let Some(law) = &mut law {
-            law.reset();
-        }
         self.lane_cmd.u.clear();
         self.lane_cmd.u.resize(p, Lane::default());
         let mut live = [false; LANES];

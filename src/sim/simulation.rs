@@ -604,6 +604,16 @@ pub(super) fn prepare_exponential(etd: &mut Etdrk4, s: &RunSettings, bound: f64)
 
 pub(super) const TIME_TOL: f64 = 1e-12;
 
+/// Per mode `(c_k², ω_k²)` of the quasi-static floor, `c_k = −m_k/(J_0 ω_k²)`
+/// (docs/model.md#quasi-static-deflection).
+pub(super) fn quasi_static_terms(plant: &ReducedModel) -> impl Iterator<Item = (f64, f64)> + '_ {
+    (0..plant.modes()).map(|k| {
+        let w = plant.omega[k];
+        let c = -plant.m_theta_q[k] / (plant.j0 * w * w);
+        (c * c, w * w)
+    })
+}
+
 impl Simulator {
     /// An empty simulator (buffers grow on first use).
     pub fn new() -> Self {
@@ -644,11 +654,7 @@ impl Simulator {
         self.kernel.load(plant);
         self.etd.load(plant, INTEGRALS);
         self.qs.clear();
-        self.qs.extend((0..plant.modes()).map(|k| {
-            let w = plant.omega[k];
-            let c = -plant.m_theta_q[k] / (plant.j0 * w * w);
-            (c * c, w * w)
-        }));
+        self.qs.extend(quasi_static_terms(plant));
     }
 
     /// The sub-step bound of the run (s): the RK4 step of the plant for `rk4`; for
