@@ -40,10 +40,23 @@ pub(crate) fn draw_err<E: std::fmt::Display>(e: E) -> String {
 pub(crate) type PairChart<'a, DB> =
     ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// How the cells of a heat map are drawn ([`pair_heat_map`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CellDrawing {
+    /// One filled rectangle per cell (vector output: SVG).
+    Shapes,
+    /// The cells painted into an image of the plotting area, then copied onto the
+    /// backend in one call (raster output: PNG). The same colours at the same pixels as
+    /// [`CellDrawing::Shapes`] up to the edge pixel two neighbouring cells share, at a
+    /// small fraction of the cost on a fine grid (tens of thousands of cells).
+    Raster,
+}
+
 /// Draws the heat map of a value over the starts (a1, a2) of two pairs: one square cell of
 /// side `step` per finite `(a1, a2, value)` (infeasible or failed layouts stay blank),
 /// Viridis colours, axes labelled in m, and beside it (`bar`) a colour bar labelled
 /// `value_label` with ticks from `tick`. Returns the map's chart for markers and notes.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
     main: &'a DrawingArea<DB, Shift>,
     bar: &DrawingArea<DB, Shift>,
@@ -52,6 +65,7 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
     a_max: f64,
     value_label: &str,
     tick: &dyn Fn(f64, f64, f64) -> String,
+    drawing: CellDrawing,
 ) -> std::result::Result<PairChart<'a, DB>, String> {
     let (mut lo, mut hi) = cells
         .iter()
@@ -65,7 +79,8 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
     if hi - lo <= 1e-12 * hi.abs().max(lo.abs()) {
         hi = lo + 1e-3 * lo.abs().max(f64::MIN_POSITIVE);
     }
-    let colour = |v: f64| ViridisRGB::get_color_normalized(v, lo, hi);
+    let viridis = Viridis::new(lo, hi);
+    let colour = |v: f64| viridis.colour(v);
     let h = step / 2.0;
     let mut chart = ChartBuilder::on(main)
         .margin(15)
@@ -84,16 +99,27 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
         .y_label_formatter(&|v| format!("{v:.2}"))
         .draw()
         .map_err(draw_err)?;
-    chart
-        .draw_series(
-            cells
-                .iter()
-                .filter(|c| c.2.is_finite())
-                .map(|&(a1, a2, v)| {
+    let finite = cells.iter().filter(|c| c.2.is_finite());
+    match drawing {
+        CellDrawing::Shapes => {
+            chart
+                .draw_series(finite.map(|&(a1, a2, v)| {
                     Rectangle::new([(a1 - h, a2 - h), (a1 + h, a2 + h)], colour(v).filled())
-                }),
-        )
-        .map_err(draw_err)?;
+                }))
+                .map_err(draw_err)?;
+        }
+        CellDrawing::Raster => {
+            let image = cell_image(chart.plotting_area(), finite, step, &colour);
+            let (w, h) = image.size;
+            let element = BitMapElement::with_owned_buffer((0, 0), (w, h), image.rgb)
+                .ok_or("heat-map image of the wrong size")?;
+            chart
+                .plotting_area()
+                .strip_coord_spec()
+                .draw(&element)
+                .map_err(draw_err)?;
+        }
+    }
     draw_colour_bar(
         bar,
         &ColourBar {
@@ -107,6 +133,124 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
         &colour,
     )?;
     Ok(chart)
+}
+
+/// Plotters' Viridis colour map over `lo ..= hi`, tabulated at 1024 evenly spaced values
+/// (the colour of a value is that of the nearest one: within one unit of 255 of the map
+/// itself, as the map moves by less than that between neighbouring entries), so that a
+/// map of tens of thousands of cells looks each colour up instead of interpolating it.
+struct Viridis {
+    lo: f64,
+    scale: f64,
+    table: Vec<RGBColor>,
+}
+
+impl Viridis {
+    const ENTRIES: usize = 1024;
+
+    fn new(lo: f64, hi: f64) -> Self {
+        let last = (Self::ENTRIES - 1) as f64;
+        let table = (0..Self::ENTRIES)
+            .map(|i| ViridisRGB::get_color_normalized(i as f64 / last, 0.0, 1.0))
+            .collect();
+        Viridis {
+            lo,
+            scale: last / (hi - lo),
+            table,
+        }
+    }
+
+    /// The colour of `v` (clamped to the range).
+    fn colour(&self, v: f64) -> RGBColor {
+        let t = ((v - self.lo) * self.scale + 0.5).clamp(0.0, (Self::ENTRIES - 1) as f64);
+        self.table[t as usize]
+    }
+}
+
+/// An RGB image (3 bytes a pixel, rows top to bottom) of `size` = (width, height) px.
+struct RgbImage {
+    size: (u32, u32),
+    rgb: Vec<u8>,
+}
+
+/// The cells of a heat map painted into a white image of `area`'s plotting rectangle.
+///
+/// Cell `(a1, a2)` covers the pixels from the image of its lower-left corner
+/// `(a1 − step/2, a2 − step/2)` up to, not including, that of its upper-right corner, so
+/// neighbouring cells tile the map without gap or overlap. Cells on the grid
+/// (`a = k · step`) go into a table of colours by grid index, and the image is filled row
+/// by row from it, each pixel looking up the cell its column and row fall in (a fine map
+/// has fewer pixels than cells have corners to translate); any other cell is painted
+/// afterwards as its own rectangle.
+fn cell_image<'c, DB: DrawingBackend>(
+    area: &DrawingArea<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    cells: impl Iterator<Item = &'c (f64, f64, f64)>,
+    step: f64,
+    colour: &dyn Fn(f64) -> RGBColor,
+) -> RgbImage {
+    let (xr, yr) = area.get_pixel_range();
+    let (w, ht) = ((xr.end - xr.start).max(0), (yr.end - yr.start).max(0));
+    let mut rgb = vec![255u8; 3 * (w * ht) as usize];
+    let spec = area.as_coord_spec();
+    let h = step / 2.0;
+    // Grid lines k · step − h for k = 0 ..= n (the range is −h .. a_max + h, n cells),
+    // as pixel offsets into the image: columns from its left edge, rows from its top.
+    let n = ((spec.get_x_range().end + h) / step).round().max(0.0) as usize;
+    let pixel = |a: f64| {
+        let (x, y) = spec.translate(&(a - h, a - h));
+        ((x - xr.start).clamp(0, w), (y - yr.start).clamp(0, ht))
+    };
+    let lines: Vec<(i32, i32)> = (0..=n).map(|k| pixel(k as f64 * step)).collect();
+    let grid_index = |a: f64| {
+        let k = (a / step + 0.5) as usize;
+        (a >= 0.0 && k < n && (a - k as f64 * step).abs() <= 1e-9 * step).then_some(k)
+    };
+    let mut table: Vec<Option<RGBColor>> = vec![None; n * n];
+    let mut off_grid = Vec::new();
+    for &(a1, a2, v) in cells {
+        match (grid_index(a1), grid_index(a2)) {
+            (Some(i), Some(j)) => table[j * n + i] = Some(colour(v)),
+            _ => off_grid.push((a1, a2, v)),
+        }
+    }
+    // The grid cell of each pixel column and row (pixel rows grow downwards: cell j spans
+    // the rows from line j + 1 down to line j).
+    let mut column_cell = vec![None; w as usize];
+    let mut row_cell = vec![None; ht as usize];
+    for k in 0..n {
+        for x in lines[k].0..lines[k + 1].0 {
+            column_cell[x as usize] = Some(k);
+        }
+        for y in lines[k + 1].1..lines[k].1 {
+            row_cell[y as usize] = Some(k);
+        }
+    }
+    let row_len = 3 * w as usize;
+    for (y, j) in row_cell.iter().enumerate() {
+        let Some(j) = *j else { continue };
+        let colours = &table[j * n..(j + 1) * n];
+        let row = &mut rgb[y * row_len..(y + 1) * row_len];
+        for (px, i) in row.chunks_exact_mut(3).zip(&column_cell) {
+            if let Some(RGBColor(r, g, b)) = i.and_then(|i| colours[i]) {
+                px.copy_from_slice(&[r, g, b]);
+            }
+        }
+    }
+    for (a1, a2, v) in off_grid {
+        let RGBColor(r, g, b) = colour(v);
+        let (x0, x1) = (pixel(a1).0, pixel(a1 + step).0);
+        let (y0, y1) = (pixel(a2 + step).1, pixel(a2).1);
+        for y in y0..y1 {
+            let at = y as usize * row_len;
+            for px in rgb[at + 3 * x0 as usize..at + 3 * x1 as usize].chunks_exact_mut(3) {
+                px.copy_from_slice(&[r, g, b]);
+            }
+        }
+    }
+    RgbImage {
+        size: (w as u32, ht as u32),
+        rgb,
+    }
 }
 
 /// Line colours of the plots (a colour-blind-safe "tab10" subset), in order of use.
@@ -160,24 +304,47 @@ pub(crate) fn tick_text(v: f64, lo: f64, hi: f64) -> String {
 pub(crate) type DrawResult = std::result::Result<(), String>;
 
 /// Draws a `size` PNG with `draw` and writes it to `path` atomically (temporary file
-/// beside it, then rename); the bundled fonts are registered first.
-pub(crate) fn render_png<F>(
+/// beside it, then rename); the bundled fonts are registered first. The picture is drawn
+/// into memory and encoded by [`encode_png`].
+pub(crate) fn render_png<F, E>(
     path: &std::path::Path,
     size: (u32, u32),
     draw: F,
 ) -> crate::error::Result<()>
 where
-    F: Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult,
+    F: FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> std::result::Result<(), E>,
+    E: std::fmt::Display,
 {
     init_fonts();
-    crate::output::write_atomic_with(path, |tmp| {
-        draw(BitMapBackend::new(tmp, size).into_drawing_area()).map_err(|reason| {
-            crate::error::Error::Plot {
-                path: path.to_path_buf(),
-                reason,
-            }
-        })
-    })
+    let plot_err = |reason: String| crate::error::Error::Plot {
+        path: path.to_path_buf(),
+        reason,
+    };
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())
+        .map_err(|e| plot_err(e.to_string()))?;
+    let png = encode_png(size, &rgb).map_err(plot_err)?;
+    crate::output::write_atomic(path, &png)
+}
+
+/// PNG file of an RGB image (8 bits a channel, rows top to bottom) of `size` px.
+///
+/// Each row is filtered by the difference to the row above ("Up": a plot is mostly flat
+/// colour, so most filtered bytes are zero) and compressed by the fast deflate of the
+/// `png` crate: a few ms for a 900 × 780 map, where the adaptive filters and the default
+/// deflate took several times that for files within a few per cent of the same size.
+pub(crate) fn encode_png(size: (u32, u32), rgb: &[u8]) -> std::result::Result<Vec<u8>, String> {
+    let mut out = Vec::with_capacity(rgb.len() / 8);
+    let mut encoder = png::Encoder::new(&mut out, size.0, size.1);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Fast);
+    encoder.set_filter(png::FilterType::Up);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
+    let mut writer = encoder.write_header().map_err(draw_err)?;
+    writer.write_image_data(rgb).map_err(draw_err)?;
+    writer.finish().map_err(draw_err)?;
+    Ok(out)
 }
 
 /// Layout of a vertical colour bar ([`draw_colour_bar`]).
@@ -229,4 +396,126 @@ pub(crate) fn draw_colour_bar<DB: DrawingBackend>(
     }))
     .map_err(draw_err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SIZE: (u32, u32) = (420, 360);
+
+    /// A 5 × 5 map with step 1 cm: the cells on and above the diagonal on the grid, each
+    /// of its own value, and one cell off the grid in the blank corner.
+    fn cells() -> Vec<(f64, f64, f64)> {
+        let mut c: Vec<(f64, f64, f64)> = (0..5)
+            .flat_map(|i| {
+                (i..5).map(move |j| (i as f64 * 0.01, j as f64 * 0.01, (5 * i + j) as f64))
+            })
+            .collect();
+        c.push((0.035, 0.005, 7.5));
+        c
+    }
+
+    fn draw(drawing: CellDrawing) -> Vec<u8> {
+        init_fonts();
+        let mut rgb = vec![0u8; 3 * (SIZE.0 * SIZE.1) as usize];
+        {
+            let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+            root.fill(&WHITE).unwrap();
+            let (main, bar) = root.split_horizontally(320);
+            pair_heat_map(
+                &main,
+                &bar,
+                &cells(),
+                0.01,
+                0.04,
+                "v (1)",
+                &tick_text,
+                drawing,
+            )
+            .unwrap();
+            root.present().unwrap();
+        }
+        rgb
+    }
+
+    #[test]
+    fn raster_cells_are_the_rectangles_up_to_their_shared_edges() {
+        // Reference: plotters' own filled rectangles. A rectangle includes both corners,
+        // so where two cells meet, one pixel line goes to whichever is drawn last; the
+        // raster gives each pixel to exactly one cell. Every pixel must therefore match
+        // the reference at the same place or at a neighbouring one, and the cell
+        // interiors (most pixels) exactly.
+        let (shapes, raster) = (draw(CellDrawing::Shapes), draw(CellDrawing::Raster));
+        let (w, h) = (SIZE.0 as i64, SIZE.1 as i64);
+        let px = |img: &[u8], x: i64, y: i64| {
+            let at = 3 * (y * w + x) as usize;
+            [img[at], img[at + 1], img[at + 2]]
+        };
+        let mut differing = 0;
+        for y in 0..h {
+            for x in 0..w {
+                let got = px(&raster, x, y);
+                if got == px(&shapes, x, y) {
+                    continue;
+                }
+                differing += 1;
+                let near = (-1..=1).any(|dy| {
+                    (-1..=1).any(|dx| {
+                        let (u, v) = (x + dx, y + dy);
+                        (0..w).contains(&u) && (0..h).contains(&v) && px(&shapes, u, v) == got
+                    })
+                });
+                assert!(
+                    near,
+                    "pixel ({x}, {y}) {got:?} is nowhere near the rectangles"
+                );
+            }
+        }
+        // 16 cells of ≈ 55 px a side: at most one edge line per cell side differs.
+        assert!(differing < 16 * 4 * 60, "{differing} pixels differ");
+        // The maps are not blank: the cells cover a good part of the plotting area.
+        let coloured = raster
+            .chunks_exact(3)
+            .filter(|p| p[0] != p[1] || p[1] != p[2])
+            .count();
+        assert!(coloured > 16 * 40 * 40, "only {coloured} coloured pixels");
+    }
+
+    #[test]
+    fn tabulated_viridis_is_within_one_unit_of_the_map() {
+        let (lo, hi) = (-3.0, 5.0);
+        let lut = Viridis::new(lo, hi);
+        for k in 0..=100_000 {
+            let v = lo + (hi - lo) * k as f64 / 100_000.0;
+            let (RGBColor(r, g, b), RGBColor(r0, g0, b0)) =
+                (lut.colour(v), ViridisRGB::get_color_normalized(v, lo, hi));
+            for (a, e) in [(r, r0), (g, g0), (b, b0)] {
+                assert!(a.abs_diff(e) <= 1, "v = {v}: {a} against {e}");
+            }
+        }
+        // Out of range: the end colours.
+        assert_eq!(
+            lut.colour(lo - 1.0),
+            ViridisRGB::get_color_normalized(lo, lo, hi)
+        );
+        assert_eq!(
+            lut.colour(hi + 1.0),
+            ViridisRGB::get_color_normalized(hi, lo, hi)
+        );
+    }
+
+    #[test]
+    fn encoded_png_decodes_to_the_same_pixels() {
+        let rgb = draw(CellDrawing::Raster);
+        let png = encode_png(SIZE, &rgb).unwrap();
+        let mut reader = png::Decoder::new(std::io::Cursor::new(png))
+            .read_info()
+            .unwrap();
+        let mut back = vec![0u8; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut back).unwrap();
+        assert_eq!((info.width, info.height), SIZE);
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        assert_eq!(&back[..info.buffer_size()], &rgb[..]);
+    }
 }

@@ -16,7 +16,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::common::{
-    draw_err, draw_legend, pair_heat_map, render_png, tick_text, DrawResult, FONT, PALETTE,
+    draw_err, draw_legend, pair_heat_map, render_png, tick_text, CellDrawing, DrawResult, FONT,
+    PALETTE,
 };
 use crate::error::Result;
 
@@ -226,6 +227,7 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         a_max,
         &map.value_label,
         &tick_text,
+        CellDrawing::Raster,
     )?;
     chart
         .draw_series(

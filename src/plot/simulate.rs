@@ -9,8 +9,8 @@ use std::path::Path;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::common::{draw_colour_bar, init_fonts, ColourBar, FONT};
-use crate::error::{Error, Result};
+use super::common::{draw_colour_bar, render_png, ColourBar, FONT};
+use crate::error::Result;
 use crate::output::{SimRun, SimulationReport};
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
@@ -35,14 +35,7 @@ const COLOURS: [RGBColor; 6] = [
 
 /// Draws `simulation.png` for `report` at `path`, atomically.
 pub fn plot(report: &SimulationReport, path: &Path) -> Result<()> {
-    crate::output::write_atomic_with(path, |tmp| {
-        draw(report, tmp).map_err(|e| {
-            Error::io(
-                tmp,
-                std::io::Error::other(format!("cannot draw the plot: {e}")),
-            )
-        })
-    })
+    render_png(path, (1600, 2550), |root| draw(report, root))
 }
 
 /// One line of a panel.
@@ -320,9 +313,7 @@ fn strain_panel(
     Ok(())
 }
 
-fn draw(report: &SimulationReport, path: &Path) -> DrawResult {
-    init_fonts();
-    let root = BitMapBackend::new(path, (1600, 2550)).into_drawing_area();
+fn draw(report: &SimulationReport, root: DrawingArea<BitMapBackend<'_>, Shift>) -> DrawResult {
     root.fill(&WHITE)?;
     let runs: Vec<&SimRun> = std::iter::once(&report.main)
         .chain(report.compare.as_ref())

@@ -19,7 +19,8 @@ use plotters::prelude::*;
 use rayon::iter::{IntoParallelIterator, ParallelIterator};
 
 use super::common::{
-    draw_err, draw_legend, init_fonts, pair_heat_map, tick_text, DrawResult, FONT, PALETTE,
+    draw_err, draw_legend, init_fonts, pair_heat_map, render_png, tick_text, CellDrawing,
+    DrawResult, FONT, PALETTE,
 };
 use crate::error::{Error, Result};
 use crate::output::{MaximumKind, SweepReport};
@@ -129,28 +130,35 @@ enum Figure<'a> {
 }
 
 impl Figure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> DrawResult {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+        cells: CellDrawing,
+    ) -> DrawResult {
         match *self {
             Figure::OnePair(t, r, f) => one_pair(root, t, r, f),
-            Figure::Map(t, r, c, n) => heat_map(root, t, r, c, n),
+            Figure::Map(t, r, c, n) => heat_map(root, t, r, c, n, cells),
         }
     }
 }
 
-/// Renders atomically ([`crate::output::write_atomic_with`]: a temporary file with the
-/// same extension, fsync, rename).
+/// Renders atomically (a temporary file beside `path`, fsync, rename): PNG by
+/// [`render_png`], SVG by plotters' SVG backend.
 fn render(path: &Path, size: (u32, u32), figure: Figure<'_>) -> Result<()> {
     let is_svg = path.extension().is_some_and(|e| e == "svg");
+    if !is_svg {
+        return render_png(path, size, |root| figure.draw(root, CellDrawing::Raster));
+    }
     crate::output::write_atomic_with(path, |tmp| {
-        let drawn = if is_svg {
-            figure.draw(SVGBackend::new(tmp, size).into_drawing_area())
-        } else {
-            figure.draw(BitMapBackend::new(tmp, size).into_drawing_area())
-        };
-        drawn.map_err(|reason| Error::Plot {
-            path: path.to_path_buf(),
-            reason,
-        })
+        figure
+            .draw(
+                SVGBackend::new(tmp, size).into_drawing_area(),
+                CellDrawing::Shapes,
+            )
+            .map_err(|reason| Error::Plot {
+                path: path.to_path_buf(),
+                reason,
+            })
     })
 }
 
@@ -386,6 +394,7 @@ fn heat_map<DB: DrawingBackend>(
     report: &SweepReport,
     c: usize,
     name: &str,
+    cells_drawn: CellDrawing,
 ) -> DrawResult {
     root.fill(&WHITE).map_err(draw_err)?;
     let (symbol, axis) = describe(name);
@@ -406,7 +415,16 @@ fn heat_map<DB: DrawingBackend>(
             (a[0], a[1], table.value(r, c))
         })
         .collect();
-    let mut chart = pair_heat_map(&main, &bar, &cells, step, a_max, &axis, &tick_text)?;
+    let mut chart = pair_heat_map(
+        &main,
+        &bar,
+        &cells,
+        step,
+        a_max,
+        &axis,
+        &tick_text,
+        cells_drawn,
+    )?;
     let text = |s: String, y: f64, size: u32| {
         Text::new(
             s,

@@ -236,22 +236,19 @@ impl ModesReport {
     #[cfg(feature = "plot")]
     pub fn plot(&self, path: &Path) -> Result<()> {
         self.assert_consistent();
-        crate::output::write_atomic_with(path, |tmp| {
-            self.draw(tmp).map_err(|e| {
-                crate::Error::io(
-                    tmp,
-                    std::io::Error::other(format!("cannot draw the plot: {e}")),
-                )
-            })
-        })
+        crate::plot::common::render_png(path, (1100, 650), |root| self.draw(root))
     }
 
     #[cfg(feature = "plot")]
-    fn draw(&self, path: &Path) -> std::result::Result<(), Box<dyn std::error::Error>> {
-        use crate::plot::common::{draw_legend, init_fonts, FONT, PALETTE};
+    fn draw(
+        &self,
+        root: plotters::drawing::DrawingArea<
+            plotters::prelude::BitMapBackend<'_>,
+            plotters::coord::Shift,
+        >,
+    ) -> std::result::Result<(), Box<dyn std::error::Error>> {
+        use crate::plot::common::{draw_legend, FONT, PALETTE};
         use plotters::prelude::*;
-        init_fonts();
-        let root = BitMapBackend::new(path, (1100, 650)).into_drawing_area();
         root.fill(&WHITE)?;
         let (ylo, yhi) = (-1.2, 1.2);
         let title = format!("Mode shapes, {} root ({})", self.boundary, self.method);
