@@ -14,6 +14,7 @@
 //! - [`StudySummary`] and its parts, [`StudyPlan`], [`SensitivityRow`] (`summary.json`);
 //! - [`SimulationReport`], [`SimRun`] (the data of a `simulate` run).
 
+mod background_sync;
 mod files;
 mod journal;
 mod simulation;

@@ -30,6 +30,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
+use super::background_sync::BackgroundSync;
 use super::sweep_report::{GridInfo, ReportContext, ShardInfo, SweepReport, Timing};
 use crate::error::{Error, Result};
 use crate::model::Study;
@@ -118,12 +119,16 @@ pub fn run_sweep<E: Evaluator>(
         _ => {}
     }
 
+    // Rows become durable chunk by chunk while the sweep goes on (module docs).
+    let sync = BackgroundSync::new(&file).map_err(|e| Error::io(&csv_path, e))?;
     let threads = rayon::current_num_threads();
     let total = end - start;
     // A fresh run keeps its rows in memory as well (the values the CSV's round-trip text
     // parses back to), so the summary needs no second pass over the file.
     let mut sink = CsvSink {
         file,
+        sync,
+        unsynced: (0, Instant::now()),
         path: &csv_path,
         point_text: &point_text,
         pairs: grid.pairs(),
@@ -145,11 +150,14 @@ pub fn run_sweep<E: Evaluator>(
         opts.cancel,
     );
     let CsvSink {
-        file, table: kept, ..
+        file,
+        sync,
+        table: kept,
+        ..
     } = sink;
-    let sync = |file: File| file.sync_data().map_err(|e| Error::io(&csv_path, e));
+    let finish = |sync: BackgroundSync| sync.finish().map_err(|e| Error::io(&csv_path, e));
     if let Err(e) = run {
-        sync(file)?;
+        finish(sync)?;
         return Err(e);
     }
     let wall = t0.elapsed().as_secs_f64();
@@ -163,12 +171,11 @@ pub fn run_sweep<E: Evaluator>(
         timing: Some(timing),
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
     };
-    // The CSV is made durable (tens of ms for a few MB, mostly waiting for the disk) on a
-    // thread of its own, so that the wait overlaps the summary even on a pool of one
-    // thread; both are done when this returns.
+    // The last chunk's sync overlaps the summary, even on a pool of one thread; both are
+    // done when this returns.
     let path = csv_path.clone();
     std::thread::scope(|scope| {
-        let synced = scope.spawn(|| sync(file));
+        let synced = scope.spawn(|| finish(sync));
         let table = match kept {
             Some(t) => t.into_table(),
             None => SweepTable::read(&path)?,
@@ -177,6 +184,7 @@ pub fn run_sweep<E: Evaluator>(
         synced
             .join()
             .unwrap_or_else(|p| std::panic::resume_unwind(p))?;
+        drop(file);
         summary
     })
 }
@@ -203,6 +211,13 @@ pub(super) fn point_text(grid: &Grid) -> Vec<String> {
     grid.positions().into_iter().map(format_sweep_f64).collect()
 }
 
+/// Bytes of rows after which a chunk end asks for a sync: each `fdatasync` also commits
+/// the file system's journal (≈ 0.5 ms of kernel time here), so a sync every few chunks
+/// of a fast sweep rather than every chunk.
+const SYNC_BYTES: usize = 1 << 20;
+/// Longest time between sync requests of a slow sweep (a closed-loop row is ≈ 150 bytes).
+const SYNC_INTERVAL: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// Most rows one rayon task formats at a chunk end (a 2-pair row is about 110 bytes).
 const FORMAT_BLOCK: usize = 1024;
 /// Fewest rows per formatting task: a chunk splits into about four tasks per thread
@@ -215,6 +230,11 @@ const MIN_FORMAT_BLOCK: usize = 64;
 /// thread count or the block size.
 struct CsvSink<'a> {
     file: File,
+    /// Asked to sync at the end of a chunk once [`SYNC_BYTES`] have been written since the
+    /// last request, or [`SYNC_INTERVAL`] has passed.
+    sync: BackgroundSync,
+    /// Bytes written and time of the last sync request.
+    unsynced: (usize, Instant),
     path: &'a Path,
     point_text: &'a [String],
     pairs: usize,
@@ -272,11 +292,17 @@ impl RowSink for CsvSink<'_> {
         let io = |e| Error::io(self.path, e);
         for text in &blocks {
             self.file.write_all(text).map_err(io)?;
+            self.unsynced.0 += text.len();
         }
         self.idx.clear();
         self.values.clear();
         self.status.clear();
-        self.file.flush().map_err(io)
+        self.file.flush().map_err(io)?;
+        if self.unsynced.0 >= SYNC_BYTES || self.unsynced.1.elapsed() >= SYNC_INTERVAL {
+            self.sync.request();
+            self.unsynced = (0, Instant::now());
+        }
+        Ok(())
     }
 }
 
