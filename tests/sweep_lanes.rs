@@ -250,7 +250,7 @@ fn sweep<E: Evaluator>(
         sweep_rows(grid, range, 0, spec, e, &mut sink, &Silent, None).unwrap()
     });
     let t = sink.into_table();
-    (t.values, t.status)
+    (t.values, t.status.into_iter().map(String::from).collect())
 }
 
 /// Bit-for-bit equality of two sets of rows (NaN equal to NaN), with the first difference.

@@ -7,6 +7,7 @@
 //! MAC of a mode's sampled shape between neighbouring candidates (along the last pair's
 //! start) drops below [`MAC_THRESHOLD`] (mode veering or swapping).
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -98,7 +99,10 @@ impl SweepTable {
                     table.values.push(v);
                 }
             }
-            table.status.push(rec[rec.len() - 1].to_string());
+            table.status.push(match &rec[rec.len() - 1] {
+                "ok" => Cow::Borrowed("ok"),
+                message => message.to_owned().into(),
+            });
         }
         Ok(table)
     }
@@ -390,7 +394,7 @@ impl SweepReport {
         let grid = ctx.grid.grid()?;
         let first_rank = ctx.shard.as_ref().map_or(0, |s| s.start);
         let rows = table.rows();
-        let failed = table.status.iter().filter(|s| s.as_str() != "ok").count();
+        let failed = table.status.iter().filter(|s| *s != "ok").count();
         let mut best = BTreeMap::new();
         for (c, name) in table.columns.iter().enumerate() {
             let Some(sense) = column_sense(name) else {
@@ -478,19 +482,20 @@ impl SweepReport {
         } else {
             let mut flags = Vec::new();
             let mut checked = 0;
-            let mut min_mac = BTreeMap::new();
+            // The least MAC of each column (NaN-free rows only); a column without any
+            // defined value gets no entry.
+            let mut least = vec![None::<f64>; mac_cols.len()];
             let mut idx = vec![0; grid.pairs()];
             let mut prev = vec![0.0; grid.pairs()];
             for r in 0..rows {
                 let mut counted = false;
-                for (c, mode) in &mac_cols {
+                for ((c, mode), least) in mac_cols.iter().zip(&mut least) {
                     let m = table.value(r, *c);
                     if m.is_nan() {
                         continue;
                     }
                     counted = true;
-                    let e = min_mac.entry(mode.clone()).or_insert(f64::INFINITY);
-                    *e = f64::min(*e, m);
+                    *least = Some(least.map_or(m, |l| f64::min(l, m)));
                     if m < MAC_THRESHOLD {
                         grid.unrank(first_rank + r as u64, &mut idx);
                         let last = grid.pairs() - 1;
@@ -506,6 +511,11 @@ impl SweepReport {
                 }
                 checked += usize::from(counted);
             }
+            let min_mac = mac_cols
+                .iter()
+                .zip(least)
+                .filter_map(|((_, mode), l)| Some((mode.clone(), l?)))
+                .collect();
             Some(ModeIdentity {
                 threshold: MAC_THRESHOLD,
                 sample_points: ctx.shape_points,
@@ -526,7 +536,7 @@ impl SweepReport {
                 .header
                 .iter()
                 .any(|c| is_closed_loop_column(c))
-                .then(|| ClosedLoopSummary::from_statuses(table.status.iter().map(String::as_str))),
+                .then(|| ClosedLoopSummary::from_statuses(table.status.iter().map(|s| &**s))),
             timing: ctx.timing,
             best,
             local_maxima,

@@ -39,6 +39,7 @@
 //! [`SweepTable`] is the in-memory sink; the CSV file with resume lives in the output
 //! layer.
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Mutex;
@@ -243,7 +244,10 @@ impl RowSink for TableSink<'_> {
         t.starts
             .extend(row.idx.iter().map(|&i| self.grid.position(i)));
         t.values.extend_from_slice(row.values);
-        t.status.push(row.status.unwrap_or("ok").to_string());
+        t.status.push(
+            row.status
+                .map_or(Cow::Borrowed("ok"), |m| m.to_owned().into()),
+        );
         Ok(())
     }
 }

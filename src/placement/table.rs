@@ -2,6 +2,8 @@
 //! sweep CSV, as filled by [`super::TableSink`] (reading the file back lives with the file
 //! formats, in the output layer).
 
+use std::borrow::Cow;
+
 /// A sweep CSV in memory: `a1_m … aP_m`, value columns, `status`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SweepTable {
@@ -15,8 +17,9 @@ pub struct SweepTable {
     pub starts: Vec<f64>,
     /// Values, row-major `rows × columns`; NaN where empty (failed candidates).
     pub values: Vec<f64>,
-    /// Status of each row: `ok` or the error message.
-    pub status: Vec<String>,
+    /// Status of each row: `ok` (borrowed, so a table of millions of good rows holds no
+    /// string per row) or the error message.
+    pub status: Vec<Cow<'static, str>>,
 }
 
 impl SweepTable {

@@ -67,7 +67,7 @@ pub use crate::output::{
 fn rejected_rows(stage: &str, controller: ControllerKind, table: &SweepTable) -> Option<Rejected> {
     let bad: Vec<usize> = (0..table.rows())
         .filter(|&r| {
-            let st = table.status[r].as_str();
+            let st = &*table.status[r];
             st.starts_with(CLOSED_LOOP_FAILED_PREFIX) || st.starts_with(INVALID_PREFIX)
         })
         .collect();
@@ -79,7 +79,7 @@ fn rejected_rows(stage: &str, controller: ControllerKind, table: &SweepTable) ->
         examples: bad
             .iter()
             .take(REJECTED_EXAMPLES)
-            .map(|&r| (table.start(r).to_vec(), table.status[r].clone()))
+            .map(|&r| (table.start(r).to_vec(), table.status[r].to_string()))
             .collect(),
     })
 }
@@ -765,7 +765,7 @@ fn tradeoff(table: &SweepTable, two: &TwoPairSummary) -> Result<Tradeoff> {
             let cause = table
                 .status
                 .iter()
-                .find(|s| s.as_str() != "ok")
+                .find(|s| *s != "ok")
                 .map(|s| format!("; first row not ok: {s}"))
                 .unwrap_or_default();
             Error::Numerical(format!(
