@@ -178,10 +178,10 @@ struct RgbImage {
 /// Cell `(a1, a2)` covers the pixels from the image of its lower-left corner
 /// `(a1 − step/2, a2 − step/2)` up to, not including, that of its upper-right corner, so
 /// neighbouring cells tile the map without gap or overlap. Cells on the grid
-/// (`a = k · step`) go into a table of colours by grid index, and the image is filled row
-/// by row from it, each pixel looking up the cell its column and row fall in (a fine map
-/// has fewer pixels than cells have corners to translate); any other cell is painted
-/// afterwards as its own rectangle.
+/// (`a = k · step`) go into a table of colours by grid index; the corners of the grid
+/// lines are translated once, each grid row is painted into its first pixel row and
+/// copied into the others (a fine map has about two pixel rows per grid row). Any other
+/// cell is painted afterwards as its own rectangle.
 fn cell_image<'c, DB: DrawingBackend>(
     area: &DrawingArea<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     cells: impl Iterator<Item = &'c (f64, f64, f64)>,
@@ -213,27 +213,25 @@ fn cell_image<'c, DB: DrawingBackend>(
             _ => off_grid.push((a1, a2, v)),
         }
     }
-    // The grid cell of each pixel column and row (pixel rows grow downwards: cell j spans
-    // the rows from line j + 1 down to line j).
-    let mut column_cell = vec![None; w as usize];
-    let mut row_cell = vec![None; ht as usize];
-    for k in 0..n {
-        for x in lines[k].0..lines[k + 1].0 {
-            column_cell[x as usize] = Some(k);
-        }
-        for y in lines[k + 1].1..lines[k].1 {
-            row_cell[y as usize] = Some(k);
-        }
-    }
+    // Grid row j spans the pixel rows from line j + 1 down to line j (pixel rows grow
+    // downwards): its first pixel row is painted cell by cell, the others are copies.
     let row_len = 3 * w as usize;
-    for (y, j) in row_cell.iter().enumerate() {
-        let Some(j) = *j else { continue };
-        let colours = &table[j * n..(j + 1) * n];
-        let row = &mut rgb[y * row_len..(y + 1) * row_len];
-        for (px, i) in row.chunks_exact_mut(3).zip(&column_cell) {
-            if let Some(RGBColor(r, g, b)) = i.and_then(|i| colours[i]) {
-                px.copy_from_slice(&[r, g, b]);
+    for j in 0..n {
+        let (top, bottom) = (lines[j + 1].1 as usize, lines[j].1 as usize);
+        if top >= bottom {
+            continue;
+        }
+        let row = &mut rgb[top * row_len..(top + 1) * row_len];
+        for (i, c) in table[j * n..(j + 1) * n].iter().enumerate() {
+            if let Some(RGBColor(r, g, b)) = *c {
+                let span = 3 * lines[i].0 as usize..3 * lines[i + 1].0 as usize;
+                for px in row[span].chunks_exact_mut(3) {
+                    px.copy_from_slice(&[r, g, b]);
+                }
             }
+        }
+        for y in top + 1..bottom {
+            rgb.copy_within(top * row_len..(top + 1) * row_len, y * row_len);
         }
     }
     for (a1, a2, v) in off_grid {
