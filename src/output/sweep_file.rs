@@ -136,7 +136,11 @@ pub fn run_sweep<E: Evaluator>(
         idx: Vec::new(),
         values: Vec::new(),
         status: Vec::new(),
-        table: (done == 0).then(|| TableSink::new(&grid, &columns)),
+        table: (done == 0).then(|| {
+            let mut t = TableSink::new(&grid, &columns);
+            t.reserve(usize::try_from(total).unwrap_or(0));
+            t
+        }),
     };
     let t0 = Instant::now();
     let run = sweep_rows(

@@ -14,10 +14,13 @@
 //! starts inside a chain (the first chunk of a shard or of a resumed run, or explicit
 //! chunk sizes) first evaluates the chain's earlier members silently. Every row is
 //! thereby a function of its rank alone: the output does not depend on the thread count,
-//! the chunking, shards or resumption, bit for bit. The driving thread then hands
-//! the chunk's rows to a [`RowSink`] in rank order and tells the sink that the chunk is
-//! complete, so what the sink receives is the same for any thread count, and a run
-//! stopped between chunks (cancel flag) has handed over every finished row.
+//! the chunking, shards or resumption, bit for bit. Each chunk's rows are then handed
+//! to a [`RowSink`] in rank order and the sink is told that the chunk is complete, so
+//! what the sink receives is the same for any thread count, and a run stopped between
+//! chunks (cancel flag) has handed over every finished row. The hand-over of a chunk runs
+//! on the pool while the next chunk is evaluated (`rayon::join` of the two), so the
+//! sink's serial work — taking the rows in, writing them — overlaps the evaluation
+//! instead of leaving the pool waiting; on a pool of one thread they take turns.
 //!
 //! An evaluator with [`Evaluator::lanes`] > 1 (closed-loop criteria, run several at once)
 //! gets a block's own candidates in groups of up to that many consecutive ranks through
@@ -227,6 +230,14 @@ impl<'a> TableSink<'a> {
         }
     }
 
+    /// Room for `rows` more rows, so that a table of known size grows without copies.
+    pub fn reserve(&mut self, rows: usize) {
+        let t = &mut self.table;
+        t.starts.reserve(rows * t.pairs);
+        t.values.reserve(rows * t.columns.len());
+        t.status.reserve(rows);
+    }
+
     /// The table of the rows received.
     pub fn into_table(self) -> SweepTable {
         self.table
@@ -266,7 +277,7 @@ pub fn sweep_rows<E: Evaluator>(
     done: u64,
     spec: &SweepSpec,
     evaluator: &E,
-    sink: &mut dyn RowSink,
+    sink: &mut (dyn RowSink + Send),
     observer: &dyn Observer,
     cancel: Option<&AtomicBool>,
 ) -> Result<()> {
@@ -304,75 +315,182 @@ pub fn sweep_rows<E: Evaluator>(
     } else {
         block
     };
-    let mut blocks: Vec<(u64, usize)> = Vec::new();
-    let mut values = vec![0.0; chunk * n_cols];
-    let mut status: Vec<Option<String>> = vec![None; chunk];
+    let engine = Engine {
+        evaluator,
+        grid,
+        workers: &workers,
+        chained,
+        block,
+        n_eval,
+        shape_points,
+        n_cols,
+    };
+    // Automatic chunks of a chained sweep end on multiples of the chunk size.
+    let chunk_len = |next: u64| {
+        let len = (end - next).min(chunk as u64) as usize;
+        if chained && spec.chunk == 0 {
+            len.min(chunk - (next % chunk as u64) as usize)
+        } else {
+            len
+        }
+    };
+    // Two chunk buffers: while the pool evaluates a chunk into one, the rows of the chunk
+    // before, in the other, are handed to the sink on the pool as well (`rayon::join`),
+    // so that the sink's serial part (taking the rows in, writing the file) does not
+    // leave the other threads waiting. A pool of one thread does the two one after the
+    // other, as without the overlap.
+    let mut buffers = [
+        ChunkBuffer::new(chunk, n_cols),
+        ChunkBuffer::new(chunk, n_cols),
+    ];
     let mut idx = vec![0; grid.pairs()];
+    // The chunk evaluated into `buffers[0]` and not yet handed over: (first rank, length).
+    let mut pending: Option<(u64, usize)> = None;
 
     observer.start(total, done);
     let mut next = start + done;
-    while next < end {
-        if cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
-            sink.flush()?;
+    loop {
+        let cancelled = cancel.is_some_and(|c| c.load(Ordering::SeqCst));
+        let upcoming = (!cancelled && next < end).then(|| (next, chunk_len(next)));
+        if pending.is_none() && upcoming.is_none() {
+            if next < end {
+                // Cancelled: every evaluated row is handed over by now.
+                sink.flush()?;
+                observer.finish();
+                return Err(Error::Interrupted);
+            }
+            break;
+        }
+        let [ready, fresh] = &mut buffers;
+        let handed = match (pending, upcoming) {
+            (None, Some((first, len))) => {
+                engine.evaluate(first, len, fresh);
+                Ok(())
+            }
+            (Some((p, m)), Some((first, len))) => {
+                let sink = &mut *sink;
+                rayon::join(
+                    || engine.evaluate(first, len, fresh),
+                    || hand_over(grid, p, m, ready, n_cols, &mut idx, sink),
+                )
+                .1
+            }
+            (Some((p, m)), None) => hand_over(grid, p, m, ready, n_cols, &mut idx, sink),
+            (None, None) => unreachable!("handled above"),
+        };
+        if let Err(e) = handed {
             observer.finish();
-            return Err(Error::Interrupted);
+            return Err(e);
         }
-        let mut len = (end - next).min(chunk as u64) as usize;
-        if chained && spec.chunk == 0 {
-            // Automatic chunks of a chained sweep end on multiples of the chunk size.
-            len = len.min(chunk - (next % chunk as u64) as usize);
+        if let Some((_, m)) = pending {
+            observer.advance(m as u64);
         }
-        let vals = &mut values[..len * n_cols];
-        let stat = &mut status[..len];
-        // Blocks: from `next`, cut at the multiples of `block` (chained) or every
-        // `block` candidates.
-        blocks.clear();
-        let mut at = next;
-        while at < next + len as u64 {
-            let stop = if chained {
-                (at / block as u64 + 1) * block as u64
+        buffers.swap(0, 1);
+        pending = upcoming;
+        if let Some((_, len)) = upcoming {
+            next += len as u64;
+        }
+    }
+    observer.finish();
+    Ok(())
+}
+
+/// A chunk's rows as evaluated: values (`n_cols` a row), statuses, and the blocks the
+/// chunk was cut into.
+struct ChunkBuffer {
+    values: Vec<f64>,
+    status: Vec<Option<String>>,
+    blocks: Vec<(u64, usize)>,
+}
+
+impl ChunkBuffer {
+    fn new(chunk: usize, n_cols: usize) -> Self {
+        ChunkBuffer {
+            values: vec![0.0; chunk * n_cols],
+            status: vec![None; chunk],
+            blocks: Vec::new(),
+        }
+    }
+}
+
+/// What evaluating a chunk needs, shared by the pool's threads.
+struct Engine<'a, E: Evaluator> {
+    evaluator: &'a E,
+    grid: &'a Grid,
+    workers: &'a [Mutex<Worker<E::Workspace>>],
+    chained: bool,
+    block: usize,
+    n_eval: usize,
+    shape_points: usize,
+    n_cols: usize,
+}
+
+impl<E: Evaluator> Engine<'_, E> {
+    /// Evaluates the `len` candidates from rank `first` into `buf`: the chunk is cut
+    /// into blocks (at the multiples of the block size when chained, else every block
+    /// size candidates), which the pool's threads take, each with its own worker.
+    fn evaluate(&self, first: u64, len: usize, buf: &mut ChunkBuffer) {
+        let (block, n_cols) = (self.block as u64, self.n_cols);
+        buf.blocks.clear();
+        let mut at = first;
+        while at < first + len as u64 {
+            let stop = if self.chained {
+                (at / block + 1) * block
             } else {
-                at + block as u64
+                at + block
             };
-            let stop = stop.min(next + len as u64);
-            blocks.push((at, (stop - at) as usize));
+            let stop = stop.min(first + len as u64);
+            buf.blocks.push((at, (stop - at) as usize));
             at = stop;
         }
-        let mut parts = Vec::with_capacity(blocks.len());
-        let (mut v_rest, mut s_rest) = (&mut vals[..], &mut stat[..]);
-        for &(first, n) in &blocks {
+        let mut parts = Vec::with_capacity(buf.blocks.len());
+        let (mut v_rest, mut s_rest) = (&mut buf.values[..len * n_cols], &mut buf.status[..len]);
+        for &(first, n) in &buf.blocks {
             let (v, vr) = v_rest.split_at_mut(n * n_cols);
             let (st, sr) = s_rest.split_at_mut(n);
             parts.push((first, v, st));
             (v_rest, s_rest) = (vr, sr);
         }
         parts.into_par_iter().for_each(|(first, v, s)| {
-            let w = rayon::current_thread_index().unwrap_or(0) % workers.len();
-            let mut worker = workers[w].lock().unwrap_or_else(|p| p.into_inner());
-            worker.run_block(evaluator, grid, first, n_eval, shape_points, v, s);
+            let w = rayon::current_thread_index().unwrap_or(0) % self.workers.len();
+            let mut worker = self.workers[w].lock().unwrap_or_else(|p| p.into_inner());
+            worker.run_block(
+                self.evaluator,
+                self.grid,
+                first,
+                self.n_eval,
+                self.shape_points,
+                v,
+                s,
+            );
         });
-        grid.unrank(next, &mut idx);
-        for (r, st) in stat.iter().enumerate() {
-            if r > 0 {
-                grid.advance(&mut idx);
-            }
-            let row = Row {
-                rank: next + r as u64,
-                idx: &idx,
-                values: &vals[r * n_cols..(r + 1) * n_cols],
-                status: st.as_deref(),
-            };
-            if let Err(e) = sink.accept(row) {
-                observer.finish();
-                return Err(e);
-            }
-        }
-        sink.flush()?;
-        next += len as u64;
-        observer.advance(len as u64);
     }
-    observer.finish();
-    Ok(())
+}
+
+/// Hands the `len` rows from rank `first` in `buf` to `sink`, in rank order, and marks
+/// the chunk's end (`flush`). `idx` is scratch for the grid indices.
+fn hand_over(
+    grid: &Grid,
+    first: u64,
+    len: usize,
+    buf: &ChunkBuffer,
+    n_cols: usize,
+    idx: &mut [usize],
+    sink: &mut (dyn RowSink + Send),
+) -> Result<()> {
+    grid.unrank(first, idx);
+    for (r, st) in buf.status[..len].iter().enumerate() {
+        if r > 0 {
+            grid.advance(idx);
+        }
+        sink.accept(Row {
+            rank: first + r as u64,
+            idx,
+            values: &buf.values[r * n_cols..(r + 1) * n_cols],
+            status: st.as_deref(),
+        })?;
+    }
+    sink.flush()
 }
 
 /// One worker's state: its workspace and buffers, reused for every candidate.
