@@ -509,6 +509,35 @@ fn plots_are_written_works() {
         .file_name()
         .to_string_lossy()
         .starts_with('.')));
+
+    // The maps are drawn and encoded by whichever thread is free: the same files from
+    // pools of one, two and three threads, SVG copies included.
+    let bytes = |dir: &Path, files: &[PathBuf]| -> Vec<(String, Vec<u8>)> {
+        files
+            .iter()
+            .map(|f| {
+                assert_eq!(f.parent().unwrap(), dir);
+                let name = f.file_name().unwrap().to_string_lossy().into_owned();
+                (name, std::fs::read(f).unwrap())
+            })
+            .collect()
+    };
+    let mut seen = Vec::new();
+    for threads in [1, 2, 3] {
+        let d3 = dir.join(format!("pool-{threads}"));
+        std::fs::create_dir_all(&d3).unwrap();
+        let files = in_pool(threads, || {
+            sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, &d3, true).unwrap()
+        });
+        assert_eq!(files.len(), 6);
+        seen.push(bytes(&d3, &files));
+    }
+    assert_eq!(seen[0], seen[1]);
+    assert_eq!(seen[0], seen[2]);
+    // A map that cannot be written is an error naming its file (here the folder is gone).
+    let gone = dir.join("gone");
+    let err = sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, &gone, false).unwrap_err();
+    assert!(err.to_string().contains("sweep_f1.png"), "{err}");
 }
 
 /// βL roots of the clamped beam with a tip point mass (docs/model.md, *Verification data*):

@@ -302,8 +302,7 @@ pub(crate) fn tick_text(v: f64, lo: f64, hi: f64) -> String {
 pub(crate) type DrawResult = std::result::Result<(), String>;
 
 /// Draws a `size` PNG with `draw` and writes it to `path` atomically (temporary file
-/// beside it, then rename); the bundled fonts are registered first. The picture is drawn
-/// into memory and encoded by [`encode_png`].
+/// beside it, then rename): [`draw_rgb`], then [`write_png`].
 pub(crate) fn render_png<F, E>(
     path: &std::path::Path,
     size: (u32, u32),
@@ -313,15 +312,43 @@ where
     F: FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> std::result::Result<(), E>,
     E: std::fmt::Display,
 {
+    let rgb = draw_rgb(path, size, draw)?;
+    write_png(path, size, &rgb)
+}
+
+/// The picture `draw` makes on a `size` canvas, as RGB bytes (the bundled fonts are
+/// registered first); errors name `path`, the file it is for.
+pub(crate) fn draw_rgb<F, E>(
+    path: &std::path::Path,
+    size: (u32, u32),
+    draw: F,
+) -> crate::error::Result<Vec<u8>>
+where
+    F: FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> std::result::Result<(), E>,
+    E: std::fmt::Display,
+{
     init_fonts();
-    let plot_err = |reason: String| crate::error::Error::Plot {
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(|e| {
+        crate::error::Error::Plot {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        }
+    })?;
+    Ok(rgb)
+}
+
+/// Writes the RGB picture `rgb` of `size` px to `path` as a PNG ([`encode_png`]),
+/// atomically.
+pub(crate) fn write_png(
+    path: &std::path::Path,
+    size: (u32, u32),
+    rgb: &[u8],
+) -> crate::error::Result<()> {
+    let png = encode_png(size, rgb).map_err(|reason| crate::error::Error::Plot {
         path: path.to_path_buf(),
         reason,
-    };
-    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
-    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())
-        .map_err(|e| plot_err(e.to_string()))?;
-    let png = encode_png(size, &rgb).map_err(plot_err)?;
+    })?;
     crate::output::write_atomic(path, &png)
 }
 

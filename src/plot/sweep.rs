@@ -19,8 +19,8 @@ use plotters::prelude::*;
 use rayon::iter::{IntoParallelIterator, ParallelIterator};
 
 use super::common::{
-    draw_err, draw_legend, init_fonts, pair_heat_map, render_png, tick_text, CellDrawing,
-    DrawResult, FONT, PALETTE,
+    draw_err, draw_legend, draw_rgb, init_fonts, pair_heat_map, render_png, tick_text, write_png,
+    CellDrawing, DrawResult, FONT, PALETTE,
 };
 use crate::error::{Error, Result};
 use crate::output::{MaximumKind, SweepReport};
@@ -48,8 +48,7 @@ pub fn plot_sweep(
             }
         }
         2 => {
-            // One map per column and format, rendered in parallel (each file is
-            // independent); the list keeps the column order.
+            // One map per column and format; the list keeps the column order.
             let jobs: Vec<(PathBuf, usize, &str)> = freq
                 .iter()
                 .flat_map(|(c, name)| {
@@ -63,18 +62,89 @@ pub fn plot_sweep(
                     })
                 })
                 .collect();
-            let drawn: Result<Vec<PathBuf>> = jobs
-                .into_par_iter()
-                .map(|(path, c, name)| {
-                    render(&path, (900, 780), Figure::Map(table, report, c, name))?;
-                    Ok(path)
-                })
-                .collect();
-            files.extend(drawn?);
+            draw_maps(table, report, &jobs)?;
+            files.extend(jobs.into_iter().map(|(path, ..)| path));
         }
         _ => {}
     }
     Ok(files)
+}
+
+/// Draws and writes the two-pair maps `jobs` (file, column, column name) on the pool.
+///
+/// A thread draws the next map while fewer drawn maps wait for their encoding than there
+/// are threads, and encodes a waiting one otherwise (an SVG is written as it is drawn):
+/// three maps on two threads take two drawings and one encoding on one thread and a
+/// drawing and two encodings on the other, where a whole map per task leaves one thread
+/// idle for the third map; one thread encodes each map right after drawing it. The files
+/// do not depend on the schedule; of several errors the one of the first job in the list
+/// is returned.
+fn draw_maps(
+    table: &SweepTable,
+    report: &SweepReport,
+    jobs: &[(PathBuf, usize, &str)],
+) -> Result<()> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    const SIZE: (u32, u32) = (900, 780);
+    let next = AtomicUsize::new(0);
+    let drawn: Mutex<Vec<(usize, Vec<u8>)>> = Mutex::new(Vec::new());
+    let errors: Mutex<Vec<(usize, Error)>> = Mutex::new(Vec::new());
+    let fail = |i: usize, e: Error| {
+        errors
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .push((i, e));
+    };
+    let threads = rayon::current_num_threads().clamp(1, jobs.len().max(1));
+    // The list stays whole at every unlock; a panic elsewhere does not break it.
+    let lock = || drawn.lock().unwrap_or_else(|p| p.into_inner());
+    (0..threads).into_par_iter().for_each(|_| loop {
+        // Encode first once as many maps wait as there are threads (one thread: each
+        // map right after its drawing, so its canvas is reused) or nothing is left to
+        // draw; else draw the next map.
+        let waiting = {
+            let mut d = lock();
+            (d.len() >= threads || next.load(Ordering::Relaxed) >= jobs.len())
+                .then(|| d.pop())
+                .flatten()
+        };
+        if let Some((i, rgb)) = waiting {
+            if let Err(e) = write_png(&jobs[i].0, SIZE, &rgb) {
+                fail(i, e);
+            }
+            continue;
+        }
+        let i = next.fetch_add(1, Ordering::Relaxed);
+        let Some((path, c, name)) = jobs.get(i) else {
+            // Nothing left to draw: the thread ends once nothing waits either (a map
+            // still being drawn is encoded by the thread drawing it).
+            match lock().pop() {
+                Some((i, rgb)) => {
+                    if let Err(e) = write_png(&jobs[i].0, SIZE, &rgb) {
+                        fail(i, e);
+                    }
+                    continue;
+                }
+                None => break,
+            }
+        };
+        let figure = Figure::Map(table, report, *c, name);
+        let done = if path.extension().is_some_and(|e| e == "svg") {
+            render(path, SIZE, figure)
+        } else {
+            draw_rgb(path, SIZE, |root| figure.draw(root, CellDrawing::Raster))
+                .map(|rgb| lock().push((i, rgb)))
+        };
+        if let Err(e) = done {
+            fail(i, e);
+        }
+    });
+    let errors = errors.into_inner().unwrap_or_else(|p| p.into_inner());
+    match errors.into_iter().min_by_key(|(i, _)| *i) {
+        Some((_, e)) => Err(e),
+        None => Ok(()),
+    }
 }
 
 /// The columns drawn: frequencies, then the criteria (columns with a best sense), in CSV
