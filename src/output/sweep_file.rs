@@ -153,11 +153,9 @@ pub fn run_sweep<E: Evaluator>(
         opts.observer.unwrap_or(&Silent),
         opts.cancel,
     );
+    // The CSV's own handle closes here; the sync thread keeps a second one.
     let CsvSink {
-        file,
-        sync,
-        table: kept,
-        ..
+        sync, table: kept, ..
     } = sink;
     let finish = |sync: BackgroundSync| sync.finish().map_err(|e| Error::io(&csv_path, e));
     if let Err(e) = run {
@@ -175,22 +173,16 @@ pub fn run_sweep<E: Evaluator>(
         timing: Some(timing),
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
     };
-    // The last chunk's sync overlaps the summary, even on a pool of one thread; both are
-    // done when this returns.
-    let path = csv_path.clone();
-    std::thread::scope(|scope| {
-        let synced = scope.spawn(|| finish(sync));
-        let table = match kept {
-            Some(t) => t.into_table(),
-            None => SweepTable::read(&path)?,
-        };
-        let summary = summarise(table, ctx, path, json_path);
-        synced
-            .join()
-            .unwrap_or_else(|p| std::panic::resume_unwind(p))?;
-        drop(file);
-        summary
-    })
+    // The last rows' sync runs on the sync thread while the summary is made, even on a
+    // pool of one thread; both are done when this returns.
+    sync.request();
+    let table = match kept {
+        Some(t) => t.into_table(),
+        None => SweepTable::read(&csv_path)?,
+    };
+    let summary = summarise(table, ctx, csv_path.clone(), json_path);
+    finish(sync)?;
+    summary
 }
 
 /// Summarises the rows of the sweep file `csv_path` (`table`) into `json_path`.

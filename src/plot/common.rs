@@ -223,11 +223,8 @@ fn cell_image<'c, DB: DrawingBackend>(
         }
         let row = &mut rgb[top * row_len..(top + 1) * row_len];
         for (i, c) in table[j * n..(j + 1) * n].iter().enumerate() {
-            if let Some(RGBColor(r, g, b)) = *c {
-                let span = 3 * lines[i].0 as usize..3 * lines[i + 1].0 as usize;
-                for px in row[span].chunks_exact_mut(3) {
-                    px.copy_from_slice(&[r, g, b]);
-                }
+            if let Some(c) = *c {
+                paint(row, lines[i].0, lines[i + 1].0, c);
             }
         }
         for y in top + 1..bottom {
@@ -235,19 +232,23 @@ fn cell_image<'c, DB: DrawingBackend>(
         }
     }
     for (a1, a2, v) in off_grid {
-        let RGBColor(r, g, b) = colour(v);
         let (x0, x1) = (pixel(a1).0, pixel(a1 + step).0);
-        let (y0, y1) = (pixel(a2 + step).1, pixel(a2).1);
+        let (y0, y1) = (pixel(a2 + step).1 as usize, pixel(a2).1 as usize);
         for y in y0..y1 {
-            let at = y as usize * row_len;
-            for px in rgb[at + 3 * x0 as usize..at + 3 * x1 as usize].chunks_exact_mut(3) {
-                px.copy_from_slice(&[r, g, b]);
-            }
+            paint(&mut rgb[y * row_len..(y + 1) * row_len], x0, x1, colour(v));
         }
     }
     RgbImage {
         size: (w as u32, ht as u32),
         rgb,
+    }
+}
+
+/// Paints the pixels `x0 .. x1` of the RGB pixel row `row` in `colour`.
+fn paint(row: &mut [u8], x0: i32, x1: i32, colour: RGBColor) {
+    let RGBColor(r, g, b) = colour;
+    for px in row[3 * x0 as usize..3 * x1 as usize].chunks_exact_mut(3) {
+        px.copy_from_slice(&[r, g, b]);
     }
 }
 
