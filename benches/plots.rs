@@ -1,12 +1,13 @@
 //! Plot benchmarks: the three maps of the two-pair 1 mm frequency sweep (51,681 cells
 //! each, 900 × 780 px PNG), drawn and written as `sfm-place sweep` does after the sweep.
 //!
-//! The table comes from one real sweep of the reference arm (exact solver) made in the
+//! Each iteration includes putting the files in place (their syncs, on the commit queue's
+//! thread). The table comes from one real sweep of the reference arm (exact solver) made in the
 //! set-up, so the maps carry the same values, markers and notes as the command's.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use sfm_place::model::{ControllerKind, Study};
-use sfm_place::output::{run_sweep, SweepOptions};
+use sfm_place::output::{run_sweep, CommitQueue, SweepOptions};
 use sfm_place::placement::{CriteriaEvaluator, Criterion as Column, SweepSpec};
 
 fn bench(c: &mut Criterion) {
@@ -33,13 +34,17 @@ fn bench(c: &mut Criterion) {
         group.bench_function(format!("two_pair_1mm_three_maps_{threads}t"), |b| {
             b.iter(|| {
                 pool.install(|| {
-                    sfm_place::plot::sweep::plot_sweep(
+                    let commits = CommitQueue::new(out.path()).unwrap();
+                    let files = sfm_place::plot::sweep::plot_sweep(
                         &summary.table,
                         &summary.report,
                         out.path(),
                         false,
+                        &commits,
                     )
-                    .unwrap()
+                    .unwrap();
+                    commits.finish().unwrap();
+                    files
                 })
             })
         });

@@ -479,7 +479,7 @@ fn plots_are_written_works() {
         &opts(dir),
     )
     .unwrap();
-    let files = sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, dir, true).unwrap();
+    let files = sfm_place::workflow::write_sweep_plots(&s, dir, true, None).unwrap();
     assert_eq!(files.len(), 2);
     let e = Synthetic {
         fail: (0.1, 0.1),
@@ -487,7 +487,7 @@ fn plots_are_written_works() {
     };
     let d2 = dir.join("two");
     let s = run_sweep(&study, &SweepSpec::new(2, 0.005), &e, &opts(&d2)).unwrap();
-    let files = sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, &d2, false).unwrap();
+    let files = sfm_place::workflow::write_sweep_plots(&s, &d2, false, None).unwrap();
     // One map per frequency column and per criterion column (max_freq).
     let names: Vec<String> = files
         .iter()
@@ -527,7 +527,7 @@ fn plots_are_written_works() {
         let d3 = dir.join(format!("pool-{threads}"));
         std::fs::create_dir_all(&d3).unwrap();
         let files = in_pool(threads, || {
-            sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, &d3, true).unwrap()
+            sfm_place::workflow::write_sweep_plots(&s, &d3, true, None).unwrap()
         });
         assert_eq!(files.len(), 6);
         seen.push(bytes(&d3, &files));
@@ -536,7 +536,7 @@ fn plots_are_written_works() {
     assert_eq!(seen[0], seen[2]);
     // A map that cannot be written is an error naming its file (here the folder is gone).
     let gone = dir.join("gone");
-    let err = sfm_place::plot::sweep::plot_sweep(&s.table, &s.report, &gone, false).unwrap_err();
+    let err = sfm_place::workflow::write_sweep_plots(&s, &gone, false, None).unwrap_err();
     assert!(err.to_string().contains("sweep_f1.png"), "{err}");
 }
 

@@ -27,7 +27,7 @@ pub mod progress;
 use args::Cli;
 use sfm_place::config::{load_study_for, mesh_warnings, study_to_toml, Needs, Overrides};
 use sfm_place::model::{ControllerKind, Study};
-use sfm_place::output::{create_output_dir, write_atomic};
+use sfm_place::output::{create_output_dir, write_atomic, CommitQueue};
 
 /// Parses the command line and runs the command. Usage errors (and `--help`) are handled
 /// by clap, which exits with status 2 (0 for help).
@@ -146,6 +146,19 @@ impl Context {
         write_atomic(&path, study_to_toml(&self.study).as_bytes())
             .with_context(|| "writing the resolved study")?;
         Ok(())
+    }
+
+    /// As [`Context::prepare_output`], with `study.resolved.toml` put in place through a
+    /// fresh commit queue, returned for the command's other files (its `finish` waits for
+    /// them all).
+    pub fn prepare_output_queued(&self) -> anyhow::Result<CommitQueue> {
+        create_output_dir(&self.out)?;
+        let commits = CommitQueue::new(&self.out)?;
+        let path = self.out.join("study.resolved.toml");
+        commits
+            .write(&path, study_to_toml(&self.study).as_bytes())
+            .with_context(|| "writing the resolved study")?;
+        Ok(commits)
     }
 
     /// The checks before a closed-loop command (on stderr, also with `--quiet`): with

@@ -35,7 +35,7 @@ pub fn create_output_dir(dir: &Path) -> Result<()> {
 
 /// A fresh temporary path beside `path`, keeping its extension (some writers, e.g. the
 /// PNG encoder, choose the format from it): `.<name>.<pid>-<n>.tmp.<ext>`.
-fn temp_path(path: &Path) -> PathBuf {
+pub(super) fn temp_path(path: &Path) -> PathBuf {
     let dir = path.parent().unwrap_or_else(|| Path::new(""));
     let name = path
         .file_name()
@@ -58,11 +58,8 @@ where
 {
     let tmp = temp_path(path);
     let result = write(&tmp).and_then(|()| {
-        File::open(&tmp)
-            .and_then(|f| f.sync_all())
-            .map_err(|e| Error::io(&tmp, e))?;
-        fs::rename(&tmp, path).map_err(|e| Error::io(path, e))?;
-        sync_parent(path);
+        place(&tmp, path)?;
+        sync_dir(path.parent().unwrap_or(Path::new("")));
         Ok(())
     });
     if result.is_err() {
@@ -71,25 +68,42 @@ where
     result
 }
 
+/// Syncs the complete temporary file `tmp` and renames it to `path` (the folder is not
+/// synced: see [`sync_dir`]).
+pub(super) fn place(tmp: &Path, path: &Path) -> Result<()> {
+    File::open(tmp)
+        .and_then(|f| f.sync_all())
+        .map_err(|e| Error::io(tmp, e))?;
+    fs::rename(tmp, path).map_err(|e| Error::io(path, e))
+}
+
+/// Creates the new file `path` with `bytes` in it.
+pub(super) fn write_new(path: &Path, bytes: &[u8]) -> Result<()> {
+    let mut f = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .map_err(|e| Error::io(path, e))?;
+    f.write_all(bytes).map_err(|e| Error::io(path, e))
+}
+
 /// Writes `bytes` to `path` atomically (temporary file, fsync, rename). The one fsync is
 /// that of [`write_atomic_with`].
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    write_atomic_with(path, |tmp| {
-        let mut f = OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(tmp)
-            .map_err(|e| Error::io(tmp, e))?;
-        f.write_all(bytes).map_err(|e| Error::io(tmp, e))
-    })
+    write_atomic_with(path, |tmp| write_new(tmp, bytes))
 }
 
 /// Writes `value` as pretty JSON (with a final newline) to `path`, atomically.
 pub(crate) fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
-    let mut text = serde_json::to_string_pretty(value)
+    write_atomic(path, &json_bytes(value)?)
+}
+
+/// `value` as pretty JSON with a final newline (the text of [`write_json`]).
+pub(crate) fn json_bytes<T: serde::Serialize>(value: &T) -> Result<Vec<u8>> {
+    let mut text = serde_json::to_vec_pretty(value)
         .map_err(|e| Error::Numerical(format!("JSON encoding failed: {e}")))?;
-    text.push('\n');
-    write_atomic(path, text.as_bytes())
+    text.push(b'\n');
+    Ok(text)
 }
 
 /// Reads a JSON file written by [`write_json`]. Errors: I/O, or [`Error::SweepFile`]
@@ -103,10 +117,11 @@ pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T
     })
 }
 
-/// Makes the rename durable by syncing the folder (best effort; not possible everywhere).
-fn sync_parent(path: &Path) {
+/// Makes renames into `dir` durable by syncing the folder (best effort; not possible
+/// everywhere). An empty path is the current folder.
+pub(super) fn sync_dir(dir: &Path) {
     #[cfg(unix)]
-    if let Some(dir) = path.parent() {
+    {
         let dir = if dir.as_os_str().is_empty() {
             Path::new(".")
         } else {
@@ -116,6 +131,8 @@ fn sync_parent(path: &Path) {
             let _ = d.sync_all();
         }
     }
+    #[cfg(not(unix))]
+    let _ = dir;
 }
 
 /// Formats a number for a result file: shortest text that reads back to the same `f64`,

@@ -2,7 +2,8 @@
 //! rename), CSV tables, the sweep file (CSV with resume, shards and their merge) and its
 //! summary, the search journal, and the result types of a study and of a `simulate` run.
 //!
-//! - [`write_atomic`], [`write_atomic_with`], [`create_output_dir`];
+//! - [`write_atomic`], [`write_atomic_with`], [`create_output_dir`]; [`CommitQueue`]
+//!   (atomic writes whose disk waits run on a thread of their own);
 //! - [`CsvTable`], [`format_f64`] (report tables: exponent notation for large and small
 //!   magnitudes, `NaN` written out);
 //! - [`run_sweep`], [`SweepOptions`], [`SweepSummary`], [`merge_shards`],
@@ -15,6 +16,7 @@
 //! - [`SimulationReport`], [`SimRun`] (the data of a `simulate` run).
 
 mod background_sync;
+mod commit_queue;
 mod files;
 mod journal;
 mod simulation;
@@ -24,6 +26,8 @@ mod sweep_file;
 mod sweep_merge;
 mod sweep_report;
 
+pub(crate) use commit_queue::with_queue;
+pub use commit_queue::CommitQueue;
 pub use files::{create_output_dir, format_f64, write_atomic, write_atomic_with, CsvTable};
 pub use journal::Journal;
 pub use simulation::{SimRun, SimulationReport};

@@ -31,6 +31,7 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::background_sync::BackgroundSync;
+use super::commit_queue::{with_queue, CommitQueue};
 use super::sweep_report::{GridInfo, ReportContext, ShardInfo, SweepReport, Timing};
 use crate::error::{Error, Result};
 use crate::model::Study;
@@ -53,6 +54,10 @@ pub struct SweepOptions<'a> {
     /// Checked between chunks: when set, stop with the finished rows saved
     /// ([`Error::Interrupted`]).
     pub cancel: Option<&'a AtomicBool>,
+    /// Where the summary is put in place (after the CSV's last sync): the caller's queue,
+    /// whose `finish` then waits for it, so that the syncs overlap the caller's next work
+    /// (the plots); `None`: a queue of the call's own, finished before it returns.
+    pub commits: Option<&'a CommitQueue>,
 }
 
 /// What a finished sweep (or merge) produced.
@@ -88,6 +93,19 @@ pub fn run_sweep<E: Evaluator>(
     spec: &SweepSpec,
     evaluator: &E,
     opts: &SweepOptions<'_>,
+) -> Result<SweepSummary> {
+    with_queue(opts.commits, &opts.out_dir, |commits| {
+        sweep_into(study, spec, evaluator, opts, commits)
+    })
+}
+
+/// [`run_sweep`] with the summary put in place through `commits`.
+fn sweep_into<E: Evaluator>(
+    study: &Study,
+    spec: &SweepSpec,
+    evaluator: &E,
+    opts: &SweepOptions<'_>,
+    commits: &CommitQueue,
 ) -> Result<SweepSummary> {
     let grid = spec.grid(study)?;
     let (start, end) = shard_range(grid.count(), opts.shard)?;
@@ -174,26 +192,27 @@ pub fn run_sweep<E: Evaluator>(
         shard: opts.shard.map(|(k, n)| ShardInfo { k, n, start, end }),
     };
     // The last rows' sync runs on the sync thread while the summary is made, even on a
-    // pool of one thread; both are done when this returns.
+    // pool of one thread; the queue puts the summary in place once it is done.
     sync.request();
+    commits.sync(sync, csv_path.clone());
     let table = match kept {
         Some(t) => t.into_table(),
         None => SweepTable::read(&csv_path)?,
     };
-    let summary = summarise(table, ctx, csv_path.clone(), json_path);
-    finish(sync)?;
-    summary
+    summarise(table, ctx, csv_path, json_path, commits)
 }
 
-/// Summarises the rows of the sweep file `csv_path` (`table`) into `json_path`.
+/// Summarises the rows of the sweep file `csv_path` (`table`) into `json_path`, put in
+/// place by `commits`.
 pub(super) fn summarise(
     table: SweepTable,
     ctx: ReportContext,
     csv_path: PathBuf,
     json_path: PathBuf,
+    commits: &CommitQueue,
 ) -> Result<SweepSummary> {
     let report = SweepReport::from_table(&table, ctx)?;
-    report.write(&json_path)?;
+    report.queue(commits, &json_path)?;
     Ok(SweepSummary {
         report,
         csv_path,

@@ -9,6 +9,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::commit_queue::with_queue;
 use super::sweep_file::{check_candidate_rows, point_text, summarise, RowMismatch, SweepSummary};
 use super::sweep_report::{ReportContext, SweepReport, Timing};
 use crate::error::{Error, Result};
@@ -168,5 +169,7 @@ pub fn merge_shards(files: &[PathBuf], out_dir: &Path) -> Result<SweepSummary> {
         timing: Some(Timing::new(wall, evaluated, 0, threads)),
         shard: None,
     };
-    summarise(table, ctx, csv_path, json_path)
+    with_queue(None, out_dir, |commits| {
+        summarise(table, ctx, csv_path, json_path, commits)
+    })
 }

@@ -13,7 +13,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::files::{read_json, write_json};
+use super::commit_queue::CommitQueue;
+use super::files::{json_bytes, read_json, write_json};
 use crate::error::{Error, Result};
 use crate::placement::{
     column_sense, is_frequency_column, Grid, Sense, SweepTable, INVALID_PREFIX,
@@ -557,6 +558,12 @@ impl SweepReport {
     /// Writes the report as pretty JSON, atomically.
     pub fn write(&self, path: &Path) -> Result<()> {
         write_json(path, self)
+    }
+
+    /// Writes the report as pretty JSON to `path` through `commits` (in place once the
+    /// queue has done its earlier jobs).
+    pub fn queue(&self, commits: &CommitQueue, path: &Path) -> Result<()> {
+        commits.write(path, &json_bytes(self)?)
     }
 
     /// Frequency columns (`f<k>_hz`) among the value columns, in CSV order.

@@ -41,15 +41,26 @@ pub(crate) type PairChart<'a, DB> =
     ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// How the cells of a heat map are drawn ([`pair_heat_map`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum CellDrawing {
+#[derive(Debug)]
+pub(crate) enum CellDrawing<'b> {
     /// One filled rectangle per cell (vector output: SVG).
     Shapes,
     /// The cells painted into an image of the plotting area, then copied onto the
     /// backend in one call (raster output: PNG). The same colours at the same pixels as
     /// [`CellDrawing::Shapes`] up to the edge pixel two neighbouring cells share, at a
-    /// small fraction of the cost on a fine grid (tens of thousands of cells).
-    Raster,
+    /// small fraction of the cost on a fine grid (tens of thousands of cells). The image
+    /// is made in the given buffers.
+    Raster(&'b mut RasterBuffers),
+}
+
+/// The memory of a raster heat map ([`CellDrawing::Raster`]): its image and its colour
+/// table by grid index. A fine map's image is over a MB, and writing into fresh pages
+/// costs more than painting them (each page is a fault); a thread drawing several maps
+/// keeps one of these.
+#[derive(Debug, Default)]
+pub(crate) struct RasterBuffers {
+    image: Vec<u8>,
+    table: Vec<Option<RGBColor>>,
 }
 
 /// Draws the heat map of a value over the starts (a1, a2) of two pairs: one square cell of
@@ -60,15 +71,15 @@ pub(crate) enum CellDrawing {
 pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
     main: &'a DrawingArea<DB, Shift>,
     bar: &DrawingArea<DB, Shift>,
-    cells: &[(f64, f64, f64)],
+    cells: impl Iterator<Item = (f64, f64, f64)> + Clone,
     step: f64,
     a_max: f64,
     value_label: &str,
     tick: &dyn Fn(f64, f64, f64) -> String,
-    drawing: CellDrawing,
+    drawing: CellDrawing<'_>,
 ) -> std::result::Result<PairChart<'a, DB>, String> {
     let (mut lo, mut hi) = cells
-        .iter()
+        .clone()
         .filter(|c| c.2.is_finite())
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), c| {
             (l.min(c.2), h.max(c.2))
@@ -99,19 +110,18 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
         .y_label_formatter(&|v| format!("{v:.2}"))
         .draw()
         .map_err(draw_err)?;
-    let finite = cells.iter().filter(|c| c.2.is_finite());
+    let finite = cells.filter(|c| c.2.is_finite());
     match drawing {
         CellDrawing::Shapes => {
             chart
-                .draw_series(finite.map(|&(a1, a2, v)| {
+                .draw_series(finite.map(|(a1, a2, v)| {
                     Rectangle::new([(a1 - h, a2 - h), (a1 + h, a2 + h)], colour(v).filled())
                 }))
                 .map_err(draw_err)?;
         }
-        CellDrawing::Raster => {
-            let image = cell_image(chart.plotting_area(), finite, step, &colour);
-            let (w, h) = image.size;
-            let element = BitMapElement::with_owned_buffer((0, 0), (w, h), image.rgb)
+        CellDrawing::Raster(buffers) => {
+            let (w, h) = cell_image(chart.plotting_area(), finite, step, &colour, buffers);
+            let element = BitMapElement::with_ref((0, 0), (w, h), &buffers.image)
                 .ok_or("heat-map image of the wrong size")?;
             chart
                 .plotting_area()
@@ -167,13 +177,8 @@ impl Viridis {
     }
 }
 
-/// An RGB image (3 bytes a pixel, rows top to bottom) of `size` = (width, height) px.
-struct RgbImage {
-    size: (u32, u32),
-    rgb: Vec<u8>,
-}
-
-/// The cells of a heat map painted into a white image of `area`'s plotting rectangle.
+/// The cells of a heat map painted into a white image of `area`'s plotting rectangle, made
+/// in `buffers.image` (RGB, rows top to bottom); returns its size (width, height) in px.
 ///
 /// Cell `(a1, a2)` covers the pixels from the image of its lower-left corner
 /// `(a1 − step/2, a2 − step/2)` up to, not including, that of its upper-right corner, so
@@ -182,15 +187,18 @@ struct RgbImage {
 /// lines are translated once, each grid row is painted into its first pixel row and
 /// copied into the others (a fine map has about two pixel rows per grid row). Any other
 /// cell is painted afterwards as its own rectangle.
-fn cell_image<'c, DB: DrawingBackend>(
+fn cell_image<DB: DrawingBackend>(
     area: &DrawingArea<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
-    cells: impl Iterator<Item = &'c (f64, f64, f64)>,
+    cells: impl Iterator<Item = (f64, f64, f64)>,
     step: f64,
     colour: &dyn Fn(f64) -> RGBColor,
-) -> RgbImage {
+    buffers: &mut RasterBuffers,
+) -> (u32, u32) {
     let (xr, yr) = area.get_pixel_range();
     let (w, ht) = ((xr.end - xr.start).max(0), (yr.end - yr.start).max(0));
-    let mut rgb = vec![255u8; 3 * (w * ht) as usize];
+    let rgb = &mut buffers.image;
+    rgb.clear();
+    rgb.resize(3 * (w * ht) as usize, 255);
     let spec = area.as_coord_spec();
     let h = step / 2.0;
     // Grid lines k · step − h for k = 0 ..= n (the range is −h .. a_max + h, n cells),
@@ -205,9 +213,11 @@ fn cell_image<'c, DB: DrawingBackend>(
         let k = (a / step + 0.5) as usize;
         (a >= 0.0 && k < n && (a - k as f64 * step).abs() <= 1e-9 * step).then_some(k)
     };
-    let mut table: Vec<Option<RGBColor>> = vec![None; n * n];
+    let table = &mut buffers.table;
+    table.clear();
+    table.resize(n * n, None);
     let mut off_grid = Vec::new();
-    for &(a1, a2, v) in cells {
+    for (a1, a2, v) in cells {
         match (grid_index(a1), grid_index(a2)) {
             (Some(i), Some(j)) => table[j * n + i] = Some(colour(v)),
             _ => off_grid.push((a1, a2, v)),
@@ -238,10 +248,7 @@ fn cell_image<'c, DB: DrawingBackend>(
             paint(&mut rgb[y * row_len..(y + 1) * row_len], x0, x1, colour(v));
         }
     }
-    RgbImage {
-        size: (w as u32, ht as u32),
-        rgb,
-    }
+    (w as u32, ht as u32)
 }
 
 /// Paints the pixels `x0 .. x1` of the RGB pixel row `row` in `colour`.
@@ -328,15 +335,31 @@ where
     F: FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> std::result::Result<(), E>,
     E: std::fmt::Display,
 {
+    let mut rgb = Vec::new();
+    draw_rgb_into(path, size, &mut rgb, draw)?;
+    Ok(rgb)
+}
+
+/// As [`draw_rgb`], into `rgb` (resized to the canvas; its memory is reused, its old
+/// content drawn over: every figure fills its background first).
+pub(crate) fn draw_rgb_into<F, E>(
+    path: &std::path::Path,
+    size: (u32, u32),
+    rgb: &mut Vec<u8>,
+    draw: F,
+) -> crate::error::Result<()>
+where
+    F: FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> std::result::Result<(), E>,
+    E: std::fmt::Display,
+{
     init_fonts();
-    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
-    draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area()).map_err(|e| {
+    rgb.resize(3 * size.0 as usize * size.1 as usize, 0);
+    draw(BitMapBackend::with_buffer(rgb, size).into_drawing_area()).map_err(|e| {
         crate::error::Error::Plot {
             path: path.to_path_buf(),
             reason: e.to_string(),
         }
-    })?;
-    Ok(rgb)
+    })
 }
 
 /// Writes the RGB picture `rgb` of `size` px to `path` as a PNG ([`encode_png`]),
@@ -346,11 +369,25 @@ pub(crate) fn write_png(
     size: (u32, u32),
     rgb: &[u8],
 ) -> crate::error::Result<()> {
-    let png = encode_png(size, rgb).map_err(|reason| crate::error::Error::Plot {
+    crate::output::write_atomic(path, &png_for(path, size, rgb)?)
+}
+
+/// As [`write_png`], put in place through `commits`.
+pub(crate) fn queue_png(
+    commits: &crate::output::CommitQueue,
+    path: &std::path::Path,
+    size: (u32, u32),
+    rgb: &[u8],
+) -> crate::error::Result<()> {
+    commits.write(path, &png_for(path, size, rgb)?)
+}
+
+/// [`encode_png`] with its error naming `path`.
+fn png_for(path: &std::path::Path, size: (u32, u32), rgb: &[u8]) -> crate::error::Result<Vec<u8>> {
+    encode_png(size, rgb).map_err(|reason| crate::error::Error::Plot {
         path: path.to_path_buf(),
         reason,
-    })?;
-    crate::output::write_atomic(path, &png)
+    })
 }
 
 /// PNG file of an RGB image (8 bits a channel, rows top to bottom) of `size` px.
@@ -442,27 +479,48 @@ mod tests {
         c
     }
 
-    fn draw(drawing: CellDrawing) -> Vec<u8> {
-        init_fonts();
-        let mut rgb = vec![0u8; 3 * (SIZE.0 * SIZE.1) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
-            root.fill(&WHITE).unwrap();
+    fn draw(drawing: CellDrawing<'_>) -> Vec<u8> {
+        let mut rgb = Vec::new();
+        draw_into(&mut rgb, drawing);
+        rgb
+    }
+
+    /// The test map drawn by [`draw_rgb_into`] on the canvas `rgb`.
+    fn draw_into(rgb: &mut Vec<u8>, drawing: CellDrawing<'_>) {
+        draw_rgb_into(std::path::Path::new("map.png"), SIZE, rgb, |root| {
+            root.fill(&WHITE).map_err(draw_err)?;
             let (main, bar) = root.split_horizontally(320);
             pair_heat_map(
                 &main,
                 &bar,
-                &cells(),
+                cells().into_iter(),
                 0.01,
                 0.04,
                 "v (1)",
                 &tick_text,
                 drawing,
-            )
-            .unwrap();
-            root.present().unwrap();
+            )?;
+            root.present().map_err(draw_err)
+        })
+        .unwrap();
+    }
+
+    #[test]
+    fn reused_buffers_draw_the_same_picture_as_fresh_ones() {
+        let fresh = draw(CellDrawing::Raster(&mut RasterBuffers::default()));
+        // Left over from a larger picture and from a smaller one, full of other colours.
+        for len in [4_000_000, 10] {
+            let mut buffers = RasterBuffers {
+                image: vec![7; len],
+                table: vec![Some(RGBColor(1, 2, 3)); len / 3],
+            };
+            let mut canvas = vec![9; len];
+            draw_into(&mut canvas, CellDrawing::Raster(&mut buffers));
+            assert!(canvas == fresh, "leftovers of {len} bytes show");
+            // And again with what this drawing left.
+            draw_into(&mut canvas, CellDrawing::Raster(&mut buffers));
+            assert!(canvas == fresh);
         }
-        rgb
     }
 
     #[test]
@@ -472,7 +530,11 @@ mod tests {
         // raster gives each pixel to exactly one cell. Every pixel must therefore match
         // the reference at the same place or at a neighbouring one, and the cell
         // interiors (most pixels) exactly.
-        let (shapes, raster) = (draw(CellDrawing::Shapes), draw(CellDrawing::Raster));
+        let mut buffers = RasterBuffers::default();
+        let (shapes, raster) = (
+            draw(CellDrawing::Shapes),
+            draw(CellDrawing::Raster(&mut buffers)),
+        );
         let (w, h) = (SIZE.0 as i64, SIZE.1 as i64);
         let px = |img: &[u8], x: i64, y: i64| {
             let at = 3 * (y * w + x) as usize;
@@ -533,7 +595,7 @@ mod tests {
 
     #[test]
     fn encoded_png_decodes_to_the_same_pixels() {
-        let rgb = draw(CellDrawing::Raster);
+        let rgb = draw(CellDrawing::Raster(&mut RasterBuffers::default()));
         let png = encode_png(SIZE, &rgb).unwrap();
         let mut reader = png::Decoder::new(std::io::Cursor::new(png))
             .read_info()

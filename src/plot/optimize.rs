@@ -16,8 +16,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::common::{
-    draw_err, draw_legend, pair_heat_map, render_png, tick_text, CellDrawing, DrawResult, FONT,
-    PALETTE,
+    draw_err, draw_legend, pair_heat_map, render_png, tick_text, CellDrawing, DrawResult,
+    RasterBuffers, FONT, PALETTE,
 };
 use crate::error::Result;
 
@@ -218,16 +218,16 @@ fn map_2d<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, map: &SearchMap) -> 
         .map_err(draw_err)?;
     let (main, bar) = root.split_horizontally(760);
     let a_max = map.a_max;
-    let cells: Vec<(f64, f64, f64)> = map.scan.iter().map(|(a, v)| (a[0], a[1], *v)).collect();
+    let cells = map.scan.iter().map(|(a, v)| (a[0], a[1], *v));
     let mut chart = pair_heat_map(
         &main,
         &bar,
-        &cells,
+        cells,
         map.step,
         a_max,
         &map.value_label,
         &tick_text,
-        CellDrawing::Raster,
+        CellDrawing::Raster(&mut RasterBuffers::default()),
     )?;
     chart
         .draw_series(

@@ -19,11 +19,11 @@ use plotters::prelude::*;
 use rayon::iter::{IntoParallelIterator, ParallelIterator};
 
 use super::common::{
-    draw_err, draw_legend, draw_rgb, init_fonts, pair_heat_map, render_png, tick_text, write_png,
-    CellDrawing, DrawResult, FONT, PALETTE,
+    draw_err, draw_legend, draw_rgb, draw_rgb_into, init_fonts, pair_heat_map, queue_png,
+    tick_text, CellDrawing, DrawResult, RasterBuffers, FONT, PALETTE,
 };
 use crate::error::{Error, Result};
-use crate::output::{MaximumKind, SweepReport};
+use crate::output::{CommitQueue, MaximumKind, SweepReport};
 use crate::placement::{column_sense, is_frequency_column, Sense, SweepTable};
 
 /// Draws the plots of a sweep into `out_dir` (PNG; also SVG if `svg`) and returns the
@@ -33,6 +33,7 @@ pub fn plot_sweep(
     report: &SweepReport,
     out_dir: &Path,
     svg: bool,
+    commits: &CommitQueue,
 ) -> Result<Vec<PathBuf>> {
     init_fonts();
     let freq = plotted_columns(table);
@@ -43,7 +44,12 @@ pub fn plot_sweep(
             let (w, h) = (1000u32, 60 + 340 * freq.len() as u32);
             for ext in exts {
                 let path = out_dir.join(format!("sweep.{ext}"));
-                render(&path, (w, h), Figure::OnePair(table, report, &freq))?;
+                render(
+                    &path,
+                    (w, h),
+                    Figure::OnePair(table, report, &freq),
+                    commits,
+                )?;
                 files.push(path);
             }
         }
@@ -62,7 +68,7 @@ pub fn plot_sweep(
                     })
                 })
                 .collect();
-            draw_maps(table, report, &jobs)?;
+            draw_maps(table, report, &jobs, commits)?;
             files.extend(jobs.into_iter().map(|(path, ..)| path));
         }
         _ => {}
@@ -83,6 +89,7 @@ fn draw_maps(
     table: &SweepTable,
     report: &SweepReport,
     jobs: &[(PathBuf, usize, &str)],
+    commits: &CommitQueue,
 ) -> Result<()> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::Mutex;
@@ -97,47 +104,62 @@ fn draw_maps(
             .push((i, e));
     };
     let threads = rayon::current_num_threads().clamp(1, jobs.len().max(1));
-    // The list stays whole at every unlock; a panic elsewhere does not break it.
+    // The lists stay whole at every unlock; a panic elsewhere does not break them.
     let lock = || drawn.lock().unwrap_or_else(|p| p.into_inner());
-    (0..threads).into_par_iter().for_each(|_| loop {
-        // Encode first once as many maps wait as there are threads (one thread: each
-        // map right after its drawing, so its canvas is reused) or nothing is left to
-        // draw; else draw the next map.
-        let waiting = {
-            let mut d = lock();
-            (d.len() >= threads || next.load(Ordering::Relaxed) >= jobs.len())
-                .then(|| d.pop())
-                .flatten()
-        };
-        if let Some((i, rgb)) = waiting {
-            if let Err(e) = write_png(&jobs[i].0, SIZE, &rgb) {
+    // Encoded maps leave their canvas here for the next drawing (fresh pages cost more
+    // than drawing into them).
+    let spare: Mutex<Vec<Vec<u8>>> = Mutex::new(Vec::new());
+    let encode = |i: usize, rgb: Vec<u8>| {
+        if let Err(e) = queue_png(commits, &jobs[i].0, SIZE, &rgb) {
+            fail(i, e);
+        }
+        spare.lock().unwrap_or_else(|p| p.into_inner()).push(rgb);
+    };
+    (0..threads).into_par_iter().for_each(|_| {
+        let mut raster = RasterBuffers::default();
+        loop {
+            // Encode first once as many maps wait as there are threads (one thread: each
+            // map right after its drawing, so its canvas is reused) or nothing is left
+            // to draw; else draw the next map.
+            let waiting = {
+                let mut d = lock();
+                (d.len() >= threads || next.load(Ordering::Relaxed) >= jobs.len())
+                    .then(|| d.pop())
+                    .flatten()
+            };
+            if let Some((i, rgb)) = waiting {
+                encode(i, rgb);
+                continue;
+            }
+            let i = next.fetch_add(1, Ordering::Relaxed);
+            let Some((path, c, name)) = jobs.get(i) else {
+                // Nothing left to draw: the thread ends once nothing waits either (a map
+                // still being drawn is encoded by the thread drawing it).
+                match lock().pop() {
+                    Some((i, rgb)) => {
+                        encode(i, rgb);
+                        continue;
+                    }
+                    None => break,
+                }
+            };
+            let figure = Figure::Map(table, report, *c, name);
+            let done = if path.extension().is_some_and(|e| e == "svg") {
+                render(path, SIZE, figure, commits)
+            } else {
+                let mut rgb = spare
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .pop()
+                    .unwrap_or_default();
+                draw_rgb_into(path, SIZE, &mut rgb, |root| {
+                    figure.draw(root, CellDrawing::Raster(&mut raster))
+                })
+                .map(|()| lock().push((i, rgb)))
+            };
+            if let Err(e) = done {
                 fail(i, e);
             }
-            continue;
-        }
-        let i = next.fetch_add(1, Ordering::Relaxed);
-        let Some((path, c, name)) = jobs.get(i) else {
-            // Nothing left to draw: the thread ends once nothing waits either (a map
-            // still being drawn is encoded by the thread drawing it).
-            match lock().pop() {
-                Some((i, rgb)) => {
-                    if let Err(e) = write_png(&jobs[i].0, SIZE, &rgb) {
-                        fail(i, e);
-                    }
-                    continue;
-                }
-                None => break,
-            }
-        };
-        let figure = Figure::Map(table, report, *c, name);
-        let done = if path.extension().is_some_and(|e| e == "svg") {
-            render(path, SIZE, figure)
-        } else {
-            draw_rgb(path, SIZE, |root| figure.draw(root, CellDrawing::Raster))
-                .map(|rgb| lock().push((i, rgb)))
-        };
-        if let Err(e) = done {
-            fail(i, e);
         }
     });
     let errors = errors.into_inner().unwrap_or_else(|p| p.into_inner());
@@ -203,7 +225,7 @@ impl Figure<'_> {
     fn draw<DB: DrawingBackend>(
         &self,
         root: DrawingArea<DB, Shift>,
-        cells: CellDrawing,
+        cells: CellDrawing<'_>,
     ) -> DrawResult {
         match *self {
             Figure::OnePair(t, r, f) => one_pair(root, t, r, f),
@@ -212,14 +234,18 @@ impl Figure<'_> {
     }
 }
 
-/// Renders atomically (a temporary file beside `path`, fsync, rename): PNG by
-/// [`render_png`], SVG by plotters' SVG backend.
-fn render(path: &Path, size: (u32, u32), figure: Figure<'_>) -> Result<()> {
+/// Renders `figure` to `path`, put in place atomically by `commits`: PNG by [`draw_rgb`]
+/// and [`queue_png`], SVG by plotters' SVG backend.
+fn render(path: &Path, size: (u32, u32), figure: Figure<'_>, commits: &CommitQueue) -> Result<()> {
     let is_svg = path.extension().is_some_and(|e| e == "svg");
     if !is_svg {
-        return render_png(path, size, |root| figure.draw(root, CellDrawing::Raster));
+        let mut raster = RasterBuffers::default();
+        let rgb = draw_rgb(path, size, |root| {
+            figure.draw(root, CellDrawing::Raster(&mut raster))
+        })?;
+        return queue_png(commits, path, size, &rgb);
     }
-    crate::output::write_atomic_with(path, |tmp| {
+    commits.write_with(path, |tmp| {
         figure
             .draw(
                 SVGBackend::new(tmp, size).into_drawing_area(),
@@ -464,7 +490,7 @@ fn heat_map<DB: DrawingBackend>(
     report: &SweepReport,
     c: usize,
     name: &str,
-    cells_drawn: CellDrawing,
+    cells_drawn: CellDrawing<'_>,
 ) -> DrawResult {
     root.fill(&WHITE).map_err(draw_err)?;
     let (symbol, axis) = describe(name);
@@ -479,16 +505,14 @@ fn heat_map<DB: DrawingBackend>(
     let (main, bar) = root.split_horizontally(740);
     let step = report.grid.step_m;
     let a_max = (report.grid.points.max(1) - 1) as f64 * step;
-    let cells: Vec<(f64, f64, f64)> = (0..table.rows())
-        .map(|r| {
-            let a = table.start(r);
-            (a[0], a[1], table.value(r, c))
-        })
-        .collect();
+    let cells = (0..table.rows()).map(|r| {
+        let a = table.start(r);
+        (a[0], a[1], table.value(r, c))
+    });
     let mut chart = pair_heat_map(
         &main,
         &bar,
-        &cells,
+        cells,
         step,
         a_max,
         &axis,

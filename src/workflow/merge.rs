@@ -97,7 +97,7 @@ pub fn merge(request: &MergeRequest) -> Result<Merged> {
     if let Some(text) = &resolved {
         write_atomic(&out.join("study.resolved.toml"), text.as_bytes())?;
     }
-    let plots = write_sweep_plots(&summary, &out, request.svg)?;
+    let plots = write_sweep_plots(&summary, &out, request.svg, None)?;
     Ok(Merged::Shards {
         summary: Box::new(summary),
         plots,

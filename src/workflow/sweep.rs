@@ -14,7 +14,9 @@ use std::sync::atomic::AtomicBool;
 use crate::config::study_to_toml;
 use crate::error::{Error, Param, Result};
 use crate::model::{ControllerKind, Study};
-use crate::output::{run_sweep, run_sweep_digest, DigestSummary, SweepOptions, SweepSummary};
+use crate::output::{
+    run_sweep, run_sweep_digest, with_queue, CommitQueue, DigestSummary, SweepOptions, SweepSummary,
+};
 use crate::placement::{
     shard_range, CriteriaEvaluator, Criterion, FrequencySolver, Grid, Observer, SweepSpec,
 };
@@ -142,19 +144,20 @@ impl SweepPlan {
 
     /// Runs the sweep into `out` (see [`run_sweep`]), progress to `observer`, stopping
     /// between chunks when `cancel` is set ([`Error::Interrupted`], finished rows saved).
+    /// The summary is put in place through `commits` (see [`SweepOptions::commits`]).
     pub fn run(
         &self,
         study: &Study,
         out: &Path,
         observer: Option<&dyn Observer>,
         cancel: Option<&AtomicBool>,
+        commits: Option<&CommitQueue>,
     ) -> Result<SweepSummary> {
-        run_sweep(
-            study,
-            &self.spec,
-            &self.evaluator,
-            &self.options(out, observer, cancel),
-        )
+        let opts = SweepOptions {
+            commits,
+            ..self.options(out, observer, cancel)
+        };
+        run_sweep(study, &self.spec, &self.evaluator, &opts)
     }
 
     /// Runs the sweep into `out` keeping only its digest, the `keep` best layouts per
@@ -184,23 +187,33 @@ impl SweepPlan {
             shard: self.shard,
             observer,
             cancel,
+            commits: None,
         }
     }
 }
 
 /// Draws the sweep's plots into `out` (SVG copies with `svg`); none for a shard (its
-/// slice is partial; the merge draws them) or without the `plot` feature.
-pub fn write_plots(summary: &SweepSummary, out: &Path, svg: bool) -> Result<Vec<PathBuf>> {
+/// slice is partial; the merge draws them) or without the `plot` feature. The files are put
+/// in place through `commits` (the caller's `finish` waits for them), or before this
+/// returns with `None`.
+pub fn write_plots(
+    summary: &SweepSummary,
+    out: &Path,
+    svg: bool,
+    commits: Option<&CommitQueue>,
+) -> Result<Vec<PathBuf>> {
     if summary.report.shard.is_some() {
         return Ok(Vec::new());
     }
     #[cfg(feature = "plot")]
     {
-        crate::plot::sweep::plot_sweep(&summary.table, &summary.report, out, svg)
+        with_queue(commits, out, |commits| {
+            crate::plot::sweep::plot_sweep(&summary.table, &summary.report, out, svg, commits)
+        })
     }
     #[cfg(not(feature = "plot"))]
     {
-        let _ = (out, svg);
+        let _ = (out, svg, commits);
         Ok(Vec::new())
     }
 }

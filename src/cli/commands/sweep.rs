@@ -183,7 +183,9 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     };
     let plan = SweepPlan::new(study, &request)?;
     plan.check_resume(study, &ctx.out)?;
-    ctx.prepare_output()?;
+    // Files are put in place on a thread of their own: the study file while the sweep
+    // runs, the summary and the maps while the maps are drawn.
+    let commits = ctx.prepare_output_queued()?;
 
     install_ctrlc()?;
     let bar = crate::cli::progress::Bar::new(
@@ -226,6 +228,7 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     if let Keep::Best(k) = keep {
         return match plan.run_digest(study, &ctx.out, k, Some(&bar), Some(&CANCEL)) {
             Ok(d) => {
+                commits.finish()?;
                 if !ctx.quiet {
                     print_digest(&d);
                     outln!(
@@ -254,7 +257,8 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
             Err(e) => Err(e.into()),
         };
     }
-    let summary = match plan.run(study, &ctx.out, Some(&bar), Some(&CANCEL)) {
+    let run = plan.run(study, &ctx.out, Some(&bar), Some(&CANCEL), Some(&commits));
+    let summary = match run {
         Ok(s) => s,
         Err(sfm_place::Error::Interrupted) => {
             let csv = ctx.out.join(format!("{}.csv", sweep_stem(args.shard)));
@@ -274,9 +278,10 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
     let mut summary = summary;
     if let Some(n) = note {
         summary.report.notes.push(n);
-        summary.report.write(&summary.json_path)?;
+        summary.report.queue(&commits, &summary.json_path)?;
     }
-    let plots = write_sweep_plots(&summary, &ctx.out, args.svg)?;
+    let plots = write_sweep_plots(&summary, &ctx.out, args.svg, Some(&commits))?;
+    commits.finish()?;
     if !ctx.quiet {
         print_summary(&summary);
         print_written(&summary, &plots, &ctx.out, true);

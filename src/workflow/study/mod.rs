@@ -332,7 +332,9 @@ pub fn rerun_command(study_file: Option<&Path>, out_dir: &Path, quick: bool) -> 
 
 fn plot_sweep_files(summary: &SweepSummary, dir: &Path) -> Result<()> {
     #[cfg(feature = "plot")]
-    crate::plot::sweep::plot_sweep(&summary.table, &summary.report, dir, false)?;
+    crate::output::with_queue(None, dir, |commits| {
+        crate::plot::sweep::plot_sweep(&summary.table, &summary.report, dir, false, commits)
+    })?;
     #[cfg(not(feature = "plot"))]
     let _ = (summary, dir);
     Ok(())
