@@ -389,38 +389,148 @@ pub struct ReportContext {
     pub shard: Option<ShardInfo>,
 }
 
+/// The per-row part of a sweep summary, in one pass over the rows: per value column with
+/// a sense (see [`column_sense`]) the best row and its value, per `mac_*` column the least
+/// MAC, the rows with a defined MAC, the failed rows and the MAC flags.
+///
+/// A NaN is never the best or the least, nor is a physically invalid run's closed-loop
+/// value; of equal values the first row is the best. Blocks of [`RowScan::BLOCK`] rows
+/// are scanned in parallel and their results merged in row order, so the result is that
+/// of one pass from the first row to the last for any thread count.
+#[derive(Debug, Clone)]
+struct RowScan {
+    /// The value columns with a sense: (column index, sense, closed-loop column).
+    ranked: Vec<(usize, Sense, bool)>,
+    /// The `mac_*` columns, as indices into the table's columns.
+    mac: Vec<usize>,
+    failed: usize,
+    /// Per entry of `ranked`, the best (row, value).
+    best: Vec<Option<(usize, f64)>>,
+    /// Per entry of `mac`, the least MAC.
+    least: Vec<Option<f64>>,
+    checked: usize,
+    /// (row, index into `mac`, MAC) of every MAC below [`MAC_THRESHOLD`], in row order.
+    flags: Vec<(usize, usize, f64)>,
+}
+
+impl RowScan {
+    /// Rows per parallel block: the pass is a few ns a row, so only large tables split.
+    const BLOCK: usize = 8192;
+
+    fn of(table: &SweepTable) -> Self {
+        use rayon::prelude::*;
+        let empty = RowScan::empty(table);
+        let rows = table.rows();
+        (0..rows.div_ceil(Self::BLOCK))
+            .into_par_iter()
+            .map(|b| {
+                let mut scan = empty.clone();
+                for r in b * Self::BLOCK..rows.min((b + 1) * Self::BLOCK) {
+                    scan.row(table, r);
+                }
+                scan
+            })
+            .reduce(|| empty.clone(), RowScan::then)
+    }
+
+    fn empty(table: &SweepTable) -> Self {
+        let ranked: Vec<_> = (table.columns.iter().enumerate())
+            .filter_map(|(c, name)| Some((c, column_sense(name)?, is_closed_loop_column(name))))
+            .collect();
+        let mac: Vec<usize> = (0..table.columns.len())
+            .filter(|&c| table.columns[c].starts_with("mac_"))
+            .collect();
+        RowScan {
+            best: vec![None; ranked.len()],
+            least: vec![None; mac.len()],
+            ranked,
+            mac,
+            failed: 0,
+            checked: 0,
+            flags: Vec::new(),
+        }
+    }
+
+    fn row(&mut self, table: &SweepTable, r: usize) {
+        let status: &str = &table.status[r];
+        let ok = status == "ok";
+        self.failed += usize::from(!ok);
+        let invalid = !ok && status.starts_with(INVALID_PREFIX);
+        let n = table.columns.len();
+        let values = &table.values[r * n..(r + 1) * n];
+        for (best, &(c, sense, closed_loop)) in self.best.iter_mut().zip(&self.ranked) {
+            let v = values[c];
+            // A physically invalid run keeps its numbers but is never the best.
+            if v.is_nan() || (closed_loop && invalid) {
+                continue;
+            }
+            let better = match (*best, sense) {
+                (None, _) => true,
+                (Some((_, b)), Sense::Max) => v > b,
+                (Some((_, b)), Sense::Min) => v < b,
+            };
+            if better {
+                *best = Some((r, v));
+            }
+        }
+        let mut counted = false;
+        for (k, (least, &c)) in self.least.iter_mut().zip(&self.mac).enumerate() {
+            let m = values[c];
+            if m.is_nan() {
+                continue;
+            }
+            counted = true;
+            *least = Some(least.map_or(m, |l| f64::min(l, m)));
+            if m < MAC_THRESHOLD {
+                self.flags.push((r, k, m));
+            }
+        }
+        self.checked += usize::from(counted);
+    }
+
+    /// This scan followed by `next`, the scan of the rows after it.
+    fn then(mut self, next: RowScan) -> RowScan {
+        self.failed += next.failed;
+        self.checked += next.checked;
+        for ((mine, theirs), &(_, sense, _)) in
+            self.best.iter_mut().zip(next.best).zip(&self.ranked)
+        {
+            let later_better = match (*mine, theirs) {
+                (_, None) => false,
+                (None, Some(_)) => true,
+                (Some((_, a)), Some((_, b))) => match sense {
+                    Sense::Max => b > a,
+                    Sense::Min => b < a,
+                },
+            };
+            if later_better {
+                *mine = theirs;
+            }
+        }
+        for (mine, theirs) in self.least.iter_mut().zip(next.least) {
+            *mine = match (*mine, theirs) {
+                (Some(a), Some(b)) => Some(f64::min(a, b)),
+                (a, b) => a.or(b),
+            };
+        }
+        self.flags.extend(next.flags);
+        self
+    }
+}
+
 impl SweepReport {
     /// Summarises `table`, whose row r is the candidate of rank `first_rank + r`.
     pub fn from_table(table: &SweepTable, ctx: ReportContext) -> Result<Self> {
         let grid = ctx.grid.grid()?;
         let first_rank = ctx.shard.as_ref().map_or(0, |s| s.start);
         let rows = table.rows();
-        let failed = table.status.iter().filter(|s| *s != "ok").count();
+        let scan = RowScan::of(table);
+        let failed = scan.failed;
         let mut best = BTreeMap::new();
-        for (c, name) in table.columns.iter().enumerate() {
-            let Some(sense) = column_sense(name) else {
-                continue;
-            };
-            let closed_loop = is_closed_loop_column(name);
-            let mut arg: Option<(usize, f64)> = None;
-            for r in 0..rows {
-                let v = table.value(r, c);
-                // A physically invalid run keeps its numbers but is never the best.
-                if v.is_nan() || (closed_loop && table.status[r].starts_with(INVALID_PREFIX)) {
-                    continue;
-                }
-                let better = match (arg, sense) {
-                    (None, _) => true,
-                    (Some((_, b)), Sense::Max) => v > b,
-                    (Some((_, b)), Sense::Min) => v < b,
-                };
-                if better {
-                    arg = Some((r, v));
-                }
-            }
-            if let Some((r, v)) = arg {
+        for (&(c, ..), arg) in scan.ranked.iter().zip(&scan.best) {
+            if let Some((r, v)) = *arg {
                 best.insert(
-                    name.clone(),
+                    table.columns[c].clone(),
                     BestEntry {
                         placement: table.start(r).to_vec(),
                         value: v,
@@ -472,55 +582,35 @@ impl SweepReport {
             (local_maxima, detail, best_interior) = (Some(lm), Some(dt), Some(bi));
         }
 
-        let mac_cols: Vec<(usize, String)> = table
-            .columns
-            .iter()
-            .enumerate()
-            .filter_map(|(c, n)| n.strip_prefix("mac_").map(|m| (c, format!("{m}_hz"))))
-            .collect();
-        let mode_identity = if mac_cols.is_empty() {
+        let mode_identity = if scan.mac.is_empty() {
             None
         } else {
-            let mut flags = Vec::new();
-            let mut checked = 0;
-            // The least MAC of each column (NaN-free rows only); a column without any
-            // defined value gets no entry.
-            let mut least = vec![None::<f64>; mac_cols.len()];
+            let mode = |k: usize| format!("{}_hz", &table.columns[scan.mac[k]][4..]);
             let mut idx = vec![0; grid.pairs()];
             let mut prev = vec![0.0; grid.pairs()];
-            for r in 0..rows {
-                let mut counted = false;
-                for ((c, mode), least) in mac_cols.iter().zip(&mut least) {
-                    let m = table.value(r, *c);
-                    if m.is_nan() {
-                        continue;
-                    }
-                    counted = true;
-                    *least = Some(least.map_or(m, |l| f64::min(l, m)));
-                    if m < MAC_THRESHOLD {
-                        grid.unrank(first_rank + r as u64, &mut idx);
-                        let last = grid.pairs() - 1;
-                        idx[last] -= 1;
-                        grid.starts(&idx, &mut prev);
-                        flags.push(MacFlag {
-                            mode: mode.clone(),
-                            placement: table.start(r).to_vec(),
-                            previous: prev.clone(),
-                            mac: m,
-                        });
-                    }
-                }
-                checked += usize::from(counted);
-            }
-            let min_mac = mac_cols
+            let flags = scan
+                .flags
                 .iter()
-                .zip(least)
-                .filter_map(|((_, mode), l)| Some((mode.clone(), l?)))
+                .map(|&(r, k, mac)| {
+                    grid.unrank(first_rank + r as u64, &mut idx);
+                    idx[grid.pairs() - 1] -= 1;
+                    grid.starts(&idx, &mut prev);
+                    MacFlag {
+                        mode: mode(k),
+                        placement: table.start(r).to_vec(),
+                        previous: prev.clone(),
+                        mac,
+                    }
+                })
+                .collect();
+            // A column without any defined value gets no entry.
+            let min_mac = (0..scan.mac.len())
+                .filter_map(|k| Some((mode(k), scan.least[k]?)))
                 .collect();
             Some(ModeIdentity {
                 threshold: MAC_THRESHOLD,
                 sample_points: ctx.shape_points,
-                checked,
+                checked: scan.checked,
                 min_mac,
                 flags,
             })
@@ -617,6 +707,111 @@ pub fn local_maxima_of(f: &[f64]) -> Vec<(usize, MaximumKind)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A two-pair 1 mm table (51,681 rows, several parallel blocks) with few distinct
+    /// values (many ties), NaNs, invalid and failed rows and MACs below the threshold.
+    fn scan_table() -> SweepTable {
+        let study = crate::model::Study::default();
+        let grid = crate::placement::SweepSpec::new(2, 0.001)
+            .grid(&study)
+            .unwrap();
+        let columns: Vec<String> = ["f1_hz", "j_res", "mac_f1", "mac_f2"]
+            .iter()
+            .map(|c| c.to_string())
+            .collect();
+        let (mut starts, mut values, mut status) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut idx, mut a) = (vec![0; 2], vec![0.0; 2]);
+        let mut x = 12345u64;
+        let mut next = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 33) % 1000
+        };
+        for r in 0..grid.count() {
+            grid.unrank(r, &mut idx);
+            grid.starts(&idx, &mut a);
+            starts.extend_from_slice(&a);
+            let mut v = |nan_below: u64, levels: u64| {
+                let u = next();
+                if u < nan_below {
+                    f64::NAN
+                } else {
+                    (u % levels) as f64 / levels as f64
+                }
+            };
+            values.extend([
+                v(30, 7),
+                v(50, 11),
+                0.8 + 0.2 * v(20, 9),
+                0.8 + 0.2 * v(5, 13),
+            ]);
+            status.push(match next() {
+                0..=9 => Cow::Owned(format!("{INVALID_PREFIX}tip deflection")),
+                10..=14 => Cow::Owned("closed loop failed: blow-up".to_string()),
+                _ => Cow::Borrowed("ok"),
+            });
+        }
+        let mut header = vec!["a1_m".to_string(), "a2_m".to_string()];
+        header.extend(columns.iter().cloned());
+        header.push("status".into());
+        SweepTable {
+            header,
+            pairs: 2,
+            columns,
+            starts,
+            values,
+            status,
+        }
+    }
+
+    #[test]
+    fn row_scan_is_one_pass_in_row_order_on_any_pool() {
+        let t = scan_table();
+        // The summary's rules, row by row from the first: NaN skipped, an invalid run's
+        // closed-loop value skipped, the first of equal values kept.
+        let mut best: Vec<Option<(usize, f64)>> = vec![None; 2];
+        let (mut least, mut flags) = (vec![None::<f64>; 2], Vec::new());
+        let (mut failed, mut checked) = (0, 0);
+        for r in 0..t.rows() {
+            failed += usize::from(t.status[r] != "ok");
+            let invalid = t.status[r].starts_with(INVALID_PREFIX);
+            for (c, max) in [(0, true), (1, false)] {
+                let v = t.value(r, c);
+                if v.is_nan() || (c == 1 && invalid) {
+                    continue;
+                }
+                if best[c].is_none_or(|(_, b)| if max { v > b } else { v < b }) {
+                    best[c] = Some((r, v));
+                }
+            }
+            let mut any = false;
+            for (k, least) in least.iter_mut().enumerate() {
+                let m = t.value(r, 2 + k);
+                if m.is_nan() {
+                    continue;
+                }
+                any = true;
+                *least = Some(least.map_or(m, |l: f64| l.min(m)));
+                if m < MAC_THRESHOLD {
+                    flags.push((r, k, m));
+                }
+            }
+            checked += usize::from(any);
+        }
+        assert!(failed > 0 && !flags.is_empty() && t.rows() > 4 * RowScan::BLOCK);
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let scan = pool.install(|| RowScan::of(&t));
+            assert_eq!(scan.best, best, "{threads} threads");
+            assert_eq!(scan.least, least);
+            assert_eq!(scan.flags, flags);
+            assert_eq!((scan.failed, scan.checked), (failed, checked));
+        }
+    }
 
     #[test]
     fn local_maxima_works() {

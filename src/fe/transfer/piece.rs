@@ -188,6 +188,7 @@ impl Transfer {
     }
 
     /// Dynamic stiffness blocks `(K₀₀, K₀₁, K₁₀, K₁₁)` (module docs).
+    #[inline]
     pub fn stiffness(&self) -> [[[f64; 2]; 2]; 4] {
         let [s, t, u, v] = self.k;
         let (b, e) = (self.beta, self.e);
