@@ -200,18 +200,10 @@ fn sync_dirs(dirs: &mut Vec<PathBuf>) {
 
 #[cfg(test)]
 mod tests {
+    use super::super::files::entries;
     use super::*;
     use std::fs::File;
     use std::io::Write;
-
-    fn entries(dir: &Path) -> Vec<String> {
-        let mut names: Vec<String> = fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        names.sort();
-        names
-    }
 
     #[test]
     fn every_queued_file_is_in_place_after_finish() {

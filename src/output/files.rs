@@ -226,6 +226,17 @@ impl CsvTable {
     }
 }
 
+/// The names in the folder `dir`, sorted (tests of the files written).
+#[cfg(test)]
+pub(super) fn entries(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    names
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -259,15 +270,6 @@ mod tests {
         let _ = fs::remove_dir_all(&d);
         create_output_dir(&d).unwrap();
         d
-    }
-
-    fn entries(d: &Path) -> Vec<String> {
-        let mut v: Vec<String> = fs::read_dir(d)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        v.sort();
-        v
     }
 
     #[test]
