@@ -53,14 +53,12 @@ pub(crate) enum CellDrawing<'b> {
     Raster(&'b mut RasterBuffers),
 }
 
-/// The memory of a raster heat map ([`CellDrawing::Raster`]): its image and its colour
-/// table by grid index. A fine map's image is over a MB, and writing into fresh pages
-/// costs more than painting them (each page is a fault); a thread drawing several maps
-/// keeps one of these.
+/// The memory of a raster heat map ([`CellDrawing::Raster`]): its image. A fine map's
+/// image is over a MB, and writing into fresh pages costs more than painting them (each
+/// page is a fault); a thread drawing several maps keeps one of these.
 #[derive(Debug, Default)]
 pub(crate) struct RasterBuffers {
     image: Vec<u8>,
-    table: Vec<Option<RGBColor>>,
 }
 
 /// Draws the heat map of a value over the starts (a1, a2) of two pairs: one square cell of
@@ -182,11 +180,12 @@ impl Viridis {
 ///
 /// Cell `(a1, a2)` covers the pixels from the image of its lower-left corner
 /// `(a1 − step/2, a2 − step/2)` up to, not including, that of its upper-right corner, so
-/// neighbouring cells tile the map without gap or overlap. Cells on the grid
-/// (`a = k · step`) go into a table of colours by grid index; the corners of the grid
-/// lines are translated once, each grid row is painted into its first pixel row and
-/// copied into the others (a fine map has about two pixel rows per grid row). Any other
-/// cell is painted afterwards as its own rectangle.
+/// neighbouring cells tile the map without gap or overlap. For cells on the grid
+/// (`a = k · step`) the corners of the grid lines are translated once, each cell is
+/// painted into the first pixel row of its grid row and each grid row is then copied into
+/// its other pixel rows (a fine map has about two pixel rows per grid row); the memory is
+/// the image's alone, whatever the number of cells. Any other cell is painted afterwards
+/// as its own rectangle.
 fn cell_image<DB: DrawingBackend>(
     area: &DrawingArea<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     cells: impl Iterator<Item = (f64, f64, f64)>,
@@ -213,31 +212,26 @@ fn cell_image<DB: DrawingBackend>(
         let k = (a / step + 0.5) as usize;
         (a >= 0.0 && k < n && (a - k as f64 * step).abs() <= 1e-9 * step).then_some(k)
     };
-    let table = &mut buffers.table;
-    table.clear();
-    table.resize(n * n, None);
+    // Grid row j spans the pixel rows from line j + 1 down to line j (pixel rows grow
+    // downwards): a cell on the grid is painted into its row's first pixel row, which is
+    // then copied into the others.
+    let row_len = 3 * w as usize;
     let mut off_grid = Vec::new();
     for (a1, a2, v) in cells {
         match (grid_index(a1), grid_index(a2)) {
-            (Some(i), Some(j)) => table[j * n + i] = Some(colour(v)),
+            (Some(i), Some(j)) => {
+                let top = lines[j + 1].1 as usize;
+                if top < lines[j].1 as usize {
+                    let row = &mut rgb[top * row_len..(top + 1) * row_len];
+                    paint(row, lines[i].0, lines[i + 1].0, colour(v));
+                }
+            }
             _ => off_grid.push((a1, a2, v)),
         }
     }
-    // Grid row j spans the pixel rows from line j + 1 down to line j (pixel rows grow
-    // downwards): its first pixel row is painted cell by cell, the others are copies.
-    let row_len = 3 * w as usize;
     for j in 0..n {
         let (top, bottom) = (lines[j + 1].1 as usize, lines[j].1 as usize);
-        if top >= bottom {
-            continue;
-        }
-        let row = &mut rgb[top * row_len..(top + 1) * row_len];
-        for (i, c) in table[j * n..(j + 1) * n].iter().enumerate() {
-            if let Some(c) = *c {
-                paint(row, lines[i].0, lines[i + 1].0, c);
-            }
-        }
-        for y in top + 1..bottom {
+        for y in (top + 1)..bottom {
             rgb.copy_within(top * row_len..(top + 1) * row_len, y * row_len);
         }
     }
@@ -512,7 +506,6 @@ mod tests {
         for len in [4_000_000, 10] {
             let mut buffers = RasterBuffers {
                 image: vec![7; len],
-                table: vec![Some(RGBColor(1, 2, 3)); len / 3],
             };
             let mut canvas = vec![9; len];
             draw_into(&mut canvas, CellDrawing::Raster(&mut buffers));
