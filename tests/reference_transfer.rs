@@ -290,6 +290,55 @@ fn warm_and_cold_starts_agree_works() {
 }
 
 #[test]
+fn cold_solve_after_reset_does_not_depend_on_the_solve_before_works() {
+    // A patch ending 0.25 mm from the tip (the 0.25 mm grid's last start but one): the
+    // count is not monotone over several cells around the first root, so a cell search
+    // started from the roots of an earlier layout (as a sweep chain's first solve once
+    // did) landed next to the root, up to 4e-6 off, depending on that layout, and a
+    // sweep's rows on two threads differed from one thread's. After a reset the solve
+    // must be the fresh cold solve, bit for bit, whatever came before.
+    let study = Study::default();
+    let xs: Vec<f64> = (0..20).map(|j| (j as f64 + 0.5) * 0.02).collect();
+    let before: Vec<Vec<f64>> = layouts(&study, 2, 0.005).into_iter().step_by(7).collect();
+    for x in [[0.19225, 0.35975], [0.06425, 0.35975]] {
+        let layout = Layout::new(x.to_vec());
+        let (mut f0, mut s0) = ([0.0; 2], vec![0.0; 40]);
+        TransferSolver::new()
+            .frequencies_and_shapes(
+                &study.arm,
+                &layout,
+                Boundary::Clamped,
+                &xs,
+                &mut f0,
+                &mut s0,
+            )
+            .unwrap();
+        for p in &before {
+            let mut solver = TransferSolver::new();
+            let (mut f, mut s) = ([0.0; 2], vec![0.0; 40]);
+            let earlier = Layout::new(p.clone());
+            solver
+                .frequencies_and_shapes(
+                    &study.arm,
+                    &earlier,
+                    Boundary::Clamped,
+                    &xs,
+                    &mut f,
+                    &mut s,
+                )
+                .unwrap();
+            solver.reset();
+            solver
+                .frequencies_and_shapes(&study.arm, &layout, Boundary::Clamped, &xs, &mut f, &mut s)
+                .unwrap();
+            for (a, b) in f.iter().zip(&f0).chain(s.iter().zip(&s0)) {
+                assert_eq!(a.to_bits(), b.to_bits(), "{x:?} after {p:?}");
+            }
+        }
+    }
+}
+
+#[test]
 fn close_modes_are_not_skipped_works() {
     // Layouts with close or crowded modes: a heavy tip with a patch at the tip on the
     // hub, a very heavy tip mass and rotary inertia (clamped and hub). Six modes each;

@@ -85,10 +85,16 @@
 //!    carry a rounding of up to ~1e-10 relative in the position of the sign change.
 //!
 //! Steps 2–3 are a function of the cell, so a cold result is the same, bit for bit, from
-//! any start. The cold solve after a [`TransferSolver::reset`] (a sweep chain's first)
-//! therefore starts step 2 from the roots solved before the reset instead of step 1
-//! (no doubling and bisection from Ω = 1; the same result; from scratch if that search
-//! fails).
+//! any start *where the count is monotone*. It is not always: where a piece is very
+//! short (a patch ending 0.25 mm from the tip, on a 0.25 mm grid) the count flips back
+//! and forth over several cells around the root, and a cell search started far from the
+//! root (an earlier version started the cold solve after a reset from the roots solved
+//! before it) can end in a cell next to the root, off by up to ~4e-6 relative, and even
+//! from step 1 it can (3.3e-6 for a patch at 0.06425 m and one at 0.35975 m on the
+//! reference arm). The warm path started from such a root converges to the root itself
+//! (Newton on the determinant; that layout's sweep row agrees with 1,600-element FE to
+//! 1e-12). The cold path always runs step 1, so it is a function of the arm and the
+//! layout alone, and a sweep's rows do not depend on the thread count.
 //!
 //! # Piece functions
 //! The Krylov–Duncan functions of a piece (`z ≤ 3`) come from their power series in

@@ -104,9 +104,6 @@ pub struct TransferSolver {
     roots: Vec<f64>,
     /// Last two roots Ω of each mode (newest first) and how many of them are set.
     history: Vec<([f64; 2], u8)>,
-    /// The roots of the last solve before [`TransferSolver::reset`]: the start of the
-    /// cold search that follows it (warm start on only).
-    hint: Vec<f64>,
     warm: bool,
     passes: usize,
     /// Solves whose warm (Newton) path was not certified by the count.
@@ -139,7 +136,6 @@ impl TransferSolver {
             records: Vec::new(),
             roots: Vec::new(),
             history: Vec::new(),
-            hint: Vec::new(),
             warm: true,
             passes: 0,
             fallbacks: 0,
@@ -157,15 +153,9 @@ impl TransferSolver {
         self
     }
 
-    /// Forgets the warm-start history: the next solve is a cold one, whose result does
-    /// not depend on its start (module docs). With the warm start on, that cold search
-    /// starts from the roots of the last solve before the reset (fewer passes than from
-    /// scratch, the same result bit for bit; from scratch if that search fails).
+    /// Forgets the warm-start history: the next solve is a cold one from scratch, a
+    /// function of the arm and layout alone (module docs).
     pub fn reset(&mut self) {
-        self.hint.clear();
-        if self.history.iter().all(|h| h.1 >= 1) {
-            self.hint.extend(self.history.iter().map(|h| h.0[0]));
-        }
         self.history.clear();
     }
 
@@ -375,21 +365,6 @@ impl TransferSolver {
                 let floor = if k > 1 { self.roots[k - 2] } else { 0.0 };
                 self.roots[k - 1] = if warm {
                     self.root(k, Some(self.guess(k, floor)), floor)?
-                } else if let Some(&h) = self.hint.get(k - 1).filter(|_| self.warm) {
-                    // After a reset: the cell search from the previous roots gives the
-                    // cold result bit for bit (it depends on the count alone).
-                    let before = self.passes;
-                    match self.root(k, Some(h), floor) {
-                        Ok(root) => root,
-                        Err(_) => {
-                            // The pass bound applies to the search from scratch alone.
-                            let used = self.passes - before;
-                            self.passes = before;
-                            let root = self.root(k, None, floor)?;
-                            self.passes += used;
-                            root
-                        }
-                    }
                 } else {
                     self.root(k, None, floor)?
                 };
