@@ -27,7 +27,7 @@ pub mod progress;
 use args::Cli;
 use sfm_place::config::{load_study_for, mesh_warnings, study_to_toml, Needs, Overrides};
 use sfm_place::model::{ControllerKind, Study};
-use sfm_place::output::{create_output_dir, write_atomic, CommitQueue};
+use sfm_place::output::{create_output_dir, CommitQueue};
 
 /// Parses the command line and runs the command. Usage errors (and `--help`) are handled
 /// by clap, which exits with status 2 (0 for help).
@@ -141,9 +141,8 @@ impl Context {
     /// Creates the output folder and writes `study.resolved.toml` into it. Call once the
     /// command's inputs are known to be good, before writing results.
     pub fn prepare_output(&self) -> anyhow::Result<()> {
-        create_output_dir(&self.out)?;
-        let path = self.out.join("study.resolved.toml");
-        write_atomic(&path, study_to_toml(&self.study).as_bytes())
+        self.prepare_output_queued()?
+            .finish()
             .with_context(|| "writing the resolved study")?;
         Ok(())
     }

@@ -331,13 +331,7 @@ pub fn rerun_command(study_file: Option<&Path>, out_dir: &Path, quick: bool) -> 
 }
 
 fn plot_sweep_files(summary: &SweepSummary, dir: &Path) -> Result<()> {
-    #[cfg(feature = "plot")]
-    crate::output::with_queue(None, dir, |commits| {
-        crate::plot::sweep::plot_sweep(&summary.table, &summary.report, dir, false, commits)
-    })?;
-    #[cfg(not(feature = "plot"))]
-    let _ = (summary, dir);
-    Ok(())
+    crate::workflow::write_sweep_plots(summary, dir, false, None).map(|_| ())
 }
 
 /// Runs the whole chain on `study` into `opts.out_dir` (see the module docs) and returns
