@@ -33,7 +33,6 @@ DEFAULT = ["sweep", "--pairs", "2", "--step", "1mm", "--criteria", "max-freq"]
 
 
 def start(binary, out, threads, args):
-    shutil.rmtree(out, ignore_errors=True)
     env = dict(os.environ, RAYON_NUM_THREADS=str(threads))
     return subprocess.Popen(
         [binary, "-q", "--out", out, *args], env=env, stdout=subprocess.DEVNULL
@@ -42,6 +41,9 @@ def start(binary, out, threads, args):
 
 def timed(binary, out, threads, args):
     """Whole-process wall time (s) and the sweep's own `timing.wall_s`."""
+    # The last run's files are removed before the clock starts: deleting megabytes of
+    # CSV takes milliseconds, which are not the command's.
+    shutil.rmtree(out, ignore_errors=True)
     t = time.perf_counter()
     if start(binary, out, threads, args).wait() != 0:
         sys.exit(f"{binary} failed")
@@ -52,6 +54,8 @@ def timed(binary, out, threads, args):
 
 def side_by_side(binary, outs, args):
     """Wall time (s) of two one-thread runs started together."""
+    for o in outs:
+        shutil.rmtree(o, ignore_errors=True)
     t = time.perf_counter()
     runs = [start(binary, o, 1, args) for o in outs]
     if any(r.wait() != 0 for r in runs):
