@@ -53,12 +53,43 @@ pub(crate) enum CellDrawing<'b> {
     Raster(&'b mut RasterBuffers),
 }
 
-/// The memory of a raster heat map ([`CellDrawing::Raster`]): its image. A fine map's
-/// image is over a MB, and writing into fresh pages costs more than painting them (each
-/// page is a fault); a thread drawing several maps keeps one of these.
+/// The memory of a raster heat map ([`CellDrawing::Raster`]): one pixel row per grid row
+/// of the map (about half a plotting area on a fine map; writing into fresh pages costs
+/// more than painting them, each page being a fault), the pixel rows each stands for, and
+/// the cells off the grid. A thread drawing several maps keeps one of these.
 #[derive(Debug, Default)]
 pub(crate) struct RasterBuffers {
     image: Vec<u8>,
+    /// Per image row: the pixel rows `top .. bottom` of the plotting area it is copied to.
+    rows: Vec<(i32, i32)>,
+    /// Image row of each grid row (`usize::MAX`: no pixel row of its own).
+    row_of: Vec<usize>,
+    /// Cells off the grid.
+    off_grid: Vec<OffGridCell>,
+}
+
+/// A heat-map cell off the grid: its pixels `x.0 .. x.1` × `y.0 .. y.1` of the plotting
+/// area, and its colour.
+#[derive(Debug, Clone, Copy)]
+struct OffGridCell {
+    x: (i32, i32),
+    y: (i32, i32),
+    colour: RGBColor,
+}
+
+impl RasterBuffers {
+    /// Buffers whose image memory is a kept canvas ([`take_canvas`]).
+    pub(crate) fn from_kept() -> Self {
+        RasterBuffers {
+            image: take_canvas(),
+            ..RasterBuffers::default()
+        }
+    }
+
+    /// Gives the image memory back for later figures ([`keep_canvas`]).
+    pub(crate) fn keep(self) {
+        keep_canvas(self.image);
+    }
 }
 
 /// Draws the heat map of a value over the starts (a1, a2) of two pairs: one square cell of
@@ -118,14 +149,24 @@ pub(crate) fn pair_heat_map<'a, DB: DrawingBackend + 'a>(
                 .map_err(draw_err)?;
         }
         CellDrawing::Raster(buffers) => {
-            let (w, h) = cell_image(chart.plotting_area(), finite, step, &colour, buffers);
-            let element = BitMapElement::with_ref((0, 0), (w, h), &buffers.image)
-                .ok_or("heat-map image of the wrong size")?;
-            chart
-                .plotting_area()
-                .strip_coord_spec()
-                .draw(&element)
-                .map_err(draw_err)?;
+            let w = cell_image(chart.plotting_area(), finite, step, &viridis, buffers);
+            let plot = chart.plotting_area().strip_coord_spec();
+            let row_len = 3 * w as usize;
+            for (line, &(top, bottom)) in buffers.image.chunks_exact(row_len).zip(&buffers.rows) {
+                for y in top..bottom {
+                    let element = BitMapElement::with_ref((0, y), (w, 1), line)
+                        .ok_or("heat-map row of the wrong size")?;
+                    plot.draw(&element).map_err(draw_err)?;
+                }
+            }
+            for cell in &buffers.off_grid {
+                let ((x0, x1), (y0, y1), RGBColor(r, g, b)) = (cell.x, cell.y, cell.colour);
+                let (cw, ch) = ((x1 - x0) as u32, (y1 - y0) as u32);
+                let pixels = [r, g, b].repeat((cw * ch) as usize);
+                let element = BitMapElement::with_ref((x0, y0), (cw, ch), &pixels)
+                    .ok_or("heat-map cell of the wrong size")?;
+                plot.draw(&element).map_err(draw_err)?;
+            }
         }
     }
     draw_colour_bar(
@@ -169,80 +210,96 @@ impl Viridis {
     }
 
     /// The colour of `v` (clamped to the range).
+    #[inline]
     fn colour(&self, v: f64) -> RGBColor {
         let t = ((v - self.lo) * self.scale + 0.5).clamp(0.0, (Self::ENTRIES - 1) as f64);
         self.table[t as usize]
     }
 }
 
-/// The cells of a heat map painted into a white image of `area`'s plotting rectangle, made
-/// in `buffers.image` (RGB, rows top to bottom); returns its size (width, height) in px.
+/// The cells of a heat map painted into `buffers` for `area`'s plotting rectangle; returns
+/// its width in px.
 ///
 /// Cell `(a1, a2)` covers the pixels from the image of its lower-left corner
 /// `(a1 − step/2, a2 − step/2)` up to, not including, that of its upper-right corner, so
-/// neighbouring cells tile the map without gap or overlap. For cells on the grid
-/// (`a = k · step`) the corners of the grid lines are translated once, each cell is
-/// painted into the first pixel row of its grid row and each grid row is then copied into
-/// its other pixel rows (a fine map has about two pixel rows per grid row); the memory is
-/// the image's alone, whatever the number of cells. Any other cell is painted afterwards
-/// as its own rectangle.
+/// neighbouring cells tile the map without gap or overlap. The grid lines (`a = k · step −
+/// step/2`) are translated once. Every grid row with pixel rows of its own gets one white
+/// image row (`buffers.rows`: its pixel rows), into which each cell on the grid
+/// (`a = k · step`) is painted; the grid rows cover the plotting area, so copying each
+/// image row to its pixel rows paints the whole area. The memory is one pixel row per
+/// grid row, whatever the number of cells. Any other cell is listed in
+/// `buffers.off_grid` with its own pixels, to be painted afterwards.
 fn cell_image<DB: DrawingBackend>(
     area: &DrawingArea<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     cells: impl Iterator<Item = (f64, f64, f64)>,
     step: f64,
-    colour: &dyn Fn(f64) -> RGBColor,
+    viridis: &Viridis,
     buffers: &mut RasterBuffers,
-) -> (u32, u32) {
+) -> u32 {
     let (xr, yr) = area.get_pixel_range();
     let (w, ht) = ((xr.end - xr.start).max(0), (yr.end - yr.start).max(0));
-    let rgb = &mut buffers.image;
-    rgb.clear();
-    rgb.resize(3 * (w * ht) as usize, 255);
     let spec = area.as_coord_spec();
     let h = step / 2.0;
     // Grid lines k · step − h for k = 0 ..= n (the range is −h .. a_max + h, n cells),
-    // as pixel offsets into the image: columns from its left edge, rows from its top.
+    // as pixel offsets into the plotting area: columns from its left edge, rows from its
+    // top.
     let n = ((spec.get_x_range().end + h) / step).round().max(0.0) as usize;
     let pixel = |a: f64| {
         let (x, y) = spec.translate(&(a - h, a - h));
         ((x - xr.start).clamp(0, w), (y - yr.start).clamp(0, ht))
     };
     let lines: Vec<(i32, i32)> = (0..=n).map(|k| pixel(k as f64 * step)).collect();
+    // The nearest grid index by a product (within an ulp of the quotient: the same
+    // index for any a within 1e-9 of a step of the grid), then the check.
+    let per_step = 1.0 / step;
     let grid_index = |a: f64| {
-        let k = (a / step + 0.5) as usize;
+        let k = (a * per_step + 0.5) as usize;
         (a >= 0.0 && k < n && (a - k as f64 * step).abs() <= 1e-9 * step).then_some(k)
     };
     // Grid row j spans the pixel rows from line j + 1 down to line j (pixel rows grow
-    // downwards): a cell on the grid is painted into its row's first pixel row, which is
-    // then copied into the others.
+    // downwards); on a grid finer than the pixels some have none.
+    let RasterBuffers {
+        image,
+        rows,
+        row_of,
+        off_grid,
+    } = buffers;
+    rows.clear();
+    row_of.clear();
+    off_grid.clear();
+    for j in 0..n {
+        let (top, bottom) = (lines[j + 1].1, lines[j].1);
+        row_of.push(if top < bottom { rows.len() } else { usize::MAX });
+        if top < bottom {
+            rows.push((top, bottom));
+        }
+    }
     let row_len = 3 * w as usize;
-    let mut off_grid = Vec::new();
+    image.clear();
+    image.resize(row_len * rows.len(), 255);
     for (a1, a2, v) in cells {
         match (grid_index(a1), grid_index(a2)) {
             (Some(i), Some(j)) => {
-                let top = lines[j + 1].1 as usize;
-                if top < lines[j].1 as usize {
-                    let row = &mut rgb[top * row_len..(top + 1) * row_len];
-                    paint(row, lines[i].0, lines[i + 1].0, colour(v));
+                let r = row_of[j];
+                if r != usize::MAX {
+                    let row = &mut image[r * row_len..(r + 1) * row_len];
+                    paint(row, lines[i].0, lines[i + 1].0, viridis.colour(v));
                 }
             }
-            _ => off_grid.push((a1, a2, v)),
+            _ => {
+                let (x0, x1) = (pixel(a1).0, pixel(a1 + step).0);
+                let (y0, y1) = (pixel(a2 + step).1, pixel(a2).1);
+                if x0 < x1 && y0 < y1 {
+                    off_grid.push(OffGridCell {
+                        x: (x0, x1),
+                        y: (y0, y1),
+                        colour: viridis.colour(v),
+                    });
+                }
+            }
         }
     }
-    for j in 0..n {
-        let (top, bottom) = (lines[j + 1].1 as usize, lines[j].1 as usize);
-        for y in (top + 1)..bottom {
-            rgb.copy_within(top * row_len..(top + 1) * row_len, y * row_len);
-        }
-    }
-    for (a1, a2, v) in off_grid {
-        let (x0, x1) = (pixel(a1).0, pixel(a1 + step).0);
-        let (y0, y1) = (pixel(a2 + step).1 as usize, pixel(a2).1 as usize);
-        for y in y0..y1 {
-            paint(&mut rgb[y * row_len..(y + 1) * row_len], x0, x1, colour(v));
-        }
-    }
-    (w as u32, ht as u32)
+    w as u32
 }
 
 /// Paints the pixels `x0 .. x1` of the RGB pixel row `row` in `colour`.
@@ -315,7 +372,38 @@ where
     E: std::fmt::Display,
 {
     let rgb = draw_rgb(path, size, draw)?;
-    write_png(path, size, &rgb)
+    let written = write_png(path, size, &rgb);
+    keep_canvas(rgb);
+    written
+}
+
+/// Canvases of figures already encoded, for the next figure this process draws: drawing
+/// into fresh memory costs a page fault every 4 KiB, more than the drawing itself, and a
+/// process that ends after its figures leaves their pages to the system at once instead
+/// of giving them back one call at a time. Holds at most [`KEPT_CANVAS_BYTES`].
+static CANVASES: std::sync::Mutex<Vec<Vec<u8>>> = std::sync::Mutex::new(Vec::new());
+
+/// Most canvas memory [`CANVASES`] keeps: a few maps' worth (a 900 × 780 map is 2.1 MB).
+const KEPT_CANVAS_BYTES: usize = 16 << 20;
+
+fn canvases() -> std::sync::MutexGuard<'static, Vec<Vec<u8>>> {
+    // A list of buffers stays whole through a panic elsewhere.
+    CANVASES.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// A canvas to draw into ([`draw_rgb_into`]): one kept by [`keep_canvas`], else new.
+pub(crate) fn take_canvas() -> Vec<u8> {
+    canvases().pop().unwrap_or_default()
+}
+
+/// Gives a canvas back for the next figure, unless it has no memory or the kept ones
+/// would then exceed [`KEPT_CANVAS_BYTES`] (then it is freed).
+pub(crate) fn keep_canvas(rgb: Vec<u8>) {
+    let mut kept = canvases();
+    let bytes: usize = kept.iter().map(Vec::capacity).sum();
+    if rgb.capacity() > 0 && bytes + rgb.capacity() <= KEPT_CANVAS_BYTES {
+        kept.push(rgb);
+    }
 }
 
 /// The picture `draw` makes on a `size` canvas, as RGB bytes (the bundled fonts are
@@ -329,7 +417,7 @@ where
     F: FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> std::result::Result<(), E>,
     E: std::fmt::Display,
 {
-    let mut rgb = Vec::new();
+    let mut rgb = take_canvas();
     draw_rgb_into(path, size, &mut rgb, draw)?;
     Ok(rgb)
 }
@@ -506,6 +594,16 @@ mod tests {
         for len in [4_000_000, 10] {
             let mut buffers = RasterBuffers {
                 image: vec![7; len],
+                rows: vec![(3, 900); len % 97],
+                row_of: vec![5; len % 89],
+                off_grid: vec![
+                    OffGridCell {
+                        x: (1, 2),
+                        y: (3, 4),
+                        colour: RGBColor(1, 2, 3),
+                    };
+                    len % 7
+                ],
             };
             let mut canvas = vec![9; len];
             draw_into(&mut canvas, CellDrawing::Raster(&mut buffers));
@@ -513,6 +611,22 @@ mod tests {
             // And again with what this drawing left.
             draw_into(&mut canvas, CellDrawing::Raster(&mut buffers));
             assert!(canvas == fresh);
+        }
+    }
+
+    #[test]
+    fn kept_canvases_stay_within_their_bound() {
+        // Other tests draw meanwhile and keep their canvases too: a canvas over the bound
+        // on its own must never come back, a small one may.
+        keep_canvas(Vec::with_capacity(KEPT_CANVAS_BYTES + 1));
+        let taken: Vec<Vec<u8>> = std::iter::from_fn(|| Some(take_canvas()))
+            .take_while(|c| c.capacity() > 0)
+            .collect();
+        assert!(taken.iter().all(|c| c.capacity() <= KEPT_CANVAS_BYTES));
+        let bytes: usize = taken.iter().map(Vec::capacity).sum();
+        assert!(bytes <= KEPT_CANVAS_BYTES, "{bytes} bytes were kept");
+        for c in taken {
+            keep_canvas(c);
         }
     }
 

@@ -19,8 +19,8 @@ use plotters::prelude::*;
 use rayon::iter::{IntoParallelIterator, ParallelIterator};
 
 use super::common::{
-    draw_err, draw_legend, draw_rgb, draw_rgb_into, init_fonts, pair_heat_map, queue_png,
-    tick_text, CellDrawing, DrawResult, RasterBuffers, FONT, PALETTE,
+    draw_err, draw_legend, draw_rgb, draw_rgb_into, init_fonts, keep_canvas, pair_heat_map,
+    queue_png, take_canvas, tick_text, CellDrawing, DrawResult, RasterBuffers, FONT, PALETTE,
 };
 use crate::error::{Error, Result};
 use crate::output::{CommitQueue, MaximumKind, SweepReport};
@@ -106,17 +106,16 @@ fn draw_maps(
     let threads = rayon::current_num_threads().clamp(1, jobs.len().max(1));
     // The lists stay whole at every unlock; a panic elsewhere does not break them.
     let lock = || drawn.lock().unwrap_or_else(|p| p.into_inner());
-    // Encoded maps leave their canvas here for the next drawing (fresh pages cost more
-    // than drawing into them).
-    let spare: Mutex<Vec<Vec<u8>>> = Mutex::new(Vec::new());
+    // Encoded maps leave their canvas for the next drawing (fresh pages cost more than
+    // drawing into them).
     let encode = |i: usize, rgb: Vec<u8>| {
         if let Err(e) = queue_png(commits, &jobs[i].0, SIZE, &rgb) {
             fail(i, e);
         }
-        spare.lock().unwrap_or_else(|p| p.into_inner()).push(rgb);
+        keep_canvas(rgb);
     };
     (0..threads).into_par_iter().for_each(|_| {
-        let mut raster = RasterBuffers::default();
+        let mut raster = RasterBuffers::from_kept();
         loop {
             // Encode first once as many maps wait as there are threads (one thread: each
             // map right after its drawing, so its canvas is reused) or nothing is left
@@ -147,11 +146,7 @@ fn draw_maps(
             let done = if path.extension().is_some_and(|e| e == "svg") {
                 render(path, SIZE, figure, commits)
             } else {
-                let mut rgb = spare
-                    .lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .pop()
-                    .unwrap_or_default();
+                let mut rgb = take_canvas();
                 draw_rgb_into(path, SIZE, &mut rgb, |root| {
                     figure.draw(root, CellDrawing::Raster(&mut raster))
                 })
@@ -161,6 +156,7 @@ fn draw_maps(
                 fail(i, e);
             }
         }
+        raster.keep();
     });
     let errors = errors.into_inner().unwrap_or_else(|p| p.into_inner());
     match errors.into_iter().min_by_key(|(i, _)| *i) {
@@ -243,7 +239,9 @@ fn render(path: &Path, size: (u32, u32), figure: Figure<'_>, commits: &CommitQue
         let rgb = draw_rgb(path, size, |root| {
             figure.draw(root, CellDrawing::Raster(&mut raster))
         })?;
-        return queue_png(commits, path, size, &rgb);
+        let queued = queue_png(commits, path, size, &rgb);
+        keep_canvas(rgb);
+        return queued;
     }
     commits.write_with(path, |tmp| {
         figure
