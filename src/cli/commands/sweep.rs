@@ -286,7 +286,12 @@ pub fn run(global: &GlobalArgs, args: &SweepArgs) -> anyhow::Result<()> {
         print_summary(&summary);
         print_written(&summary, &plots, &ctx.out, true);
     }
-    closed_loop_outcome(&summary.report)
+    let outcome = closed_loop_outcome(&summary.report);
+    // The process ends next, and the system takes the table's memory back at once;
+    // dropping it would give it back a call at a time (about a millisecond for 50,000
+    // rows, with every thread's address translations flushed each time).
+    std::mem::forget(summary);
+    outcome
 }
 
 /// Says on stderr how the closed-loop evaluations went when some were not valid, and
