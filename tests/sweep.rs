@@ -12,7 +12,9 @@ use sfm_place::output::{
     merge_digests, merge_shards, run_sweep, run_sweep_digest, MaximumKind, SweepDigest,
     SweepOptions,
 };
-use sfm_place::placement::{Evaluator, Grid, SweepSpec, SweepTable};
+use sfm_place::placement::{
+    sweep_rows, Evaluator, Grid, Row, RowSink, Silent, SweepSpec, SweepTable,
+};
 use sfm_place::{Error, Result};
 
 /// Closed-form "frequencies" `f_k = f_k⁰ (1 + 0.1 Σ_i sin(k π (a_i + 0.02)/L))`, k = 1, 2,
@@ -21,6 +23,8 @@ use sfm_place::{Error, Result};
 /// first start lies in `fail` (an interval) fail.
 struct Synthetic {
     fail: (f64, f64),
+    /// Panics on layouts whose first start is above this.
+    panic_above: f64,
     swap_at: f64,
     /// Evaluations so far; sets `cancel` when it reaches `cancel_after`.
     count: AtomicUsize,
@@ -35,6 +39,7 @@ impl Synthetic {
     fn new() -> Self {
         Synthetic {
             fail: (-1.0, -1.0),
+            panic_above: f64::INFINITY,
             swap_at: f64::INFINITY,
             count: AtomicUsize::new(0),
             cancel_after: usize::MAX,
@@ -72,6 +77,7 @@ impl Evaluator for Synthetic {
             }
         }
         let a = layout.starts();
+        assert!(a[0] <= self.panic_above, "synthetic panic");
         if a[0] >= self.fail.0 && a[0] <= self.fail.1 {
             return Err(Error::Numerical(format!(
                 "synthetic failure at a1 = {}, \"quoted\"",
@@ -909,4 +915,94 @@ fn exact_sweep_same_for_threads_chunks_shards_and_resume_works() {
     assert!(macs.iter().all(|m| *m >= 0.0 && *m <= 1.0 + 1e-12));
     let high = macs.iter().filter(|m| **m > 0.99).count();
     assert!(high * 100 > 95 * macs.len(), "{high} of {}", macs.len());
+}
+
+/// A sink that keeps the ranks it is given and fails on rank `fail_at`.
+struct FailingSink {
+    ranks: Vec<u64>,
+    fail_at: u64,
+}
+
+impl RowSink for FailingSink {
+    fn accept(&mut self, row: Row<'_>) -> Result<()> {
+        if row.rank == self.fail_at {
+            return Err(Error::Numerical("the sink is full".into()));
+        }
+        self.ranks.push(row.rank);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_failing_sink_ends_the_sweep_with_its_error_on_any_pool_works() {
+    // Chunks of 64 rows, so that the failure comes with chunks of later rows evaluated
+    // or being evaluated on the other threads.
+    let study = Study::default();
+    let grid = Grid::new(&study.arm, 0.005, 2, 0.0).unwrap();
+    let spec = SweepSpec::new(2, 0.005).with_chunk(64);
+    for threads in [1, 2, 3] {
+        let mut sink = FailingSink {
+            ranks: Vec::new(),
+            fail_at: 700,
+        };
+        let r = in_pool(threads, || {
+            sweep_rows(
+                &grid,
+                (0, grid.count()),
+                0,
+                &spec,
+                &Synthetic::new(),
+                &mut sink,
+                &Silent,
+                None,
+            )
+        });
+        match r {
+            Err(Error::Numerical(m)) => assert_eq!(m, "the sink is full"),
+            other => panic!("{threads} threads: {other:?}"),
+        }
+        // Every row before the failing one, in order, and nothing after it.
+        assert_eq!(
+            sink.ranks,
+            (0..700).collect::<Vec<u64>>(),
+            "{threads} threads"
+        );
+    }
+}
+
+#[test]
+fn a_panicking_evaluation_panics_the_sweep_instead_of_hanging_works() {
+    // The other threads go on without the block that panicked, and the sweep ends with
+    // the panic; a hang fails the test after a minute.
+    let (done, wait) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let study = Study::default();
+        let grid = Grid::new(&study.arm, 0.005, 2, 0.0).unwrap();
+        let spec = SweepSpec::new(2, 0.005).with_chunk(64);
+        let evaluator = Synthetic {
+            panic_above: 0.1,
+            ..Synthetic::new()
+        };
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            in_pool(2, || {
+                let mut table =
+                    sfm_place::placement::TableSink::new(&grid, &spec.columns(&evaluator).unwrap());
+                sweep_rows(
+                    &grid,
+                    (0, grid.count()),
+                    0,
+                    &spec,
+                    &evaluator,
+                    &mut table,
+                    &Silent,
+                    None,
+                )
+            })
+        }));
+        let _ = done.send(r.is_err());
+    });
+    let panicked = wait
+        .recv_timeout(std::time::Duration::from_secs(60))
+        .expect("the sweep hung after a panic");
+    assert!(panicked, "the panic did not reach the caller");
 }

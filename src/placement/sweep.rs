@@ -1,9 +1,12 @@
 //! The exhaustive placement sweep engine: candidates in, rows out.
 //!
 //! Candidates are the layouts of a [`Grid`] of ranks `start..end` in lexicographic order.
-//! They are evaluated in chunks; inside a chunk, rayon workers take contiguous blocks
-//! (sized so that every thread has several per chunk), each worker with its own
-//! [`Evaluator::Workspace`] (no allocation per candidate).
+//! They are cut into chunks (the hand-over, flush and cancel granularity) and the chunks
+//! into contiguous blocks (sized so that every thread has several per chunk). The pool's
+//! threads take the blocks one after another in rank order, each thread with its own
+//! [`Evaluator::Workspace`] (no allocation per candidate), and go on with the next
+//! chunk's blocks while the last blocks of a chunk are still being evaluated elsewhere:
+//! no thread waits at the end of a chunk.
 //!
 //! An evaluator that warm-starts ([`Evaluator::warm_starts`]: each row depends on the
 //! candidates evaluated before it, to rounding) is run in *chains*: the ranks
@@ -17,10 +20,14 @@
 //! the chunking, shards or resumption, bit for bit. Each chunk's rows are then handed
 //! to a [`RowSink`] in rank order and the sink is told that the chunk is complete, so
 //! what the sink receives is the same for any thread count, and a run stopped between
-//! chunks (cancel flag) has handed over every finished row. The hand-over of a chunk runs
-//! on the pool while the next chunk is evaluated (`rayon::join` of the two), so the
-//! sink's serial work — taking the rows in, writing them — overlaps the evaluation
-//! instead of leaving the pool waiting; on a pool of one thread they take turns.
+//! chunks (cancel flag: no chunk starts after it, every started one is finished) has
+//! handed over every finished row. The thread that completes the oldest chunk in flight
+//! hands it over, and any chunks after it that are complete too, while the other threads
+//! go on evaluating, so the sink's serial work — taking the rows in, writing them —
+//! overlaps the evaluation instead of leaving the pool waiting; on a pool of one thread
+//! they take turns. No thread ever blocks on another's block, so a sink that uses the
+//! pool itself (the CSV formats its rows in parallel) cannot deadlock the run, and a
+//! panic in one evaluation ends the run with that panic instead of a hang.
 //!
 //! An evaluator with [`Evaluator::lanes`] > 1 (closed-loop criteria, run several at once)
 //! gets a block's own candidates in groups of up to that many consecutive ranks through
@@ -43,9 +50,9 @@
 //! layer.
 
 use std::borrow::Cow;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
@@ -318,7 +325,6 @@ pub fn sweep_rows<E: Evaluator>(
     let engine = Engine {
         evaluator,
         grid,
-        workers: &workers,
         chained,
         block,
         n_eval,
@@ -334,73 +340,248 @@ pub fn sweep_rows<E: Evaluator>(
             len
         }
     };
-    // Two chunk buffers: while the pool evaluates a chunk into one, the rows of the chunk
-    // before, in the other, are handed to the sink on the pool as well (`rayon::join`),
-    // so that the sink's serial part (taking the rows in, writing the file) does not
-    // leave the other threads waiting. A pool of one thread does the two one after the
-    // other, as without the overlap.
-    let mut buffers = [
-        ChunkBuffer::new(chunk, n_cols),
-        ChunkBuffer::new(chunk, n_cols),
-    ];
-    let mut idx = vec![0; grid.pairs()];
-    // The chunk evaluated into `buffers[0]` and not yet handed over: (first rank, length).
-    let mut pending: Option<(u64, usize)> = None;
-
+    let stream = Stream {
+        engine: &engine,
+        end,
+        chunk_len: &chunk_len,
+        cancel,
+        observer,
+        state: Mutex::new(StreamState {
+            next: start + done,
+            started: 0,
+            handed: 0,
+            cursor: 0,
+            in_flight: VecDeque::new(),
+            spare: Vec::new(),
+            handing: false,
+            stopped: false,
+            error: None,
+        }),
+        chunk,
+        sink: Mutex::new(sink),
+    };
     observer.start(total, done);
-    let mut next = start + done;
-    loop {
-        let cancelled = cancel.is_some_and(|c| c.load(Ordering::SeqCst));
-        let upcoming = (!cancelled && next < end).then(|| (next, chunk_len(next)));
-        if pending.is_none() && upcoming.is_none() {
-            if next < end {
-                // Cancelled: every evaluated row is handed over by now.
-                sink.flush()?;
-                observer.finish();
-                return Err(Error::Interrupted);
-            }
-            break;
-        }
-        let [ready, fresh] = &mut buffers;
-        let handed = match (pending, upcoming) {
-            (None, Some((first, len))) => {
-                engine.evaluate(first, len, fresh);
-                Ok(())
-            }
-            (Some((p, m)), Some((first, len))) => {
-                let sink = &mut *sink;
-                rayon::join(
-                    || engine.evaluate(first, len, fresh),
-                    || hand_over(grid, p, m, ready, n_cols, &mut idx, sink),
-                )
-                .1
-            }
-            (Some((p, m)), None) => hand_over(grid, p, m, ready, n_cols, &mut idx, sink),
-            (None, None) => unreachable!("handled above"),
-        };
-        if let Err(e) = handed {
-            observer.finish();
-            return Err(e);
-        }
-        if let Some((_, m)) = pending {
-            observer.advance(m as u64);
-        }
-        buffers.swap(0, 1);
-        pending = upcoming;
-        if let Some((_, len)) = upcoming {
-            next += len as u64;
-        }
+    (0..threads)
+        .into_par_iter()
+        .for_each(|w| stream.run(&workers[w]));
+    let Stream { state, sink, .. } = stream;
+    let state = state.into_inner().unwrap_or_else(|p| p.into_inner());
+    let sink = sink.into_inner().unwrap_or_else(|p| p.into_inner());
+    if let Some(e) = state.error {
+        observer.finish();
+        return Err(e);
+    }
+    if state.next < end {
+        // Cancelled: every evaluated row is handed over by now.
+        sink.flush()?;
+        observer.finish();
+        return Err(Error::Interrupted);
     }
     observer.finish();
     Ok(())
 }
 
-/// A chunk's rows as evaluated: values (`n_cols` a row), statuses, and the blocks the
-/// chunk was cut into.
+/// A run's chunks as one stream of blocks for the pool's threads (see [`Stream::run`]).
+struct Stream<'a, 's, E: Evaluator> {
+    engine: &'a Engine<'a, E>,
+    end: u64,
+    /// Length of the chunk that starts at a rank.
+    chunk_len: &'a (dyn Fn(u64) -> usize + Sync),
+    cancel: Option<&'a AtomicBool>,
+    observer: &'a dyn Observer,
+    state: Mutex<StreamState>,
+    /// Most candidates in a chunk (the size of a chunk's buffer).
+    chunk: usize,
+    sink: Mutex<&'s mut (dyn RowSink + Send)>,
+}
+
+/// Where a run's stream stands.
+struct StreamState {
+    /// First rank of the next chunk to start.
+    next: u64,
+    /// Chunks started and chunks handed over (chunk `c` is the `c`-th of the run).
+    started: u64,
+    handed: u64,
+    /// Blocks of the newest chunk already taken.
+    cursor: usize,
+    /// The chunks started and not yet handed over, oldest first (chunk `handed + i`).
+    in_flight: VecDeque<Chunk>,
+    /// Chunks handed over, for reuse.
+    spare: Vec<Chunk>,
+    /// A thread is handing chunks over.
+    handing: bool,
+    /// No chunk starts any more (cancelled, an error, or a panic of a thread).
+    stopped: bool,
+    /// The sink's first error.
+    error: Option<Error>,
+}
+
+/// A chunk in flight: its ranks, its blocks, how many of them are evaluated, and its
+/// rows.
+struct Chunk {
+    first: u64,
+    len: usize,
+    blocks: Vec<(u64, usize)>,
+    done: usize,
+    rows: Arc<Mutex<ChunkBuffer>>,
+}
+
+/// Stops the stream if its thread panics, so that no other thread starts a chunk.
+struct StopOnPanic<'a>(&'a Mutex<StreamState>);
+
+impl Drop for StopOnPanic<'_> {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            self.0.lock().unwrap_or_else(|p| p.into_inner()).stopped = true;
+        }
+    }
+}
+
+impl<E: Evaluator> Stream<'_, '_, E> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, StreamState> {
+        // The state is consistent at every unlock: a panic elsewhere does not break it.
+        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// One thread's part of the run, with its `worker`: takes the next block in rank
+    /// order (starting the next chunk when the newest has none left), evaluates it into
+    /// a buffer of its own and copies the rows into the chunk's; whoever completes the
+    /// oldest chunk hands it and every completed chunk after it to the sink, in order,
+    /// unless another thread is doing so already (that one then takes them too). No
+    /// thread ever waits for another's block: at the end of a chunk the threads go on
+    /// with the next one. Ends when no block is left, or the run is cancelled (every
+    /// started chunk is then finished and handed over) or the sink failed.
+    fn run(&self, worker: &Mutex<Worker<E::Workspace>>) {
+        let _stop = StopOnPanic(&self.state);
+        let e = self.engine;
+        let mut worker = worker.lock().unwrap_or_else(|p| p.into_inner());
+        let mut values = vec![0.0; e.block * e.n_cols];
+        let mut status: Vec<Option<String>> = vec![None; e.block];
+        let mut idx = vec![0; e.grid.pairs()];
+        while let Some((c, at, first, n, rows)) = self.take() {
+            let (v, s) = (&mut values[..n * e.n_cols], &mut status[..n]);
+            worker.run_block(e.evaluator, e.grid, first, e.n_eval, e.shape_points, v, s);
+            {
+                let mut rows = rows.lock().unwrap_or_else(|p| p.into_inner());
+                rows.values[at * e.n_cols..(at + n) * e.n_cols].copy_from_slice(v);
+                for (to, from) in rows.status[at..at + n].iter_mut().zip(s.iter_mut()) {
+                    *to = from.take();
+                }
+            }
+            self.finished(c, &mut idx);
+            // Between blocks, take up a piece of pending pool work if there is one: the
+            // hand-over's own parallel work (the CSV formats its rows in parallel) is
+            // shared instead of left to the thread handing over.
+            rayon::yield_now();
+        }
+    }
+
+    /// The next block: (chunk, its row in the chunk, first rank, length, the chunk's
+    /// rows), or `None` when the run is over for this thread.
+    #[allow(clippy::type_complexity)]
+    fn take(&self) -> Option<(u64, usize, u64, usize, Arc<Mutex<ChunkBuffer>>)> {
+        let mut st = self.lock();
+        if st.error.is_some() {
+            return None;
+        }
+        let cursor = st.cursor;
+        if let Some(newest) = st.in_flight.back().filter(|_| st.started > st.handed) {
+            if let Some(&(first, n)) = newest.blocks.get(cursor) {
+                let taken = (
+                    st.started - 1,
+                    (first - newest.first) as usize,
+                    first,
+                    n,
+                    Arc::clone(&newest.rows),
+                );
+                st.cursor += 1;
+                return Some(taken);
+            }
+        }
+        if self.cancel.is_some_and(|c| c.load(Ordering::SeqCst)) {
+            st.stopped = true;
+        }
+        if st.stopped || st.next >= self.end {
+            return None;
+        }
+        let (first, len) = (st.next, (self.chunk_len)(st.next));
+        let mut chunk = st.spare.pop().unwrap_or_else(|| Chunk {
+            first: 0,
+            len: 0,
+            blocks: Vec::new(),
+            done: 0,
+            rows: Arc::new(Mutex::new(ChunkBuffer::new(self.chunk, self.engine.n_cols))),
+        });
+        chunk.first = first;
+        chunk.len = len;
+        chunk.done = 0;
+        self.engine.cut(first, len, &mut chunk.blocks);
+        let (b_first, n) = chunk.blocks[0];
+        let taken = (st.started, 0, b_first, n, Arc::clone(&chunk.rows));
+        st.in_flight.push_back(chunk);
+        st.started += 1;
+        st.cursor = 1;
+        st.next += len as u64;
+        Some(taken)
+    }
+
+    /// A block of chunk `c` is in the chunk's rows: hands over what is complete (see
+    /// [`Stream::run`]). `idx` is scratch for the grid indices.
+    fn finished(&self, c: u64, idx: &mut [usize]) {
+        let mut st = self.lock();
+        let i = (c - st.handed) as usize;
+        st.in_flight[i].done += 1;
+        if st.handing {
+            return;
+        }
+        st.handing = true;
+        while st.error.is_none() {
+            let Some(oldest) = st.in_flight.front() else {
+                break;
+            };
+            if oldest.done < oldest.blocks.len() {
+                break;
+            }
+            let (first, len, rows) = (oldest.first, oldest.len, Arc::clone(&oldest.rows));
+            drop(st);
+            let handed = {
+                let rows = rows.lock().unwrap_or_else(|p| p.into_inner());
+                let mut sink = self.sink.lock().unwrap_or_else(|p| p.into_inner());
+                hand_over(
+                    self.engine.grid,
+                    first,
+                    len,
+                    &rows,
+                    self.engine.n_cols,
+                    idx,
+                    *sink,
+                )
+            };
+            if handed.is_ok() {
+                self.observer.advance(len as u64);
+            }
+            st = self.lock();
+            match handed {
+                Ok(()) => {
+                    st.handed += 1;
+                    if let Some(done) = st.in_flight.pop_front() {
+                        st.spare.push(done);
+                    }
+                }
+                Err(e) => {
+                    st.error = Some(e);
+                    st.stopped = true;
+                }
+            }
+        }
+        st.handing = false;
+    }
+}
+
+/// A chunk's rows as evaluated: values (`n_cols` a row) and statuses.
 struct ChunkBuffer {
     values: Vec<f64>,
     status: Vec<Option<String>>,
-    blocks: Vec<(u64, usize)>,
 }
 
 impl ChunkBuffer {
@@ -408,16 +589,14 @@ impl ChunkBuffer {
         ChunkBuffer {
             values: vec![0.0; chunk * n_cols],
             status: vec![None; chunk],
-            blocks: Vec::new(),
         }
     }
 }
 
-/// What evaluating a chunk needs, shared by the pool's threads.
+/// What evaluating a run needs, shared by the pool's threads.
 struct Engine<'a, E: Evaluator> {
     evaluator: &'a E,
     grid: &'a Grid,
-    workers: &'a [Mutex<Worker<E::Workspace>>],
     chained: bool,
     block: usize,
     n_eval: usize,
@@ -426,12 +605,11 @@ struct Engine<'a, E: Evaluator> {
 }
 
 impl<E: Evaluator> Engine<'_, E> {
-    /// Evaluates the `len` candidates from rank `first` into `buf`: the chunk is cut
-    /// into blocks (at the multiples of the block size when chained, else every block
-    /// size candidates), which the pool's threads take, each with its own worker.
-    fn evaluate(&self, first: u64, len: usize, buf: &mut ChunkBuffer) {
-        let (block, n_cols) = (self.block as u64, self.n_cols);
-        buf.blocks.clear();
+    /// The blocks of the chunk of `len` candidates from rank `first`, into `blocks`: at
+    /// the multiples of the block size when chained, else every block size candidates.
+    fn cut(&self, first: u64, len: usize, blocks: &mut Vec<(u64, usize)>) {
+        let block = self.block as u64;
+        blocks.clear();
         let mut at = first;
         while at < first + len as u64 {
             let stop = if self.chained {
@@ -440,30 +618,9 @@ impl<E: Evaluator> Engine<'_, E> {
                 at + block
             };
             let stop = stop.min(first + len as u64);
-            buf.blocks.push((at, (stop - at) as usize));
+            blocks.push((at, (stop - at) as usize));
             at = stop;
         }
-        let mut parts = Vec::with_capacity(buf.blocks.len());
-        let (mut v_rest, mut s_rest) = (&mut buf.values[..len * n_cols], &mut buf.status[..len]);
-        for &(first, n) in &buf.blocks {
-            let (v, vr) = v_rest.split_at_mut(n * n_cols);
-            let (st, sr) = s_rest.split_at_mut(n);
-            parts.push((first, v, st));
-            (v_rest, s_rest) = (vr, sr);
-        }
-        parts.into_par_iter().for_each(|(first, v, s)| {
-            let w = rayon::current_thread_index().unwrap_or(0) % self.workers.len();
-            let mut worker = self.workers[w].lock().unwrap_or_else(|p| p.into_inner());
-            worker.run_block(
-                self.evaluator,
-                self.grid,
-                first,
-                self.n_eval,
-                self.shape_points,
-                v,
-                s,
-            );
-        });
     }
 }
 
