@@ -306,15 +306,6 @@ pub fn sweep_rows<E: Evaluator>(
             c
         }
     };
-    let workers: Vec<Mutex<Worker<E::Workspace>>> = (0..threads)
-        .map(|_| {
-            Mutex::new(Worker::new(
-                evaluator,
-                grid.pairs(),
-                shape_modes * shape_points,
-            ))
-        })
-        .collect();
     let block = (chunk / (8 * threads)).clamp(MIN_BLOCK, BLOCK);
     // Chained: blocks of whole chains, on multiples of the block size.
     let block = if chained {
@@ -329,6 +320,7 @@ pub fn sweep_rows<E: Evaluator>(
         block,
         n_eval,
         shape_points,
+        shape_len: shape_modes * shape_points,
         n_cols,
     };
     // Automatic chunks of a chained sweep end on multiples of the chunk size.
@@ -361,9 +353,7 @@ pub fn sweep_rows<E: Evaluator>(
         sink: Mutex::new(sink),
     };
     observer.start(total, done);
-    (0..threads)
-        .into_par_iter()
-        .for_each(|w| stream.run(&workers[w]));
+    (0..threads).into_par_iter().for_each(|_| stream.run());
     let Stream { state, sink, .. } = stream;
     let state = state.into_inner().unwrap_or_else(|p| p.into_inner());
     let sink = sink.into_inner().unwrap_or_else(|p| p.into_inner());
@@ -443,7 +433,7 @@ impl<E: Evaluator> Stream<'_, '_, E> {
         self.state.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// One thread's part of the run, with its `worker`: takes the next block in rank
+    /// One thread's part of the run, with a worker of its own: takes the next block in rank
     /// order (starting the next chunk when the newest has none left), evaluates it into
     /// a buffer of its own and copies the rows into the chunk's; whoever completes the
     /// oldest chunk hands it and every completed chunk after it to the sink, in order,
@@ -451,10 +441,10 @@ impl<E: Evaluator> Stream<'_, '_, E> {
     /// thread ever waits for another's block: at the end of a chunk the threads go on
     /// with the next one. Ends when no block is left, or the run is cancelled (every
     /// started chunk is then finished and handed over) or the sink failed.
-    fn run(&self, worker: &Mutex<Worker<E::Workspace>>) {
+    fn run(&self) {
         let _stop = StopOnPanic(&self.state);
         let e = self.engine;
-        let mut worker = worker.lock().unwrap_or_else(|p| p.into_inner());
+        let mut worker = Worker::new(e.evaluator, e.grid.pairs(), e.shape_len);
         let mut values = vec![0.0; e.block * e.n_cols];
         let mut status: Vec<Option<String>> = vec![None; e.block];
         let mut idx = vec![0; e.grid.pairs()];
@@ -485,7 +475,7 @@ impl<E: Evaluator> Stream<'_, '_, E> {
             return None;
         }
         let cursor = st.cursor;
-        if let Some(newest) = st.in_flight.back().filter(|_| st.started > st.handed) {
+        if let Some(newest) = st.in_flight.back() {
             if let Some(&(first, n)) = newest.blocks.get(cursor) {
                 let taken = (
                     st.started - 1,
@@ -601,6 +591,8 @@ struct Engine<'a, E: Evaluator> {
     block: usize,
     n_eval: usize,
     shape_points: usize,
+    /// Shape samples of a candidate (modes × points).
+    shape_len: usize,
     n_cols: usize,
 }
 
